@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Install the Debian packages this project needs, only those missing.
+# Fast when everything is present: one dpkg-query, no apt-get call.
+# Usage: scripts/install-deps.sh [core|test|figures|bench|all]   (default: core)
+set -euo pipefail
+
+core=(cmake g++ make pkg-config libeigen3-dev libhdf5-dev hdf5-tools libcli11-dev
+      libgtest-dev libgmock-dev libsuitesparse-dev nlohmann-json3-dev)
+python=(python3-numpy python3-h5py python3-xarray python3-netcdf4 python3-matplotlib
+        python3-scipy python3-pytest python3-yaml python3-jsonschema snakemake)
+test_extra=(python3-mdanalysis)
+bench_extra=(libbenchmark-dev linux-perf)
+
+want=("${core[@]}")
+case "${1:-core}" in
+  core) ;;
+  test|figures) want+=("${python[@]}" "${test_extra[@]}") ;;
+  bench|all) want+=("${python[@]}" "${test_extra[@]}" "${bench_extra[@]}") ;;
+  *) echo "install-deps: unknown set '$1' (core|test|figures|bench|all)" >&2; exit 2 ;;
+esac
+
+missing=()
+for p in "${want[@]}"; do
+  status=$(dpkg-query -W -f='${db:Status-Status}' "$p" 2>/dev/null || true)
+  [ "$status" = "installed" ] || missing+=("$p")
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+
+echo "install-deps: installing ${missing[*]}" >&2
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
+if ! $SUDO apt-get install -y --no-install-recommends "${missing[@]}"; then
+  $SUDO apt-get update
+  $SUDO apt-get install -y --no-install-recommends "${missing[@]}"
+fi

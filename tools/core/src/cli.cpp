@@ -1,0 +1,177 @@
+#include "granular/cli.hpp"
+
+#include <H5public.h>
+#include <omp.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "granular/version.hpp"
+
+namespace granular::cli {
+namespace {
+
+std::string g_tool = "granular";
+LogLevel g_level = LogLevel::kInfo;
+
+// Thrown by parse() for --help/--version, caught by main_guard.
+struct EarlyExit {
+  int code;
+};
+
+std::string shell_quote(const std::string& a) {
+  if (!a.empty() && a.find_first_of(" \t\n'\"\\$`*?[]{}()<>|&;") == std::string::npos) return a;
+  std::string q = "'";
+  for (char c : a) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+}  // namespace
+
+const std::string& version() {
+  static const std::string v = kVersion;
+  return v;
+}
+const std::string& git_describe() {
+  static const std::string v = kGitDescribe;
+  return v;
+}
+
+void add_common(CLI::App& app, CommonOptions& common, bool seed, bool threads) {
+  app.add_option("--out,-o", common.out, "output file")->required();
+  app.add_flag("--force", common.force, "replace an existing output file");
+  app.add_option("--log-level", common.log_level, "quiet|warn|info|debug")->capture_default_str();
+  if (seed) app.add_option("--seed", common.seed, "random seed (reproducible runs)");
+  if (threads) app.add_option("--threads", common.threads, "threads (0 = all cores)")->capture_default_str();
+  app.set_version_flag("--version", std::string(kVersion) + " (" + kGitDescribe + ")");
+}
+
+void parse(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::cout << app.help();
+    throw EarlyExit{kOk};
+  } catch (const CLI::CallForAllHelp&) {
+    std::cout << app.help("", CLI::AppFormatMode::All);
+    throw EarlyExit{kOk};
+  } catch (const CLI::CallForVersion&) {
+    std::cout << app.get_name() << " " << app.version() << "\n";
+    throw EarlyExit{kOk};
+  } catch (const CLI::ParseError& e) {
+    throw UsageError(std::string(e.what()) + " (see --help)");
+  }
+}
+
+int main_guard(const std::string& tool, const std::function<int()>& body) {
+  g_tool = tool;
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // HDF5's own stack traces are not for users
+  auto fail = [&](int code, const std::string& msg) {
+    std::cerr << tool << ": " << msg << "\n";
+    return code;
+  };
+  try {
+    return body();
+  } catch (const EarlyExit& e) {
+    return e.code;
+  } catch (const UsageError& e) {
+    return fail(kUsage, e.what());
+  } catch (const io::InputError& e) {
+    return fail(kBadInput, e.what());
+  } catch (const io::OutputError& e) {
+    return fail(kOutputError, e.what());
+  } catch (const RunFailed& e) {
+    return fail(kRunFailed, e.what());
+  } catch (const std::invalid_argument& e) {
+    return fail(kUsage, e.what());
+  } catch (const std::bad_alloc&) {
+    return fail(kRunFailed, "out of memory");
+  } catch (const std::exception& e) {
+    return fail(kInternal, std::string("internal error: ") + e.what());
+  }
+}
+
+io::Provenance make_provenance(const std::string& tool, int argc, char** argv, const std::string& options_json,
+                               const std::vector<std::string>& parents,
+                               const std::vector<std::string>& parent_provenance) {
+  io::Provenance p;
+  p.tool = tool;
+  p.version = kVersion;
+  p.git_describe = kGitDescribe;
+  std::string cmd;
+  for (int k = 0; k < argc; ++k) cmd += (k ? " " : "") + shell_quote(argv[k]);
+  p.command_line = cmd;
+  p.options_json = options_json;
+  p.parents = parents;
+  p.parent_provenance = parent_provenance;
+  return p;
+}
+
+std::string provenance_json(const io::Provenance& p) {
+  nlohmann::json j;
+  j["tool"] = p.tool;
+  j["version"] = p.version;
+  j["git_describe"] = p.git_describe;
+  j["command_line"] = p.command_line;
+  j["options"] = nlohmann::json::parse(p.options_json.empty() ? "{}" : p.options_json, nullptr, false);
+  j["parents"] = p.parents;
+  nlohmann::json pp = nlohmann::json::array();
+  for (const auto& s : p.parent_provenance) pp.push_back(nlohmann::json::parse(s, nullptr, false));
+  j["parent_provenance"] = pp;
+  return j.dump();
+}
+
+int set_threads(int requested) {
+  if (requested < 0) throw UsageError("--threads " + std::to_string(requested) + ": must be >= 0");
+  if (requested > 0) omp_set_num_threads(requested);
+  return requested > 0 ? requested : omp_get_max_threads();
+}
+
+void set_log_level(const std::string& name) {
+  if (name == "quiet") g_level = LogLevel::kQuiet;
+  else if (name == "warn") g_level = LogLevel::kWarn;
+  else if (name == "info") g_level = LogLevel::kInfo;
+  else if (name == "debug") g_level = LogLevel::kDebug;
+  else throw UsageError("--log-level " + name + ": expected quiet|warn|info|debug");
+}
+LogLevel log_level() { return g_level; }
+
+void log(LogLevel level, const std::string& message) {
+  if (static_cast<int>(level) <= static_cast<int>(g_level) && level != LogLevel::kQuiet)
+    std::cerr << g_tool << ": " << message << "\n";
+}
+
+Progress::Progress(std::string what, double total, std::chrono::seconds period)
+    : what_(std::move(what)), total_(total), period_(period), tty_(isatty(STDERR_FILENO) != 0) {
+  start_ = last_ = std::chrono::steady_clock::now();
+}
+
+void Progress::update(double done, long long count) {
+  if (g_level < LogLevel::kInfo) return;
+  const auto now = std::chrono::steady_clock::now();
+  const double elapsed = std::chrono::duration<double>(now - start_).count();
+  if (tty_ ? (now - last_) < std::chrono::milliseconds(200) : (now - last_) < period_) return;
+  last_ = now;
+  const double rate = elapsed > 0 ? count / elapsed : 0.0;
+  const double frac = total_ > 0 ? done / total_ : 0.0;
+  const double left = frac > 0 ? elapsed * (1.0 - frac) / frac : 0.0;
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%s %.4g of %.4g (%.1f%%), %.2f increments/s, %.0f s left", what_.c_str(), done,
+                total_, 100.0 * frac, rate, left);
+  if (tty_) {
+    std::cerr << "\r" << g_tool << ": " << buf << "   " << std::flush;
+    printed_ = true;
+  } else {
+    std::cerr << g_tool << ": " << buf << "\n";
+  }
+}
+
+void Progress::finish() {
+  if (tty_ && printed_) std::cerr << "\n";
+  printed_ = false;
+}
+
+}  // namespace granular::cli
