@@ -15,7 +15,7 @@ target_link_libraries(granular_core PUBLIC granular_geometry CLI11::CLI11
 target_compile_options(granular_core PRIVATE -Wall -Wextra)
 
 # Physics libraries, each with its own tests, so they build independently.
-foreach(part mechanics transport)
+foreach(part mechanics deform transport)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

@@ -105,8 +105,9 @@ class Box {
   }
 
   /// Homogeneous deformation x -> (I + dE) x applied to the cell vectors. Particles are
-  /// mapped affinely by the caller with `affine`. Keeps the cell lower-triangular as long as dE
-  /// is lower-triangular (the only kind the project imposes).
+  /// mapped affinely by the caller with `affine`. The edge rows stay lower-triangular as long as
+  /// dE is UPPER-triangular (diagonal, dE(0,1): x moves with y, dE(0,2): x moves with z,
+  /// dE(1,2)): the only kinds the project imposes. Simple shear in 3D is dE(0,2) = gamma.
   void deform(const Mat<D>& dE) { set_edges(edges_ * (Mat<D>::Identity() + dE).transpose()); }
   static Vec<D> affine(const Mat<D>& dE, const Vec<D>& x) { return x + dE * x; }
 
