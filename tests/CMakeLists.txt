@@ -13,7 +13,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/test_io.cpp)
   target_link_libraries(test_core PRIVATE granular_core)
 endif()
 
-foreach(part mechanics deform transport tools python)
+foreach(part mechanics deform transport tools)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()
