@@ -1,0 +1,91 @@
+#pragma once
+// Dense random packings (paper Sec. V): frictionless (by default) compaction of a loose packing
+// under isotropic pressure with cyclic shear ("static jiggling"), then a final equilibrium.
+//
+// Protocol (docs/engine.md):
+//  1. Approach: isotropic strain-controlled compression increments, each followed by a full
+//     equilibrium at fixed cell; big increments while nothing carries load, smaller as the
+//     equilibrated pressure rises, an increment that overshoots (p > 4 P) is undone and retried
+//     smaller. Never compresses past the target solid fraction.
+//     If the target is reached before the packing carries P: final equilibrium at that volume,
+//     the result records the pressure carried (`jammed = false`).
+//  2. Jammed at P: pressure-controlled equilibrium at P.
+//  3. While phi < target: shear cycles at constant P (+a, -a, back to 0 in the xy, yz, zx planes in
+//     turn through the upper-triangular strain components), each cycle densifies a little.
+//     No progress over `stall_cycles` cycles, or `max_cycles` reached: CompactFailed naming the
+//     density reached.
+//  4. Final equilibrium at P.
+#include <functional>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "granular/mechanics/quasistatic.hpp"
+
+namespace granular::mechanics {
+
+/// Options of the compaction (tool `compact`).
+struct CompactOptions {
+  double phi_target = 0.6;            // wanted solid fraction
+  std::optional<double> pressure;     // P R / k_n; default 4e-5 (3D), 6e-5 (2D)
+  MechanicsOptions mechanics;         // mu is the compaction friction (default 0)
+  double shear_amplitude = 0.01;      // cyclic shear amplitude a
+  double shear_increment = 0.0025;    // shear strain per increment during a cycle
+  double approach_increment = 0.02;   // largest volumetric strain per approach increment
+  int max_cycles = 60;                // shear cycles (one plane each) before giving up
+  int stall_cycles = 12;              // cycles without densification (> stall_dphi) before giving up
+  double stall_dphi = 2e-4;           // densification that counts as progress over stall_cycles
+  double phi_tolerance = 2e-3;        // the final phi may fall short of the target by this much
+  std::function<void(const std::string&)> log;  // progress lines (nullptr = silent)
+};
+
+/// One record of the compaction history.
+struct CompactRecord {
+  std::string stage;      // "approach", "equilibrate", "shear", "final"
+  long long increment = 0;
+  double phi = 0.0;
+  double pressure = 0.0;
+  double z = 0.0;
+  double z_nonrattler = 0.0;
+  int rattlers = 0;
+  int iterations = 0;     // Newton iterations of this increment
+  long long solver_iterations = 0;
+  bool converged = false;
+};
+
+/// Outcome of run_compact.
+template <int D>
+struct CompactResult {
+  bool jammed = false;            // true if the final state carries the pressure P
+  double pressure_target = 0.0;   // P used
+  double pressure = 0.0;          // pressure the final state carries
+  double phi = 0.0;               // final solid fraction
+  bool converged = false;         // the final equilibrium converged
+  Measures<D> final;              // observables of the final state
+  std::vector<CompactRecord> history;
+  int increments = 0;
+  long long iterations = 0;
+  long long solver_iterations = 0;
+  double solver_seconds = 0.0;
+  int cuts = 0;
+  int cycles = 0;
+  double seconds = 0.0;
+  std::string note;               // e.g. "target below jamming at P: carries p = ..."
+};
+
+/// The target could not be reached (above random close packing, or no progress): names the density.
+struct CompactFailed : std::runtime_error {
+  double phi_reached;
+  CompactFailed(const std::string& what, double phi) : std::runtime_error(what), phi_reached(phi) {}
+};
+
+/// Compact `state` in place. Throws CompactFailed when the target is unreachable (state then holds
+/// the densest state reached; the caller writes nothing), std::invalid_argument on bad options.
+template <int D>
+CompactResult<D> run_compact(const CompactOptions& options, State<D>& state);
+
+/// The default pressure of a dimension (4e-5 in 3D, 6e-5 in 2D).
+double default_compact_pressure(int dim);
+
+}  // namespace granular::mechanics

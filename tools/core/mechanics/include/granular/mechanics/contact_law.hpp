@@ -1,0 +1,213 @@
+#pragma once
+// Contact laws as small value types (Appendix I, eqs. 21-28). THE REFERENCE CONVENTIONS:
+//
+//  Contact c between particles i and j: branch vector l = x_j + H^T shift - x_i, r = |l|,
+//  unit normal n = l / r (from i to j), overlap delta = R_i + R_j - r. The contact exists while
+//  delta > 0; a contact that opens forgets its tangential history.
+//
+//  Relative displacement of the contact point on j with respect to the one on i, accumulated since
+//  the contact's reference (start of the increment, or its creation):
+//      Delta = (l - l_ref) - (rho - rho_ref) x n,    rho = R_i theta_i + R_j theta_j
+//  (theta the accumulated rotations; 2D: rho is a scalar about z and rho x n = rho (-n_y, n_x)).
+//  Rolling without sliding (contact points moving together) gives Delta_t = 0.
+//
+//  Force ON j (on i it is -f):  f = f_n n + f_t, with
+//   - normal: f_n = F(delta) >= 0, a function of the overlap only (NormalLaw below);
+//   - tangential: f_t = rot(f_t_ref) - k_t Delta_t, where rot() projects the reference force into
+//     the current tangent plane and rescales it to its old length, Delta_t = Delta - (Delta.n) n,
+//     k_t = kt_ratio * k_n(f_n); if |f_t| > mu f_n it is scaled back onto the cone along its own
+//     direction (sliding, eq. 28).
+//  Torques about the centres from the force at the contact point: on i, -R_i n x f_t; on j,
+//  -R_j n x f_t.
+//  Tangent stiffness with respect to Delta (f = f_trial - k Delta):
+//      k = k_n n n^T + k_t' (I - n n^T)                    sticking, k_t' = k_t
+//      k = k_n n n^T + k_t' (I - n n^T - t t^T)            sliding, k_t' = k_t mu f_n / |f_trial|,
+//  t the sliding direction: the symmetric part of the consistent tangent of the return mapping
+//  (the non-symmetric mu k_n t n^T term is dropped; the exact residual makes Newton still converge).
+//
+//  Normal laws. Linear: F = k_n delta, k_n = 1. Power law (eq. 21): dF/d delta = C max(F, f_floor)^lambda,
+//  integrated in closed form from F(0) = 0:
+//      delta <= delta_0 = f_floor^{1-lambda} / C:  F = C f_floor^lambda delta      (the stiffness floor)
+//      beyond:  F^{1-lambda} = f_floor^{1-lambda} + (1-lambda) C (delta - delta_0)   (lambda < 1)
+//               F = f_floor exp(C (delta - delta_0))                              (lambda = 1)
+//  Scaling of C: k_n = 1 at the reference force f_ref, i.e. C = f_ref^{-lambda}, with
+//  f_ref = c_d P R^{d-1} the mean contact force of an isostatic packing at jamming carrying the
+//  confining pressure P (c_3 = 2 pi / (3 * 0.64) = 3.27, c_2 = pi / (2 * 0.84) = 1.87), so runs at
+//  different lambda have the same stiffness at the confining pressure. Floor: f_floor =
+//  floor_fraction f_ref (default 1e-2; k_floor = 0.01^lambda, 0.01 for lambda = 1). Beyond
+//  F_cap = 1e6 f_ref the law continues linearly with the stiffness it has there (keeps lambda = 1
+//  finite for the deep overlaps a large trial step can create).
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "granular/mechanics/quasistatic.hpp"
+
+namespace granular::mechanics {
+
+/// Normal force as a function of overlap, with its tangent stiffness.
+struct NormalLaw {
+  LawKind kind = LawKind::kLinear;
+  double kn = 1.0;       // linear stiffness
+  double lambda = 0.0;   // power-law exponent
+  double C = 1.0;        // power-law prefactor, k_n = C F^lambda
+  double f_floor = 0.0;  // below this force the stiffness is C f_floor^lambda
+  double k_floor = 1.0;  // the floor stiffness
+  double delta0 = 0.0;   // overlap at which F = f_floor
+  double f_cap = std::numeric_limits<double>::infinity();  // linear continuation beyond this force
+  double delta_cap = std::numeric_limits<double>::infinity();
+  double k_cap = 0.0;
+
+  /// The reference linear law, F = kn delta.
+  static NormalLaw linear(double kn = 1.0) {
+    NormalLaw L;
+    L.kind = LawKind::kLinear;
+    L.kn = kn;
+    return L;
+  }
+  /// Power law k_n = C F^lambda with k_n = 1 at f_ref, floor at floor_fraction * f_ref.
+  static NormalLaw power(double lambda, double f_ref, double floor_fraction = 1e-2) {
+    NormalLaw L;
+    L.kind = LawKind::kPower;
+    L.lambda = lambda;
+    L.C = std::pow(f_ref, -lambda);
+    L.f_floor = floor_fraction * f_ref;
+    L.k_floor = L.C * std::pow(L.f_floor, lambda);
+    L.delta0 = L.f_floor / L.k_floor;
+    L.f_cap = 1e6 * f_ref;
+    L.delta_cap = L.overlap_uncapped(L.f_cap);
+    L.k_cap = L.C * std::pow(L.f_cap, lambda);
+    return L;
+  }
+  bool exponential() const { return std::abs(1.0 - lambda) < 1e-9; }
+
+  /// Overlap at which the (uncapped) power law reaches force F >= f_floor.
+  double overlap_uncapped(double F) const {
+    if (F <= f_floor) return F / k_floor;
+    if (exponential()) return delta0 + std::log(F / f_floor) / C;
+    const double a = 1.0 - lambda;
+    return delta0 + (std::pow(F, a) - std::pow(f_floor, a)) / (a * C);
+  }
+
+  /// Force and tangent stiffness dF/d delta at overlap delta (0, 0 for delta <= 0).
+  void evaluate(double delta, double& F, double& k) const {
+    if (!(delta > 0.0)) {
+      F = 0.0;
+      k = 0.0;
+      return;
+    }
+    if (kind == LawKind::kLinear) {
+      F = kn * delta;
+      k = kn;
+      return;
+    }
+    if (delta <= delta0) {
+      F = k_floor * delta;
+      k = k_floor;
+      return;
+    }
+    if (delta >= delta_cap) {
+      F = f_cap + k_cap * (delta - delta_cap);
+      k = k_cap;
+      return;
+    }
+    if (exponential()) {
+      F = f_floor * std::exp(C * (delta - delta0));
+    } else {
+      const double a = 1.0 - lambda;
+      F = std::pow(std::pow(f_floor, a) + a * C * (delta - delta0), 1.0 / a);
+    }
+    k = C * std::pow(F, lambda);
+  }
+  /// Normal force at overlap delta.
+  double force(double delta) const {
+    double F, k;
+    evaluate(delta, F, k);
+    return F;
+  }
+  /// Tangent stiffness at overlap delta.
+  double stiffness(double delta) const {
+    double F, k;
+    evaluate(delta, F, k);
+    return k;
+  }
+};
+
+/// f_ref = c_d P R^{d-1} (see the header comment), or options.reference_force, or 1e-4 if P unset.
+double reference_force(const MechanicsOptions& options, int dim, double mean_radius);
+/// The normal law the options describe.
+NormalLaw make_normal_law(const MechanicsOptions& options, int dim, double mean_radius);
+
+/// Result of evaluating one contact.
+template <int D>
+struct ContactResponse {
+  double overlap = 0.0;
+  double fn = 0.0;                 // normal force magnitude
+  double kn = 0.0;                 // normal tangent stiffness
+  double kt = 0.0;                 // tangential stiffness k_t (before the sliding reduction)
+  Vec<D> n = Vec<D>::Zero();       // unit normal i -> j
+  Vec<D> ft = Vec<D>::Zero();      // tangential force on j
+  bool sliding = false;
+  Mat<D> k = Mat<D>::Zero();       // tangent stiffness w.r.t. Delta (force on j = ... - k Delta)
+  /// Total force on j.
+  Vec<D> force() const { return fn * n + ft; }
+};
+
+/// Rotation term rho x n of the reference convention (rho a 1-vector in 2D, 3-vector in 3D).
+template <int D>
+inline Vec<D> rot_cross(const Rot<D>& rho, const Vec<D>& n) {
+  if constexpr (D == 2) {
+    return Vec<D>(-rho[0] * n[1], rho[0] * n[0]);
+  } else {
+    return rho.cross(n);
+  }
+}
+/// n x f, as a rotation vector (2D: the z component).
+template <int D>
+inline Rot<D> cross_rot(const Vec<D>& n, const Vec<D>& f) {
+  Rot<D> t;
+  if constexpr (D == 2) {
+    t[0] = n[0] * f[1] - n[1] * f[0];
+  } else {
+    t = n.cross(f);
+  }
+  return t;
+}
+
+/// Evaluate a contact from its branch vector l, radii, the reference tangential force (force on j
+/// at the reference) and the relative contact-point displacement Delta since the reference.
+template <int D>
+inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, double kt_ratio, const Vec<D>& l,
+                                           double Ri, double Rj, const Vec<D>& ft_ref, const Vec<D>& Delta) {
+  ContactResponse<D> c;
+  const double r = l.norm();
+  c.n = l / r;
+  c.overlap = Ri + Rj - r;
+  law.evaluate(c.overlap, c.fn, c.kn);
+  if (c.fn <= 0.0) return c;
+  const Mat<D> nn = c.n * c.n.transpose();
+  c.k = c.kn * nn;
+  if (!(mu > 0.0)) return c;
+  c.kt = kt_ratio * c.kn;
+  // Reference force rotated into the current tangent plane, keeping its length.
+  Vec<D> f0 = ft_ref - ft_ref.dot(c.n) * c.n;
+  const double len0 = ft_ref.norm(), len1 = f0.norm();
+  if (len1 > 0.0) f0 *= len0 / len1;
+  const Vec<D> dt = Delta - Delta.dot(c.n) * c.n;
+  const Vec<D> trial = f0 - c.kt * dt;
+  const double tn = trial.norm();
+  const double limit = mu * c.fn;
+  const Mat<D> P = Mat<D>::Identity() - nn;
+  if (std::isfinite(mu) && tn > limit) {
+    const Vec<D> t = trial / tn;
+    c.ft = limit * t;
+    c.sliding = true;
+    c.k += c.kt * (limit / tn) * (P - t * t.transpose());
+  } else {
+    c.ft = trial;
+    c.k += c.kt * P;
+  }
+  return c;
+}
+
+}  // namespace granular::mechanics

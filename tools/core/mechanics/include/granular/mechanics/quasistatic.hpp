@@ -1,0 +1,214 @@
+#pragma once
+// The quasi-static engine (paper Sec. II, Fig. 1, Appendix I): public API.
+//
+// Conventions (see docs/engine.md and contact_law.hpp for the reference law):
+//  - Units as state.hpp: radii ~ 1, k_n = 1 for the linear law, pressure is p R / k_n.
+//  - Stress is COMPRESSION POSITIVE, sigma = (1/V) sum_c f_c (x) l_c, f_c the force i exerts on j.
+//  - A strain increment dE is a displacement gradient: x -> (I + dE) x for the cell and,
+//    affinely, for every particle (plus the mean spin (dE - dE^T)/2 for rotations when frictional).
+//    Only UPPER-triangular dE keeps the cell lower-triangular (box.hpp): every StrainControl
+//    built here respects that, and `advance` rejects one that does not.
+//  - Degrees of freedom per particle: D translations, plus 1 (2D) or 3 (3D) rotations when
+//    mu > 0. Frictionless scenes model no rotation at all (State::rotation is left untouched).
+//  - An increment is converged when the net force (and torque / R) of every particle is below
+//    `tolerance` times the force scale (the mean contact force, floored by the force that the
+//    reference pressure implies), every controlled stress is on target within
+//    `stress_tolerance` (relative), and the contact set did not change in the last iteration.
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "granular/state.hpp"
+
+namespace granular::mechanics {
+
+/// Normal contact law family.
+enum class LawKind { kLinear, kPower };
+/// Linear solver used for the Newton correction (one interface, chosen by `--solver`).
+enum class SolverKind { kRelaxation, kCg, kLdlt, kCholmod };
+
+/// Name tables shared by parser, help and file attributes.
+inline constexpr std::array<std::pair<SolverKind, std::string_view>, 4> kSolverNames{{
+    {SolverKind::kRelaxation, "relaxation"},
+    {SolverKind::kCg, "cg"},
+    {SolverKind::kLdlt, "ldlt"},
+    {SolverKind::kCholmod, "cholmod"},
+}};
+inline constexpr std::array<std::pair<LawKind, std::string_view>, 2> kLawNames{{
+    {LawKind::kLinear, "linear"},
+    {LawKind::kPower, "power"},
+}};
+/// Name of a solver / law (as in kSolverNames / kLawNames).
+std::string_view to_string(SolverKind s);
+std::string_view to_string(LawKind k);
+/// Parse a solver / law name; nullopt if unknown.
+std::optional<SolverKind> solver_from_string(std::string_view name);
+std::optional<LawKind> law_from_string(std::string_view name);
+
+/// Everything the engine needs to know about the physics and the numerics. Defaults in one place.
+struct MechanicsOptions {
+  double mu = 0.0;  // Coulomb friction; 0 = frictionless (no rotations), +inf = never slides
+  LawKind law = LawKind::kLinear;
+  double lambda = 0.0;    // power-law exponent, k_n = C f_n^lambda (used when law == kPower)
+  double kt_ratio = 0.8;  // k_t / k_n
+  // Reference confining pressure P (p R / k_n). It sets the power law's reference force
+  // f_ref = c_d P R^{d-1} (k_n = 1 at f_n = f_ref, see contact_law.hpp) and floors the force
+  // scale of the convergence test (unjammed states have vanishing contact forces). 0 = unset:
+  // then f_ref = 1e-4 and the force scale is the mean contact force alone.
+  double reference_pressure = 0.0;
+  std::optional<double> reference_force;  // overrides f_ref when given
+  double floor_fraction = 1e-2;           // power-law stiffness floor at f_floor = floor_fraction f_ref
+
+  double tolerance = 1e-6;         // force/torque residual relative to the force scale
+  double stress_tolerance = 1e-6;  // |sigma:S - target| relative to max(|target|, p)
+  SolverKind solver = SolverKind::kCholmod;
+  double solver_tolerance = 0.0;    // relative residual of iterative solvers; 0 = automatic (cg 1e-10, relaxation 1e-6)
+  int solver_max_iterations = 0;    // 0 = automatic (a multiple of the system size)
+  int max_iterations = 60;          // Newton iterations per (sub-)increment before it is cut
+  int max_cuts = 10;                // halvings of a failing increment before giving up
+  double max_displacement = 0.05;   // cap on any particle's move per Newton iteration (x mean R)
+  double max_strain_step = 0.02;    // cap on a controlled strain component per Newton iteration
+  double skin = 0.3;                // neighbour-list skin (x mean R)
+  double shift = 1e-9;              // diagonal shift for floppy modes (x mean diagonal of K)
+  bool line_search = true;          // backtrack on the residual norm when a step makes it worse
+  int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)
+};
+
+/// One stress-controlled strain mode: the cell strains by e * mode (e unknown) so that
+/// sigma : weight == target. mode must be upper-triangular.
+template <int D>
+struct StressTarget {
+  Mat<D> mode = Mat<D>::Zero();    // strain direction B (displacement gradient)
+  Mat<D> weight = Mat<D>::Zero();  // stress functional S (sigma : S = sum_ab sigma_ab S_ab)
+  double target = 0.0;             // wanted value of sigma : S (compression positive)
+};
+
+/// What one increment imposes: a strain increment on some components, stress targets on others.
+template <int D>
+struct StrainControl {
+  Mat<D> imposed = Mat<D>::Zero();           // imposed (upper-triangular) strain increment
+  std::vector<StressTarget<D>> controlled;   // unknown strain modes and their stress targets
+
+  /// No strain, nothing controlled: re-equilibrate the current cell.
+  static StrainControl fixed();
+  /// Isotropic volumetric strain e I keeps p = tr(sigma)/D = P (compaction).
+  static StrainControl isotropic_pressure(double P);
+  /// Axial strain dE(D-1,D-1) = d_axial imposed; every lateral normal stress sigma_aa = P held by
+  /// its own lateral strain dE(a,a) (the standard triaxial test; 2D: biaxial).
+  static StrainControl triaxial(double d_axial, double P);
+  /// Axial strain imposed; one isotropic lateral strain holds the mean pressure p = P.
+  static StrainControl triaxial_mean_pressure(double d_axial, double P);
+  /// Simple shear dE(0, D-1) = d_gamma (x moves with z in 3D, with y in 2D); isotropic volumetric
+  /// strain holds p = P.
+  static StrainControl simple_shear(double d_gamma, double P);
+};
+
+/// Outcome of one call to `advance` (one requested increment, possibly done in sub-steps).
+template <int D>
+struct IncrementResult {
+  bool converged = false;         // false: the state is the last converged sub-step (recorded, not thrown)
+  int iterations = 0;             // Newton iterations, all sub-steps and attempts
+  long long solver_iterations = 0;  // linear-solver iterations (1 per solve for direct solvers)
+  double solver_seconds = 0.0;    // time inside the linear solver (factorisation + solves)
+  double seconds = 0.0;           // wall time of the whole call
+  double residual = 0.0;          // final max force/torque residual / force scale
+  double stress_error = 0.0;      // final max relative error of the controlled stresses
+  double force_scale = 0.0;       // the force scale the residual is relative to
+  int substeps = 0;               // sub-steps the increment was done in
+  int cuts = 0;                   // times a failing sub-step was halved
+  int contacts = 0;               // contacts at the end
+  int contacts_made = 0;          // contacts that exist at the end but not at the start
+  int contacts_broken = 0;        // contacts that existed at the start but not at the end
+  double fraction_done = 0.0;     // fraction of the requested imposed strain applied (1 if converged)
+  Mat<D> applied = Mat<D>::Zero();  // total strain increment applied, imposed + controlled
+  std::string message;            // why it did not converge, empty otherwise
+};
+
+/// Macroscopic observables of a state (all computed from State::contacts as stored).
+template <int D>
+struct Measures {
+  Mat<D> stress = Mat<D>::Zero();  // compression positive
+  double pressure = 0.0;           // tr(sigma) / D
+  Vec<D> principal = Vec<D>::Zero();  // principal stresses, descending (sigma_1 first)
+  double stress_ratio = 0.0;       // (sigma_1 - sigma_D) / p (0 when p <= 0)
+  double deviator = 0.0;           // sigma_1 - sigma_D
+  double volume = 0.0;             // cell volume (area in 2D)
+  double solid_fraction = 0.0;
+  int particles = 0;
+  int contacts = 0;                // contacts with f_n > 0
+  double z = 0.0;                  // 2 N_c / N over all particles
+  int rattlers = 0;                // recursively: < D+1 force-bearing contacts (mu = 0), < 2 (mu > 0)
+  int floating_clusters = 0;       // connected non-rattler groups that do not span the cell
+  int floating_particles = 0;      // particles in those groups
+  int contacts_nonrattler = 0;     // contacts between load-bearing particles
+  double z_nonrattler = 0.0;       // 2 N_c' / N' over load-bearing particles (rattlers excluded)
+  double sliding_fraction = 0.0;   // sliding contacts / contacts
+  Mat<D> fabric = Mat<D>::Zero();  // sum n (x) n / N_c (trace 1)
+  double mean_overlap = 0.0;       // mean overlap / mean radius of the pair
+  double max_overlap = 0.0;        // largest overlap / smaller radius of the pair
+  double mean_normal_force = 0.0;
+  double max_force_residual = 0.0;   // largest |net force| on a particle (absolute)
+  double max_torque_residual = 0.0;  // largest |net torque| / R (absolute; 0 when frictionless)
+  double max_cone_ratio = 0.0;     // largest |f_t| / (mu f_n) (<= 1 + 1e-12 always)
+};
+
+/// Per-particle load-bearing classification of a state (what `measure` counts).
+struct Classification {
+  std::vector<std::uint8_t> rattler;   // 1 if rattler (recursive rule)
+  std::vector<int> cluster;            // connected component of non-rattlers, -1 for rattlers
+  std::vector<std::uint8_t> floating;  // 1 if in a component that does not span the cell
+  int rattlers = 0;
+  int floating_clusters = 0;
+  int floating_particles = 0;
+};
+
+template <int D>
+class Workspace;
+
+/// Advance `state` by one increment: impose control.imposed (+ the controlled modes), then Newton-
+/// iterate to equilibrium. On success the state holds the new converged configuration with its
+/// contacts; on failure (after max_cuts halvings) it holds the last converged sub-step and
+/// result.converged is false. Never throws for non-convergence; throws std::invalid_argument for
+/// an invalid control (non-upper-triangular mode, or non-finite values).
+template <int D>
+IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, const MechanicsOptions& options,
+                           Workspace<D>& workspace);
+
+/// Make the stored contacts consistent with the geometry: detect contacts, set normal forces from
+/// the overlaps, keep stored tangential forces (rotated, on the cone). No motion.
+template <int D>
+void refresh_contacts(State<D>& state, const MechanicsOptions& options, Workspace<D>& workspace);
+
+/// Observables of a state (its stored contacts and forces), including the force/torque residuals.
+template <int D>
+Measures<D> measure(const State<D>& state, const MechanicsOptions& options);
+
+/// Rattlers (recursive rule) and floating clusters of a state.
+template <int D>
+Classification classify(const State<D>& state, const MechanicsOptions& options);
+
+/// Reusable buffers, neighbour list, factorisation and step-size memory of the engine. One per
+/// running simulation; not thread-safe; cheap to construct.
+template <int D>
+class Workspace {
+ public:
+  Workspace();
+  ~Workspace();
+  Workspace(Workspace&&) noexcept;
+  Workspace& operator=(Workspace&&) noexcept;
+  /// Sub-step size memory of `advance`, as a fraction of the requested increment (1 = whole).
+  /// Halved on a cut, grown back (x2) after sub-steps that converge easily.
+  double substep_fraction = 1.0;
+  struct Impl;
+  std::unique_ptr<Impl> impl;
+};
+
+extern template class Workspace<2>;
+extern template class Workspace<3>;
+
+}  // namespace granular::mechanics

@@ -1,0 +1,49 @@
+#pragma once
+// Linear solvers for the symmetric (positive semi-definite + diagonal shift) stiffness matrix K,
+// behind one interface. K is stored FULL (both triangles) in an Eigen column-major sparse matrix
+// whose pattern stays fixed between neighbour-list rebuilds, so symbolic analysis (orderings,
+// elimination trees, supernodes) is redone only when `analyze` is called with a new pattern.
+#include <Eigen/Sparse>
+#include <memory>
+#include <string>
+
+#include "granular/mechanics/quasistatic.hpp"
+
+namespace granular::mechanics {
+
+using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+
+/// What one solve cost and achieved.
+struct SolveStats {
+  long long iterations = 0;  // iterations (1 for a direct solve)
+  double seconds = 0.0;      // wall time, including factorisation when it happened in this call
+  double residual = 0.0;     // final ||K x - b|| / ||b|| (0 if b = 0)
+  bool ok = true;            // false if the solver failed (breakdown, not positive definite...)
+};
+
+/// One linear solver. Call analyze() when the pattern changes, factorize() when the values change,
+/// then solve() any number of right-hand sides.
+class LinearSolver {
+ public:
+  virtual ~LinearSolver() = default;
+  /// Symbolic phase for the pattern of K (values ignored).
+  virtual void analyze(const SparseMatrix& K) = 0;
+  /// Numeric phase (direct solvers factor; iterative ones build their preconditioner).
+  virtual SolveStats factorize(const SparseMatrix& K) = 0;
+  /// Solve K x = b (x is the initial guess on entry for iterative solvers).
+  virtual SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) = 0;
+  /// Name as in kSolverNames.
+  virtual std::string name() const = 0;
+};
+
+/// Settings shared by the solvers.
+struct SolverSettings {
+  double tolerance = 0.0;  // relative residual for iterative solvers (0 = the solver's default)
+  long long max_iterations = 0;  // 0 = automatic
+  int block = 3;           // block size of the block-Jacobi preconditioner (DOFs per particle)
+};
+
+/// A solver of the given kind.
+std::unique_ptr<LinearSolver> make_solver(SolverKind kind, const SolverSettings& settings);
+
+}  // namespace granular::mechanics
