@@ -1,6 +1,5 @@
 #include "granular/cli.hpp"
 
-#include <H5public.h>
 #include <omp.h>
 #include <unistd.h>
 
@@ -68,7 +67,6 @@ void parse(CLI::App& app, int argc, char** argv) {
 
 int main_guard(const std::string& tool, const std::function<int()>& body) {
   g_tool = tool;
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // HDF5's own stack traces are not for users
   auto fail = [&](int code, const std::string& msg) {
     std::cerr << tool << ": " << msg << "\n";
     return code;

@@ -1,0 +1,752 @@
+// H5MD state and run files. The only file that includes HDF5 or knows dataset names.
+#include "granular/io.hpp"
+
+#include <fcntl.h>
+#include <hdf5.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <sstream>
+
+#include "granular/neighbors.hpp"
+
+namespace granular::io {
+namespace fs = std::filesystem;
+namespace {
+
+// ---- names (the README's File format section lists the same) ----
+constexpr const char* kGroup = "/particles/trajectory";
+constexpr const char* kContacts = "/connectivity/contacts";
+
+// ---- RAII for HDF5 handles ----
+struct H {
+  hid_t id = -1;
+  herr_t (*close)(hid_t) = nullptr;
+  H() = default;
+  H(hid_t i, herr_t (*c)(hid_t)) : id(i), close(c) {}
+  H(const H&) = delete;
+  H& operator=(const H&) = delete;
+  H(H&& o) noexcept : id(o.id), close(o.close) { o.id = -1; }
+  ~H() {
+    if (id >= 0 && close) close(id);
+  }
+  operator hid_t() const { return id; }
+  bool ok() const { return id >= 0; }
+};
+
+// Errors while writing become OutputError, while reading InputError; `ctx` names the file.
+struct Ctx {
+  std::string file;
+  bool writing;
+  [[noreturn]] void fail(const std::string& what) const {
+    if (writing) throw OutputError(file + ": " + what);
+    throw InputError(file + ": " + what);
+  }
+  hid_t check(hid_t id, const std::string& what) const {
+    if (id < 0) fail(what);
+    return id;
+  }
+  void ok(herr_t r, const std::string& what) const {
+    if (r < 0) fail(what);
+  }
+};
+
+H lcpl() {
+  H p(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
+  H5Pset_create_intermediate_group(p, 1);
+  return p;
+}
+
+H make_group(const Ctx& c, hid_t loc, const std::string& name) {
+  H l = lcpl();
+  return H(c.check(H5Gcreate2(loc, name.c_str(), l, H5P_DEFAULT, H5P_DEFAULT), "cannot create group " + name),
+           H5Gclose);
+}
+
+template <class T>
+hid_t native();
+template <>
+hid_t native<double>() { return H5T_NATIVE_DOUBLE; }
+template <>
+hid_t native<int>() { return H5T_NATIVE_INT; }
+template <>
+hid_t native<std::int64_t>() { return H5T_NATIVE_INT64; }
+template <>
+hid_t native<std::uint8_t>() { return H5T_NATIVE_UINT8; }
+
+template <class T>
+void write_dataset(const Ctx& c, hid_t loc, const std::string& name, const std::vector<hsize_t>& dims,
+                   const T* data) {
+  const hsize_t count = std::accumulate(dims.begin(), dims.end(), hsize_t{1}, std::multiplies<>());
+  H space(c.check(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), "dataspace " + name),
+          H5Sclose);
+  H l = lcpl();
+  H ds(c.check(H5Dcreate2(loc, name.c_str(), native<T>(), space, l, H5P_DEFAULT, H5P_DEFAULT),
+               "cannot create dataset " + name),
+       H5Dclose);
+  if (count > 0)
+    c.ok(H5Dwrite(ds, native<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data),
+            "write failed (disk full or I/O error)");
+}
+
+H vlen_str() {
+  H t(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_size(t, H5T_VARIABLE);
+  H5Tset_cset(t, H5T_CSET_UTF8);
+  return t;
+}
+
+void write_attr(const Ctx& c, hid_t loc, const std::string& name, const std::string& value) {
+  H t = vlen_str();
+  H space(H5Screate(H5S_SCALAR), H5Sclose);
+  H a(c.check(H5Acreate2(loc, name.c_str(), t, space, H5P_DEFAULT, H5P_DEFAULT), "attribute " + name), H5Aclose);
+  const char* p = value.c_str();
+  c.ok(H5Awrite(a, t, &p), "write failed (attribute)");
+}
+
+void write_attr(const Ctx& c, hid_t loc, const std::string& name, const std::vector<std::string>& values) {
+  H t = vlen_str();
+  const hsize_t n = values.size();
+  H space(H5Screate_simple(1, &n, nullptr), H5Sclose);
+  H a(c.check(H5Acreate2(loc, name.c_str(), t, space, H5P_DEFAULT, H5P_DEFAULT), "attribute " + name), H5Aclose);
+  std::vector<const char*> p;
+  for (const auto& s : values) p.push_back(s.c_str());
+  if (n) c.ok(H5Awrite(a, t, p.data()), "write failed (attribute)");
+}
+
+template <class T>
+void write_attr_num(const Ctx& c, hid_t loc, const std::string& name, const std::vector<T>& v, bool scalar) {
+  const hsize_t n = v.size();
+  H space(scalar ? H5Screate(H5S_SCALAR) : H5Screate_simple(1, &n, nullptr), H5Sclose);
+  H a(c.check(H5Acreate2(loc, name.c_str(), native<T>(), space, H5P_DEFAULT, H5P_DEFAULT), "attribute " + name),
+      H5Aclose);
+  c.ok(H5Awrite(a, native<T>(), v.data()), "write failed (attribute)");
+}
+
+// A time-dependent H5MD element: step, time, value[T][shape...].
+void write_series(const Ctx& c, hid_t loc, const std::string& name, const std::vector<std::int64_t>& step,
+                  const std::vector<double>& time, const std::vector<hsize_t>& row_shape, const double* value) {
+  H g = make_group(c, loc, name);
+  const hsize_t T = step.size();
+  write_dataset<std::int64_t>(c, g, "step", {T}, step.data());
+  write_dataset<double>(c, g, "time", {T}, time.data());
+  std::vector<hsize_t> dims{T};
+  dims.insert(dims.end(), row_shape.begin(), row_shape.end());
+  write_dataset<double>(c, g, "value", dims, value);
+}
+
+// ---- reading ----
+bool exists(hid_t loc, const std::string& path) {
+  // Check each component so intermediate groups that are missing are not an HDF5 error.
+  std::string cur;
+  std::stringstream ss(path);
+  std::string part;
+  if (!path.empty() && path[0] == '/') cur = "";
+  while (std::getline(ss, part, '/')) {
+    if (part.empty()) continue;
+    cur += "/" + part;
+    if (H5Lexists(loc, cur.c_str(), H5P_DEFAULT) <= 0) return false;
+  }
+  return true;
+}
+
+std::vector<hsize_t> dims_of(const Ctx& c, hid_t ds) {
+  H space(c.check(H5Dget_space(ds), "dataspace"), H5Sclose);
+  const int nd = H5Sget_simple_extent_ndims(space);
+  if (nd < 0) c.fail("bad dataspace");
+  std::vector<hsize_t> d(nd);
+  H5Sget_simple_extent_dims(space, d.data(), nullptr);
+  return d;
+}
+
+template <class T>
+std::vector<T> read_dataset(const Ctx& c, hid_t loc, const std::string& name, std::vector<hsize_t>* dims_out = nullptr) {
+  if (!exists(loc, name)) c.fail("missing dataset " + name);
+  H ds(c.check(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), "cannot open dataset " + name), H5Dclose);
+  const auto dims = dims_of(c, ds);
+  const hsize_t count = std::accumulate(dims.begin(), dims.end(), hsize_t{1}, std::multiplies<>());
+  if (count > (hsize_t{1} << 34)) c.fail("dataset " + name + " is implausibly large");
+  std::vector<T> out(count);
+  if (count) c.ok(H5Dread(ds, native<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), "cannot read dataset " + name + " (truncated file?)");
+  if (dims_out) *dims_out = dims;
+  return out;
+}
+
+std::string read_str_attr(const Ctx& c, hid_t loc, const std::string& name) {
+  if (H5Aexists(loc, name.c_str()) <= 0) c.fail("missing attribute " + name);
+  H a(c.check(H5Aopen(loc, name.c_str(), H5P_DEFAULT), "attribute " + name), H5Aclose);
+  H ft(H5Aget_type(a), H5Tclose);
+  if (H5Tget_class(ft) != H5T_STRING) c.fail("attribute " + name + " is not a string");
+  H space(H5Aget_space(a), H5Sclose);
+  if (H5Sget_simple_extent_npoints(space) != 1) c.fail("attribute " + name + " is not a scalar string");
+  if (H5Tis_variable_str(ft) > 0) {
+    H t = vlen_str();
+    char* p = nullptr;
+    c.ok(H5Aread(a, t, &p), "cannot read attribute");
+    std::string s = p ? p : "";
+    H5free_memory(p);
+    return s;
+  }
+  const size_t n = H5Tget_size(ft);
+  std::string s(n, '\0');
+  H t(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_size(t, n);
+  c.ok(H5Aread(a, t, s.data()), "cannot read attribute");
+  return s.substr(0, s.find('\0'));
+}
+
+std::vector<std::string> read_str_list_attr(const Ctx& c, hid_t loc, const std::string& name) {
+  std::vector<std::string> out;
+  if (H5Aexists(loc, name.c_str()) <= 0) return out;
+  H a(c.check(H5Aopen(loc, name.c_str(), H5P_DEFAULT), "attribute " + name), H5Aclose);
+  H space(H5Aget_space(a), H5Sclose);
+  const hssize_t n = H5Sget_simple_extent_npoints(space);
+  H ft(H5Aget_type(a), H5Tclose);
+  if (H5Tget_class(ft) != H5T_STRING || H5Tis_variable_str(ft) <= 0 || n < 0) c.fail("attribute " + name + " is not a string list");
+  std::vector<char*> p(n, nullptr);
+  H t = vlen_str();
+  if (n) c.ok(H5Aread(a, t, p.data()), "cannot read attribute");
+  for (char* s : p) {
+    out.emplace_back(s ? s : "");
+    H5free_memory(s);
+  }
+  return out;
+}
+
+template <class T>
+T read_num_attr(const Ctx& c, hid_t loc, const std::string& name) {
+  if (H5Aexists(loc, name.c_str()) <= 0) c.fail("missing attribute " + name);
+  H a(c.check(H5Aopen(loc, name.c_str(), H5P_DEFAULT), "attribute " + name), H5Aclose);
+  H space(H5Aget_space(a), H5Sclose);
+  if (H5Sget_simple_extent_npoints(space) != 1) c.fail("attribute " + name + " is not a scalar");
+  T v{};
+  c.ok(H5Aread(a, native<T>(), &v), "cannot read attribute");
+  return v;
+}
+
+std::vector<std::string> list_names(const Ctx& c, hid_t loc, const std::string& group) {
+  std::vector<std::string> names;
+  if (!exists(loc, group)) return names;
+  H g(c.check(H5Gopen2(loc, group.c_str(), H5P_DEFAULT), "group " + group), H5Gclose);
+  H5G_info_t info;
+  H5Gget_info(g, &info);
+  for (hsize_t k = 0; k < info.nlinks; ++k) {
+    const ssize_t len = H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, k, nullptr, 0, H5P_DEFAULT);
+    if (len < 0) c.fail("cannot list " + group);
+    std::string s(len + 1, '\0');
+    H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, k, s.data(), len + 1, H5P_DEFAULT);
+    s.resize(len);
+    names.push_back(s);
+  }
+  return names;
+}
+
+void fsync_path(const fs::path& p) {
+  const int fd = ::open(p.c_str(), O_RDONLY);
+  if (fd >= 0) {
+    ::fsync(fd);
+    ::close(fd);
+  }
+}
+
+void write_contents(const Ctx& c, hid_t f, const FileModel& m) {
+  const int D = m.dim;
+  const hsize_t N = m.radius.size();
+  const hsize_t T = m.frames.size();
+  const hsize_t R = D == 2 ? 1 : 3;
+  H root(H5Gopen2(f, "/", H5P_DEFAULT), H5Gclose);
+  write_attr_num<int>(c, root, "granular_schema", {kSchemaVersion}, true);
+  write_attr(c, root, "granular_kind", m.kind);
+  write_attr_num<int>(c, root, "complete", {m.complete ? 1 : 0}, true);
+
+  {
+    H h5md = make_group(c, f, "/h5md");
+    write_attr_num<int>(c, h5md, "version", {1, 1}, false);
+    H author = make_group(c, h5md, "author");
+    write_attr(c, author, "name", "granular");
+    H creator = make_group(c, h5md, "creator");
+    write_attr(c, creator, "name", m.provenance.tool.empty() ? "granular" : m.provenance.tool);
+    write_attr(c, creator, "version", m.provenance.version);
+  }
+
+  if (N > 0 || T > 0) {
+    H g = make_group(c, f, kGroup);
+    write_dataset<double>(c, g, "radius", {N}, m.radius.data());
+    std::vector<std::int64_t> step;
+    std::vector<double> time, edges, pos, rot;
+    bool any_rot = false;
+    for (const Frame& fr : m.frames) {
+      if (fr.position.size() != N * D || fr.edges.size() != static_cast<size_t>(D * D))
+        c.fail("internal: frame shape does not match the particle count");
+      step.push_back(fr.step);
+      time.push_back(fr.time);
+      edges.insert(edges.end(), fr.edges.begin(), fr.edges.end());
+      pos.insert(pos.end(), fr.position.begin(), fr.position.end());
+      any_rot = any_rot || !fr.rotation.empty();
+    }
+    if (T > 0) {
+      H box = make_group(c, g, "box");
+      write_attr_num<int>(c, box, "dimension", {D}, true);
+      write_attr(c, box, "boundary", std::vector<std::string>(D, "periodic"));
+      write_series(c, box, "edges", step, time, {hsize_t(D), hsize_t(D)}, edges.data());
+      write_series(c, g, "position", step, time, {N, hsize_t(D)}, pos.data());
+      if (any_rot) {
+        for (const Frame& fr : m.frames) {
+          if (fr.rotation.empty()) rot.insert(rot.end(), N * R, 0.0);
+          else if (fr.rotation.size() == N * R) rot.insert(rot.end(), fr.rotation.begin(), fr.rotation.end());
+          else c.fail("internal: rotation shape does not match the particle count");
+        }
+        write_series(c, g, "rotation", step, time, {N, R}, rot.data());
+      }
+      // Per-particle fields present in every frame.
+      for (const auto& [name, first] : m.frames.front().particle_fields) {
+        std::vector<double> v;
+        for (const Frame& fr : m.frames) {
+          auto it = fr.particle_fields.find(name);
+          if (it == fr.particle_fields.end() || it->second.size() != N) c.fail("internal: particle field " + name + " missing or misshapen in a frame");
+          v.insert(v.end(), it->second.begin(), it->second.end());
+        }
+        write_series(c, g, name, step, time, {N}, v.data());
+      }
+
+      // Contacts of every frame, concatenated; offset[t] .. offset[t+1] are frame t's rows.
+      H cg = make_group(c, f, kContacts);
+      std::vector<std::int64_t> offset{0};
+      std::vector<int> ci, cj, cs;
+      std::vector<double> fnv, ftv;
+      std::vector<std::uint8_t> sl;
+      std::map<std::string, std::vector<double>> fields;
+      for (const Frame& fr : m.frames) {
+        const size_t M = fr.contact_i.size();
+        if (fr.contact_j.size() != M || fr.contact_shift.size() != M * D || fr.normal_force.size() != M ||
+            fr.tangential_force.size() != M * D || fr.sliding.size() != M)
+          c.fail("internal: contact arrays of a frame differ in length");
+        ci.insert(ci.end(), fr.contact_i.begin(), fr.contact_i.end());
+        cj.insert(cj.end(), fr.contact_j.begin(), fr.contact_j.end());
+        cs.insert(cs.end(), fr.contact_shift.begin(), fr.contact_shift.end());
+        fnv.insert(fnv.end(), fr.normal_force.begin(), fr.normal_force.end());
+        ftv.insert(ftv.end(), fr.tangential_force.begin(), fr.tangential_force.end());
+        sl.insert(sl.end(), fr.sliding.begin(), fr.sliding.end());
+        offset.push_back(offset.back() + static_cast<std::int64_t>(M));
+      }
+      for (const auto& [name, first] : m.frames.front().contact_fields) {
+        std::vector<double> v;
+        for (const Frame& fr : m.frames) {
+          auto it = fr.contact_fields.find(name);
+          if (it == fr.contact_fields.end() || it->second.size() != fr.contact_i.size()) c.fail("internal: contact field " + name + " missing or misshapen in a frame");
+          v.insert(v.end(), it->second.begin(), it->second.end());
+        }
+        fields[name] = std::move(v);
+      }
+      const hsize_t M = ci.size();
+      write_dataset<std::int64_t>(c, cg, "offset", {T + 1}, offset.data());
+      write_dataset<std::int64_t>(c, cg, "step", {T}, step.data());
+      write_dataset<double>(c, cg, "time", {T}, time.data());
+      write_dataset<int>(c, cg, "i", {M}, ci.data());
+      write_dataset<int>(c, cg, "j", {M}, cj.data());
+      write_dataset<int>(c, cg, "shift", {M, hsize_t(D)}, cs.data());
+      write_dataset<double>(c, cg, "normal_force", {M}, fnv.data());
+      write_dataset<double>(c, cg, "tangential_force", {M, hsize_t(D)}, ftv.data());
+      write_dataset<std::uint8_t>(c, cg, "sliding", {M}, sl.data());
+      for (const auto& [name, v] : fields) write_dataset<double>(c, cg, name, {M}, v.data());
+    }
+  }
+
+  if (!m.observables.empty()) {
+    H og = make_group(c, f, "/observables");
+    for (const auto& [name, s] : m.observables) {
+      if (s.time.size() != s.rows() || s.value.size() != s.rows() * s.row_size())
+        c.fail("internal: observable " + name + " has inconsistent lengths");
+      std::vector<hsize_t> shape(s.shape.begin(), s.shape.end());
+      write_series(c, og, name, s.step, s.time, shape, s.value.data());
+    }
+  }
+
+  {
+    H pg = make_group(c, f, "/parameters");
+    for (const auto& [k, v] : m.parameters) write_attr(c, pg, k, v);
+    if (!m.rng_state.empty()) write_attr(c, pg, "rng_state", m.rng_state);
+    H prov = make_group(c, pg, "provenance");
+    const Provenance& p = m.provenance;
+    write_attr(c, prov, "tool", p.tool);
+    write_attr(c, prov, "version", p.version);
+    write_attr(c, prov, "git_describe", p.git_describe);
+    write_attr(c, prov, "command_line", p.command_line);
+    write_attr(c, prov, "options", p.options_json.empty() ? "{}" : p.options_json);
+    write_attr(c, prov, "parents", p.parents);
+    write_attr(c, prov, "parent_provenance", p.parent_provenance);
+  }
+
+  for (const auto& [tname, cols] : m.tables) {
+    H tg = make_group(c, f, "/tables/" + tname);
+    size_t len = cols.empty() ? 0 : cols.begin()->second.size();
+    for (const auto& [col, v] : cols) {
+      if (v.size() != len) c.fail("internal: table " + tname + " has columns of different lengths");
+      write_dataset<double>(c, tg, col, {hsize_t(v.size())}, v.data());
+    }
+  }
+}
+
+bool file_is_incomplete(const fs::path& path) {
+  H5E_auto2_t fn;
+  void* data;
+  H5Eget_auto2(H5E_DEFAULT, &fn, &data);
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  bool incomplete = false;
+  if (H5Fis_hdf5(path.c_str()) > 0) {
+    H f(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+    if (f.ok() && H5Aexists(f, "complete") > 0) {
+      Ctx c{path.string(), false};
+      try {
+        incomplete = read_num_attr<int>(c, f, "complete") == 0;
+      } catch (...) {
+      }
+    }
+  }
+  H5Eset_auto2(H5E_DEFAULT, fn, data);
+  return incomplete;
+}
+
+}  // namespace
+
+std::size_t Series::row_size() const {
+  return std::accumulate(shape.begin(), shape.end(), std::size_t{1}, std::multiplies<>());
+}
+
+void Series::append(std::int64_t s, double t, const std::vector<double>& row) {
+  if (row.size() != row_size()) throw std::logic_error("Series::append: row has the wrong size");
+  step.push_back(s);
+  time.push_back(t);
+  value.insert(value.end(), row.begin(), row.end());
+}
+
+void check_output_path(const fs::path& path, const WriteOptions& opt) {
+  if (path.empty()) throw OutputError("no output file given (--out)");
+  std::error_code ec;
+  if (fs::exists(path, ec)) {
+    if (fs::is_directory(path, ec)) throw OutputError(path.string() + ": is a directory");
+    const bool replaceable = opt.force || (opt.replace_incomplete && file_is_incomplete(path));
+    if (!replaceable) throw OutputError(path.string() + ": exists (use --force to replace it)");
+  }
+  fs::path dir = path.parent_path();
+  if (dir.empty()) dir = ".";
+  if (!fs::is_directory(dir, ec)) throw OutputError(path.string() + ": directory " + dir.string() + " does not exist");
+  if (::access(dir.c_str(), W_OK) != 0) throw OutputError(path.string() + ": directory " + dir.string() + " is not writable");
+}
+
+void write_file(const fs::path& path, const FileModel& model, const WriteOptions& opt) {
+  check_output_path(path, opt);
+  fs::path dir = path.parent_path();
+  const fs::path tmp = (dir.empty() ? fs::path(".") : dir) /
+                       ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()));
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  Ctx c{path.string(), true};
+  try {
+    {
+      H f(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+      if (!f.ok()) c.fail("cannot create temporary file " + tmp.string());
+      write_contents(c, f, model);
+      if (H5Fflush(f, H5F_SCOPE_GLOBAL) < 0) c.fail("flush failed (disk full?)");
+      const hid_t id = f.id;
+      f.id = -1;
+      if (H5Fclose(id) < 0) c.fail("close failed (disk full?)");
+    }
+    fsync_path(tmp);
+    std::error_code ec;
+    fs::rename(tmp, path, ec);
+    if (ec) c.fail("cannot rename temporary file into place: " + ec.message());
+  } catch (...) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw;
+  }
+}
+
+FileModel read_file(const fs::path& path) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  Ctx c{path.string(), false};
+  std::error_code ec;
+  if (!fs::exists(path, ec)) c.fail("no such file");
+  if (fs::is_directory(path, ec)) c.fail("is a directory");
+  if (H5Fis_hdf5(path.c_str()) <= 0) c.fail("not an HDF5 file");
+  H f(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  if (!f.ok()) c.fail("cannot open (truncated or corrupt HDF5 file?)");
+
+  FileModel m;
+  if (H5Aexists(f, "granular_schema") <= 0) c.fail("not a granular file (no granular_schema attribute)");
+  const int schema = read_num_attr<int>(c, f, "granular_schema");
+  if (schema != kSchemaVersion)
+    c.fail("schema version " + std::to_string(schema) + ", this build reads " + std::to_string(kSchemaVersion));
+  m.kind = read_str_attr(c, f, "granular_kind");
+  m.complete = H5Aexists(f, "complete") > 0 ? read_num_attr<int>(c, f, "complete") != 0 : true;
+
+  if (exists(f, "/parameters")) {
+    H pg(H5Gopen2(f, "/parameters", H5P_DEFAULT), H5Gclose);
+    H5O_info_t info;
+    H5Oget_info2(pg, &info, H5O_INFO_NUM_ATTRS);
+    for (hsize_t k = 0; k < info.num_attrs; ++k) {
+      const ssize_t len = H5Aget_name_by_idx(pg, ".", H5_INDEX_NAME, H5_ITER_INC, k, nullptr, 0, H5P_DEFAULT);
+      std::string name(len + 1, '\0');
+      H5Aget_name_by_idx(pg, ".", H5_INDEX_NAME, H5_ITER_INC, k, name.data(), len + 1, H5P_DEFAULT);
+      name.resize(len);
+      if (name == "rng_state") m.rng_state = read_str_attr(c, pg, name);
+      else m.parameters[name] = read_str_attr(c, pg, name);
+    }
+    if (exists(f, "/parameters/provenance")) {
+      H prov(H5Gopen2(f, "/parameters/provenance", H5P_DEFAULT), H5Gclose);
+      Provenance& p = m.provenance;
+      p.tool = read_str_attr(c, prov, "tool");
+      p.version = read_str_attr(c, prov, "version");
+      p.git_describe = read_str_attr(c, prov, "git_describe");
+      p.command_line = read_str_attr(c, prov, "command_line");
+      p.options_json = read_str_attr(c, prov, "options");
+      p.parents = read_str_list_attr(c, prov, "parents");
+      p.parent_provenance = read_str_list_attr(c, prov, "parent_provenance");
+    }
+  }
+
+  const std::string g = kGroup;
+  if (exists(f, g + "/radius")) {
+    std::vector<hsize_t> rd;
+    m.radius = read_dataset<double>(c, f, g + "/radius", &rd);
+    if (rd.size() != 1) c.fail("radius is not one-dimensional");
+  }
+  const hsize_t N = m.radius.size();
+  if (exists(f, g + "/box")) {
+    H box(H5Gopen2(f, (g + "/box").c_str(), H5P_DEFAULT), H5Gclose);
+    m.dim = read_num_attr<int>(c, box, "dimension");
+    if (m.dim != 2 && m.dim != 3) c.fail("box dimension " + std::to_string(m.dim) + " (expected 2 or 3)");
+    const hsize_t D = m.dim, R = D == 2 ? 1 : 3;
+    std::vector<hsize_t> ed, pd, sd;
+    auto edges = read_dataset<double>(c, f, g + "/box/edges/value", &ed);
+    auto steps = read_dataset<std::int64_t>(c, f, g + "/position/step", &sd);
+    auto times = read_dataset<double>(c, f, g + "/position/time");
+    auto pos = read_dataset<double>(c, f, g + "/position/value", &pd);
+    const hsize_t T = steps.size();
+    if (ed.size() != 3 || ed[0] != T || ed[1] != D || ed[2] != D) c.fail("box/edges has the wrong shape for a " + std::to_string(D) + "D cell");
+    if (pd.size() != 3 || pd[0] != T || pd[1] != N || pd[2] != D) c.fail("position has the wrong shape (expected [T][N][D] with N = radius count)");
+    if (times.size() != T) c.fail("position/time has the wrong length");
+    std::vector<double> rot;
+    if (exists(f, g + "/rotation/value")) {
+      std::vector<hsize_t> rd;
+      rot = read_dataset<double>(c, f, g + "/rotation/value", &rd);
+      if (rd.size() != 3 || rd[0] != T || rd[1] != N || rd[2] != R) c.fail("rotation has the wrong shape");
+    }
+    m.frames.resize(T);
+    for (hsize_t t = 0; t < T; ++t) {
+      Frame& fr = m.frames[t];
+      fr.step = steps[t];
+      fr.time = times[t];
+      fr.edges.assign(edges.begin() + t * D * D, edges.begin() + (t + 1) * D * D);
+      fr.position.assign(pos.begin() + t * N * D, pos.begin() + (t + 1) * N * D);
+      if (!rot.empty()) fr.rotation.assign(rot.begin() + t * N * R, rot.begin() + (t + 1) * N * R);
+    }
+    for (const std::string& name : list_names(c, f, g)) {
+      if (name == "box" || name == "position" || name == "rotation" || name == "radius") continue;
+      std::vector<hsize_t> vd;
+      auto v = read_dataset<double>(c, f, g + "/" + name + "/value", &vd);
+      if (vd.size() != 2 || vd[0] != T || vd[1] != N) c.fail("particle field " + name + " has the wrong shape");
+      for (hsize_t t = 0; t < T; ++t) m.frames[t].particle_fields[name].assign(v.begin() + t * N, v.begin() + (t + 1) * N);
+    }
+    if (exists(f, kContacts) && T > 0) {
+      const std::string cg = kContacts;
+      auto offset = read_dataset<std::int64_t>(c, f, cg + "/offset");
+      if (offset.size() != T + 1 || offset.front() != 0) c.fail("contacts/offset has the wrong length");
+      auto ci = read_dataset<int>(c, f, cg + "/i");
+      auto cj = read_dataset<int>(c, f, cg + "/j");
+      std::vector<hsize_t> shd, ftd;
+      auto cs = read_dataset<int>(c, f, cg + "/shift", &shd);
+      auto fnv = read_dataset<double>(c, f, cg + "/normal_force");
+      auto ftv = read_dataset<double>(c, f, cg + "/tangential_force", &ftd);
+      auto sl = read_dataset<std::uint8_t>(c, f, cg + "/sliding");
+      const hsize_t M = ci.size();
+      if (cj.size() != M || cs.size() != M * D || fnv.size() != M || ftv.size() != M * D || sl.size() != M)
+        c.fail("contact arrays differ in length");
+      for (hsize_t t = 0; t < T; ++t)
+        if (offset[t + 1] < offset[t] || static_cast<hsize_t>(offset[t + 1]) > M) c.fail("contacts/offset is not monotonic or exceeds the contact count");
+      std::map<std::string, std::vector<double>> fields;
+      for (const std::string& name : list_names(c, f, cg)) {
+        if (name == "offset" || name == "step" || name == "time" || name == "i" || name == "j" || name == "shift" ||
+            name == "normal_force" || name == "tangential_force" || name == "sliding")
+          continue;
+        fields[name] = read_dataset<double>(c, f, cg + "/" + name);
+        if (fields[name].size() != M) c.fail("contact field " + name + " has the wrong length");
+      }
+      for (hsize_t t = 0; t < T; ++t) {
+        Frame& fr = m.frames[t];
+        const auto b = offset[t], e = offset[t + 1];
+        fr.contact_i.assign(ci.begin() + b, ci.begin() + e);
+        fr.contact_j.assign(cj.begin() + b, cj.begin() + e);
+        fr.contact_shift.assign(cs.begin() + b * D, cs.begin() + e * D);
+        fr.normal_force.assign(fnv.begin() + b, fnv.begin() + e);
+        fr.tangential_force.assign(ftv.begin() + b * D, ftv.begin() + e * D);
+        fr.sliding.assign(sl.begin() + b, sl.begin() + e);
+        for (auto& [name, v] : fields) fr.contact_fields[name].assign(v.begin() + b, v.begin() + e);
+      }
+    }
+  }
+
+  for (const std::string& name : list_names(c, f, "/observables")) {
+    const std::string base = "/observables/" + name;
+    Series s;
+    std::vector<hsize_t> vd;
+    s.step = read_dataset<std::int64_t>(c, f, base + "/step");
+    s.time = read_dataset<double>(c, f, base + "/time");
+    s.value = read_dataset<double>(c, f, base + "/value", &vd);
+    if (vd.empty() || vd[0] != s.step.size() || s.time.size() != s.step.size()) c.fail("observable " + name + " has inconsistent lengths");
+    s.shape.assign(vd.begin() + 1, vd.end());
+    m.observables[name] = std::move(s);
+  }
+  for (const std::string& tname : list_names(c, f, "/tables")) {
+    for (const std::string& col : list_names(c, f, "/tables/" + tname))
+      m.tables[tname][col] = read_dataset<double>(c, f, "/tables/" + tname + "/" + col);
+  }
+  return m;
+}
+
+template <int D>
+Frame to_frame(const State<D>& s, bool with_rotation) {
+  Frame fr;
+  fr.step = s.step;
+  fr.time = s.time;
+  for (int r = 0; r < D; ++r)
+    for (int k = 0; k < D; ++k) fr.edges.push_back(s.box.edges()(r, k));
+  fr.position.reserve(s.position.size() * D);
+  for (const auto& x : s.position)
+    for (int k = 0; k < D; ++k) fr.position.push_back(x[k]);
+  if (with_rotation) {
+    for (int p = 0; p < s.size(); ++p)
+      for (int k = 0; k < kRotDofs<D>; ++k)
+        fr.rotation.push_back(p < static_cast<int>(s.rotation.size()) ? s.rotation[p][k] : 0.0);
+  }
+  for (const auto& c : s.contacts) {
+    fr.contact_i.push_back(c.i);
+    fr.contact_j.push_back(c.j);
+    for (int k = 0; k < D; ++k) fr.contact_shift.push_back(c.shift[k]);
+    fr.normal_force.push_back(c.normal_force);
+    for (int k = 0; k < D; ++k) fr.tangential_force.push_back(c.tangential_force[k]);
+    fr.sliding.push_back(c.sliding ? 1 : 0);
+  }
+  return fr;
+}
+
+template <int D>
+State<D> to_state(const FileModel& m, int frame_index) {
+  if (m.dim != D) throw InputError("file holds a " + std::to_string(m.dim) + "D state, expected " + std::to_string(D) + "D");
+  const int T = static_cast<int>(m.frames.size());
+  if (T == 0) throw InputError("file holds no frames");
+  const int t = frame_index < 0 ? T + frame_index : frame_index;
+  if (t < 0 || t >= T) throw InputError("frame " + std::to_string(frame_index) + " out of range (file has " + std::to_string(T) + ")");
+  const Frame& fr = m.frames[t];
+  State<D> s;
+  Mat<D> h;
+  for (int r = 0; r < D; ++r)
+    for (int k = 0; k < D; ++k) h(r, k) = fr.edges[r * D + k];
+  try {
+    s.box = Box<D>(h);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("invalid cell: ") + e.what());
+  }
+  const int N = m.n_particles();
+  s.radius = m.radius;
+  s.position.resize(N);
+  s.rotation.assign(N, Rot<D>::Zero());
+  for (int p = 0; p < N; ++p)
+    for (int k = 0; k < D; ++k) s.position[p][k] = fr.position[p * D + k];
+  if (!fr.rotation.empty())
+    for (int p = 0; p < N; ++p)
+      for (int k = 0; k < kRotDofs<D>; ++k) s.rotation[p][k] = fr.rotation[p * kRotDofs<D> + k];
+  const size_t M = fr.contact_count();
+  s.contacts.resize(M);
+  for (size_t c = 0; c < M; ++c) {
+    Contact<D>& ct = s.contacts[c];
+    ct.i = fr.contact_i[c];
+    ct.j = fr.contact_j[c];
+    for (int k = 0; k < D; ++k) ct.shift[k] = fr.contact_shift[c * D + k];
+    ct.normal_force = fr.normal_force[c];
+    for (int k = 0; k < D; ++k) ct.tangential_force[k] = fr.tangential_force[c * D + k];
+    ct.sliding = fr.sliding[c] != 0;
+  }
+  s.step = fr.step;
+  s.time = fr.time;
+  return s;
+}
+
+namespace {
+template <int D>
+void validate(const State<D>& s, const std::string& name, double max_overlap) {
+  auto bad = [&](const std::string& what) { throw InputError(name + ": " + what); };
+  const int N = s.size();
+  if (N < 1) bad("no particles");
+  for (int p = 0; p < N; ++p) {
+    if (!s.position[p].allFinite()) bad("position of particle " + std::to_string(p) + " is not finite");
+    if (!std::isfinite(s.radius[p]) || !(s.radius[p] > 0)) bad("radius of particle " + std::to_string(p) + " is " + std::to_string(s.radius[p]) + " (must be > 0)");
+    if (!s.rotation[p].allFinite()) bad("rotation of particle " + std::to_string(p) + " is not finite");
+  }
+  for (size_t c = 0; c < s.contacts.size(); ++c) {
+    const auto& ct = s.contacts[c];
+    if (ct.i < 0 || ct.j < 0 || ct.i >= N || ct.j >= N) bad("contact " + std::to_string(c) + " names a particle out of range");
+    if (!std::isfinite(ct.normal_force) || ct.normal_force < 0 || !ct.tangential_force.allFinite())
+      bad("contact " + std::to_string(c) + " has a non-finite or tensile force");
+  }
+  // A cell too thin for the largest particle would let it overlap itself many times.
+  std::vector<Pair<D>> pairs;
+  MicrocellSearch<D> search;
+  search.find(s.box, s.position, s.radius, 0.0, pairs);
+  for (const auto& pr : pairs) {
+    const double overlap = s.radius[pr.i] + s.radius[pr.j] - pr.distance;
+    const double rmin = std::min(s.radius[pr.i], s.radius[pr.j]);
+    if (overlap > max_overlap * rmin) {
+      std::ostringstream os;
+      os << "particles " << pr.i << " and " << pr.j << " overlap by " << overlap / rmin
+         << " of the smaller radius (more than " << max_overlap << ")";
+      bad(os.str());
+    }
+  }
+}
+}  // namespace
+
+AnyState state_from_model(const FileModel& m, const std::string& name, int frame_index, double max_overlap) {
+  if (m.frames.empty()) throw InputError(name + ": holds no particle frames (kind " + m.kind + ")");
+  if (m.dim == 2) {
+    State<2> s = to_state<2>(m, frame_index);
+    validate(s, name, max_overlap);
+    return s;
+  }
+  State<3> s = to_state<3>(m, frame_index);
+  validate(s, name, max_overlap);
+  return s;
+}
+
+AnyState read_state(const fs::path& path, int frame_index, double max_overlap) {
+  FileModel m = read_file(path);
+  try {
+    return state_from_model(m, path.string(), frame_index, max_overlap);
+  } catch (const InputError& e) {
+    const std::string w = e.what();
+    if (w.rfind(path.string(), 0) == 0) throw;
+    throw InputError(path.string() + ": " + w);
+  }
+}
+
+template <int D>
+FileModel model_from_state(const State<D>& s, const std::string& kind, const Provenance& prov, bool with_rotation) {
+  FileModel m;
+  m.kind = kind;
+  m.dim = D;
+  m.provenance = prov;
+  m.radius = s.radius;
+  m.frames.push_back(to_frame(s, with_rotation));
+  return m;
+}
+
+template Frame to_frame<2>(const State<2>&, bool);
+template Frame to_frame<3>(const State<3>&, bool);
+template State<2> to_state<2>(const FileModel&, int);
+template State<3> to_state<3>(const FileModel&, int);
+template FileModel model_from_state<2>(const State<2>&, const std::string&, const Provenance&, bool);
+template FileModel model_from_state<3>(const State<3>&, const std::string&, const Provenance&, bool);
+
+}  // namespace granular::io

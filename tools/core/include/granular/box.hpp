@@ -28,6 +28,7 @@ class Box {
   static_assert(D == 2 || D == 3, "Box is 2D or 3D");
 
  public:
+  static constexpr int kDim = D;
   Box() : Box(Mat<D>::Identity()) {}
   /// A cell from its edge vectors as rows. Throws std::invalid_argument if singular or not finite.
   explicit Box(const Mat<D>& edges) { set_edges(edges); }
