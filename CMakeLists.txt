@@ -38,13 +38,21 @@ if(NOT GRANULAR_GIT_DESCRIBE)
   set(GRANULAR_GIT_DESCRIBE "unknown")
 endif()
 
+# Developers working on one part can leave others out of their build tree, e.g.
+# -DGRANULAR_SKIP="transport;deform" (each part lives in its own folders and tests).
+set(GRANULAR_SKIP "" CACHE STRING "parts to leave out of this build (mechanics, deform, transport, tools)")
+
 enable_testing()
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_subdirectory(tools/core)
+set(_tool_part_compact mechanics)
+set(_tool_part_deform deform)
+set(_tool_part_conduct transport)
+set(_tool_part_rdf transport)
 foreach(tool pack shuffle compact deform conduct rdf)
-  if(EXISTS ${CMAKE_SOURCE_DIR}/tools/${tool}/CMakeLists.txt)
+  if(EXISTS ${CMAKE_SOURCE_DIR}/tools/${tool}/CMakeLists.txt AND NOT "${_tool_part_${tool}}" IN_LIST GRANULAR_SKIP)
     add_subdirectory(tools/${tool})
   endif()
 endforeach()

@@ -16,7 +16,7 @@ target_compile_options(granular_core PRIVATE -Wall -Wextra)
 
 # Physics libraries, each with its own tests, so they build independently.
 foreach(part mechanics deform transport)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt AND NOT part IN_LIST GRANULAR_SKIP)
     add_subdirectory(${part})
   endif()
 endforeach()

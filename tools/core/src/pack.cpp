@@ -99,30 +99,53 @@ State<D> pack_into(const Box<D>& box, const std::vector<double>& radii, std::mt1
   st.rotation.assign(n, Rot<D>::Zero());
   std::uniform_real_distribution<double> u01(0.0, 1.0);
 
-  // Stencil of neighbouring microcells within reach of the largest pair distance.
-  std::vector<IVec<D>> stencil;
+  // Stencil of neighbouring microcells within reach of the largest pair distance, nearest
+  // first so that a rejected trial usually stops at the first cell it checks. In an orthogonal
+  // cell, offsets whose nearest points are farther apart than the cutoff are dropped.
+  const bool orthogonal = (box.edges() - Mat<D>(box.edges().diagonal().asDiagonal())).norm() == 0.0;
+  Vec<D> cell_h;
+  for (int k = 0; k < D; ++k) cell_h[k] = pd[k] / cells[k];
+  std::vector<std::pair<double, IVec<D>>> ranked;
   {
     IVec<D> o = -layers;
     while (true) {
-      stencil.push_back(o);
+      double gap2 = 0, centre2 = 0;
+      for (int k = 0; k < D; ++k) {
+        const double g = std::max(std::abs(o[k]) - 1, 0) * cell_h[k];
+        gap2 += g * g;
+        centre2 += o[k] * o[k] * cell_h[k] * cell_h[k];
+      }
+      if (!orthogonal || gap2 < 4.0 * rmax * rmax) ranked.push_back({centre2, o});
       int k = 0;
       while (k < D && o[k] == layers[k]) { o[k] = -layers[k]; ++k; }
       if (k == D) break;
       ++o[k];
     }
   }
-  // In a cell only a few microcells wide the stencil wraps onto itself; checking a cell twice is
-  // harmless, and the minimum image is the only image that can overlap (2 r_max < plane distance).
+  std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<IVec<D>> stencil;
+  for (const auto& r : ranked) stencil.push_back(r.second);
+  bool thin = false;
+  for (int k = 0; k < D; ++k) thin = thin || cells[k] < 2 * layers[k] + 1;
+
+  // In a cell only a few microcells wide the stencil wraps onto itself: use the minimum image
+  // (the only image that can overlap, since 2 r_max < plane distance). Otherwise the image of a
+  // neighbour follows from how its microcell index wrapped.
   auto overlaps = [&](const Vec<D>& x, double r, const IVec<D>& cidx) {
     for (const IVec<D>& o : stencil) {
       long long c2 = 0;
+      IVec<D> img;
       for (int k = D - 1; k >= 0; --k) {
-        int w = ((cidx[k] + o[k]) % cells[k] + cells[k]) % cells[k];
+        int w = cidx[k] + o[k];
+        img[k] = w < 0 ? -1 : (w >= cells[k] ? 1 : 0);
+        w -= img[k] * cells[k];
+        if (thin) w = ((w % cells[k]) + cells[k]) % cells[k];
         c2 = c2 * cells[k] + w;
       }
       const int q = occupant[c2];
       if (q < 0) continue;
-      const Vec<D> d = box.minimum_image(st.position[q] - x);
+      const Vec<D> d = thin ? box.minimum_image(st.position[q] - x)
+                            : Vec<D>(st.position[q] + box.shift_vector(img) - x);
       const double cut = r + st.radius[q];
       if (d.squaredNorm() < cut * cut) return true;
     }

@@ -73,7 +73,7 @@ struct MechanicsOptions {
   int max_cuts = 10;                // halvings of a failing increment before giving up
   double max_displacement = 0.05;   // cap on any particle's move per Newton iteration (x mean R)
   double max_strain_step = 0.02;    // cap on a controlled strain component per Newton iteration
-  double skin = 0.3;                // neighbour-list skin (x mean R)
+  double skin = 0.4;                // neighbour-list skin (x mean R); must exceed 2 x the per-iteration caps
   double shift = 1e-9;              // diagonal shift for floppy modes (x mean diagonal of K)
   bool line_search = true;          // backtrack on the residual norm when a step makes it worse
   int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)

@@ -1,0 +1,47 @@
+# Thin entry points. Everything real lives in CMake, Snakemake and scripts/.
+#   make          install missing Debian packages, configure, build (Release, -O3)
+#   make test     build, then every test (ctest + pytest)
+#   make figures  build, then the default Snakemake workflow on all cores -> results/figures/
+#   make bench    benchmarks -> bench/results/
+#   make sanitize unit tests under AddressSanitizer + UndefinedBehaviorSanitizer
+BUILD ?= build
+JOBS ?= $(shell nproc)
+CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=/usr/bin/python3
+PYTEST ?= /usr/bin/python3 -m pytest
+SNAKEMAKE ?= /usr/bin/snakemake
+PROFILE ?= quick
+
+.PHONY: all deps build test test-cpp test-python figures bench sanitize clean
+
+all: build
+
+deps:
+	@scripts/install-deps.sh core
+
+build: deps
+	@cmake -S . -B $(BUILD) $(CMAKE_FLAGS) >/dev/null
+	@cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	@scripts/install-deps.sh test
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+	GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q tests/python
+
+test-cpp: build
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+figures: build
+	@scripts/install-deps.sh figures
+	GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(SNAKEMAKE) --cores all --configfile config/$(PROFILE).yaml
+
+bench: build
+	@scripts/install-deps.sh bench
+	@scripts/bench.sh $(BUILD)
+
+sanitize: deps
+	@cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DGRANULAR_SANITIZE=ON -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
+	@cmake --build build-asan -j $(JOBS)
+	cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j $(JOBS) -L unit
+
+clean:
+	rm -rf $(BUILD) build-asan

@@ -1,0 +1,826 @@
+// The quasi-static increment (Fig. 1): contact evaluation from the reference convention in
+// contact_law.hpp, exact residual, assembled stiffness over a pattern fixed between neighbour-list
+// rebuilds, Newton iterations with a bordered (Schur complement) system for stress control, step
+// caps, line search, sub-stepping and cuts. See docs/engine.md.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+#include <stdexcept>
+#include <unordered_map>
+
+#include "granular/mechanics/contact_law.hpp"
+#include "granular/mechanics/quasistatic.hpp"
+#include "granular/mechanics/solvers.hpp"
+#include "granular/neighbors.hpp"
+
+namespace granular::mechanics {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// Key of a contact: (i, j, shift) packed into one integer (shifts are small).
+template <int D>
+std::uint64_t key_of(int i, int j, const IVec<D>& s) {
+  std::uint64_t k = (static_cast<std::uint64_t>(i) << 40) ^ (static_cast<std::uint64_t>(j) << 16);
+  for (int a = 0; a < D; ++a) k ^= static_cast<std::uint64_t>((s[a] + 16) & 31) << (5 * a);
+  return k;
+}
+
+// Axial vector of the spin (dE - dE^T)/2: the mean-field rotation of the particles.
+template <int D>
+Rot<D> spin_of(const Mat<D>& dE) {
+  Rot<D> w;
+  if constexpr (D == 2) {
+    w[0] = 0.5 * (dE(1, 0) - dE(0, 1));
+  } else {
+    w[0] = 0.5 * (dE(2, 1) - dE(1, 2));
+    w[1] = 0.5 * (dE(0, 2) - dE(2, 0));
+    w[2] = 0.5 * (dE(1, 0) - dE(0, 1));
+  }
+  return w;
+}
+
+template <int D>
+void check_upper(const Mat<D>& m, const char* what) {
+  if (!m.allFinite()) throw std::invalid_argument(std::string(what) + " is not finite");
+  for (int a = 0; a < D; ++a)
+    for (int b = 0; b < a; ++b)
+      if (m(a, b) != 0.0)
+        throw std::invalid_argument(std::string(what) + " must be upper-triangular (keeps the cell lower-triangular)");
+}
+
+// Matrix form of n x (.) acting on rotations: D x R.
+template <int D>
+Eigen::Matrix<double, D, kRotDofs<D>> ncross(const Vec<D>& n) {
+  Eigen::Matrix<double, D, kRotDofs<D>> M;
+  if constexpr (D == 2) {
+    M << n[1], -n[0];  // n x (w z) = w (n_y, -n_x)
+  } else {
+    M << 0, -n[2], n[1], n[2], 0, -n[0], -n[1], n[0], 0;
+  }
+  return M;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+template <int D>
+struct Workspace<D>::Impl {
+  static constexpr int R = kRotDofs<D>;
+
+  // Reference (tangential history) of a candidate pair, alive while the pair is in contact.
+  struct Ref {
+    bool has = false;
+    Vec<D> ft = Vec<D>::Zero();
+    Vec<D> l = Vec<D>::Zero();
+    Rot<D> rho = Rot<D>::Zero();
+  };
+  // Evaluation of a candidate pair at the current configuration.
+  struct Eval {
+    bool active = false;
+    bool was_active = false;  // at the previous accepted configuration
+    Vec<D> l = Vec<D>::Zero();
+    ContactResponse<D> c;
+  };
+
+  // Options-derived constants.
+  NormalLaw law;
+  double mu = 0.0, kt_ratio = 0.8;
+  bool frictional = false;
+  int ndof = D;
+  double mean_radius = 1.0, max_radius = 1.0;
+  double skin = 0.3;
+  double f_ref = 1e-4;
+
+  // Neighbour list.
+  MicrocellSearch<D> search{0.6};
+  std::vector<Pair<D>> pairs;
+  std::vector<Vec<D>> x_build;
+  Mat<D> H_build = Mat<D>::Identity();
+  bool list_valid = false;
+  std::unordered_map<std::uint64_t, int> pair_of_key;
+  std::vector<Ref> ref;
+  std::vector<Eval> ev;
+  // Fingerprint of the state at the end of the last call (to detect a state changed outside).
+  std::vector<Vec<D>> x_last;
+  Mat<D> H_last = Mat<D>::Zero();
+
+  // Matrix with a fixed pattern between rebuilds.
+  SparseMatrix K;
+  std::vector<int> diag_block;                   // per particle: index into block_off
+  std::vector<std::array<int, 2>> pair_block;    // per pair: (i,j) and (j,i) blocks, -1 if i == j
+  std::vector<int> block_off;                    // per block, ndof column offsets into K.valuePtr()
+  std::unique_ptr<LinearSolver> solver;
+  SolverKind solver_kind = SolverKind::kCholmod;
+  bool analyzed = false;
+
+  // Per-iteration vectors (reused).
+  Eigen::VectorXd g, dq, y0, tmp;
+  Eigen::MatrixXd Kxe, Kex, Y;  // n x m each (Kex stored transposed)
+  std::vector<std::uint8_t> connected;  // particle has an active contact
+  std::vector<std::uint8_t> was;        // line-search scratch
+  std::vector<Vec<D>> base_x;
+  std::vector<Rot<D>> base_rot;
+  Mat<D> base_H;
+  Mat<D> sigmaV = Mat<D>::Zero();  // V sigma
+  double mean_fn = 0.0;
+  int n_active = 0;
+  int changes = 0;
+
+  // Statistics of the current advance() call.
+  long long solver_iterations = 0;
+  double solver_seconds = 0.0;
+
+  void configure(const State<D>& s, const MechanicsOptions& o) {
+    mu = o.mu;
+    kt_ratio = o.kt_ratio;
+    frictional = o.mu > 0.0;
+    ndof = frictional ? D + R : D;
+    const int n = s.size();
+    mean_radius = n ? std::accumulate(s.radius.begin(), s.radius.end(), 0.0) / n : 1.0;
+    max_radius = n ? *std::max_element(s.radius.begin(), s.radius.end()) : 1.0;
+    skin = o.skin * mean_radius;
+    law = make_normal_law(o, D, mean_radius);
+    f_ref = reference_force(o, D, mean_radius);
+    if (!solver || solver_kind != o.solver || K.rows() != static_cast<long>(n) * ndof) {
+      SolverSettings ss;
+      ss.tolerance = o.solver_tolerance;
+      ss.max_iterations = o.solver_max_iterations;
+      ss.block = ndof;
+      solver = make_solver(o.solver, ss);
+      solver_kind = o.solver;
+      analyzed = false;
+      list_valid = false;
+    }
+    // A state changed outside (different size, cell or positions): rebuild everything.
+    if (list_valid) {
+      bool same = static_cast<int>(x_last.size()) == n && H_last == s.box.edges();
+      for (int i = 0; same && i < n; ++i) same = x_last[i] == s.position[i];
+      if (!same) list_valid = false;
+    }
+  }
+
+  Rot<D> rho_of(const State<D>& s, int i, int j) const {
+    if (!frictional || s.rotation.empty()) return Rot<D>::Zero();
+    return s.radius[i] * s.rotation[i] + s.radius[j] * s.rotation[j];
+  }
+  Vec<D> branch(const State<D>& s, const Pair<D>& p) const {
+    return s.position[p.j] + s.box.shift_vector(p.shift) - s.position[p.i];
+  }
+
+  // Rebuild the neighbour list and the matrix pattern if the motion since the last build could
+  // have brought a pair from outside the skin into contact. Carries references by key.
+  void ensure_list(const State<D>& s) {
+    const int n = s.size();
+    if (list_valid) {
+      const Mat<D> F = s.box.edges().transpose() * H_build.transpose().inverse();
+      double dmax = 0.0;
+      for (int i = 0; i < n; ++i) dmax = std::max(dmax, (s.position[i] - F * x_build[i]).norm());
+      const double bound = 2.0 * dmax + (F - Mat<D>::Identity()).norm() * (2.0 * max_radius + skin);
+      if (bound < 0.5 * skin) return;
+    }
+    // Save references by key.
+    std::unordered_map<std::uint64_t, std::pair<Ref, bool>> saved;
+    for (std::size_t p = 0; p < pairs.size(); ++p)
+      if (ref[p].has || ev[p].was_active)
+        saved[key_of<D>(pairs[p].i, pairs[p].j, pairs[p].shift)] = {ref[p], ev[p].was_active};
+    search.find(s.box, s.position, s.radius, skin, pairs);
+    x_build = s.position;
+    H_build = s.box.edges();
+    list_valid = true;
+    pair_of_key.clear();
+    ref.assign(pairs.size(), Ref{});
+    ev.assign(pairs.size(), Eval{});
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const auto k = key_of<D>(pairs[p].i, pairs[p].j, pairs[p].shift);
+      pair_of_key[k] = static_cast<int>(p);
+      auto it = saved.find(k);
+      if (it != saved.end()) {
+        ref[p] = it->second.first;
+        ev[p].was_active = it->second.second;
+      }
+    }
+    build_pattern(n);
+  }
+
+  void build_pattern(int n) {
+    const int nd = ndof;
+    std::vector<Eigen::Triplet<double, int>> trip;
+    trip.reserve(static_cast<std::size_t>(n + 2 * pairs.size()) * nd * nd);
+    auto add_block = [&](int a, int b) {
+      for (int r = 0; r < nd; ++r)
+        for (int c = 0; c < nd; ++c) trip.emplace_back(a * nd + r, b * nd + c, 0.0);
+    };
+    for (int i = 0; i < n; ++i) add_block(i, i);
+    for (const auto& p : pairs)
+      if (p.i != p.j) {
+        add_block(p.i, p.j);
+        add_block(p.j, p.i);
+      }
+    K.resize(static_cast<long>(n) * nd, static_cast<long>(n) * nd);
+    K.setFromTriplets(trip.begin(), trip.end());
+    K.makeCompressed();
+    // Offsets of every block's columns.
+    block_off.clear();
+    std::unordered_map<std::uint64_t, int> block_of;
+    auto block = [&](int a, int b) -> int {
+      const std::uint64_t k = (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b);
+      auto it = block_of.find(k);
+      if (it != block_of.end()) return it->second;
+      const int id = static_cast<int>(block_off.size() / nd);
+      for (int c = 0; c < nd; ++c) {
+        const int col = b * nd + c;
+        const int* rows = K.innerIndexPtr() + K.outerIndexPtr()[col];
+        const int len = K.outerIndexPtr()[col + 1] - K.outerIndexPtr()[col];
+        const int pos = static_cast<int>(std::lower_bound(rows, rows + len, a * nd) - rows);
+        block_off.push_back(K.outerIndexPtr()[col] + pos);
+      }
+      block_of[k] = id;
+      return id;
+    };
+    diag_block.resize(n);
+    for (int i = 0; i < n; ++i) diag_block[i] = block(i, i);
+    pair_block.resize(pairs.size());
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      if (pairs[p].i == pairs[p].j) pair_block[p] = {-1, -1};
+      else pair_block[p] = {block(pairs[p].i, pairs[p].j), block(pairs[p].j, pairs[p].i)};
+    }
+    analyzed = false;
+  }
+
+  template <class M>
+  void add_to_block(int id, const M& m) {
+    double* v = K.valuePtr();
+    const int nd = ndof;
+    for (int c = 0; c < nd; ++c) {
+      double* col = v + block_off[static_cast<std::size_t>(id) * nd + c];
+      for (int r = 0; r < nd; ++r) col[r] += m(r, c);
+    }
+  }
+
+  // (Re)create references for the contacts stored in the state.
+  void load_refs(const State<D>& s) {
+    for (auto& r : ref) r = Ref{};
+    for (auto& e : ev) e.was_active = false;
+    for (const auto& c : s.contacts) {
+      auto it = pair_of_key.find(key_of<D>(c.i, c.j, c.shift));
+      if (it == pair_of_key.end()) continue;
+      const int p = it->second;
+      ref[p].has = true;
+      ref[p].ft = frictional ? c.tangential_force : Vec<D>::Zero();
+      ref[p].l = branch(s, pairs[p]);
+      ref[p].rho = rho_of(s, c.i, c.j);
+      ev[p].was_active = true;
+    }
+  }
+
+  // Generalised displacement matrices of a contact: Delta = Bi q_i + Bj q_j.
+  template <int ND>
+  void bmats(const Vec<D>& n, double Ri, double Rj, Eigen::Matrix<double, D, ND>& Bi,
+             Eigen::Matrix<double, D, ND>& Bj) const {
+    Bi.setZero();
+    Bj.setZero();
+    Bi.template leftCols<D>() = -Mat<D>::Identity();
+    Bj.template leftCols<D>() = Mat<D>::Identity();
+    if constexpr (ND > D) {
+      const auto nc = ncross<D>(n);
+      Bi.template rightCols<R>() = Ri * nc;
+      Bj.template rightCols<R>() = Rj * nc;
+    }
+  }
+
+  // Exact residual at the current configuration: g (generalised out-of-balance forces), V sigma,
+  // the active set and its change against the last accepted configuration.
+  template <int ND>
+  void evaluate(const State<D>& s) {
+    const int n = s.size();
+    g.setZero(static_cast<long>(n) * ND);
+    sigmaV.setZero();
+    double sum_fn = 0.0;
+    n_active = 0;
+    changes = 0;
+    connected.assign(n, 0);
+    Eigen::Matrix<double, D, ND> Bi, Bj;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const Pair<D>& pr = pairs[p];
+      Eval& e = ev[p];
+      e.l = branch(s, pr);
+      const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
+      const double sum = Ri + Rj;
+      e.active = e.l.squaredNorm() < sum * sum;
+      if (e.active != e.was_active) ++changes;
+      if (!e.active) {
+        e.c = ContactResponse<D>{};
+        continue;
+      }
+      Ref& rf = ref[p];
+      const Rot<D> rho = rho_of(s, pr.i, pr.j);
+      if (!rf.has) {  // a contact born in this increment: its reference is where it was found
+        rf.has = true;
+        rf.ft.setZero();
+        rf.l = e.l;
+        rf.rho = rho;
+      }
+      Vec<D> Delta = Vec<D>::Zero();
+      if (frictional) {
+        const Vec<D> nn = e.l.normalized();
+        Delta = (e.l - rf.l) - rot_cross<D>(rho - rf.rho, nn);
+      }
+      e.c = evaluate_contact<D>(law, mu, kt_ratio, e.l, Ri, Rj, rf.ft, Delta);
+      if (e.c.fn <= 0.0) {
+        e.active = false;
+        continue;
+      }
+      ++n_active;
+      sum_fn += e.c.fn;
+      connected[pr.i] = connected[pr.j] = 1;
+      const Vec<D> f = e.c.force();
+      bmats<ND>(e.c.n, Ri, Rj, Bi, Bj);
+      g.template segment<ND>(static_cast<long>(pr.i) * ND) += Bi.transpose() * f;
+      g.template segment<ND>(static_cast<long>(pr.j) * ND) += Bj.transpose() * f;
+      sigmaV += f * e.l.transpose();
+    }
+    mean_fn = n_active ? sum_fn / n_active : 0.0;
+  }
+
+  // Stiffness values on the fixed pattern, plus the strain couplings of the controlled modes.
+  template <int ND>
+  void assemble(const State<D>& s, const StrainControl<D>& ctl, Eigen::MatrixXd& Kee, double shift_rel,
+                double& shift_abs) {
+    const int n = s.size();
+    const int m = static_cast<int>(ctl.controlled.size());
+    std::fill(K.valuePtr(), K.valuePtr() + K.nonZeros(), 0.0);
+    Kxe.setZero(static_cast<long>(n) * ND, m);
+    Kex.setZero(static_cast<long>(n) * ND, m);
+    Kee.setZero(m, m);
+    Eigen::Matrix<double, D, ND> Bi, Bj;
+    std::vector<Vec<D>> a(m), kSl(m);
+    std::vector<Rot<D>> spins(m);
+    for (int k = 0; k < m; ++k) spins[k] = spin_of<D>(ctl.controlled[k].mode);
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const Eval& e = ev[p];
+      if (!e.active) continue;
+      const Pair<D>& pr = pairs[p];
+      const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
+      bmats<ND>(e.c.n, Ri, Rj, Bi, Bj);
+      const Mat<D>& k = e.c.k;
+      const Eigen::Matrix<double, ND, D> BiTk = Bi.transpose() * k, BjTk = Bj.transpose() * k;
+      if (pr.i == pr.j) {
+        const Eigen::Matrix<double, D, ND> B = Bi + Bj;
+        add_to_block(diag_block[pr.i], (B.transpose() * k * B).eval());
+      } else {
+        add_to_block(diag_block[pr.i], (BiTk * Bi).eval());
+        add_to_block(diag_block[pr.j], (BjTk * Bj).eval());
+        add_to_block(pair_block[p][0], (BiTk * Bj).eval());
+        add_to_block(pair_block[p][1], (BjTk * Bi).eval());
+      }
+      for (int c = 0; c < m; ++c) {
+        const auto& st = ctl.controlled[c];
+        a[c] = st.mode * e.l;
+        if constexpr (ND > D) a[c] += (Ri + Rj) * (ncross<D>(e.c.n) * spins[c]);
+        kSl[c] = k * (st.weight * e.l);
+      }
+      for (int c = 0; c < m; ++c) {
+        const Vec<D> ka = k * a[c];
+        Kxe.col(c).template segment<ND>(static_cast<long>(pr.i) * ND) += Bi.transpose() * ka;
+        Kxe.col(c).template segment<ND>(static_cast<long>(pr.j) * ND) += Bj.transpose() * ka;
+        Kex.col(c).template segment<ND>(static_cast<long>(pr.i) * ND) += Bi.transpose() * kSl[c];
+        Kex.col(c).template segment<ND>(static_cast<long>(pr.j) * ND) += Bj.transpose() * kSl[c];
+        for (int r = 0; r < m; ++r) Kee(r, c) += (ctl.controlled[r].weight * e.l).dot(ka);
+      }
+    }
+    // Diagonal shift for floppy modes (rattlers, clusters, the rigid translations).
+    double dsum = 0.0;
+    int dcount = 0;
+    for (int i = 0; i < n * ND; ++i) {
+      const double d = K.coeff(i, i);
+      if (d > 0.0) {
+        dsum += d;
+        ++dcount;
+      }
+    }
+    const double dmean = dcount ? dsum / dcount : 1.0;
+    shift_abs = shift_rel * dmean;
+    for (int i = 0; i < n; ++i) {
+      double* v = K.valuePtr();
+      for (int c = 0; c < ND; ++c) v[block_off[static_cast<std::size_t>(diag_block[i]) * ND + c] + c] += shift_abs;
+    }
+  }
+};
+
+template <int D>
+Workspace<D>::Workspace() : impl(std::make_unique<Impl>()) {}
+template <int D>
+Workspace<D>::~Workspace() = default;
+template <int D>
+Workspace<D>::Workspace(Workspace&&) noexcept = default;
+template <int D>
+Workspace<D>& Workspace<D>::operator=(Workspace&&) noexcept = default;
+
+template class Workspace<2>;
+template class Workspace<3>;
+
+// ---------------------------------------------------------------------------------------------
+namespace {
+
+// Per-sub-step outcome.
+struct SubResult {
+  bool converged = false;
+  int iterations = 0;
+  double residual = 0.0;
+  double stress_error = 0.0;
+  double force_scale = 0.0;
+  std::string message;
+};
+
+template <int D>
+struct Engine {
+  using Impl = typename Workspace<D>::Impl;
+  Impl& w;
+  State<D>& s;
+  const MechanicsOptions& o;
+  const StrainControl<D>& ctl;  // controlled modes (imposed part applied by the caller)
+
+  int m() const { return static_cast<int>(ctl.controlled.size()); }
+
+  double force_scale() const {
+    double fs = w.mean_fn;
+    if (o.reference_pressure > 0.0) fs = std::max(fs, w.f_ref);
+    if (!(fs > 0.0)) fs = w.f_ref;
+    return fs;
+  }
+  // Max particle residual (force, torque / R) relative to the force scale.
+  template <int ND>
+  double residual_norm(double fs) const {
+    double r = 0.0;
+    const int n = s.size();
+    for (int i = 0; i < n; ++i) {
+      r = std::max(r, w.g.template segment<D>(static_cast<long>(i) * ND).norm());
+      if constexpr (ND > D) r = std::max(r, w.g.template segment<ND - D>(static_cast<long>(i) * ND + D).norm() / s.radius[i]);
+    }
+    return r / fs;
+  }
+  Eigen::VectorXd stress_residual() const {  // g_e = V (sigma:S - t)
+    Eigen::VectorXd ge(m());
+    const double V = s.box.volume();
+    for (int k = 0; k < m(); ++k)
+      ge[k] = (w.sigmaV.cwiseProduct(ctl.controlled[k].weight)).sum() - V * ctl.controlled[k].target;
+    return ge;
+  }
+  double stress_error(const Eigen::VectorXd& ge) const {
+    if (m() == 0) return 0.0;
+    const double V = s.box.volume();
+    const double p = w.sigmaV.trace() / (D * V);
+    double err = 0.0;
+    for (int k = 0; k < m(); ++k) {
+      const double scale = std::max({std::abs(ctl.controlled[k].target), std::abs(p), o.reference_pressure, 1e-300});
+      err = std::max(err, std::abs(ge[k]) / (V * scale));
+    }
+    return err;
+  }
+  template <int ND>
+  double merit(const Eigen::VectorXd& ge) const {
+    double mm = w.g.squaredNorm();
+    const double L = 2.0 * w.mean_radius;
+    for (int k = 0; k < m(); ++k) mm += (ge[k] / L) * (ge[k] / L);
+    return mm;
+  }
+
+  // Move from the saved base by alpha times the step (fluctuations dq, strain de).
+  template <int ND>
+  void apply(double alpha, const Eigen::VectorXd& dq, const Eigen::VectorXd& de) {
+    Mat<D> dE = Mat<D>::Zero();
+    for (int k = 0; k < m(); ++k) dE += alpha * de[k] * ctl.controlled[k].mode;
+    s.box.set_edges(w.base_H * (Mat<D>::Identity() + dE).transpose());
+    const int n = s.size();
+    const Rot<D> spin = spin_of<D>(dE);
+    for (int i = 0; i < n; ++i) {
+      s.position[i] = w.base_x[i] + dE * w.base_x[i] + alpha * dq.template segment<D>(static_cast<long>(i) * ND);
+      if constexpr (ND > D)
+        s.rotation[i] = w.base_rot[i] + spin + alpha * dq.template segment<ND - D>(static_cast<long>(i) * ND + D);
+    }
+  }
+
+  template <int ND>
+  SubResult run() {
+    SubResult res;
+    const int n = s.size();
+    const int mm = m();
+    Eigen::MatrixXd Kee, S;
+    Eigen::VectorXd de(mm), ge;
+    w.base_x.resize(n);
+    if constexpr (ND > D) w.base_rot.resize(n);
+    for (int it = 0;; ++it) {
+      w.ensure_list(s);
+      w.template evaluate<ND>(s);
+      ge = stress_residual();
+      const double fs = force_scale();
+      res.force_scale = fs;
+      res.residual = residual_norm<ND>(fs);
+      res.stress_error = stress_error(ge);
+      // Contact set unchanged since the last accepted configuration (at it == 0: since the stored
+      // converged state).
+      const bool settled = w.changes == 0;
+      for (auto& e : w.ev) e.was_active = e.active;
+      if (!w.g.allFinite() || !w.sigmaV.allFinite()) {
+        res.message = "non-finite forces";
+        return res;
+      }
+      if (res.residual <= o.tolerance && res.stress_error <= o.stress_tolerance && settled) {
+        res.converged = true;
+        res.iterations = it;
+        return res;
+      }
+      if (it >= o.max_iterations) {
+        std::ostringstream msg;
+        msg << "not converged after " << it << " iterations (residual " << res.residual << ", stress error "
+            << res.stress_error << ", contact changes " << w.changes << ")";
+        res.message = msg.str();
+        res.iterations = it;
+        return res;
+      }
+      // Newton correction: K_xx [y0 Y] = [g Kxe]; Schur complement for the strain unknowns.
+      double shift_abs = 0.0;
+      w.template assemble<ND>(s, ctl, Kee, o.shift, shift_abs);
+      const auto t0 = Clock::now();
+      if (!w.analyzed) {
+        w.solver->analyze(w.K);
+        w.analyzed = true;
+      }
+      SolveStats fst = w.solver->factorize(w.K);
+      if (!fst.ok) {  // lost definiteness to round-off: a larger shift
+        for (int i = 0; i < n * ND; ++i) w.K.coeffRef(i, i) += 1e3 * shift_abs;
+        fst = w.solver->factorize(w.K);
+        if (!fst.ok) {
+          res.message = "linear solver failed (factorisation)";
+          res.iterations = it;
+          return res;
+        }
+      }
+      w.y0.setZero(static_cast<long>(n) * ND);
+      SolveStats st = w.solver->solve(w.g, w.y0);
+      w.solver_iterations += st.iterations;
+      w.Y.resize(static_cast<long>(n) * ND, mm);
+      for (int k = 0; k < mm; ++k) {
+        w.tmp.setZero(static_cast<long>(n) * ND);
+        const SolveStats sk = w.solver->solve(w.Kxe.col(k), w.tmp);
+        w.solver_iterations += sk.iterations;
+        w.Y.col(k) = w.tmp;
+      }
+      w.solver_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+      if (!w.y0.allFinite() || !w.Y.allFinite()) {
+        res.message = "linear solver failed (non-finite solution)";
+        res.iterations = it;
+        return res;
+      }
+      if (mm > 0) {
+        S = Kee - w.Kex.transpose() * w.Y;
+        for (int k = 0; k < mm; ++k) {
+          const double floor = std::max(1e-9 * std::abs(Kee(k, k)), 1e-14 * s.box.volume());
+          if (S(k, k) < floor) S(k, k) = floor;  // unjammed: no resistance, the strain cap limits it
+        }
+        de = S.fullPivLu().solve(ge - w.Kex.transpose() * w.y0);
+        if (!de.allFinite()) de.setZero();
+        w.dq = w.y0 - w.Y * de;
+      } else {
+        w.dq = w.y0;
+      }
+      // Fix the mean fluctuation of the connected particles (rigid translation) to zero; particles
+      // without contacts are carried affinely (exactly zero fluctuation).
+      Vec<D> mean = Vec<D>::Zero();
+      int nc = 0;
+      for (int i = 0; i < n; ++i)
+        if (w.connected[i]) {
+          mean += w.dq.template segment<D>(static_cast<long>(i) * ND);
+          ++nc;
+        }
+      if (nc) mean /= nc;
+      for (int i = 0; i < n; ++i) {
+        if (w.connected[i]) w.dq.template segment<D>(static_cast<long>(i) * ND) -= mean;
+        else w.dq.template segment<ND>(static_cast<long>(i) * ND).setZero();
+      }
+      // Step caps.
+      double umax = 0.0;
+      for (int i = 0; i < n; ++i) {
+        umax = std::max(umax, w.dq.template segment<D>(static_cast<long>(i) * ND).norm());
+        if constexpr (ND > D)
+          umax = std::max(umax, s.radius[i] * w.dq.template segment<ND - D>(static_cast<long>(i) * ND + D).norm());
+      }
+      double alpha = 1.0;
+      const double cap = o.max_displacement * w.mean_radius;
+      if (umax > cap) alpha = cap / umax;
+      const double emax = mm ? de.cwiseAbs().maxCoeff() : 0.0;
+      if (emax * alpha > o.max_strain_step) alpha = o.max_strain_step / emax;
+      // Line search on the residual norm from the saved base.
+      for (int i = 0; i < n; ++i) w.base_x[i] = s.position[i];
+      if constexpr (ND > D)
+        for (int i = 0; i < n; ++i) w.base_rot[i] = s.rotation[i];
+      w.base_H = s.box.edges();
+      const double m0 = merit<ND>(ge);
+      apply<ND>(alpha, w.dq, de);
+      if (o.line_search) {
+        double best_alpha = alpha, best_m = -1.0;
+        for (int ls = 0; ls < 4; ++ls) {
+          // No list rebuild here: the step caps keep every move within the skin margin that
+          // ensure_list leaves (it rebuilds at half the skin). A trial evaluation must not disturb
+          // the "was_active" bookkeeping of the accepted state.
+          w.was.resize(w.ev.size());
+          for (std::size_t p = 0; p < w.ev.size(); ++p) w.was[p] = w.ev[p].was_active;
+          w.template evaluate<ND>(s);
+          for (std::size_t p = 0; p < w.ev.size(); ++p) w.ev[p].was_active = w.was[p];
+          const double mt = merit<ND>(stress_residual());
+          if (best_m < 0.0 || mt < best_m) {
+            best_m = mt;
+            best_alpha = alpha;
+          }
+          if (mt < m0) break;
+          alpha *= 0.5;
+          apply<ND>(alpha, w.dq, de);
+        }
+        if (alpha != best_alpha) apply<ND>(best_alpha, w.dq, de);
+      }
+    }
+  }
+};
+
+template <int D>
+void wrap_state(State<D>& s, typename Workspace<D>::Impl& w) {
+  const int n = s.size();
+  std::vector<IVec<D>> wraps(n, IVec<D>::Zero());
+  bool any = false;
+  for (int i = 0; i < n; ++i) {
+    const Vec<D> f = s.box.to_fractional(s.position[i]);
+    IVec<D> wv;
+    for (int a = 0; a < D; ++a) wv[a] = -static_cast<int>(std::floor(f[a]));
+    if (wv != IVec<D>::Zero()) {
+      any = true;
+      wraps[i] = wv;
+      s.position[i] = s.box.wrap(s.position[i]);
+    }
+  }
+  if (!any) return;
+  // New shift so that l is unchanged: x_j' = x_j + H^T w_j  =>  shift' = shift - w_j + w_i.
+  for (auto& c : s.contacts) c.shift = c.shift - wraps[c.j] + wraps[c.i];
+  if (w.list_valid) {
+    for (auto& p : w.pairs) p.shift = p.shift - wraps[p.j] + wraps[p.i];
+    for (int i = 0; i < n; ++i) w.x_build[i] += w.H_build.transpose() * wraps[i].template cast<double>();
+    w.pair_of_key.clear();
+    for (std::size_t p = 0; p < w.pairs.size(); ++p)
+      w.pair_of_key[key_of<D>(w.pairs[p].i, w.pairs[p].j, w.pairs[p].shift)] = static_cast<int>(p);
+  }
+}
+
+// Store the converged contacts into the state (history for the next increment).
+template <int D>
+void store_contacts(State<D>& s, typename Workspace<D>::Impl& w) {
+  s.contacts.clear();
+  for (std::size_t p = 0; p < w.pairs.size(); ++p) {
+    const auto& e = w.ev[p];
+    if (!e.active) continue;
+    Contact<D> c;
+    c.i = w.pairs[p].i;
+    c.j = w.pairs[p].j;
+    c.shift = w.pairs[p].shift;
+    c.normal_force = e.c.fn;
+    c.tangential_force = e.c.ft;
+    c.sliding = e.c.sliding;
+    s.contacts.push_back(c);
+  }
+}
+
+template <int D>
+std::vector<std::uint64_t> contact_keys(const State<D>& s) {
+  std::vector<std::uint64_t> k;
+  k.reserve(s.contacts.size());
+  for (const auto& c : s.contacts) k.push_back(key_of<D>(c.i, c.j, c.shift));
+  std::sort(k.begin(), k.end());
+  return k;
+}
+
+template <int D>
+SubResult run_engine(typename Workspace<D>::Impl& w, State<D>& s, const MechanicsOptions& o,
+                     const StrainControl<D>& ctl) {
+  Engine<D> e{w, s, o, ctl};
+  if (w.frictional) return e.template run<D + kRotDofs<D>>();
+  return e.template run<D>();
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+template <int D>
+IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, const MechanicsOptions& options,
+                           Workspace<D>& workspace) {
+  const auto t0 = Clock::now();
+  check_upper<D>(control.imposed, "imposed strain increment");
+  for (const auto& c : control.controlled) {
+    check_upper<D>(c.mode, "controlled strain mode");
+    if (!c.weight.allFinite() || !std::isfinite(c.target)) throw std::invalid_argument("stress target not finite");
+  }
+  if (options.mu < 0.0 || std::isnan(options.mu)) throw std::invalid_argument("friction mu must be >= 0");
+  auto& w = *workspace.impl;
+  const int n = state.size();
+  w.configure(state, options);
+  if (w.frictional && static_cast<int>(state.rotation.size()) != n) state.rotation.assign(n, Rot<D>::Zero());
+  w.solver_iterations = 0;
+  w.solver_seconds = 0.0;
+
+  IncrementResult<D> r;
+  const auto keys0 = contact_keys(state);
+  const Mat<D> H0 = state.box.edges();
+  double done = 0.0;
+  double frac = std::clamp(workspace.substep_fraction, 1.0 / 1024.0, 1.0);
+  int cuts = 0;
+  SubResult last;
+  State<D> saved;
+  const bool zero_imposed = control.imposed.isZero(0.0);
+  while (done < 1.0 - 1e-12) {
+    const double f = zero_imposed ? 1.0 : std::min(frac, 1.0 - done);
+    saved.box = state.box;
+    saved.position = state.position;
+    saved.rotation = state.rotation;
+    saved.contacts = state.contacts;
+    // Impose the mean deformation on the cell and affinely on every particle (and the mean spin).
+    const Mat<D> dE = f * control.imposed;
+    if (!zero_imposed) {
+      state.box.deform(dE);
+      for (auto& x : state.position) x = Box<D>::affine(dE, x);
+      if (w.frictional) {
+        const Rot<D> spin = spin_of<D>(dE);
+        for (auto& t : state.rotation) t += spin;
+      }
+    }
+    w.ensure_list(state);
+    w.load_refs(state);
+    last = run_engine<D>(w, state, options, control);
+    r.iterations += last.iterations;
+    ++r.substeps;
+    if (last.converged) {
+      store_contacts(state, w);
+      done += f;
+      if (last.iterations <= options.max_iterations / 4) frac = std::min(1.0, 2.0 * frac);
+    } else {
+      // Back to the last converged sub-step, cut the increment.
+      state.box = saved.box;
+      state.position = saved.position;
+      state.rotation = saved.rotation;
+      state.contacts = saved.contacts;
+      w.list_valid = false;
+      ++cuts;
+      frac = std::max(f * 0.5, 1e-12);
+      if (cuts > options.max_cuts || zero_imposed) break;
+    }
+  }
+  workspace.substep_fraction = frac;
+  wrap_state(state, w);
+  w.x_last = state.position;
+  w.H_last = state.box.edges();
+
+  r.converged = last.converged && done >= 1.0 - 1e-12;
+  r.fraction_done = std::min(1.0, done);
+  r.residual = last.residual;
+  r.stress_error = last.stress_error;
+  r.force_scale = last.force_scale;
+  r.cuts = cuts;
+  r.message = r.converged ? std::string() : last.message;
+  r.solver_iterations = w.solver_iterations;
+  r.solver_seconds = w.solver_seconds;
+  r.contacts = static_cast<int>(state.contacts.size());
+  const auto keys1 = contact_keys(state);
+  std::vector<std::uint64_t> diff;
+  std::set_difference(keys1.begin(), keys1.end(), keys0.begin(), keys0.end(), std::back_inserter(diff));
+  r.contacts_made = static_cast<int>(diff.size());
+  diff.clear();
+  std::set_difference(keys0.begin(), keys0.end(), keys1.begin(), keys1.end(), std::back_inserter(diff));
+  r.contacts_broken = static_cast<int>(diff.size());
+  // Applied strain: F = H1^T H0^{-T} = I + applied.
+  r.applied = state.box.edges().transpose() * H0.transpose().inverse() - Mat<D>::Identity();
+  r.seconds = since(t0);
+  return r;
+}
+
+template <int D>
+void refresh_contacts(State<D>& state, const MechanicsOptions& options, Workspace<D>& workspace) {
+  auto& w = *workspace.impl;
+  w.configure(state, options);
+  if (w.frictional && static_cast<int>(state.rotation.size()) != state.size())
+    state.rotation.assign(state.size(), Rot<D>::Zero());
+  w.ensure_list(state);
+  w.load_refs(state);
+  if (w.frictional) w.template evaluate<D + kRotDofs<D>>(state);
+  else w.template evaluate<D>(state);
+  for (auto& e : w.ev) e.was_active = e.active;
+  store_contacts(state, w);
+  w.x_last = state.position;
+  w.H_last = state.box.edges();
+}
+
+template IncrementResult<2> advance(State<2>&, const StrainControl<2>&, const MechanicsOptions&, Workspace<2>&);
+template IncrementResult<3> advance(State<3>&, const StrainControl<3>&, const MechanicsOptions&, Workspace<3>&);
+template void refresh_contacts(State<2>&, const MechanicsOptions&, Workspace<2>&);
+template void refresh_contacts(State<3>&, const MechanicsOptions&, Workspace<3>&);
+
+}  // namespace granular::mechanics

@@ -1,0 +1,88 @@
+// Names, reference force and the strain-control presets.
+#include <cmath>
+#include <stdexcept>
+
+#include "granular/mechanics/contact_law.hpp"
+#include "granular/mechanics/quasistatic.hpp"
+
+namespace granular::mechanics {
+
+std::string_view to_string(SolverKind s) {
+  for (const auto& [k, n] : kSolverNames)
+    if (k == s) return n;
+  return "?";
+}
+std::string_view to_string(LawKind s) {
+  for (const auto& [k, n] : kLawNames)
+    if (k == s) return n;
+  return "?";
+}
+std::optional<SolverKind> solver_from_string(std::string_view name) {
+  for (const auto& [k, n] : kSolverNames)
+    if (n == name) return k;
+  return std::nullopt;
+}
+std::optional<LawKind> law_from_string(std::string_view name) {
+  for (const auto& [k, n] : kLawNames)
+    if (n == name) return k;
+  return std::nullopt;
+}
+
+double reference_force(const MechanicsOptions& o, int dim, double R) {
+  if (o.reference_force) return *o.reference_force;
+  if (!(o.reference_pressure > 0.0)) return 1e-4;
+  // Mean contact force of an isostatic packing (Z = 2d) at jamming (phi_J) carrying p:
+  // p = N Z f (2R) / (2 d V)  =>  f = p v_p / (2 phi_J R).
+  const double c = dim == 3 ? 2.0 * M_PI / (3.0 * 0.64) : M_PI / (2.0 * 0.84);
+  return c * o.reference_pressure * std::pow(R, dim - 1);
+}
+
+NormalLaw make_normal_law(const MechanicsOptions& o, int dim, double R) {
+  if (o.law == LawKind::kLinear) return NormalLaw::linear(1.0);
+  if (!(o.lambda >= 0.0 && o.lambda <= 1.0)) throw std::invalid_argument("power-law lambda must be in [0, 1]");
+  if (!(o.floor_fraction > 0.0 && o.floor_fraction <= 1.0))
+    throw std::invalid_argument("floor_fraction must be in (0, 1]");
+  return NormalLaw::power(o.lambda, reference_force(o, dim, R), o.floor_fraction);
+}
+
+template <int D>
+StrainControl<D> StrainControl<D>::fixed() {
+  return {};
+}
+template <int D>
+StrainControl<D> StrainControl<D>::isotropic_pressure(double P) {
+  StrainControl c;
+  c.controlled.push_back({Mat<D>::Identity(), Mat<D>::Identity() / D, P});
+  return c;
+}
+template <int D>
+StrainControl<D> StrainControl<D>::triaxial(double d_axial, double P) {
+  StrainControl c;
+  c.imposed(D - 1, D - 1) = d_axial;
+  for (int a = 0; a < D - 1; ++a) {
+    Mat<D> m = Mat<D>::Zero();
+    m(a, a) = 1.0;
+    c.controlled.push_back({m, m, P});
+  }
+  return c;
+}
+template <int D>
+StrainControl<D> StrainControl<D>::triaxial_mean_pressure(double d_axial, double P) {
+  StrainControl c;
+  c.imposed(D - 1, D - 1) = d_axial;
+  Mat<D> m = Mat<D>::Identity();
+  m(D - 1, D - 1) = 0.0;
+  c.controlled.push_back({m, Mat<D>::Identity() / D, P});
+  return c;
+}
+template <int D>
+StrainControl<D> StrainControl<D>::simple_shear(double d_gamma, double P) {
+  StrainControl c = isotropic_pressure(P);
+  c.imposed(0, D - 1) = d_gamma;
+  return c;
+}
+
+template struct StrainControl<2>;
+template struct StrainControl<3>;
+
+}  // namespace granular::mechanics
