@@ -25,7 +25,7 @@ build: deps
 test: build
 	@scripts/install-deps.sh test
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
-	GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q tests/python
+	GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q tests/tools tests/python
 
 test-cpp: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
