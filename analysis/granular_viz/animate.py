@@ -1,0 +1,107 @@
+"""Animation of a 2D run's force network over its frames (GIF through Pillow, MP4 through ffmpeg).
+
+Each frame shows the sheared periodic cell with the force network (width proportional to f_n,
+red = sliding), drawn exactly as render's "forces" view, in fixed axes spanning every frame's cell
+so that the cell's tilt under simple shear is visible.  When the run records observables, a strip
+below plots the stress ratio (or the first of stress_ratio, pressure, ... found) against strain
+with a marker at the current frame: chains form while it rises and buckle where it drops.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib import animation  # noqa: E402
+
+from . import layout, render  # noqa: E402
+
+STRIP_CANDIDATES = ("stress_ratio", "deviatoric_stress_ratio", "pressure", "mean_pressure")
+STRAIN_CANDIDATES = ("strain", "control_strain", "shear_strain")
+
+
+def _observable_at(sf, names):
+    for n in names:
+        o = sf.observable(n)
+        if o is not None and np.ndim(o[1]) == 1:
+            return n, o
+    return None, None
+
+
+def _at_steps(obs, steps):
+    """Observable value at each frame step (the last sample with step <= frame step)."""
+    s, v = obs
+    k = np.clip(np.searchsorted(s, steps, side="right") - 1, 0, len(s) - 1)
+    return v[k]
+
+
+def animate(path, out, fps=6.0, every=1, max_frames=400, scale="frame", width=800, height=900, dpi=100) -> str:
+    """Write the animation; return the output path."""
+    ext = os.path.splitext(out)[1].lower()
+    if ext not in (".gif", ".mp4"):
+        raise ValueError(f"{out}: animation output must end in .gif or .mp4")
+    if ext == ".mp4" and shutil.which("ffmpeg") is None:
+        raise RuntimeError("ffmpeg is not installed (apt-get install ffmpeg), or write a .gif")
+    sf = layout.StateFile(path)
+    try:
+        if sf.dim != 2:
+            raise ValueError(f"{path}: animate draws 2D runs (file is {sf.dim}D)")
+        idx = np.arange(0, sf.n_frames, max(1, every))
+        if len(idx) > max_frames:
+            idx = idx[np.linspace(0, len(idx) - 1, max_frames).round().astype(int)]
+        edges = [sf.h5[layout.EDGES][t] for t in idx]
+        run_scale = None
+        if scale == "run":
+            fn = sf.h5[layout.C_FN][()]
+            run_scale = fn[fn > 0].mean() if np.any(fn > 0) else 1.0
+        yname, yobs = _observable_at(sf, STRIP_CANDIDATES)
+        xname, xobs = _observable_at(sf, STRAIN_CANDIDATES)
+        steps = sf.steps[idx]
+        fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+        if yobs is not None:
+            ax = fig.add_axes([0.02, 0.26, 0.96, 0.68])
+            sax = fig.add_axes([0.13, 0.06, 0.82, 0.15])
+            xs = _at_steps(xobs, yobs[0]) if xobs is not None else yobs[0]
+            sax.plot(xs, yobs[1], color="0.4", lw=1)
+            sax.set_xlabel(xname or "step", fontsize=8)
+            sax.set_ylabel(yname, fontsize=8)
+            sax.tick_params(labelsize=7)
+            fx = _at_steps(xobs, steps) if xobs is not None else steps
+            fy = _at_steps(yobs, steps)
+            (marker,) = sax.plot([fx[0]], [fy[0]], "o", color=render.SLIDING_COLOR, ms=6)
+        else:
+            ax = fig.add_axes([0.02, 0.04, 0.96, 0.90])
+            marker = None
+        label = fig.text(0.01, 0.005, "", fontsize=8, color="0.3")
+
+        def draw(k):
+            ax.clear()
+            render._setup_axes(ax, edges)
+            fr = sf.frame(int(idx[k]))
+            render.draw_forces(ax, sf, fr, scale=run_scale)
+            extra = ""
+            if xobs is not None:
+                extra = f"  {xname} = {_at_steps(xobs, [fr.step])[0]:.4g}"
+            label.set_text(render._label(sf, fr) + extra)
+            if marker is not None:
+                marker.set_data([fx[k]], [fy[k]])
+            return []
+
+        anim = animation.FuncAnimation(fig, draw, frames=len(idx), blit=False)
+        writer = animation.PillowWriter(fps=fps) if ext == ".gif" else animation.FFMpegWriter(fps=fps)
+        os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+        tmp = f"{os.path.splitext(out)[0]}.tmp{os.getpid()}{ext}"
+        try:
+            anim.save(tmp, writer=writer, dpi=dpi)
+            os.replace(tmp, out)
+        finally:
+            plt.close(fig)
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    finally:
+        sf.close()
+    return out
