@@ -64,7 +64,7 @@ def main(argv=None) -> int:
             print(write_xdmf(args.file, args.out, args.force))
         elif args.cmd == "render":
             if args.engine == "paraview":
-                from .paraview import render_paraview
+                from .pvrender import render_paraview
 
                 print(render_paraview(args.file, args.frame, args.out, args.size[0], args.size[1]))
             else:

@@ -1,0 +1,22 @@
+"""Fig. 5: a random dense packing of 132 disks (compacted to phi = 0.80), to scale, periodic cell."""
+import _figure  # noqa: F401
+import matplotlib.pyplot as plt
+import numpy as np
+
+from granular_analysis import io, plotting as gp
+
+log = gp.start(snakemake)  # noqa: F821
+ds = io.load(snakemake.input.state)  # noqa: F821
+x, r, h = ds["position"].values[-1], ds["radius"].values, ds["edges"].values[-1]
+phi = np.sum(np.pi * r ** 2) / abs(np.linalg.det(h))
+nc = int(ds["contact_offset"].values[-1] - ds["contact_offset"].values[-2]) if "contact_offset" in ds else 0
+fig, ax = plt.subplots(figsize=(6, 6.3))
+gp.draw_packing(ax, x, r, h)
+ax.plot([], [], color="crimson", label="periodic cell")
+ax.legend(loc="upper right")
+z = 2 * nc / len(r)
+caption = (f"{len(r)} disks compacted (frictionless, isotropic pressure 6e-5 with cyclic shear) to phi = {phi:.3f}; "
+           f"{nc} contacts, Z = {z:.2f}; one realization. Made by {gp.provenance_short(ds.attrs)}.")
+finding = (f"Compaction with static jiggling brings the loose packing to phi = {phi:.3f} (paper: 0.80), "
+           "a random dense state with no crystalline order visible.")
+gp.finish(fig, snakemake, caption, finding, f"Fig. 5  Random dense packing, {len(r)} disks")  # noqa: F821

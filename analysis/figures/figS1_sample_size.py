@@ -1,0 +1,24 @@
+"""Beyond the paper: effect of the number of particles per cell N on the triaxial curves."""
+import _figure  # noqa: F401
+import matplotlib.pyplot as plt
+import numpy as np
+import xarray as xr
+
+from granular_analysis import plotting as gp
+
+gp.start(snakemake)  # noqa: F821
+ds = xr.open_dataset(snakemake.input.data)  # noqa: F821
+fig, axes = plt.subplots(1, 2, figsize=(9.5, 4.2))
+for ax, var in zip(axes, ("stress_ratio", "volumetric_strain")):
+    gp.plot_vs_strain(ax, ds, var, ["n"])
+    ax.set_xlabel(r"axial strain $\varepsilon_{zz}$")
+    ax.set_ylabel(gp.LABELS[var])
+axes[0].legend()
+late = {int(n): gp.final_value(ds, "stress_ratio", {"n": n}, 0.3) for n in ds["n"].values}
+ref = late[max(late)]
+dev = ", ".join(f"N={n}: {v:.3f} ({(v - ref) / ref:+.1%})" for n, v in late.items())
+spread = {int(n): float(np.nanmean(ds["stress_ratio_std"].sel(n=n).values)) for n in ds["n"].values}
+finding = (f"Late-strain stress ratio vs the largest N: {dev}. Realization spread (s.d.) by N: "
+           + ", ".join(f"{n}: {s:.3f}" for n, s in spread.items())
+           + ". Paper: a fraction of a percent change for N = 48 to 200.")
+gp.finish(fig, snakemake, gp.scene_caption(ds, ["n"]), finding, "Beyond the paper  Effect of N per cell, triaxial")  # noqa: F821

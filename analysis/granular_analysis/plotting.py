@@ -1,0 +1,276 @@
+"""Shared figure machinery: style, ensemble bands, packing drawings, caption + PNG/PDF output.
+
+Every figure script calls `start(snakemake)`, draws, then `finish(fig, snakemake, caption,
+finding)`: the caption (scene and ensemble size) is printed under the plot and, with the one-line
+`finding` (what the figure shows against the paper), written to <figure>.caption.md for the
+generated results/figures/README.md.
+"""
+from __future__ import annotations
+
+import itertools
+import json
+import logging
+import os
+import sys
+import textwrap
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import xarray as xr  # noqa: E402
+from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
+from matplotlib.patches import Circle, Polygon  # noqa: E402
+
+plt.rcParams.update({"figure.dpi": 110, "savefig.dpi": 150, "font.size": 10, "axes.grid": True,
+                     "grid.alpha": 0.3, "legend.fontsize": 8, "legend.frameon": False})
+
+LABELS = {
+    "volumetric_strain": r"dilatancy $\varepsilon_v = \ln V/V_0$",
+    "stress_ratio": r"stress ratio $(\sigma_1-\sigma_3)/p$",
+    "coordination": r"coordination number $Z$",
+    "coordination_nonrattler": r"coordination number $Z$ (rattlers excluded)",
+    "solid_fraction": r"solid fraction $\phi$",
+    "pressure": r"mean pressure $pR/k_n$",
+    "fabric_anisotropy": r"fabric anisotropy $F_{zz}/F_{xx}$",
+}
+PARAM_LABELS = {"mu": r"$\mu$", "lambda": r"$\lambda$", "phi0": r"$\phi_0$", "n": r"$N$", "dispersity": ""}
+
+
+def start(snakemake) -> logging.Logger:
+    if snakemake.log:
+        fh = open(snakemake.log[0], "w")
+        sys.stderr = fh
+        logging.basicConfig(stream=fh, level=logging.INFO, format="%(asctime)s %(message)s")
+    return logging.getLogger("figure")
+
+
+def synthetic_note(ds_attrs: dict) -> str:
+    """' [SYNTHETIC DATA]' when the inputs were not written by the tools."""
+    tv = ds_attrs.get("tool_versions", "")
+    return " [SYNTHETIC DATA, not tool output]" if "synthetic" in str(tv) else ""
+
+
+def finish(fig, snakemake, caption: str, finding: str, title: str | None = None) -> None:
+    name = os.path.basename(snakemake.output.png).rsplit(".", 1)[0]
+    if title:
+        fig.suptitle(title, fontsize=11)
+    wrapped = "\n".join(textwrap.wrap(caption, 130))
+    fig.text(0.01, 0.005, wrapped, fontsize=7, va="bottom", ha="left", color="0.25")
+    nlines = wrapped.count("\n") + 1
+    fig.tight_layout(rect=(0, 0.022 * nlines + 0.01, 1, 0.97 if title else 1))
+    fig.savefig(snakemake.output.png)
+    fig.savefig(snakemake.output.pdf)
+    plt.close(fig)
+    with open(snakemake.output.caption, "w") as fh:
+        fh.write(json.dumps({"figure": name, "title": title or name, "caption": caption,
+                             "finding": finding}) + "\n")
+
+
+def case_iter(ds: xr.Dataset, dims: list[str]):
+    """(label, selection dict) over the product of the given dims' values."""
+    dims = [d for d in dims if d in ds.dims]
+    for combo in itertools.product(*(ds[d].values for d in dims)):
+        sel = dict(zip(dims, combo))
+        label = ", ".join(f"{PARAM_LABELS.get(d, d)} = {fmt_value(v)}".replace(" = ", " = ", 1)
+                          if PARAM_LABELS.get(d, d) else str(v) for d, v in sel.items())
+        yield label, sel
+
+
+def fmt_value(v) -> str:
+    if isinstance(v, (float, np.floating)):
+        return f"{float(v):g}"
+    return str(v)
+
+
+def band(ax, x, mean, std, label=None, color=None, ls="-", marker=None):
+    line, = ax.plot(x, mean, ls=ls, color=color, label=label, marker=marker, ms=3)
+    if std is not None and np.any(np.isfinite(std)):
+        ax.fill_between(x, mean - std, mean + std, color=line.get_color(), alpha=0.2, lw=0)
+    return line
+
+
+def plot_vs_strain(ax, ds: xr.Dataset, var: str, dims: list[str], xdim: str = "strain", scale: float = 1.0,
+                   styles: dict | None = None, label_prefix: str = ""):
+    """Ensemble mean of `var` per case with a +-1 s.d. band; returns realization counts per case."""
+    counts = {}
+    for k, (label, sel) in enumerate(case_iter(ds, dims)):
+        mean = ds[f"{var}_mean"].sel(sel).values * scale
+        std = ds[f"{var}_std"].sel(sel).values * scale
+        n = int(np.nanmax(ds[f"{var}_n"].sel(sel).values)) if f"{var}_n" in ds else 0
+        counts[label] = n
+        st = (styles or {}).get(k, {})
+        band(ax, ds[xdim].values, mean, std, label=f"{label_prefix}{label}", **st)
+    return counts
+
+
+def final_value(ds: xr.Dataset, var: str, sel: dict, frac: float = 0.2) -> float:
+    """Mean of the ensemble mean over the last `frac` of the strain range (NaN-safe)."""
+    da = ds[f"{var}_mean"].sel(sel)
+    xdim = [d for d in da.dims][0]
+    x = ds[xdim].values
+    m = x >= x.max() * (1 - frac)
+    return float(np.nanmean(da.values[m]))
+
+
+def draw_packing(ax, position: np.ndarray, radius: np.ndarray, edges: np.ndarray, images: bool = True,
+                 facecolor="0.75", edgecolor="0.2", lw=0.4, alpha=1.0):
+    """Disks to scale in a periodic (possibly sheared) cell; images across the cell borders drawn
+    faintly so the picture tiles; the cell outlined."""
+    a, b = edges[0], edges[1]
+    patches, ghost = [], []
+    shifts = [(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)] if images else [(0, 0)]
+    for (i, j) in shifts:
+        off = i * a + j * b
+        for x, r in zip(position, radius):
+            c = Circle(x + off, r)
+            (patches if (i, j) == (0, 0) else ghost).append(c)
+    ax.add_collection(PatchCollection(ghost, facecolor=facecolor, edgecolor=edgecolor, lw=lw, alpha=0.3 * alpha))
+    ax.add_collection(PatchCollection(patches, facecolor=facecolor, edgecolor=edgecolor, lw=lw, alpha=alpha))
+    cell = np.array([[0, 0], a, a + b, b])
+    ax.add_patch(Polygon(cell, closed=True, fill=False, ec="crimson", lw=1.2))
+    pad = 0.08 * np.linalg.norm(a)
+    xs = cell[:, 0]
+    ys = cell[:, 1]
+    ax.set_xlim(xs.min() - pad, xs.max() + pad)
+    ax.set_ylim(ys.min() - pad, ys.max() + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel(r"$x/R$")
+    ax.set_ylabel(r"$y/R$")
+    ax.grid(False)
+
+
+def draw_bonds(ax, position: np.ndarray, branch: np.ndarray, i: np.ndarray, width: np.ndarray, color="k"):
+    """Segments from x_i along the branch vector (periodic bonds cross the cell border)."""
+    seg = np.stack([position[i], position[i] + branch], axis=1)
+    lc = LineCollection(seg, linewidths=width, colors=color, capstyle="round")
+    ax.add_collection(lc)
+    return lc
+
+
+def provenance_short(attrs: dict) -> str:
+    """'shuffle 0.1.0 (git 60d84cc), seed 2' from a loaded file's attrs."""
+    seed = ""
+    try:
+        opts = json.loads(attrs.get("provenance_options", "{}"))
+        if "seed" in opts:
+            seed = f", seed {opts['seed']}"
+    except (TypeError, ValueError):
+        pass
+    return (f"{attrs.get('provenance_tool', '?')} {attrs.get('provenance_version', '?')} "
+            f"(git {attrs.get('provenance_git_describe', '?')}){seed}")
+
+
+def rdf_figure(snakemake, number: int, what: str, paper_says: str) -> None:
+    """g(r) of an ensemble (points with standard-error bars) against its reference curve."""
+    start(snakemake)
+    ds = xr.open_dataset(snakemake.input.data)
+    a = ds.attrs
+    refs = json.loads(a.get("reference_attrs", "[{}]"))
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    err = ds["g_stderr"].values if "g_stderr" in ds else None
+    ax.errorbar(ds["r"].values, ds["g"].values, yerr=err, fmt="o", ms=2.5, capsize=1.5, lw=0.8,
+                label=f"simulation, {a['realizations']} realizations (mean +- s.e.)")
+    rr = ds["r_ref"].values
+    m = rr <= ds["r"].values.max() + 1e-9
+    if a["reference"] == "percus_yevick":
+        ok = bool(refs[0].get("converged", 1))
+        neg = refs[0].get("min_g", 0) < 0
+        lab = f"Percus-Yevick, $\\eta$ = {fmt_value(a['phi'])}"
+        if not ok:
+            lab += " (NOT converged)"
+        elif neg:
+            lab += " (g < 0 somewhere: PY unphysical here)"
+        ax.plot(rr[m], ds["g_reference"].values[m], "-", color="crimson", lw=1.4, label=lab)
+        ref_desc = (f"Percus-Yevick ({refs[0].get('method', '')}; contact value {refs[0].get('contact_value', float('nan')):.3f})")
+    else:
+        r0 = refs[0]
+        ax.plot(rr[m], ds["g_reference"].values[m], "-", color="crimson", lw=1.2,
+                label=f"hard-disk Monte Carlo, $\\phi$ = {fmt_value(r0.get('phi'))}, N = {r0.get('n')}")
+        ref_desc = (f"hard-disk Metropolis MC, N = {r0.get('n')}, {len(refs)} run(s) of {r0.get('sweeps_compress')} "
+                    f"compression + {r0.get('sweeps_equilibrate')} equilibration + {r0.get('sweeps_sample')} sampling "
+                    f"sweeps (g every {r0.get('sample_every')}), seed(s) {', '.join(str(r.get('seed')) for r in refs)}")
+    ax.axhline(1, color="k", lw=0.6)
+    ax.set_xlabel(r"$r$ / mean diameter")
+    ax.set_ylabel(r"$g(r)$")
+    ax.set_xlim(0, ds["r"].values.max())
+    ax.legend(loc="upper right")
+    dim = int(a["dim"])
+    kind = "disks" if dim == 2 else "spheres"
+    stage = "compacted" if int(a["compacted"]) else "loose"
+    caption = (f"{a['n']} {kind}, {stage} phi = {fmt_value(a['phi'])} (measured {a['phi_measured_mean']:.4f}), "
+               f"ensemble of {a['realizations']} realizations ({a['profile']} profile). Reference: {ref_desc}.")
+    # agreement measure: rms difference beyond contact, and first-peak height
+    rs = ds["r"].values
+    gref = np.interp(rs, rr, ds["g_reference"].values)
+    sel = rs > 1.1
+    rms = float(np.sqrt(np.nanmean((ds["g"].values[sel] - gref[sel]) ** 2)))
+    peak_sim = float(np.nanmax(ds["g"].values[rs > 0.95]))
+    peak_ref = float(np.nanmax(gref[rs > 0.95]))
+    finding = (f"{what}: first-peak height {peak_sim:.2f} vs reference {peak_ref:.2f}, rms difference {rms:.2f} "
+               f"beyond r = 1.1; {paper_says}")
+    finish(fig, snakemake, caption, finding, f"Fig. {number}  g(r), {a['n']} {kind}, {stage} $\\phi$ = {fmt_value(a['phi'])}")
+
+
+MODE_TEXT = {"simple-shear": "simple shear at constant mean pressure",
+             "triaxial": "triaxial compression, sigma2 = sigma3 held",
+             "triaxial-mean-pressure": "triaxial compression at constant mean pressure"}
+XLABEL = {"simple-shear": r"shear strain $\gamma$", "triaxial": r"axial strain $\varepsilon_{zz}$",
+          "triaxial-mean-pressure": r"axial strain $\varepsilon_{zz}$"}
+
+
+def scene_caption(ds: xr.Dataset, dims: list[str]) -> str:
+    """'48 spheres, phi0 = 0.6, simple shear ..., p = 4e-05, mu = 0/0.3/0.5; 2 realizations per curve'."""
+    a = ds.attrs
+    params = json.loads(a["parameters"])
+    reals = json.loads(a["realizations"])
+    first = next(iter(params.values()))
+    kind = "disks" if int(first["dim"]) == 2 else "spheres"
+    varied = {k: sorted({str(fmt_value(p[k])) for p in params.values()}) for k in ("n", "phi0", "mu", "lambda", "dispersity")}
+    parts = []
+    parts.append(f"N = {'/'.join(varied['n'])} {kind}")
+    for k, lab in (("phi0", "phi0"), ("mu", "mu"), ("lambda", "lambda"), ("dispersity", "")):
+        vals = varied[k]
+        if k == "dispersity":
+            if "poly" in vals:
+                parts.append("mono- and polydisperse (27 x R 0.8, 14 x R 1, 7 x R 1.25)" if len(vals) > 1 else "polydisperse")
+            continue
+        parts.append(f"{lab} = {'/'.join(vals)}")
+    rs = sorted(set(reals.values()))
+    ens = f"{'/'.join(map(str, rs))} realization{'s' if max(rs) > 1 else ''} per curve"
+    return (f"{MODE_TEXT.get(first['mode'], first['mode'])}, p R/k_n = {first['pressure']:g}, "
+            + ", ".join(parts) + f", strain increment {first['increment']:g}; {ens} ({a.get('profile')} profile); "
+            "line = ensemble mean, band = +-1 s.d. over realizations." + synthetic_note(a))
+
+
+def mechanics_figure(snakemake, number, var: str, dims: list[str], title: str, finding_fn,
+                     ylabel: str | None = None, scale: float = 1.0, xdim: str = "strain",
+                     extra=None) -> None:
+    """A study's ensemble curves of `var` vs strain, one per case of `dims`."""
+    start(snakemake)
+    ds = xr.open_dataset(snakemake.input.data)
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    styles = {}
+    plot_vs_strain(ax, ds, var, dims, xdim=xdim, scale=scale, styles=styles)
+    ax.set_xlabel(XLABEL.get(ds.attrs.get("mode"), "strain"))
+    ax.set_ylabel(ylabel or LABELS.get(var, var))
+    if extra:
+        extra(ax, ds)
+    ax.legend(loc="best", ncol=2 if len(list(case_iter(ds, dims))) > 4 else 1)
+    finish(fig, snakemake, scene_caption(ds, dims), finding_fn(ds), f"Fig. {number}  {title}")
+
+
+def trend_text(ds: xr.Dataset, var: str, dim: str, others: dict | None = None, frac: float = 0.2,
+               fmt: str = "{:.3g}") -> tuple[str, list[float]]:
+    """'0: a, 0.3: b, 0.5: c' of the late-strain mean of var along dim, and the values."""
+    vals = []
+    for v in ds[dim].values:
+        sel = {dim: v, **(others or {})}
+        vals.append(final_value(ds, var, sel, frac))
+    return ", ".join(f"{fmt_value(v)}: {fmt.format(x)}" for v, x in zip(ds[dim].values, vals)), vals
+
+
+def monotone(vals, increasing=True) -> bool:
+    d = np.diff(vals)
+    return bool(np.all(d > 0) if increasing else np.all(d < 0))

@@ -1,0 +1,243 @@
+"""The run table: turn the validated config into scenes, packings, runs, rdf sets and targets.
+
+The Snakefile is declarative on top of this module: every wildcard value it accepts is a key of
+one of these tables, every output path comes from `Paths`, and the target list is
+`Plan.targets()`.  No file I/O here, so pytest checks it directly (tests/python/test_plan.py).
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from typing import Any
+
+SWEEPABLE = ("dispersity", "n", "phi0", "mu", "lambda")
+ABBREV = {"dispersity": "", "n": "n", "phi0": "phi", "mu": "mu", "lambda": "lam"}
+
+# figure id -> (script in analysis/figures, study it reads); the order is the README's.
+FIGURES = {
+    "fig03_autocorrelation": "autocorrelation",
+    "fig04_loose_packing": "pictures",
+    "fig05_dense_packing": "pictures",
+    "fig06_rdf_disks_loose": "rdf",
+    "fig07_rdf_disks_dense": "rdf",
+    "fig08_rdf_spheres_loose": "rdf",
+    "fig09_rdf_spheres_dense": "rdf",
+    "fig10_resistor_network": "pictures",
+    "fig11_contact_resistance": "contact_resistance",
+    "fig12_dilatancy_friction": "friction",
+    "fig13_stress_ratio_friction": "friction",
+    "fig14_coordination_friction": "friction",
+    "fig15_dilatancy_nonlinearity": "nonlinearity",
+    "fig16_stress_ratio_nonlinearity": "nonlinearity",
+    "fig17_dilatancy_density": "density",
+    "fig18_solid_fraction_density": "density",
+    "fig19_stress_ratio_density": "density",
+    "fig20_coordination_density": "density",
+    "fig21_conductivity_density": "density",
+    "fig22_exact_vs_meanfield": "density",
+    "fig23_strength_physical": "density",
+    "fig24_conductivity_physical": "density",
+    "figS1_sample_size": "sample_size",
+    "figS2_conductivity_anisotropy": "density",
+    "figS3_active_contacts": "friction+density",
+}
+RDF_FIGURES = {"fig06_rdf_disks_loose": "fig06", "fig07_rdf_disks_dense": "fig07",
+               "fig08_rdf_spheres_loose": "fig08", "fig09_rdf_spheres_dense": "fig09"}
+MECHANICS_STUDIES = ("friction", "nonlinearity", "density", "sample_size")
+# the dimensions each study's Dataset always has (even with one value), besides any swept ones
+PRIMARY = {"friction": ("dispersity", "mu"), "nonlinearity": ("lambda",), "density": ("phi0",),
+           "sample_size": ("n",)}
+
+
+def fmt(v: Any) -> str:
+    """Compact, stable text of a parameter value for file names (0.6 -> '0.6', 1.0 -> '1')."""
+    if isinstance(v, bool):
+        return str(int(v))
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def as_list(v: Any) -> list:
+    return list(v) if isinstance(v, (list, tuple)) else [v]
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A kind of loose packing: dimension, particle count and size distribution."""
+    dim: int
+    n: int
+    dispersity: str
+    radii: str          # --radii text, "" for monodisperse
+    phi_loose: float
+
+    @property
+    def key(self) -> str:
+        return f"d{self.dim}_n{self.n}_{self.dispersity}_phi{fmt(self.phi_loose)}"
+
+
+@dataclass
+class Run:
+    """One deform case of a study (all its realizations share these parameters)."""
+    study: str
+    case: str
+    scene: Scene
+    phi0: float
+    mode: str
+    strain: float
+    mu: float
+    lam: float
+    pressure: float
+    increment: float
+    tolerance: float
+    solver: str | None
+    snapshot_every: int
+    seeds: list[int]
+    swept: dict[str, Any]
+    conduct_law: str | None = None
+
+
+@dataclass
+class RdfSet:
+    name: str
+    scene: Scene
+    phi: float
+    compacted: bool
+    seeds: list[int]
+    reference: str
+    rmax: float
+    bins: int
+    pressure: float
+
+
+@dataclass
+class Plan:
+    config: dict
+    scenes: dict[str, Scene] = field(default_factory=dict)
+    runs: dict[tuple[str, str], Run] = field(default_factory=dict)
+    rdf_sets: dict[str, RdfSet] = field(default_factory=dict)
+    py_refs: set[tuple[int, float]] = field(default_factory=set)
+
+    # ---- paths (relative to results_dir) ------------------------------------------------
+    @property
+    def root(self) -> str:
+        return self.config["results_dir"].rstrip("/")
+
+    def base(self, scene: str) -> str:
+        return f"{self.root}/packings/{scene}/base.h5"
+
+    def loose(self, scene: str, seed: int | str) -> str:
+        return f"{self.root}/packings/{scene}/loose_s{seed}.h5"
+
+    def dense(self, scene: str, phi0: float | str, seed: int | str) -> str:
+        return f"{self.root}/packings/{scene}/dense{fmt(phi0)}_s{seed}.h5"
+
+    def run_file(self, study: str, case: str, seed: int | str) -> str:
+        return f"{self.root}/runs/{study}/{case}/s{seed}.h5"
+
+    def cond_file(self, study: str, case: str, seed: int | str) -> str:
+        return f"{self.root}/runs/{study}/{case}/s{seed}.cond.h5"
+
+    def data(self, name: str) -> str:
+        return f"{self.root}/data/{name}.nc"
+
+    def rdf_file(self, name: str) -> str:
+        return f"{self.root}/rdf/{name}.h5"
+
+    def py_file(self, dim: int, eta: float) -> str:
+        return f"{self.root}/reference/py_d{dim}_eta{fmt(eta)}.nc"
+
+    def mc_file(self, seed: int | str) -> str:
+        mc = self.config["monte_carlo"]
+        return f"{self.root}/reference/mc_hard_disks_n{mc['n']}_phi{fmt(mc['phi'])}_s{seed}.nc"
+
+    def figure(self, fig: str, ext: str = "png") -> str:
+        return f"{self.root}/figures/{fig}.{ext}"
+
+    def log(self, name: str) -> str:
+        return f"{self.root}/logs/{name}.log"
+
+    # ---- inputs of the pictures ------------------------------------------------------------
+    def picture_scene(self) -> Scene:
+        p = self.config["studies"]["pictures"]
+        return self.scene(int(p["dim"]), int(p["n"]), "mono", float(p["phi_loose"]))
+
+    def picture_loose(self) -> str:
+        return self.loose(self.picture_scene().key, self.config["studies"]["pictures"]["seed"])
+
+    def picture_dense(self) -> str:
+        p = self.config["studies"]["pictures"]
+        return self.dense(self.picture_scene().key, p["phi_dense"], p["seed"])
+
+    def picture_network(self) -> str:
+        return self.picture_dense().replace(".h5", ".cond.h5")
+
+    # ---- construction ----------------------------------------------------------------------
+    def scene(self, dim: int, n: int, dispersity: str, phi_loose: float | None = None) -> Scene:
+        radii = self.config["dispersity"][dispersity]
+        if radii:
+            total = sum(int(part.split(":")[1]) for part in radii.split(","))
+            if total != n:
+                raise ValueError(f"dispersity {dispersity!r} ({radii}) has {total} particles, not n = {n}")
+        phi = float(self.config["loose_phi"][str(dim)]) if phi_loose is None else float(phi_loose)
+        s = Scene(dim, n, dispersity, radii, phi)
+        self.scenes.setdefault(s.key, s)
+        return s
+
+    def seeds(self, count: int) -> list[int]:
+        first = int(self.config["first_seed"])
+        return list(range(first, first + int(count)))
+
+    def study_cases(self, study: str) -> list[Run]:
+        return [r for (s, _), r in self.runs.items() if s == study]
+
+    def targets(self) -> list[str]:
+        out = [self.figure(f, ext) for f in FIGURES for ext in ("png", "pdf")]
+        out.append(f"{self.root}/figures/README.md")
+        return out
+
+
+def build(config: dict) -> Plan:
+    plan = Plan(config)
+    studies = config["studies"]
+    dcfg = config["deform"]
+    # mechanics studies: the cartesian product of every swept parameter
+    for study in MECHANICS_STUDIES:
+        st = studies[study]
+        values = {k: as_list(st[k] if k != "dispersity" else st.get("dispersity", ["mono"])) for k in SWEEPABLE}
+        swept_keys = [k for k in SWEEPABLE if len(values[k]) > 1 or k in PRIMARY[study]]
+        for combo in itertools.product(*(values[k] for k in SWEEPABLE)):
+            p = dict(zip(SWEEPABLE, combo))
+            dim = int(st["dim"])
+            scene = plan.scene(dim, int(p["n"]), str(p["dispersity"]))
+            case = "_".join(f"{ABBREV[k]}{fmt(p[k])}" for k in SWEEPABLE)
+            conduct = st.get("conduct")
+            run = Run(study=study, case=case, scene=scene, phi0=float(p["phi0"]), mode=st["mode"],
+                      strain=float(st["strain"]), mu=float(p["mu"]), lam=float(p["lambda"]),
+                      pressure=float(st.get("pressure", config["pressure"][str(dim)])),
+                      increment=float(st.get("increment", dcfg["increment"])),
+                      tolerance=float(st.get("tolerance", dcfg["tolerance"])),
+                      solver=st.get("solver", dcfg.get("solver")),
+                      snapshot_every=int(st.get("snapshot_every", dcfg["snapshot_every"])),
+                      seeds=plan.seeds(st["realizations"]),
+                      swept={k: p[k] for k in swept_keys},
+                      conduct_law=(conduct or {}).get("law"))
+            plan.runs[(study, case)] = run
+    rd = studies["rdf"]
+    for name, s in rd["sets"].items():
+        dim = int(s["dim"])
+        scene = plan.scene(dim, int(s["n"]), s.get("dispersity", "mono"),
+                           None if s["compacted"] else float(s["phi"]))
+        plan.rdf_sets[name] = RdfSet(name, scene, float(s["phi"]), bool(s["compacted"]),
+                                     plan.seeds(s["realizations"]), s["reference"],
+                                     float(s.get("rmax", rd["rmax"])), int(s.get("bins", rd["bins"])),
+                                     float(config["pressure"][str(dim)]))
+        if s["reference"] == "percus_yevick":
+            plan.py_refs.add((dim, float(s["phi"])))
+    plan.picture_scene()
+    return plan
+
+
+def deform_runtime_minutes(config: dict, run: Run) -> int:
+    per = float(config["resources"]["deform_per_particle_minutes"])
+    return int(10 + per * run.scene.n * run.strain / 0.2)

@@ -1,0 +1,84 @@
+# Helpers shared by the rules: table look-ups from wildcards and flag builders.
+import json
+
+
+def scene_of(wildcards):
+    try:
+        return PLAN.scenes[wildcards.scene]
+    except KeyError:
+        raise ValueError(f"unknown scene {wildcards.scene!r}; known: {sorted(PLAN.scenes)}")
+
+
+def run_of(wildcards):
+    try:
+        return PLAN.runs[(wildcards.study, wildcards.case)]
+    except KeyError:
+        raise ValueError(f"unknown run {wildcards.study}/{wildcards.case}")
+
+
+def radii_flag(scene):
+    return f"--radii {scene.radii}" if scene.radii else ""
+
+
+def pack_flags(scene):
+    return f"--dim {scene.dim} --n {scene.n} --phi {scene.phi_loose} {radii_flag(scene)}".strip()
+
+
+def option_flags(extra):
+    """{key: value} -> '--key value' (value None: flag alone)."""
+    return " ".join(f"--{k}" if v is None else f"--{k} {v}" for k, v in (extra or {}).items())
+
+
+def deform_flags(run):
+    f = [f"--mode {run.mode}", f"--strain {run.strain}", f"--mu {run.mu}",
+         f"--pressure {run.pressure}", f"--increment {run.increment}",
+         f"--tolerance {run.tolerance}", f"--snapshot-every {run.snapshot_every}"]
+    if run.lam:
+        f.append(f"--lambda {run.lam}")
+    if run.solver:
+        f.append(f"--solver {run.solver}")
+    return " ".join(f)
+
+
+def dense_input_of_run(wildcards):
+    run = run_of(wildcards)
+    return PLAN.dense(run.scene.key, run.phi0, wildcards.seed)
+
+
+def rdf_inputs(wildcards):
+    s = PLAN.rdf_sets[wildcards.rdfset]
+    if s.compacted:
+        return [PLAN.dense(s.scene.key, s.phi, seed) for seed in s.seeds]
+    return [PLAN.loose(s.scene.key, seed) for seed in s.seeds]
+
+
+def study_inputs(study, conduct=False):
+    """Run files (and conductivity files) of every case and realization of a study."""
+    out = []
+    for run in PLAN.study_cases(study):
+        for seed in run.seeds:
+            out.append(PLAN.run_file(study, run.case, seed))
+            if conduct and run.conduct_law:
+                out.append(PLAN.cond_file(study, run.case, seed))
+    return out
+
+
+def study_table(study):
+    """JSON-able description of a study's cases for the aggregation script."""
+    cases = []
+    for run in PLAN.study_cases(study):
+        cases.append({
+            "case": run.case, "swept": run.swept, "seeds": run.seeds,
+            "runs": [PLAN.run_file(study, run.case, s) for s in run.seeds],
+            "conductivity": [PLAN.cond_file(study, run.case, s) for s in run.seeds] if run.conduct_law else [],
+            "parameters": {"dim": run.scene.dim, "n": run.scene.n, "dispersity": run.scene.dispersity,
+                           "radii": run.scene.radii, "phi0": run.phi0, "mode": run.mode,
+                           "strain": run.strain, "mu": run.mu, "lambda": run.lam,
+                           "pressure": run.pressure, "increment": run.increment,
+                           "tolerance": run.tolerance, "conduct_law": run.conduct_law or ""},
+        })
+    return cases
+
+
+def deform_runtime(wildcards):
+    return planlib.deform_runtime_minutes(config, run_of(wildcards))

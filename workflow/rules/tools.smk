@@ -1,0 +1,193 @@
+# One rule per tool call. Flags come from the run table (PLAN), never from the tools reading the
+# config. Every tool writes its output atomically and refuses to overwrite; Snakemake removes stale
+# outputs before a job, so no --force is needed.
+
+if config["realizations_by"] == "shuffle":
+
+    rule pack_base:
+        """The scene's first loose packing; every realization is a re-shuffle of it (Sec. IV)."""
+        output:
+            PLAN.base("{scene}"),
+        log:
+            PLAN.log("pack/{scene}_base"),
+        params:
+            bin=BIN,
+            flags=lambda w: pack_flags(scene_of(w)),
+            seed=config["pack_seed"],
+            log_level=config["log_level"],
+        resources:
+            runtime=5,
+        shell:
+            "{params.bin}/pack {params.flags} --seed {params.seed} --log-level {params.log_level}"
+            " --out {output} > {log} 2>&1"
+
+    rule shuffle_realization:
+        """Realization s: the base packing's microcells re-shuffled with seed s (same cell, sizes, phi)."""
+        input:
+            PLAN.base("{scene}"),
+        output:
+            PLAN.loose("{scene}", "{seed}"),
+        log:
+            PLAN.log("shuffle/{scene}_s{seed}"),
+        params:
+            bin=BIN,
+            log_level=config["log_level"],
+        resources:
+            runtime=5,
+        shell:
+            "{params.bin}/shuffle {input} --seed {wildcards.seed} --log-level {params.log_level}"
+            " --out {output} > {log} 2>&1"
+
+else:
+
+    rule pack_realization:
+        """Realization s: an independent pack with seed s."""
+        output:
+            PLAN.loose("{scene}", "{seed}"),
+        log:
+            PLAN.log("pack/{scene}_s{seed}"),
+        params:
+            bin=BIN,
+            flags=lambda w: pack_flags(scene_of(w)),
+            log_level=config["log_level"],
+        resources:
+            runtime=5,
+        shell:
+            "{params.bin}/pack {params.flags} --seed {wildcards.seed} --log-level {params.log_level}"
+            " --out {output} > {log} 2>&1"
+
+
+rule autocorrelation:
+    """Fig. 3: eq. 4 autocorrelation vs number of riffle shuffles, and the speed table."""
+    output:
+        table=f"{R}/data/autocorrelation.csv",
+        speed=f"{R}/data/shuffle_speed.csv",
+    log:
+        PLAN.log("shuffle/autocorrelation"),
+    params:
+        bin=BIN,
+        a=config["studies"]["autocorrelation"],
+        log_level=config["log_level"],
+    resources:
+        runtime=10,
+    shell:
+        "{params.bin}/shuffle --autocorrelation --length {params.a[length]}"
+        " --max-shuffles {params.a[max_shuffles]} --trials {params.a[trials]} --seed {params.a[seed]}"
+        " --log-level {params.log_level} --speed-out {output.speed} --out {output.table} > {log} 2>&1"
+
+
+rule compact:
+    """Frictionless compaction under isotropic pressure with cyclic shear to solid fraction phi0 (Sec. V)."""
+    input:
+        PLAN.loose("{scene}", "{seed}"),
+    output:
+        PLAN.dense("{scene}", "{phi0}", "{seed}"),
+    log:
+        PLAN.log("compact/{scene}_phi{phi0}_s{seed}"),
+    params:
+        bin=BIN,
+        pressure=lambda w: config["pressure"][str(scene_of(w).dim)],
+        extra=option_flags(config["compact"]["extra"]),
+        log_level=config["log_level"],
+    threads: config["tool_threads"]
+    resources:
+        runtime=lambda w: 10 + scene_of(w).n // 20,
+    shell:
+        "{params.bin}/compact {input} --phi {wildcards.phi0} --pressure {params.pressure} --mu 0"
+        " {params.extra} --threads {threads} --log-level {params.log_level} --out {output} > {log} 2>&1"
+
+
+rule deform:
+    """Quasi-static deformation of a dense packing (simple shear or triaxial), one realization."""
+    input:
+        dense_input_of_run,
+    output:
+        PLAN.run_file("{study}", "{case}", "{seed}"),
+    log:
+        PLAN.log("deform/{study}/{case}_s{seed}"),
+    params:
+        bin=BIN,
+        flags=lambda w: deform_flags(run_of(w)),
+        log_level=config["log_level"],
+    threads: config["tool_threads"]
+    resources:
+        runtime=deform_runtime,
+    shell:
+        "{params.bin}/deform {input} {params.flags} --threads {threads} --log-level {params.log_level}"
+        " --out {output} > {log} 2>&1"
+
+
+def conduct_law_flag(law):
+    if law == "table":
+        table = config["measured"]["load_resistance"]
+        if not table:
+            raise ValueError("conduct law 'table' needs measured.load_resistance in the config")
+        return f"--law table:{table}"
+    return f"--law {law}"
+
+
+def steel_flags():
+    s = config["steel_balls"]
+    return (f"--radius-m {0.5 * float(s['diameter_m'])} --youngs-modulus-pa {float(s['youngs_modulus_mpa']) * 1e6}"
+            f" --poisson {s['poisson']} --particle-conductivity {s['conductivity_s_per_m']}"
+            f" --pressure-pa {s['confining_pressure_pa']}")
+
+
+rule conduct_run:
+    """Effective conductivity (exact and mean-field) at every snapshot of a deform run (Sec. VI, VIII)."""
+    input:
+        PLAN.run_file("{study}", "{case}", "{seed}"),
+    output:
+        PLAN.cond_file("{study}", "{case}", "{seed}"),
+    log:
+        PLAN.log("conduct/{study}/{case}_s{seed}"),
+    params:
+        bin=BIN,
+        law=lambda w: conduct_law_flag(run_of(w).conduct_law),
+        material=steel_flags(),
+        log_level=config["log_level"],
+    threads: config["tool_threads"]
+    resources:
+        runtime=10,
+    shell:
+        "{params.bin}/conduct {input} {params.law} {params.material} --threads {threads}"
+        " --log-level {params.log_level} --out {output} > {log} 2>&1"
+
+
+rule conduct_packing:
+    """Fig. 10: the dense 2D picture packing as a resistor network (Hertz law, steel balls)."""
+    input:
+        PLAN.dense("{scene}", "{phi0}", "{seed}"),
+    output:
+        PLAN.dense("{scene}", "{phi0}", "{seed}").replace(".h5", ".cond.h5"),
+    log:
+        PLAN.log("conduct/{scene}_phi{phi0}_s{seed}"),
+    params:
+        bin=BIN,
+        material=steel_flags(),
+        log_level=config["log_level"],
+    resources:
+        runtime=5,
+    shell:
+        "{params.bin}/conduct {input} --law hertz {params.material} --threads 1"
+        " --log-level {params.log_level} --out {output} > {log} 2>&1"
+
+
+rule rdf:
+    """g(r) over an ensemble of packings (Figs. 6-9)."""
+    input:
+        rdf_inputs,
+    output:
+        PLAN.rdf_file("{rdfset}"),
+    log:
+        PLAN.log("rdf/{rdfset}"),
+    params:
+        bin=BIN,
+        rmax=lambda w: PLAN.rdf_sets[w.rdfset].rmax,
+        bins=lambda w: PLAN.rdf_sets[w.rdfset].bins,
+        log_level=config["log_level"],
+    resources:
+        runtime=5,
+    shell:
+        "{params.bin}/rdf {input} --rmax {params.rmax} --bins {params.bins}"
+        " --log-level {params.log_level} --out {output} > {log} 2>&1"
