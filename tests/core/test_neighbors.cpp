@@ -63,11 +63,14 @@ void compare_many(double phi, double rmin, double rmax, double gamma, bool unwra
     auto c = make_cloud<D>(300, phi, rmin, rmax, gamma, seed, unwrap);
     std::vector<Pair<D>> brute, micro;
     BruteForceSearch<D>().find(c.box, c.x, c.r, 0.05, brute);
-    MicrocellSearch<D> ms(std::max(0.5, gamma));
-    ms.find(c.box, c.x, c.r, 0.05, micro);
-    SCOPED_TRACE(testing::Message() << "D=" << D << " phi=" << phi << " gamma=" << gamma << " seed=" << seed);
-    EXPECT_FALSE(brute.empty());
-    expect_same<D>(brute, micro);
+    for (CellLayout layout : {CellLayout::kPaper, CellLayout::kCellList}) {
+      MicrocellSearch<D> ms(std::max(0.5, gamma), layout);
+      ms.find(c.box, c.x, c.r, 0.05, micro);
+      SCOPED_TRACE(testing::Message() << "D=" << D << " phi=" << phi << " gamma=" << gamma << " seed=" << seed
+                                      << " layout=" << ms.name());
+      EXPECT_FALSE(brute.empty());
+      expect_same<D>(brute, micro);
+    }
   }
 }
 
@@ -85,7 +88,7 @@ TEST(Neighbors, ExtremePolydispersityFallsBackToCellList) {
     auto c = make_cloud<3>(400, 0.3, 0.2, 1.0, 0.2, seed, false);
     std::vector<Pair<3>> brute, micro;
     BruteForceSearch<3>().find(c.box, c.x, c.r, 0.0, brute);
-    MicrocellSearch<3> ms;
+    MicrocellSearch<3> ms(0.5, CellLayout::kPaper);
     ms.find(c.box, c.x, c.r, 0.0, micro);
     EXPECT_FALSE(ms.stats().paper_microcells);
     expect_same<3>(brute, micro);
@@ -96,7 +99,7 @@ TEST(Neighbors, PaperStencilIs24In2D) {
   // Monodisperse disks, unsheared, cutoff = one diameter: the paper's 24 adjacent microcells.
   auto c = make_cloud<2>(500, 0.5, 1, 1, 0.0, 7, false);
   std::vector<Pair<2>> out;
-  MicrocellSearch<2> ms(0.0);
+  MicrocellSearch<2> ms(0.0, CellLayout::kPaper);
   ms.find(c.box, c.x, c.r, 0.0, out);
   EXPECT_TRUE(ms.stats().paper_microcells);
   EXPECT_EQ(ms.stats().stencil_cells, 24);

@@ -81,10 +81,10 @@ void MicrocellSearch<D>::find(const Box<D>& box, std::span<const Vec<D>> x, std:
     stencil *= 2 * layers[k] + 1;
   }
   stats_.paper_microcells = true;
-  // Strong polydispersity (d_max / d_min well above 2) makes the paper's stencil explode:
+  // The standard cell list unless the paper's layout is asked for; and even then, strong polydispersity (d_max / d_min well above 2) makes the paper's stencil explode:
   // switch to the standard cell list, cells at least one cutoff wide, 3^D stencil.
   const long long paper_limit = D == 2 ? 81 : 729;
-  if (stencil > paper_limit) {
+  if (layout_ != CellLayout::kPaper || stencil > paper_limit) {
     stats_.paper_microcells = false;
     stencil = 1;
     for (int k = 0; k < D; ++k) {
@@ -108,9 +108,7 @@ void MicrocellSearch<D>::find(const Box<D>& box, std::span<const Vec<D>> x, std:
   long long ncell = 1;
   for (int k = 0; k < D; ++k) ncell *= cells[k];
   cell_of_.resize(n);
-  frac_.resize(n);
   wraps_.resize(n);
-  xw_.resize(n);
   for (int p = 0; p < n; ++p) {
     Vec<D> s = box.to_fractional(x[p]);
     long long c = 0;
@@ -122,27 +120,39 @@ void MicrocellSearch<D>::find(const Box<D>& box, std::span<const Vec<D>> x, std:
       ck = std::clamp(ck, 0, cells[k] - 1);
       c = c * cells[k] + ck;
     }
-    frac_[p] = s;
-    xw_[p] = box.to_cartesian(s);
     cell_of_[p] = static_cast<int>(c);
   }
-  // Counting sort of particles by cell: the occupancy map of eq. 3 as a compressed list.
+  // Counting sort of particles by cell: the occupancy map of eq. 3 as a compressed list. The
+  // positions and radii are copied in cell order so that the neighbours of a cell are
+  // contiguous in memory (the search is memory-bound at large N otherwise).
+  if (out.capacity() < out.size() + 4 * static_cast<size_t>(n)) out.reserve(4 * static_cast<size_t>(n));
   cell_start_.assign(ncell + 1, 0);
   for (int p = 0; p < n; ++p) ++cell_start_[cell_of_[p] + 1];
   for (long long c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
   sorted_.resize(n);
-  {
-    std::vector<int>& fill = scratch_;
-    fill.assign(cell_start_.begin(), cell_start_.end() - 1);
-    for (int p = 0; p < n; ++p) sorted_[fill[cell_of_[p]]++] = p;
+  scratch_.assign(cell_start_.begin(), cell_start_.end() - 1);
+  for (int p = 0; p < n; ++p) sorted_[scratch_[cell_of_[p]]++] = p;
+  xw_.resize(n);
+  rs_.resize(n);
+  for (int a = 0; a < n; ++a) {
+    const int p = sorted_[a];
+    xw_[a] = x[p] + box.shift_vector(wraps_[p]);
+    rs_[a] = radius[p];
   }
 
-  // Half stencil: offset 0 plus the offsets whose first non-zero component is positive.
+  // Half stencil: the offsets whose first non-zero component is positive (offset 0 is handled
+  // inside the cell), with their linear index offset for cells away from the boundary.
   offsets_.clear();
+  linear_.clear();
   {
     IVec<D> o = -layers;
     while (true) {
-      if (positive_shift<D>(o)) offsets_.push_back(o);
+      if (positive_shift<D>(o)) {
+        offsets_.push_back(o);
+        long long lin = 0;
+        for (int k = D - 1; k >= 0; --k) lin = lin * cells[k] + o[k];
+        linear_.push_back(lin);
+      }
       int k = 0;
       while (k < D && o[k] == layers[k]) { o[k] = -layers[k]; ++k; }
       if (k == D) break;
@@ -151,47 +161,53 @@ void MicrocellSearch<D>::find(const Box<D>& box, std::span<const Vec<D>> x, std:
   }
 
   long long checks = 0;
-  IVec<D> cidx;
-  for (long long c = 0; c < ncell; ++c) {
-    long long rem = c;
-    for (int k = 0; k < D; ++k) { cidx[k] = static_cast<int>(rem % cells[k]); rem /= cells[k]; }
-    const int b0 = cell_start_[c], e0 = cell_start_[c + 1];
-    if (b0 == e0) continue;
-    // pairs inside the cell
+  auto scan = [&](int b0, int e0, int b1, int e1, const IVec<D>& img, const Vec<D>& sv) {
     for (int a = b0; a < e0; ++a) {
-      const int p = sorted_[a];
-      for (int b = a + 1; b < e0; ++b) {
-        const int q = sorted_[b];
+      const Vec<D> xa = xw_[a] - sv;
+      const double ra = rs_[a] + skin;
+      for (int b = b1; b < e1; ++b) {
         ++checks;
-        const Vec<D> l = xw_[q] - xw_[p];
-        const double cut = radius[p] + radius[q] + skin;
+        const Vec<D> l = xw_[b] - xa;
+        const double cut = ra + rs_[b];
         const double r2 = l.squaredNorm();
-        if (r2 < cut * cut) emit(p, q, IVec<D>::Zero(), l, r2, out);
+        if (r2 < cut * cut) emit(sorted_[a], sorted_[b], img, l, r2, out);
       }
     }
-    for (const IVec<D>& o : offsets_) {
-      long long c2 = 0;
-      IVec<D> img;
-      for (int k = D - 1; k >= 0; --k) {
-        int w = cidx[k] + o[k];
-        img[k] = w < 0 ? -1 : (w >= cells[k] ? 1 : 0);
-        w -= img[k] * cells[k];
-        c2 = c2 * cells[k] + w;
+  };
+  IVec<D> cidx;
+  const IVec<D> zero = IVec<D>::Zero();
+  const Vec<D> zero_v = Vec<D>::Zero();
+  for (long long c = 0; c < ncell; ++c) {
+    const int b0 = cell_start_[c], e0 = cell_start_[c + 1];
+    if (b0 == e0) continue;
+    long long rem = c;
+    bool interior = true;
+    for (int k = 0; k < D; ++k) {
+      cidx[k] = static_cast<int>(rem % cells[k]);
+      rem /= cells[k];
+      interior = interior && cidx[k] >= layers[k] && cidx[k] + layers[k] < cells[k];
+    }
+    // pairs inside the cell
+    for (int a = b0; a < e0; ++a) scan(a, a + 1, a + 1, e0, zero, zero_v);
+    for (size_t oi = 0; oi < offsets_.size(); ++oi) {
+      long long c2;
+      IVec<D> img = zero;
+      if (interior) {
+        c2 = c + linear_[oi];
+      } else {
+        const IVec<D>& o = offsets_[oi];
+        c2 = 0;
+        for (int k = D - 1; k >= 0; --k) {
+          int w = cidx[k] + o[k];
+          img[k] = w < 0 ? -1 : (w >= cells[k] ? 1 : 0);
+          w -= img[k] * cells[k];
+          c2 = c2 * cells[k] + w;
+        }
       }
       const int b1 = cell_start_[c2], e1 = cell_start_[c2 + 1];
       if (b1 == e1) continue;
-      const Vec<D> sv = box.shift_vector(img);
-      for (int a = b0; a < e0; ++a) {
-        const int p = sorted_[a];
-        for (int b = b1; b < e1; ++b) {
-          const int q = sorted_[b];
-          ++checks;
-          const Vec<D> l = xw_[q] + sv - xw_[p];
-          const double cut = radius[p] + radius[q] + skin;
-          const double r2 = l.squaredNorm();
-          if (r2 < cut * cut) emit(p, q, img, l, r2, out);
-        }
-      }
+      // The neighbour's image sits at x + H^T img: shift the reference particle the other way.
+      scan(b0, e0, b1, e1, img, interior ? zero_v : box.shift_vector(img));
     }
   }
   stats_.distance_checks = checks;
@@ -201,7 +217,7 @@ template <int D>
 void MicrocellSearch<D>::emit(int p, int q, const IVec<D>& cell_shift, const Vec<D>& l, double r2,
                               std::vector<Pair<D>>& out) const {
   // Shift relative to the caller's (possibly unwrapped) positions: x_w = x + H^T wraps.
-  IVec<D> shift = cell_shift + wraps_[q] - wraps_[p];
+  const IVec<D> shift = cell_shift + wraps_[q] - wraps_[p];
   if (p < q) {
     out.push_back({p, q, shift, l, std::sqrt(r2)});
   } else {

@@ -63,14 +63,22 @@ struct MicrocellStats {
   bool paper_microcells = true;   // false when the standard cell-list fallback is in use
 };
 
+/// How the cells are sized. kPaper: the paper's microcells (eq. 5: largest diagonal at gamma_max
+/// equals the smallest diameter, one centre per cell, a 5^D stencil for monodisperse grains).
+/// kCellList: the standard cell list (cells at least one cutoff wide, 3^D stencil), measured
+/// 2-4x faster (bench_search) because it visits far fewer empty cells. kAuto = kCellList.
+/// kPaper falls back to kCellList when polydispersity would make its stencil huge.
+enum class CellLayout { kAuto, kPaper, kCellList };
+
 template <int D>
 class MicrocellSearch final : public NeighborSearch<D> {
  public:
   /// gamma_max is the largest shear strain the microcell grid must stay valid for (eq. 5).
-  explicit MicrocellSearch(double gamma_max = 0.5) : gamma_max_(gamma_max) {}
+  explicit MicrocellSearch(double gamma_max = 0.5, CellLayout layout = CellLayout::kAuto)
+      : gamma_max_(gamma_max), layout_(layout) {}
   void find(const Box<D>& box, std::span<const Vec<D>> x, std::span<const double> radius, double skin,
             std::vector<Pair<D>>& out) override;
-  std::string name() const override { return "microcell"; }
+  std::string name() const override { return layout_ == CellLayout::kPaper ? "microcell" : "cell-list"; }
   const MicrocellStats& stats() const { return stats_; }
 
  private:
@@ -78,14 +86,16 @@ class MicrocellSearch final : public NeighborSearch<D> {
             std::vector<Pair<D>>& out) const;
 
   double gamma_max_;
+  CellLayout layout_;
   MicrocellStats stats_;
   // Reused between calls so a query in a hot loop allocates nothing once warm.
   std::vector<int> cell_of_;
   std::vector<int> cell_start_;
   std::vector<int> sorted_;
   std::vector<int> scratch_;
-  std::vector<Vec<D>> frac_;
-  std::vector<Vec<D>> xw_;     // wrapped Cartesian positions
+  std::vector<Vec<D>> xw_;      // wrapped Cartesian positions, in cell order
+  std::vector<double> rs_;      // radii, in cell order
+  std::vector<long long> linear_;  // linear index offset of each stencil offset (interior cells)
   std::vector<IVec<D>> wraps_;  // integer image that wraps each particle into the cell
   std::vector<IVec<D>> offsets_;
 };

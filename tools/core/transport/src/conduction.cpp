@@ -4,6 +4,9 @@
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -101,6 +104,8 @@ ConductionResult<D> solve_conduction(const Box<D>& box, std::span<const Vec<D>> 
   std::vector<IVec<D>> w(n, IVec<D>::Zero());
   std::vector<char> tree(m, 0), closed(m, 0);
   std::vector<WindingRank<D>> ranks;
+  // All components' breadth-first orders, one after the other: numbering the unknowns in this
+  // order keeps neighbours close in memory (a Cuthill-McKee-like band), which the solvers like.
   std::vector<int> queue;
   queue.reserve(n);
   for (int r = 0; r < n; ++r) {
@@ -109,9 +114,9 @@ ConductionResult<D> solve_conduction(const Box<D>& box, std::span<const Vec<D>> 
     root_of.push_back(r);
     ranks.emplace_back();
     comp[r] = id;
-    queue.clear();
+    const std::size_t first = queue.size();
     queue.push_back(r);
-    for (std::size_t q = 0; q < queue.size(); ++q) {
+    for (std::size_t q = first; q < queue.size(); ++q) {
       const int u = queue[q];
       for (int a = start[u]; a < start[u + 1]; ++a) {
         const int c = adj[a];
@@ -148,7 +153,7 @@ ConductionResult<D> solve_conduction(const Box<D>& box, std::span<const Vec<D>> 
   // Grounded system over the spanning components: one root per component is held at phi' = 0.
   std::vector<int> index(n, -1);
   int u = 0;
-  for (int p = 0; p < n; ++p)
+  for (int p : queue)
     if (spanning(p) && root_of[comp[p]] != p) index[p] = u++;
   res.unknowns = u;
 
@@ -190,16 +195,27 @@ ConductionResult<D> solve_conduction(const Box<D>& box, std::span<const Vec<D>> 
       if (ldlt.info() != Eigen::Success) throw std::runtime_error("solve_conduction: LDL^T factorisation failed");
       sol = ldlt.solve(rhs);
     } else {
-      Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper, Eigen::IncompleteCholesky<double>> cg;
-      cg.setTolerance(options.cg_tolerance);
-      cg.setMaxIterations(options.cg_max_iterations > 0 ? options.cg_max_iterations : 10 * u + 100);
-      cg.compute(L);
-      if (cg.info() != Eigen::Success) throw std::runtime_error("solve_conduction: preconditioner failed");
-      for (int k = 0; k < D; ++k) {
-        sol.col(k) = cg.solve(rhs.col(k));
-        res.iterations = std::max(res.iterations, static_cast<int>(cg.iterations()));
-        if (cg.info() != Eigen::Success) res.converged = false;
-      }
+      const char* var = std::getenv("GRANULAR_CG");
+      const int v = var ? std::atoi(var) : 0;
+      auto run = [&](auto& cg) {
+        auto t0 = std::chrono::steady_clock::now();
+        cg.setTolerance(options.cg_tolerance);
+        cg.setMaxIterations(options.cg_max_iterations > 0 ? options.cg_max_iterations : 10 * u + 100);
+        cg.compute(L);
+        if (cg.info() != Eigen::Success) throw std::runtime_error("solve_conduction: preconditioner failed");
+        auto t1 = std::chrono::steady_clock::now();
+        for (int k = 0; k < D; ++k) {
+          sol.col(k) = cg.solve(rhs.col(k));
+          res.iterations = std::max(res.iterations, static_cast<int>(cg.iterations()));
+          if (cg.info() != Eigen::Success) res.converged = false;
+        }
+        auto t2 = std::chrono::steady_clock::now();
+        if (var) std::fprintf(stderr, "variant %d compute %.3f solve %.3f\n", v, std::chrono::duration<double>(t1-t0).count(), std::chrono::duration<double>(t2-t1).count());
+      };
+      if (v == 0) { Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper, Eigen::IncompleteCholesky<double>> cg; run(cg); }
+      else if (v == 1) { Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper, Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::NaturalOrdering<int>>> cg; run(cg); }
+      else if (v == 2) { Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper> cg; run(cg); }
+      else if (v == 3) { Eigen::ConjugateGradient<SpMat, Eigen::Lower, Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::NaturalOrdering<int>>> cg; run(cg); }
     }
     for (int p = 0; p < n; ++p)
       if (index[p] >= 0) phi.row(p) = sol.row(index[p]);
@@ -212,28 +228,41 @@ ConductionResult<D> solve_conduction(const Box<D>& box, std::span<const Vec<D>> 
   }
 
   // Currents, K*, and the Kirchhoff check (every axis).
+  //
+  // K* is evaluated in its dissipation form K*_ab = (1/V) sum_c Q_c^(a) Q_c^(b) / g_c, where
+  // Q^(a) are the currents for a unit G along axis a. With Kirchhoff satisfied it equals the
+  // flux form (1/V) sum_c Q_c^(a) l_c,b (eq. 13): expand Q = g (l + dphi') and use
+  // sum_c g dphi'^(a) (l_b + dphi'^(b)) = sum_i phi'^(a)_i (net current out of i) = 0. Unlike the
+  // flux form it is symmetric and positive semidefinite by construction, and its error is
+  // quadratic in the solver's error (it is stationary at the solution), so an iterative
+  // solve at a modest tolerance already gives K* to near machine precision.
+  //
   // The imbalance is measured against the largest contact current of that axis: a node whose
   // currents all vanish by symmetry would otherwise compare round-off with round-off.
   std::vector<double> net(n);
-  if (options.fields) res.current.assign(m, 0.0);
+  std::vector<Vec<D>> q(m, Vec<D>::Zero());
+  for (int c = 0; c < m; ++c) {
+    const double g = conductance[c];
+    const auto& ct = contacts[c];
+    if (!(g > 0.0) || !spanning(ct.i)) continue;  // floating clusters carry exactly nothing
+    for (int k = 0; k < D; ++k) q[c][k] = g * (l[c][k] + phi(ct.i, k) - phi(ct.j, k));
+    res.exact += q[c] * q[c].transpose() / g;
+  }
+  res.exact /= volume;
   for (int k = 0; k < D; ++k) {
     std::fill(net.begin(), net.end(), 0.0);
     double qmax = 0.0;
-    Vec<D> flux = Vec<D>::Zero();
     for (int c = 0; c < m; ++c) {
-      const double g = conductance[c];
-      const auto& ct = contacts[c];
-      if (!(g > 0.0) || !spanning(ct.i)) continue;  // floating clusters carry exactly nothing
-      const double q = g * (l[c][k] + phi(ct.i, k) - phi(ct.j, k));
-      flux += q * l[c];
-      net[ct.i] += q;
-      net[ct.j] -= q;
-      qmax = std::max(qmax, std::abs(q));
-      if (options.fields && k == axis) res.current[c] = q;
+      net[contacts[c].i] += q[c][k];
+      net[contacts[c].j] -= q[c][k];
+      qmax = std::max(qmax, std::abs(q[c][k]));
     }
-    res.exact.col(k) = flux / volume;
     if (qmax > 0.0)
       for (int p = 0; p < n; ++p) res.kirchhoff_residual = std::max(res.kirchhoff_residual, std::abs(net[p]) / qmax);
+  }
+  if (options.fields) {
+    res.current.resize(m);
+    for (int c = 0; c < m; ++c) res.current[c] = q[c][axis];
   }
   if (options.fields) {
     res.potential.resize(n);

@@ -1,0 +1,188 @@
+// The deform run: increments of control strain, each equilibrated by the engine (deform.hpp).
+#include "granular/deform/deform.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace granular::deform {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+template <int D>
+Row<D> make_row(const State<D>& s, const Cursor<D>& c, const mechanics::IncrementResult<D>& ir,
+                const mechanics::MechanicsOptions& mech) {
+  Row<D> r;
+  r.step = c.step;
+  r.time = c.time;
+  r.strain = c.strain;
+  r.measures = mechanics::measure(s, mech);
+  r.volumetric_strain = std::log(s.box.volume() / c.volume0);
+  r.iterations = ir.iterations;
+  r.solver_iterations = ir.solver_iterations;
+  r.residual = ir.residual;
+  r.stress_error = ir.stress_error;
+  r.force_scale = ir.force_scale;
+  r.converged = ir.converged;
+  r.cuts = ir.cuts;
+  r.substeps = ir.substeps;
+  r.seconds = ir.seconds;
+  r.solver_seconds = ir.solver_seconds;
+  r.message = ir.message;
+  return r;
+}
+
+}  // namespace
+
+std::string_view to_string(Mode m) {
+  for (const auto& [k, n] : kModeNames)
+    if (k == m) return n;
+  return "?";
+}
+
+std::optional<Mode> mode_from_string(std::string_view name) {
+  for (const auto& [k, n] : kModeNames)
+    if (n == name) return k;
+  return std::nullopt;
+}
+
+double default_pressure(int dim) { return dim == 2 ? 6e-5 : 4e-5; }
+
+DeformOptions::DeformOptions() {
+  // The engine's numerics as deform uses them by default (docs/deform.md, "Defaults").
+  mechanics.tolerance = 1e-6;
+  mechanics.solver = mechanics::SolverKind::kCholmod;
+}
+
+void DeformOptions::validate() const {
+  auto bad = [](const std::string& opt, double v, const std::string& why) {
+    throw std::invalid_argument(opt + " " + fmt(v) + ": " + why);
+  };
+  if (!(std::isfinite(strain) && strain > 0.0)) bad("--strain", strain, "must be a positive finite strain");
+  if (strain > 5.0) bad("--strain", strain, "must be at most 5");
+  if (!(std::isfinite(increment) && increment > 0.0)) bad("--increment", increment, "must be positive");
+  if (increment > 0.05) bad("--increment", increment, "must be at most 0.05 (quasi-static increments are small)");
+  if (pressure && !(std::isfinite(*pressure) && *pressure > 0.0)) bad("--pressure", *pressure, "must be positive");
+  if (pressure && *pressure > 0.1) bad("--pressure", *pressure, "must be at most 0.1 (overlaps ~ P R / k_n)");
+  if (!(mechanics.mu >= 0.0)) bad("--mu", mechanics.mu, "must be >= 0 (inf: no sliding)");
+  if (mechanics.law == mechanics::LawKind::kPower && !(mechanics.lambda >= 0.0 && mechanics.lambda <= 1.0))
+    bad("--lambda", mechanics.lambda, "must be in [0, 1]");
+  if (!(std::isfinite(mechanics.tolerance) && mechanics.tolerance > 0.0 && mechanics.tolerance < 1.0))
+    bad("--tolerance", mechanics.tolerance, "must be in (0, 1)");
+  if (snapshot_every < 1) bad("--snapshot-every", snapshot_every, "must be >= 1");
+  if (max_stalled < 1) bad("max_stalled", max_stalled, "must be >= 1");
+}
+
+template <int D>
+mechanics::StrainControl<D> control_for(Mode mode, double d, double P) {
+  using SC = mechanics::StrainControl<D>;
+  if (d == 0.0) return SC::isotropic_pressure(P);
+  switch (mode) {
+    case Mode::kSimpleShear: return SC::simple_shear(d, P);
+    case Mode::kTriaxial: return SC::triaxial(-d, P);
+    case Mode::kTriaxialMeanPressure: return SC::triaxial_mean_pressure(-d, P);
+  }
+  throw std::invalid_argument("unknown mode");
+}
+
+template <int D>
+DeformResult<D> run_deform(const DeformOptions& o, State<D>& state, const Observer<D>& observer,
+                           const Cursor<D>* resume) {
+  o.validate();
+  const auto t0 = Clock::now();
+  const double P = o.pressure_for(D);
+  mechanics::MechanicsOptions mech = o.mechanics;
+  mech.reference_pressure = P;
+
+  DeformResult<D> res;
+  Cursor<D> cur;
+  // A fresh workspace (the engine rebuilds everything from the state) with the sub-step memory.
+  auto fresh_workspace = [&](mechanics::Workspace<D>& ws) {
+    ws = mechanics::Workspace<D>();
+    ws.substep_fraction = cur.substep_fraction;
+  };
+  mechanics::Workspace<D> ws;
+  auto emit = [&](const mechanics::IncrementResult<D>& ir) {
+    Row<D> row = make_row(state, cur, ir, mech);
+    res.iterations += ir.iterations;
+    res.solver_iterations += ir.solver_iterations;
+    res.solver_seconds += ir.solver_seconds;
+    if (observer.increment) observer.increment(row);
+    res.rows.push_back(std::move(row));
+  };
+  auto snapshot = [&](SnapshotKind kind) {
+    cur.substep_fraction = ws.substep_fraction;
+    if (observer.snapshot) observer.snapshot(state, cur, kind);
+    fresh_workspace(ws);
+  };
+
+  if (resume) {
+    cur = *resume;
+    fresh_workspace(ws);
+  } else {
+    // Initial equilibrium at p = P (isotropic), friction on: row 0 and the first snapshot.
+    const auto ir = mechanics::advance(state, control_for<D>(o.mode, 0.0, P), mech, ws);
+    cur = Cursor<D>{};
+    cur.volume0 = state.box.volume();
+    cur.substep_fraction = 1.0;
+    if (!ir.converged) ++cur.nonconverged;
+    emit(ir);
+    if (!ir.converged && o.strict) {
+      res.failed = true;
+      res.message = "initial equilibrium at p = " + fmt(P) + " did not converge: " + ir.message;
+    }
+    ws.substep_fraction = 1.0;
+    snapshot(res.failed ? SnapshotKind::kFinal : SnapshotKind::kInitial);
+  }
+
+  const double S = o.strain;
+  const double eps = 1e-12 * S;
+  while (!res.failed && cur.time < S - eps) {
+    const double d = std::min(o.increment, S - cur.time);
+    const auto ir = mechanics::advance(state, control_for<D>(o.mode, d, P), mech, ws);
+    ++cur.step;
+    ++res.increments;
+    cur.time += ir.fraction_done * d;
+    cur.strain += ir.applied;
+    if (!ir.converged) {
+      ++cur.nonconverged;
+      cur.stalled = ir.fraction_done > 0.0 ? 0 : cur.stalled + 1;
+    } else {
+      cur.stalled = 0;
+    }
+    emit(ir);
+    const bool end = cur.time >= S - eps;
+    if (!ir.converged && o.strict) {
+      res.failed = true;
+      res.message = "increment " + std::to_string(cur.step) + " (strain " + fmt(cur.time) +
+                    ") did not converge: " + ir.message;
+    } else if (cur.stalled >= o.max_stalled) {
+      res.failed = true;
+      res.message = "no progress in " + std::to_string(cur.stalled) + " increments at strain " + fmt(cur.time) +
+                    ": " + ir.message;
+    }
+    if (end || res.failed) snapshot(SnapshotKind::kFinal);
+    else if (cur.step % o.snapshot_every == 0) snapshot(SnapshotKind::kPeriodic);
+  }
+  if (resume && !res.failed && res.increments == 0) snapshot(SnapshotKind::kFinal);
+  res.reached = !res.failed && cur.time >= S - eps;
+  res.nonconverged = cur.nonconverged;
+  res.cursor = cur;
+  res.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return res;
+}
+
+template mechanics::StrainControl<2> control_for<2>(Mode, double, double);
+template mechanics::StrainControl<3> control_for<3>(Mode, double, double);
+template DeformResult<2> run_deform<2>(const DeformOptions&, State<2>&, const Observer<2>&, const Cursor<2>*);
+template DeformResult<3> run_deform<3>(const DeformOptions&, State<3>&, const Observer<3>&, const Cursor<3>*);
+
+}  // namespace granular::deform

@@ -1,0 +1,213 @@
+// Compaction protocol (paper Sec. V, compact.hpp): approach by equilibrated affine compression,
+// pressure control at P, cyclic shear ("static jiggling") at constant P until the target density.
+#include "granular/mechanics/compact.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+namespace granular::mechanics {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+template <int D>
+struct Compactor {
+  const CompactOptions& o;
+  State<D>& s;
+  CompactResult<D>& r;
+  MechanicsOptions mech;
+  Workspace<D> ws;
+  double P = 0.0;
+  long long inc = 0;
+
+  void log(const std::string& line) const {
+    if (o.log) o.log(line);
+  }
+  void account(const IncrementResult<D>& ir) {
+    ++r.increments;
+    r.iterations += ir.iterations;
+    r.solver_iterations += ir.solver_iterations;
+    r.solver_seconds += ir.solver_seconds;
+    r.cuts += ir.cuts;
+  }
+  Measures<D> record(const std::string& stage, const IncrementResult<D>& ir) {
+    const Measures<D> m = measure(s, mech);
+    CompactRecord c;
+    c.stage = stage;
+    c.increment = ++inc;
+    c.phi = m.solid_fraction;
+    c.pressure = m.pressure;
+    c.z = m.z;
+    c.z_nonrattler = m.z_nonrattler;
+    c.rattlers = m.rattlers;
+    c.iterations = ir.iterations;
+    c.solver_iterations = ir.solver_iterations;
+    c.converged = ir.converged;
+    r.history.push_back(c);
+    return m;
+  }
+  std::string describe(const Measures<D>& m) const {
+    std::ostringstream os;
+    os.precision(5);
+    os << "phi " << m.solid_fraction << ", p/P " << m.pressure / P << ", Z " << m.z << " (" << m.z_nonrattler
+       << " without " << m.rattlers << " rattlers)";
+    return os.str();
+  }
+
+  // Stage 1: equilibrated affine compression until the packing carries load (or the target).
+  // Returns true if the packing carries about P.
+  bool approach() {
+    double step = o.approach_increment;  // volumetric strain per increment
+    State<D> saved;
+    int attempts = 0;
+    while (true) {
+      const double phi = s.solid_fraction();
+      const double room = std::log(o.phi_target / phi);  // volumetric strain left to the target
+      if (room <= 1e-12) return false;
+      const double ev = std::min(step, room);
+      saved = s;
+      StrainControl<D> c = StrainControl<D>::fixed();
+      c.imposed = (std::exp(-ev / D) - 1.0) * Mat<D>::Identity();
+      ws.substep_fraction = 1.0;
+      const auto ir = advance(s, c, mech, ws);
+      account(ir);
+      if (++attempts > 2000) throw CompactFailed("approach did not settle (too many increments)", s.solid_fraction());
+      if (!ir.converged) {
+        s = saved;
+        step *= 0.25;
+        if (step < 1e-9) {
+          throw CompactFailed("approach compression does not converge: " + ir.message, s.solid_fraction());
+        }
+        continue;
+      }
+      const Measures<D> m = measure(s, mech);
+      if (m.pressure > 4.0 * P && ev > 1e-7) {  // overshoot: undo and compress less
+        s = saved;
+        step = ev * 0.25;
+        continue;
+      }
+      record("approach", ir);
+      log("approach: " + describe(m));
+      if (m.pressure >= 0.25 * P) return true;
+      if (m.pressure < 1e-3 * P) step = std::min(o.approach_increment, 1.5 * step);
+    }
+  }
+
+  bool at_pressure(const std::string& stage) {
+    ws.substep_fraction = 1.0;
+    MechanicsOptions mo = mech;
+    mo.max_iterations = std::max(mech.max_iterations, 200);
+    const auto ir = advance(s, StrainControl<D>::isotropic_pressure(P), mo, ws);
+    account(ir);
+    const Measures<D> m = record(stage, ir);
+    log(stage + ": " + describe(m) + (ir.converged ? "" : " (not converged: " + ir.message + ")"));
+    return ir.converged;
+  }
+
+  // One shear cycle in plane (a, b): +amp, -amp, back to 0, at constant P.
+  void shear_cycle(int a, int b) {
+    const int n = std::max(1, static_cast<int>(std::lround(o.shear_amplitude / o.shear_increment)));
+    const double d = o.shear_amplitude / n;
+    const int sign[3] = {1, -1, 1};
+    const int count[3] = {n, 2 * n, n};
+    for (int leg = 0; leg < 3; ++leg)
+      for (int k = 0; k < count[leg]; ++k) {
+        StrainControl<D> c = StrainControl<D>::isotropic_pressure(P);
+        c.imposed(a, b) = sign[leg] * d;
+        const auto ir = advance(s, c, mech, ws);
+        account(ir);
+        record("shear", ir);
+      }
+  }
+
+  void run() {
+    const double phi0 = s.solid_fraction();
+    log("start: phi " + std::to_string(phi0) + ", " + std::to_string(s.contacts.size()) + " contacts");
+    bool carries = phi0 < o.phi_target ? approach() : false;
+    if (!carries) {
+      // Target reached before the packing carries P: balanced at the target volume.
+      const Measures<D> m0 = measure(s, mech);
+      if (m0.pressure >= 0.25 * P) carries = true;
+    }
+    if (!carries) {
+      ws.substep_fraction = 1.0;
+      const auto ir = advance(s, StrainControl<D>::fixed(), mech, ws);
+      account(ir);
+      const Measures<D> m = record("final", ir);
+      r.converged = ir.converged;
+      r.jammed = false;
+      r.final = m;
+      std::ostringstream os;
+      os << "target phi " << o.phi_target << " is below jamming at P = " << P << ": balanced state carries p = "
+         << m.pressure << " (p/P = " << m.pressure / P << ")";
+      r.note = os.str();
+      log(r.note);
+      return;
+    }
+    at_pressure("equilibrate");
+    // Cyclic shear until the target.
+    std::vector<std::pair<int, int>> planes;
+    if constexpr (D == 2) planes = {{0, 1}};
+    else planes = {{0, 1}, {1, 2}, {0, 2}};
+    double best = s.solid_fraction();
+    int since_best = 0;
+    while (s.solid_fraction() < o.phi_target) {
+      if (r.cycles >= o.max_cycles || since_best >= o.stall_cycles) {
+        std::ostringstream os;
+        os.precision(4);
+        os << "target phi " << o.phi_target << " not reached: densest " << best << " after " << r.cycles
+           << " shear cycles at P = " << P << " (" << (since_best >= o.stall_cycles ? "no progress" : "cycle limit")
+           << "; random close packing is ~0.64 for frictionless monodisperse spheres)";
+        throw CompactFailed(os.str(), best);
+      }
+      const auto [a, b] = planes[r.cycles % planes.size()];
+      shear_cycle(a, b);
+      ++r.cycles;
+      const double phi = s.solid_fraction();
+      if (phi > best + o.stall_dphi) {
+        best = phi;
+        since_best = 0;
+      } else {
+        best = std::max(best, phi);
+        ++since_best;
+      }
+      log("cycle " + std::to_string(r.cycles) + ": " + describe(measure(s, mech)));
+    }
+    r.converged = at_pressure("final");
+    r.final = measure(s, mech);
+    r.jammed = true;
+  }
+};
+
+}  // namespace
+
+double default_compact_pressure(int dim) { return dim == 2 ? 6e-5 : 4e-5; }
+
+template <int D>
+CompactResult<D> run_compact(const CompactOptions& options, State<D>& state) {
+  const auto t0 = Clock::now();
+  if (!(options.phi_target > 0.0 && options.phi_target < 1.0))
+    throw std::invalid_argument("target solid fraction must be in (0, 1)");
+  CompactResult<D> r;
+  Compactor<D> c{options, state, r, options.mechanics};
+  c.P = options.pressure.value_or(default_compact_pressure(D));
+  if (!(c.P > 0.0) || !std::isfinite(c.P)) throw std::invalid_argument("pressure must be > 0");
+  c.mech.reference_pressure = c.P;
+  r.pressure_target = c.P;
+  c.run();
+  r.phi = state.solid_fraction();
+  r.pressure = r.final.pressure;
+  if (r.jammed && r.note.empty()) {
+    std::ostringstream os;
+    os << "jammed at P = " << c.P << ": phi " << r.phi << ", p/P = " << r.pressure / c.P;
+    r.note = os.str();
+  }
+  r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return r;
+}
+
+template CompactResult<2> run_compact(const CompactOptions&, State<2>&);
+template CompactResult<3> run_compact(const CompactOptions&, State<3>&);
+
+}  // namespace granular::mechanics
