@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# make bench: every benchmark, tables into bench/results/. Not part of make test.
+# Usage: scripts/bench.sh BUILD_DIR [--quick]
+set -euo pipefail
+build=${1:-build}
+quick=${2:-}
+root=$(cd "$(dirname "$0")/.." && pwd)
+out=$root/bench/results
+mkdir -p "$out"
+bin=$root/$build/bin
+export GRANULAR_BIN=$bin
+
+echo "== contact search: paper microcells, cell list, brute force (bench/results/search.csv)"
+"$bin/bench_search" --benchmark_min_time=0.2 --benchmark_out="$out/search.csv" --benchmark_out_format=csv
+echo "== riffle shuffle vs std::shuffle (bench/results/shuffle.csv)"
+"$bin/bench_shuffle" --benchmark_out="$out/shuffle.csv" --benchmark_out_format=csv
+echo "== pack: 1e6 spheres at phi = 0.30 (bench/results/pack.csv)"
+tmp=$(mktemp -d)
+start=$(date +%s%N)
+"$bin/pack" --dim 3 --n 1000000 --phi 0.30 --seed 1 --out "$tmp/big.h5" --log-level warn
+end=$(date +%s%N)
+ms=$(( (end - start) / 1000000 ))
+printf 'n,phi,seconds\n1000000,0.30,%d.%03d\n' $((ms / 1000)) $((ms % 1000)) | tee "$out/pack.csv"
+rm -rf "$tmp"
+# Benchmarks of the other parts register themselves here (one script each, same conventions).
+for b in "$root"/bench/*.sh; do
+  [ "$(basename "$b")" = "bench.sh" ] && continue
+  echo "== $(basename "$b")"
+  "$b" "$bin" $quick
+done
