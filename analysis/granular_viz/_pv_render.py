@@ -7,7 +7,7 @@ usage: pvpython _pv_render.py FILE.xmf FRAME OUT.png WIDTH HEIGHT
 import sys
 
 from paraview.simple import (Calculator, CellDatatoPointData, ColorBy, GetActiveViewOrCreate,
-                             GetColorTransferFunction, Glyph, MergeBlocks, ResetCamera, SaveScreenshot, Show, Text, Tube,
+                             GetColorTransferFunction, ExtractSurface, GetScalarBar, Glyph, MergeBlocks, ResetCamera, SaveScreenshot, Show, Text, Tube,
                              XDMFReader, servermanager)
 
 
@@ -65,8 +65,8 @@ def main(xmf, frame, out, width, height):
         lut = GetColorTransferFunction("contact_count")
         lut.ApplyPreset("Viridis (matplotlib)", True)
         lut.RescaleTransferFunction(0.0, 12.0)
-        gd.Opacity = 0.22
-        gd.SetScalarBarVisibility(view, True)
+        gd.Opacity = 0.12
+        _bar(gd, view, lut, "contact count (f_n > 0)")
 
     # contacts as tubes, radius proportional to the normal force (relative to the mean)
     c = servermanager.Fetch(cont) if cont is not None else None
@@ -79,8 +79,8 @@ def main(xmf, frame, out, width, height):
         pd.PassCellData = 1
         calc = Calculator(Input=pd)
         calc.ResultArrayName = "tube_radius"
-        calc.Function = "max(normal_force,0)/%r*0.09" % mean
-        tube = Tube(Input=calc)
+        calc.Function = "min(max(normal_force,0)/%r*0.06,0.22)" % mean  # radii: 0.06 at the mean force, capped
+        tube = Tube(Input=ExtractSurface(Input=calc))  # Tube wants polydata
         tube.Scalars = ["POINTS", "tube_radius"]
         tube.VaryRadius = "By Absolute Scalar"
         tube.Radius = 1.0
@@ -91,17 +91,30 @@ def main(xmf, frame, out, width, height):
         lut.ApplyPreset("Inferno (matplotlib)", True)
         lut.InvertTransferFunction()
         lut.RescaleTransferFunction(0.0, max(vals) if vals else 1.0)
-        td.SetScalarBarVisibility(view, True)
+        _bar(td, view, lut, "normal force")
 
-    txt = Text(Text="%s  frame %d  t = %.4g   tubes: radius proportional to f_n" % (xmf.split("/")[-1], frame, t))
+    txt = Text(Text="%s  frame %d  t = %.4g   tubes: radius proportional to f_n (capped at 0.22)" % (xmf.split("/")[-1], frame, t))
     tdisp = Show(txt, view)
     tdisp.FontSize = 12
     tdisp.Color = [0.2, 0.2, 0.2]
-    view.CameraPosition = [1, -2.2, 1.2]
-    view.CameraFocalPoint = [0, 0, 0]
-    view.CameraViewUp = [0, 0, 1]
+    ResetCamera(view)
+    cam = view.GetActiveCamera()
+    cam.SetViewUp(0, 0, 1)
+    fp = cam.GetFocalPoint()
+    dist = cam.GetDistance()
+    cam.SetPosition(fp[0] + 0.55 * dist, fp[1] - 0.75 * dist, fp[2] + 0.38 * dist)
     ResetCamera(view)
     SaveScreenshot(out, view, ImageResolution=[width, height], TransparentBackground=0)
+
+
+def _bar(display, view, lut, title):
+    display.SetScalarBarVisibility(view, True)
+    bar = GetScalarBar(lut, view)
+    bar.Title = title
+    bar.ComponentTitle = ""
+    bar.TitleColor = bar.LabelColor = [0.1, 0.1, 0.1]
+    bar.TitleFontSize = bar.LabelFontSize = 14
+    bar.RangeLabelFormat = "%-#.3g"
 
 
 if __name__ == "__main__":
