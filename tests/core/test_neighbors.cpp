@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <omp.h>
+
 #include <random>
 
 #include "granular/neighbors.hpp"
@@ -115,4 +117,21 @@ TEST(Neighbors, ParticleTouchesItsOwnImage) {
   MicrocellSearch<2>().find(b, x, r, 0.0, micro);
   EXPECT_EQ(brute.size(), 2u);  // +x and +y images; the diagonal image is 2.69 away
   expect_same<2>(brute, micro);
+}
+
+TEST(Neighbors, ThreadCountDoesNotChangeTheOutput) {
+  // Large enough to be split between threads; the order itself must be identical.
+  auto c = make_cloud<3>(20000, 0.5, 1, 1, 0.3, 5, false);
+  std::vector<Pair<3>> one, two;
+  MicrocellSearch<3> ms;
+  omp_set_num_threads(1);
+  ms.find(c.box, c.x, c.r, 0.1, one);
+  omp_set_num_threads(2);
+  ms.find(c.box, c.x, c.r, 0.1, two);
+  ASSERT_EQ(one.size(), two.size());
+  for (size_t k = 0; k < one.size(); ++k) {
+    EXPECT_EQ(one[k].i, two[k].i);
+    EXPECT_EQ(one[k].j, two[k].j);
+    EXPECT_EQ(one[k].branch, two[k].branch);
+  }
 }

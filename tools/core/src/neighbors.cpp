@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <omp.h>
 
 namespace granular {
 namespace {
@@ -160,55 +161,78 @@ void MicrocellSearch<D>::find(const Box<D>& box, std::span<const Vec<D>> x, std:
     }
   }
 
+  // Threads take contiguous ranges of cells with about equal particle counts and write their
+  // own buffers, concatenated in range order: the output order (and so everything downstream)
+  // is the same for any thread count.
+  const int nthreads = std::max(1, std::min(omp_get_max_threads(), n / 2000));
+  if (static_cast<int>(thread_out_.size()) < nthreads) thread_out_.resize(nthreads);
+  std::vector<long long> range(nthreads + 1, ncell);
+  range[0] = 0;
+  for (int t = 1; t < nthreads; ++t) {
+    const int target = static_cast<int>(static_cast<long long>(n) * t / nthreads);
+    range[t] = std::lower_bound(cell_start_.begin(), cell_start_.end(), target) - cell_start_.begin();
+    range[t] = std::clamp(range[t], range[t - 1], ncell);
+  }
   long long checks = 0;
-  auto scan = [&](int b0, int e0, int b1, int e1, const IVec<D>& img, const Vec<D>& sv) {
-    for (int a = b0; a < e0; ++a) {
-      const Vec<D> xa = xw_[a] - sv;
-      const double ra = rs_[a] + skin;
-      for (int b = b1; b < e1; ++b) {
-        ++checks;
-        const Vec<D> l = xw_[b] - xa;
-        const double cut = ra + rs_[b];
-        const double r2 = l.squaredNorm();
-        if (r2 < cut * cut) emit(sorted_[a], sorted_[b], img, l, r2, out);
-      }
-    }
-  };
-  IVec<D> cidx;
-  const IVec<D> zero = IVec<D>::Zero();
-  const Vec<D> zero_v = Vec<D>::Zero();
-  for (long long c = 0; c < ncell; ++c) {
-    const int b0 = cell_start_[c], e0 = cell_start_[c + 1];
-    if (b0 == e0) continue;
-    long long rem = c;
-    bool interior = true;
-    for (int k = 0; k < D; ++k) {
-      cidx[k] = static_cast<int>(rem % cells[k]);
-      rem /= cells[k];
-      interior = interior && cidx[k] >= layers[k] && cidx[k] + layers[k] < cells[k];
-    }
-    // pairs inside the cell
-    for (int a = b0; a < e0; ++a) scan(a, a + 1, a + 1, e0, zero, zero_v);
-    for (size_t oi = 0; oi < offsets_.size(); ++oi) {
-      long long c2;
-      IVec<D> img = zero;
-      if (interior) {
-        c2 = c + linear_[oi];
-      } else {
-        const IVec<D>& o = offsets_[oi];
-        c2 = 0;
-        for (int k = D - 1; k >= 0; --k) {
-          int w = cidx[k] + o[k];
-          img[k] = w < 0 ? -1 : (w >= cells[k] ? 1 : 0);
-          w -= img[k] * cells[k];
-          c2 = c2 * cells[k] + w;
+#pragma omp parallel for num_threads(nthreads) schedule(static, 1) reduction(+ : checks) if (nthreads > 1)
+  for (int t = 0; t < nthreads; ++t) {
+    std::vector<Pair<D>>& local = nthreads == 1 ? out : thread_out_[t];
+    if (nthreads > 1) local.clear();
+    auto scan = [&](int b0, int e0, int b1, int e1, const IVec<D>& img, const Vec<D>& sv) {
+      for (int a = b0; a < e0; ++a) {
+        const Vec<D> xa = xw_[a] - sv;
+        const double ra = rs_[a] + skin;
+        for (int b = b1; b < e1; ++b) {
+          ++checks;
+          const Vec<D> l = xw_[b] - xa;
+          const double cut = ra + rs_[b];
+          const double r2 = l.squaredNorm();
+          if (r2 < cut * cut) emit(sorted_[a], sorted_[b], img, l, r2, local);
         }
       }
-      const int b1 = cell_start_[c2], e1 = cell_start_[c2 + 1];
-      if (b1 == e1) continue;
-      // The neighbour's image sits at x + H^T img: shift the reference particle the other way.
-      scan(b0, e0, b1, e1, img, interior ? zero_v : box.shift_vector(img));
+    };
+    IVec<D> cidx;
+    const IVec<D> zero = IVec<D>::Zero();
+    const Vec<D> zero_v = Vec<D>::Zero();
+    for (long long c = range[t]; c < range[t + 1]; ++c) {
+      const int b0 = cell_start_[c], e0 = cell_start_[c + 1];
+      if (b0 == e0) continue;
+      long long rem = c;
+      bool interior = true;
+      for (int k = 0; k < D; ++k) {
+        cidx[k] = static_cast<int>(rem % cells[k]);
+        rem /= cells[k];
+        interior = interior && cidx[k] >= layers[k] && cidx[k] + layers[k] < cells[k];
+      }
+      // pairs inside the cell
+      for (int a = b0; a < e0; ++a) scan(a, a + 1, a + 1, e0, zero, zero_v);
+      for (size_t oi = 0; oi < offsets_.size(); ++oi) {
+        long long c2;
+        IVec<D> img = zero;
+        if (interior) {
+          c2 = c + linear_[oi];
+        } else {
+          const IVec<D>& o = offsets_[oi];
+          c2 = 0;
+          for (int k = D - 1; k >= 0; --k) {
+            int w = cidx[k] + o[k];
+            img[k] = w < 0 ? -1 : (w >= cells[k] ? 1 : 0);
+            w -= img[k] * cells[k];
+            c2 = c2 * cells[k] + w;
+          }
+        }
+        const int b1 = cell_start_[c2], e1 = cell_start_[c2 + 1];
+        if (b1 == e1) continue;
+        // The neighbour's image sits at x + H^T img: shift the reference particle the other way.
+        scan(b0, e0, b1, e1, img, interior ? zero_v : box.shift_vector(img));
+      }
     }
+  }
+  if (nthreads > 1) {
+    size_t total = 0;
+    for (int t = 0; t < nthreads; ++t) total += thread_out_[t].size();
+    out.reserve(total);
+    for (int t = 0; t < nthreads; ++t) out.insert(out.end(), thread_out_[t].begin(), thread_out_[t].end());
   }
   stats_.distance_checks = checks;
 }

@@ -98,6 +98,7 @@ class MicrocellSearch final : public NeighborSearch<D> {
   std::vector<long long> linear_;  // linear index offset of each stencil offset (interior cells)
   std::vector<IVec<D>> wraps_;  // integer image that wraps each particle into the cell
   std::vector<IVec<D>> offsets_;
+  std::vector<std::vector<Pair<D>>> thread_out_;  // per-thread output, concatenated in order
 };
 
 extern template class BruteForceSearch<2>;

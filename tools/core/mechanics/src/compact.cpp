@@ -59,6 +59,11 @@ struct Compactor {
   // Returns true if the packing carries about P.
   bool approach() {
     double step = o.approach_increment;  // volumetric strain per increment
+    // The approach only locates the jamming point: a looser balance is enough (the final
+    // pressure-controlled equilibrium is done at the full tolerance).
+    MechanicsOptions loose = mech;
+    loose.tolerance = std::max(mech.tolerance, o.approach_tolerance);
+    loose.max_iterations = std::max(mech.max_iterations, 100);
     State<D> saved;
     int attempts = 0;
     while (true) {
@@ -70,7 +75,7 @@ struct Compactor {
       StrainControl<D> c = StrainControl<D>::fixed();
       c.imposed = (std::exp(-ev / D) - 1.0) * Mat<D>::Identity();
       ws.substep_fraction = 1.0;
-      const auto ir = advance(s, c, mech, ws);
+      const auto ir = advance(s, c, loose, ws);
       account(ir);
       if (++attempts > 2000) throw CompactFailed("approach did not settle (too many increments)", s.solid_fraction());
       if (!ir.converged) {

@@ -82,6 +82,7 @@ struct Workspace<D>::Impl {
   struct Eval {
     bool active = false;
     bool was_active = false;  // at the previous accepted configuration
+    double fn_prev = 0.0;     // normal force there
     Vec<D> l = Vec<D>::Zero();
     ContactResponse<D> c;
   };
@@ -264,7 +265,10 @@ struct Workspace<D>::Impl {
   // (Re)create references for the contacts stored in the state.
   void load_refs(const State<D>& s) {
     for (auto& r : ref) r = Ref{};
-    for (auto& e : ev) e.was_active = false;
+    for (auto& e : ev) {
+      e.was_active = false;
+      e.fn_prev = 0.0;
+    }
     for (const auto& c : s.contacts) {
       auto it = pair_of_key.find(key_of<D>(c.i, c.j, c.shift));
       if (it == pair_of_key.end()) continue;
@@ -274,6 +278,7 @@ struct Workspace<D>::Impl {
       ref[p].l = branch(s, pairs[p]);
       ref[p].rho = rho_of(s, c.i, c.j);
       ev[p].was_active = true;
+      ev[p].fn_prev = c.normal_force;
     }
   }
 
@@ -311,7 +316,6 @@ struct Workspace<D>::Impl {
       const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
       const double sum = Ri + Rj;
       e.active = e.l.squaredNorm() < sum * sum;
-      if (e.active != e.was_active) ++changes;
       if (!e.active) {
         e.c = ContactResponse<D>{};
         continue;
@@ -344,6 +348,22 @@ struct Workspace<D>::Impl {
       sigmaV += f * e.l.transpose();
     }
     mean_fn = n_active ? sum_fn / n_active : 0.0;
+  }
+
+  // Contacts made or broken since the last accepted configuration. A contact whose force stays
+  // below `threshold` on both sides does not count: it cannot change any balance beyond the
+  // tolerance, and counting it would let round-off flip the set forever at zero overlap.
+  int count_changes(double threshold) const {
+    int c = 0;
+    for (const auto& e : ev)
+      if (e.active != e.was_active && std::max(e.c.fn, e.fn_prev) > threshold) ++c;
+    return c;
+  }
+  void accept() {
+    for (auto& e : ev) {
+      e.was_active = e.active;
+      e.fn_prev = e.active ? e.c.fn : 0.0;
+    }
   }
 
   // Stiffness values on the fixed pattern, plus the strain couplings of the controlled modes.
@@ -513,6 +533,10 @@ struct Engine {
     Eigen::VectorXd de(mm), ge;
     w.base_x.resize(n);
     if constexpr (ND > D) w.base_rot.resize(n);
+    // Levenberg-Marquardt style shift: o.shift while full steps work, raised x100 after a step
+    // that could not reduce the residual (unjammed, floppy or chattering configurations), lowered
+    // x10 after each successful one.
+    double lm = o.shift;
     for (int it = 0;; ++it) {
       w.ensure_list(s);
       w.template evaluate<ND>(s);
@@ -523,8 +547,9 @@ struct Engine {
       res.stress_error = stress_error(ge);
       // Contact set unchanged since the last accepted configuration (at it == 0: since the stored
       // converged state).
+      w.changes = w.count_changes(o.tolerance * fs);
       const bool settled = w.changes == 0;
-      for (auto& e : w.ev) e.was_active = e.active;
+      w.accept();
       if (!w.g.allFinite() || !w.sigmaV.allFinite()) {
         res.message = "non-finite forces";
         return res;
@@ -544,7 +569,7 @@ struct Engine {
       }
       // Newton correction: K_xx [y0 Y] = [g Kxe]; Schur complement for the strain unknowns.
       double shift_abs = 0.0;
-      w.template assemble<ND>(s, ctl, Kee, o.shift, shift_abs);
+      w.template assemble<ND>(s, ctl, Kee, lm, shift_abs);
       const auto t0 = Clock::now();
       if (!w.analyzed) {
         w.solver->analyze(w.K);
@@ -627,10 +652,7 @@ struct Engine {
           // No list rebuild here: the step caps keep every move within the skin margin that
           // ensure_list leaves (it rebuilds at half the skin). A trial evaluation must not disturb
           // the "was_active" bookkeeping of the accepted state.
-          w.was.resize(w.ev.size());
-          for (std::size_t p = 0; p < w.ev.size(); ++p) w.was[p] = w.ev[p].was_active;
           w.template evaluate<ND>(s);
-          for (std::size_t p = 0; p < w.ev.size(); ++p) w.ev[p].was_active = w.was[p];
           const double mt = merit<ND>(stress_residual());
           if (best_m < 0.0 || mt < best_m) {
             best_m = mt;
@@ -641,6 +663,8 @@ struct Engine {
           apply<ND>(alpha, w.dq, de);
         }
         if (alpha != best_alpha) apply<ND>(best_alpha, w.dq, de);
+        if (best_m < m0) lm = std::max(o.shift, 0.1 * lm);
+        else lm = std::min(1e-1, 100.0 * lm);
       }
     }
   }
@@ -812,7 +836,7 @@ void refresh_contacts(State<D>& state, const MechanicsOptions& options, Workspac
   w.load_refs(state);
   if (w.frictional) w.template evaluate<D + kRotDofs<D>>(state);
   else w.template evaluate<D>(state);
-  for (auto& e : w.ev) e.was_active = e.active;
+  w.accept();
   store_contacts(state, w);
   w.x_last = state.position;
   w.H_last = state.box.edges();

@@ -4,9 +4,6 @@
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <algorithm>
-#include <chrono>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -195,27 +192,17 @@ ConductionResult<D> solve_conduction(const Box<D>& box, std::span<const Vec<D>> 
       if (ldlt.info() != Eigen::Success) throw std::runtime_error("solve_conduction: LDL^T factorisation failed");
       sol = ldlt.solve(rhs);
     } else {
-      const char* var = std::getenv("GRANULAR_CG");
-      const int v = var ? std::atoi(var) : 0;
-      auto run = [&](auto& cg) {
-        auto t0 = std::chrono::steady_clock::now();
-        cg.setTolerance(options.cg_tolerance);
-        cg.setMaxIterations(options.cg_max_iterations > 0 ? options.cg_max_iterations : 10 * u + 100);
-        cg.compute(L);
-        if (cg.info() != Eigen::Success) throw std::runtime_error("solve_conduction: preconditioner failed");
-        auto t1 = std::chrono::steady_clock::now();
-        for (int k = 0; k < D; ++k) {
-          sol.col(k) = cg.solve(rhs.col(k));
-          res.iterations = std::max(res.iterations, static_cast<int>(cg.iterations()));
-          if (cg.info() != Eigen::Success) res.converged = false;
-        }
-        auto t2 = std::chrono::steady_clock::now();
-        if (var) std::fprintf(stderr, "variant %d compute %.3f solve %.3f\n", v, std::chrono::duration<double>(t1-t0).count(), std::chrono::duration<double>(t2-t1).count());
-      };
-      if (v == 0) { Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper, Eigen::IncompleteCholesky<double>> cg; run(cg); }
-      else if (v == 1) { Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper, Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::NaturalOrdering<int>>> cg; run(cg); }
-      else if (v == 2) { Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper> cg; run(cg); }
-      else if (v == 3) { Eigen::ConjugateGradient<SpMat, Eigen::Lower, Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::NaturalOrdering<int>>> cg; run(cg); }
+      // Jacobi-preconditioned CG: on packing-like 3D networks it beats Eigen's incomplete
+      // Cholesky in time (more iterations, each far cheaper) at N = 1e5.
+      Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper> cg;
+      cg.setTolerance(options.cg_tolerance);
+      cg.setMaxIterations(options.cg_max_iterations > 0 ? options.cg_max_iterations : 10 * u + 100);
+      cg.compute(L);
+      for (int k = 0; k < D; ++k) {
+        sol.col(k) = cg.solve(rhs.col(k));
+        res.iterations = std::max(res.iterations, static_cast<int>(cg.iterations()));
+        if (cg.info() != Eigen::Success) res.converged = false;
+      }
     }
     for (int p = 0; p < n; ++p)
       if (index[p] >= 0) phi.row(p) = sol.row(index[p]);

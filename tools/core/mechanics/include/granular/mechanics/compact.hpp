@@ -33,6 +33,7 @@ struct CompactOptions {
   double shear_amplitude = 0.01;      // cyclic shear amplitude a
   double shear_increment = 0.0025;    // shear strain per increment during a cycle
   double approach_increment = 0.02;   // largest volumetric strain per approach increment
+  double approach_tolerance = 1e-3;   // force balance of the approach increments (x force scale)
   int max_cycles = 60;                // shear cycles (one plane each) before giving up
   int stall_cycles = 12;              // cycles without densification (> stall_dphi) before giving up
   double stall_dphi = 2e-4;           // densification that counts as progress over stall_cycles

@@ -36,7 +36,7 @@ namespace granular::transport {
 enum class Solver {
   kAuto,  // sparse LDL^T below ConductionOptions::ldlt_max_unknowns unknowns, CG above
   kLdlt,  // Eigen SimplicialLDLT (exact, direct)
-  kCg,    // conjugate gradients with an incomplete-Cholesky preconditioner
+  kCg,    // conjugate gradients with a Jacobi preconditioner
 };
 /// Name of a solver ("auto", "ldlt", "cg").
 std::string_view solver_name(Solver s);

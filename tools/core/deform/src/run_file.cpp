@@ -1,0 +1,200 @@
+// Run file layout of `deform` (run_file.hpp).
+#include "granular/deform/run_file.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+
+namespace granular::deform {
+namespace {
+
+// Exact text form of a double (round-trips through strtod).
+std::string exact(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+double parse_double(const std::string& s, const std::string& what) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end == s.c_str()) throw io::InputError("bad resume parameter " + what + ": '" + s + "'");
+  return v;
+}
+
+template <int D>
+std::vector<double> flat(const Mat<D>& m) {
+  std::vector<double> v;
+  for (int r = 0; r < D; ++r)
+    for (int c = 0; c < D; ++c) v.push_back(m(r, c));
+  return v;
+}
+
+const char* const kCursorStep = "resume_step";
+const char* const kCursorTime = "resume_time";
+const char* const kCursorStrain = "resume_strain";
+const char* const kCursorSubstep = "resume_substep_fraction";
+const char* const kCursorNonconv = "resume_nonconverged";
+const char* const kCursorStalled = "resume_stalled";
+const char* const kVolume0 = "volume0";
+
+}  // namespace
+
+const std::vector<std::string>& observable_names() {
+  static const std::vector<std::string> names{
+      "strain",       "stress",       "pressure",         "stress_ratio",  "volumetric_strain", "solid_fraction",
+      "coordination", "coordination_nonrattler", "rattlers", "sliding_fraction", "fabric",      "iterations",
+      "solver_iterations", "residual", "converged",        "cuts",          "contacts",          "max_overlap",
+      "stress_error", "substeps"};
+  return names;
+}
+
+std::map<std::string, std::string> option_parameters(const DeformOptions& o, int dim) {
+  const auto& m = o.mechanics;
+  return {
+      {"mode", std::string(to_string(o.mode))},
+      {"strain", exact(o.strain)},
+      {"pressure", exact(o.pressure_for(dim))},
+      {"increment", exact(o.increment)},
+      {"snapshot_every", std::to_string(o.snapshot_every)},
+      {"strict", o.strict ? "1" : "0"},
+      {"mu", exact(m.mu)},
+      {"law", std::string(mechanics::to_string(m.law))},
+      {"lambda", exact(m.law == mechanics::LawKind::kPower ? m.lambda : 0.0)},
+      {"kt_ratio", exact(m.kt_ratio)},
+      {"tolerance", exact(m.tolerance)},
+      {"stress_tolerance", exact(m.stress_tolerance)},
+      {"solver", std::string(mechanics::to_string(m.solver))},
+      {"max_iterations", std::to_string(m.max_iterations)},
+      {"max_cuts", std::to_string(m.max_cuts)},
+  };
+}
+
+std::string options_mismatch(const std::map<std::string, std::string>& stored,
+                             const std::map<std::string, std::string>& now) {
+  static const char* const kFree[] = {"strain", "strict"};
+  for (const auto& [k, v] : now) {
+    bool free = false;
+    for (const char* f : kFree) free = free || k == f;
+    if (free) continue;
+    auto it = stored.find(k);
+    const std::string flag = "--" + [&] {
+      std::string s = k;
+      for (char& ch : s)
+        if (ch == '_') ch = '-';
+      return s;
+    }();
+    if (it == stored.end()) return flag + ": not recorded in the file";
+    if (it->second != v) return flag + ": file has " + it->second + ", command line " + v;
+  }
+  return "";
+}
+
+template <int D>
+RunRecorder<D>::RunRecorder(io::FileModel base) : model_(std::move(base)) {
+  model_.kind = "run";
+  model_.dim = D;
+  const std::vector<std::size_t> scalar{}, tensor{std::size_t(D), std::size_t(D)};
+  for (const auto& n : observable_names()) {
+    io::Series& s = model_.observables[n];
+    s.shape = (n == "strain" || n == "stress" || n == "fabric") ? tensor : scalar;
+  }
+}
+
+template <int D>
+void RunRecorder<D>::add_row(const Row<D>& r) {
+  const auto& m = r.measures;
+  auto put = [&](const char* name, std::vector<double> v) { model_.observables.at(name).append(r.step, r.time, v); };
+  put("strain", flat<D>(r.strain));
+  put("stress", flat<D>(m.stress));
+  put("pressure", {m.pressure});
+  put("stress_ratio", {m.stress_ratio});
+  put("volumetric_strain", {r.volumetric_strain});
+  put("solid_fraction", {m.solid_fraction});
+  put("coordination", {m.z});
+  put("coordination_nonrattler", {m.z_nonrattler});
+  put("rattlers", {double(m.rattlers)});
+  put("sliding_fraction", {m.sliding_fraction});
+  put("fabric", flat<D>(m.fabric));
+  put("iterations", {double(r.iterations)});
+  put("solver_iterations", {double(r.solver_iterations)});
+  put("residual", {r.residual});
+  put("converged", {r.converged ? 1.0 : 0.0});
+  put("cuts", {double(r.cuts)});
+  put("contacts", {double(m.contacts)});
+  put("max_overlap", {m.max_overlap});
+  put("stress_error", {r.stress_error});
+  put("substeps", {double(r.substeps)});
+}
+
+template <int D>
+void RunRecorder<D>::add_snapshot(const State<D>& s, const Cursor<D>& c) {
+  io::Frame fr = io::to_frame(s, /*with_rotation=*/true);
+  fr.step = c.step;
+  fr.time = c.time;
+  if (!model_.frames.empty() && model_.frames.back().step == c.step) model_.frames.back() = std::move(fr);
+  else model_.frames.push_back(std::move(fr));
+  auto& p = model_.parameters;
+  p[kCursorStep] = std::to_string(c.step);
+  p[kCursorTime] = exact(c.time);
+  std::string st;
+  for (double v : flat<D>(c.strain)) st += (st.empty() ? "" : " ") + exact(v);
+  p[kCursorStrain] = st;
+  p[kCursorSubstep] = exact(c.substep_fraction);
+  p[kCursorNonconv] = std::to_string(c.nonconverged);
+  p[kCursorStalled] = std::to_string(c.stalled);
+  p[kVolume0] = exact(c.volume0);
+}
+
+template <int D>
+ResumePoint<D> resume_point(io::FileModel m, const std::string& name) {
+  if (m.kind != "run") throw io::InputError(name + ": not a deform run file (kind " + m.kind + ")");
+  if (m.dim != D) throw io::InputError(name + ": holds a " + std::to_string(m.dim) + "D run");
+  const auto& p = m.parameters;
+  for (const char* k : {kCursorStep, kCursorTime, kCursorStrain, kCursorSubstep, kCursorNonconv, kVolume0})
+    if (!p.count(k)) throw io::InputError(name + ": no resume point (parameter " + std::string(k) + " missing)");
+  if (m.frames.empty()) throw io::InputError(name + ": no snapshot to resume from");
+  ResumePoint<D> rp;
+  Cursor<D>& c = rp.cursor;
+  c.step = std::stoll(p.at(kCursorStep));
+  c.time = parse_double(p.at(kCursorTime), kCursorTime);
+  {
+    std::istringstream is(p.at(kCursorStrain));
+    std::string tok;
+    for (int r = 0; r < D; ++r)
+      for (int k = 0; k < D; ++k) {
+        if (!(is >> tok)) throw io::InputError(name + ": resume strain has fewer than D*D values");
+        c.strain(r, k) = parse_double(tok, kCursorStrain);
+      }
+  }
+  c.substep_fraction = parse_double(p.at(kCursorSubstep), kCursorSubstep);
+  c.nonconverged = std::stoi(p.at(kCursorNonconv));
+  c.stalled = p.count(kCursorStalled) ? std::stoi(p.at(kCursorStalled)) : 0;
+  c.volume0 = parse_double(p.at(kVolume0), kVolume0);
+  if (m.frames.back().step != c.step)
+    throw io::InputError(name + ": last snapshot (step " + std::to_string(m.frames.back().step) +
+                         ") does not match the resume point (step " + std::to_string(c.step) + ")");
+  // Drop anything recorded after the snapshot (a checkpoint holds none, but be safe).
+  for (auto& [n, s] : m.observables) {
+    io::Series t;
+    t.shape = s.shape;
+    const std::size_t w = s.row_size();
+    for (std::size_t i = 0; i < s.rows(); ++i)
+      if (s.step[i] <= c.step)
+        t.append(s.step[i], s.time[i], std::vector<double>(s.value.begin() + i * w, s.value.begin() + (i + 1) * w));
+    s = std::move(t);
+  }
+  rp.state = io::to_state<D>(m, -1);
+  rp.state.step = c.step;
+  rp.state.time = c.time;
+  rp.model = std::move(m);
+  return rp;
+}
+
+template class RunRecorder<2>;
+template class RunRecorder<3>;
+template ResumePoint<2> resume_point<2>(io::FileModel, const std::string&);
+template ResumePoint<3> resume_point<3>(io::FileModel, const std::string&);
+
+}  // namespace granular::deform
