@@ -1,3 +1,3 @@
 # Transport physics: lattices against closed forms, Kirchhoff, bounds, laws, rdf.
-granular_test(test_transport test_resistance.cpp test_conduction.cpp test_rdf.cpp)
+granular_test(test_transport test_resistance.cpp test_conduction.cpp test_rdf.cpp test_timing.cpp)
 target_link_libraries(test_transport PRIVATE granular_transport)
