@@ -21,7 +21,7 @@ ax.errorbar(x + 0.08, col["rng_mean"], yerr=col["rng_std"], fmt="s--", ms=4, cap
             label="standard RNG (std::shuffle), k-th vs first sequence")
 ax.axhline(0, color="k", lw=0.6)
 ax.axvline(7, color="0.5", ls=":", lw=1)
-ax.text(7.2, 0.85, "7 shuffles", color="0.4", fontsize=8)
+ax.text(7.15, 0.55, "7 shuffles", color="0.4", fontsize=8)
 ax.set_xlabel("number of shuffles $k$ (RNG: sequence index)")
 ax.set_ylabel("autocorrelation $A$ (eq. 4)")
 ax.legend(loc="upper right")

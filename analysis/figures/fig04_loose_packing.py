@@ -12,7 +12,7 @@ phi = np.sum(np.pi * r ** 2) / abs(np.linalg.det(h))
 fig, ax = plt.subplots(figsize=(6, 6.3))
 gp.draw_packing(ax, x, r, h)
 ax.plot([], [], color="crimson", label="periodic cell")
-ax.legend(loc="upper right")
+ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2)
 caption = (f"{len(r)} disks, phi = {phi:.3f}, one realization; "
            f"faint disks are periodic images. Made by {gp.provenance_short(ds.attrs)}.")
 finding = (f"A random loose packing of {len(r)} disks at phi = {phi:.2f} placed in riffle-shuffled microcells, "

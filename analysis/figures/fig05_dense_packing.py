@@ -13,7 +13,7 @@ nc = int(ds["contact_offset"].values[-1] - ds["contact_offset"].values[-2]) if "
 fig, ax = plt.subplots(figsize=(6, 6.3))
 gp.draw_packing(ax, x, r, h)
 ax.plot([], [], color="crimson", label="periodic cell")
-ax.legend(loc="upper right")
+ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2)
 z = 2 * nc / len(r)
 caption = (f"{len(r)} disks compacted (frictionless, isotropic pressure 6e-5 with cyclic shear) to phi = {phi:.3f}; "
            f"{nc} contacts, Z = {z:.2f}; one realization. Made by {gp.provenance_short(ds.attrs)}.")

@@ -32,7 +32,7 @@ gp.draw_packing(ax, x, r, h, images=False, facecolor="0.92", edgecolor="0.7", lw
 gp.draw_bonds(ax, x, branch, c["contact_i"].values, width, color="black")
 ax.plot(x[:, 0], x[:, 1], ".", color="tab:blue", ms=3, label="particle centre (node)")
 ax.plot([], [], "k-", lw=2, label="contact resistor (width ~ conductance)")
-ax.legend(loc="upper right")
+ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2)
 cond = (g > 0).sum()
 caption = (f"{len(r)} disks at phi = {np.sum(np.pi * r ** 2) / abs(np.linalg.det(h)):.3f}, {len(g)} contacts "
            f"({cond} conducting); conductance from {source}; conductances span "

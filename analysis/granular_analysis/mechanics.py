@@ -91,7 +91,7 @@ def conductivity_table(path: str, run: xr.Dataset | None = None) -> xr.Dataset:
     if run is not None and "fabric_anisotropy" in run:
         x = run["strain"].values
         order = np.argsort(x)
-        out["fabric_anisotropy"] = (("row",), np.interp(strain, x[order], run["fabric_anisotropy"].values[order]))
-        out["coordination"] = (("row",), np.interp(strain, x[order], run["coordination"].values[order])) \
+        out["fabric_anisotropy_k"] = (("row",), np.interp(strain, x[order], run["fabric_anisotropy"].values[order]))
+        out["coordination_k"] = (("row",), np.interp(strain, x[order], run["coordination"].values[order])) \
             if "coordination" in run else (("row",), np.full(strain.shape, np.nan))
     return xr.Dataset(out, attrs={k: v for k, v in ds.attrs.items() if isinstance(v, (str, int, float))})

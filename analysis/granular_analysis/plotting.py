@@ -56,7 +56,8 @@ def finish(fig, snakemake, caption: str, finding: str, title: str | None = None)
     name = os.path.basename(snakemake.output.png).rsplit(".", 1)[0]
     if title:
         fig.suptitle(title, fontsize=11)
-    wrapped = "\n".join(textwrap.wrap(caption, 130))
+    width_chars = int(fig.get_figwidth() * 19)  # ~7 pt characters per inch
+    wrapped = "\n".join(textwrap.wrap(caption, width_chars))
     fig.text(0.01, 0.005, wrapped, fontsize=7, va="bottom", ha="left", color="0.25")
     nlines = wrapped.count("\n") + 1
     fig.tight_layout(rect=(0, 0.022 * nlines + 0.01, 1, 0.97 if title else 1))

@@ -61,7 +61,7 @@ def animate(path, out, fps=6.0, every=1, max_frames=400, scale="frame", width=80
         yname, yobs = _observable_at(sf, STRIP_CANDIDATES)
         xname, xobs = _observable_at(sf, STRAIN_CANDIDATES)
         steps = sf.steps[idx]
-        fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+        fig = plt.figure(figsize=((width + 0.25) / dpi, (height + 0.25) / dpi), dpi=dpi)  # exact pixels
         if yobs is not None:
             ax = fig.add_axes([0.02, 0.26, 0.96, 0.68])
             sax = fig.add_axes([0.13, 0.06, 0.82, 0.15])

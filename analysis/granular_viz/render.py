@@ -230,7 +230,7 @@ def render(path, frame=-1, out="render.png", view=None, width=1000, height=1000,
             raise ValueError(f"{path}: forces3d needs a 3D file")
         if view != "forces3d" and sf.dim != 2:
             raise ValueError(f"{path}: view {view} is 2D; use forces3d for spheres")
-        fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+        fig = plt.figure(figsize=((width + 0.25) / dpi, (height + 0.25) / dpi), dpi=dpi)  # exact pixels
         if view == "forces3d":
             ax = fig.add_axes([0.02, 0.06, 0.96, 0.86], projection="3d")
             draw_forces3d(ax, sf, fr)

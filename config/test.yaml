@@ -1,0 +1,31 @@
+# `test`: tiny, for the pytest real run (seconds per step). Every rule runs; physics too small to mean much.
+profile: test
+deform:
+  increment: 2.0e-3
+  tolerance: 1.0e-6
+  solver: null
+  snapshot_every: 2
+studies:
+  autocorrelation: {length: 20, max_shuffles: 8, trials: 50, seed: 1}
+  pictures: {dim: 2, n: 40, phi_loose: 0.43, phi_dense: 0.80, seed: 1}
+  rdf:
+    rmax: 1.4
+    bins: 28
+    sets:
+      fig06: {dim: 2, n: 40, phi: 0.43, compacted: false, realizations: 2, reference: percus_yevick, rmax: 2.5, bins: 50}
+      fig07: {dim: 2, n: 40, phi: 0.80, compacted: true, realizations: 1, reference: monte_carlo, rmax: 2.5, bins: 50}
+      fig08: {dim: 3, n: 30, phi: 0.27, compacted: false, realizations: 2, reference: percus_yevick}
+      fig09: {dim: 3, n: 30, phi: 0.58, compacted: true, realizations: 1, reference: percus_yevick}
+  friction:
+    {dim: 3, n: 30, phi0: 0.60, mode: simple-shear, strain: 0.01, mu: [0.0, 0.3], lambda: 0.0,
+     dispersity: [mono], realizations: 2}
+  nonlinearity:
+    {dim: 3, n: 30, phi0: 0.60, mode: triaxial-mean-pressure, strain: 0.01, mu: 0.15, lambda: [0.0, 0.333],
+     dispersity: [mono], realizations: 1}
+  density:
+    {dim: 3, n: 30, phi0: [0.56, 0.60], mode: triaxial, strain: 0.01, mu: 0.15, lambda: 0.0,
+     dispersity: [mono], realizations: 2, conduct: {law: hertz}}
+  sample_size:
+    {dim: 3, n: [30, 60], phi0: 0.60, mode: triaxial, strain: 0.006, mu: 0.15, lambda: 0.0,
+     dispersity: [mono], realizations: 1}
+monte_carlo: {n: 40, phi: 0.80, seeds: [1], sweeps_equilibrate: 20, sweeps_sample: 40, sample_every: 5}

@@ -1,0 +1,31 @@
+#!/usr/bin/python3
+"""mkbin.py REAL_BIN OUT_DIR: a bin dir with the real tools where built, SYNTHETIC stand-ins otherwise.
+
+Prints the names of the stand-ins used (one line, space separated; empty when all are real).
+"""
+import os
+import sys
+
+TOOLS = ("pack", "shuffle", "compact", "deform", "conduct", "rdf")
+FAKEABLE = ("compact", "deform", "conduct", "rdf")
+
+
+def make(real_bin: str, out: str) -> list[str]:
+    os.makedirs(out, exist_ok=True)
+    fake = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fake_tool.py")
+    used = []
+    for t in TOOLS:
+        dst = os.path.join(out, t)
+        if os.path.lexists(dst):
+            os.remove(dst)
+        src = os.path.join(real_bin, t)
+        if os.path.exists(src):
+            os.symlink(os.path.abspath(src), dst)
+        elif t in FAKEABLE:
+            os.symlink(fake, dst)
+            used.append(t)
+    return used
+
+
+if __name__ == "__main__":
+    print(" ".join(make(sys.argv[1], sys.argv[2])))
