@@ -120,6 +120,12 @@ def _setup_axes(ax, edges_list, pad=0.6):
         s.set_visible(False)
 
 
+def _fs(ax_or_fig):
+    """Font size (points) that fits the figure's width: 9 pt at 900 px, clamped to 5..11."""
+    fig = getattr(ax_or_fig, "figure", ax_or_fig)
+    return float(np.clip(9.0 * fig.get_figwidth() * fig.dpi / 900.0, 5.0, 11.0))
+
+
 def _label(sf, frame):
     return f"{os.path.basename(sf.path)}  frame {frame.index}/{sf.n_frames - 1}  step {frame.step}  t={frame.time:.4g}"
 
@@ -136,11 +142,12 @@ def draw_packing(ax, sf, frame, cax=None):
     if cax is not None:
         sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
         cb = plt.colorbar(sm, cax=cax, ticks=range(zmax + 1))
-        cb.set_label("contacts with $f_n>0$ (0 = rattler)")
+        cb.set_label("contacts with $f_n>0$ (0 = rattler)", fontsize=_fs(ax))
+        cb.ax.tick_params(labelsize=_fs(ax))
     loaded = z > 0
     zbar = z[loaded].mean() if loaded.any() else 0.0
-    ax.set_title(f"packing by contact count: Z = {zbar:.2f} without rattlers, "
-                 f"{(~loaded).sum()} rattlers of {len(z)}", fontsize=9)
+    ax.set_title(f"packing coloured by contact count\nZ = {zbar:.2f} without rattlers; "
+                 f"{(~loaded).sum()} rattlers of {len(z)}", fontsize=_fs(ax))
 
 
 def draw_forces(ax, sf, frame, scale=None, cax=None):
@@ -155,8 +162,8 @@ def draw_forces(ax, sf, frame, scale=None, cax=None):
     ax.add_collection(lc)
     lc.set_clip_path(_clip_patch(ax, frame.edges))
     draw_cell(ax, frame.edges)
-    ax.set_title(f"force network: width ∝ $f_n$ (mean {fmean:.3g}), red = sliding; "
-                 f"{loaded.sum()} loaded contacts", fontsize=9)
+    ax.set_title(f"force network: width ∝ $f_n$, red = sliding\n"
+                 f"{loaded.sum()} loaded contacts, mean $f_n$ = {fmean:.3g}", fontsize=_fs(ax))
     return lc
 
 
@@ -171,7 +178,8 @@ def draw_current(ax, sf, frame, cax=None):
         periodic_disks(ax, frame, cmap(norm(pot)), edgecolor="0.6", lw=0.3, alpha=0.55)
         if cax is not None:
             cb = plt.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), cax=cax)
-            cb.set_label("potential")
+            cb.set_label("potential", fontsize=_fs(ax))
+            cb.ax.tick_params(labelsize=_fs(ax))
     else:
         periodic_disks(ax, frame, np.full(len(frame.radius), "#e6e6e6", dtype=object), edgecolor="0.7", lw=0.3)
     keep = cur > 0
@@ -182,7 +190,8 @@ def draw_current(ax, sf, frame, cax=None):
     ax.add_collection(lc)
     lc.set_clip_path(_clip_patch(ax, frame.edges))
     draw_cell(ax, frame.edges)
-    ax.set_title(f"current network: width ∝ |current| (mean {cmean:.3g}); disks by potential", fontsize=9)
+    ax.set_title(f"current network: width ∝ |current|\nmean |current| = {cmean:.3g}"
+                 + ("; disks by potential" if "potential" in frame.particle_fields else ""), fontsize=_fs(ax))
 
 
 def draw_forces3d(ax, sf, frame):
@@ -216,7 +225,7 @@ def draw_forces3d(ax, sf, frame):
     ax.set_zlabel("z")
     ax.view_init(elev=18, azim=-60)
     ax.set_title(f"3D force network: width and colour ∝ $f_n$ (mean {fmean:.3g}); orange = rattler\n"
-                 f"contacts across the boundary drawn to their contact points", fontsize=9)
+                 f"contacts across the boundary drawn to their contact points", fontsize=_fs(ax))
 
 
 def render(path, frame=-1, out="render.png", view=None, width=1000, height=1000, dpi=100) -> str:
@@ -235,8 +244,8 @@ def render(path, frame=-1, out="render.png", view=None, width=1000, height=1000,
             ax = fig.add_axes([0.02, 0.06, 0.96, 0.86], projection="3d")
             draw_forces3d(ax, sf, fr)
         else:
-            ax = fig.add_axes([0.03, 0.06, 0.80, 0.86])
-            cax = fig.add_axes([0.86, 0.2, 0.025, 0.6])
+            ax = fig.add_axes([0.03, 0.06, 0.78, 0.84])
+            cax = fig.add_axes([0.84, 0.2, 0.025, 0.6])
             _setup_axes(ax, [fr.edges])
             if view == "packing":
                 draw_packing(ax, sf, fr, cax)
@@ -247,7 +256,7 @@ def render(path, frame=-1, out="render.png", view=None, width=1000, height=1000,
                 draw_current(ax, sf, fr, cax)
                 if "potential" not in fr.particle_fields:
                     cax.set_visible(False)
-        fig.text(0.01, 0.01, _label(sf, fr), fontsize=8, color="0.3")
+        fig.text(0.01, 0.01, _label(sf, fr), fontsize=_fs(ax) - 1, color="0.3")
         _save(fig, out, dpi)
     return out
 

@@ -1,0 +1,233 @@
+# Render step: XDMF sidecars for ParaView, PNG pictures, and the 2D shear animation (issue 9).
+# Self-contained: include it from the Snakefile (`include: "workflow/rules/render.smk"`) and ask
+# for `render_all` (or single files).  Python is snakemake's own interpreter (sys.executable, i.e.
+# Debian's /usr/bin/python3) running analysis/granular_viz; tools from GRANULAR_BIN / bin_dir.
+#
+# Config keys (all under `render:`, every one optional; defaults in RENDER_DEFAULTS below):
+#   out_dir      where everything goes (default: <results_dir>/render)
+#   files        {name: path} or {name: {path: P, views: [...], frames: [...]}}: files to picture.
+#                path is relative to the working directory (or absolute).
+#   views        default views of a file: packing, forces, current (2D; current needs conduct
+#                output), forces3d (3D).  A 2D view asked of a 3D file (or vice versa) fails.
+#   frames       default frames (indices, negative from the end), e.g. [0, -1]
+#   size         picture size in pixels, "WIDTHxHEIGHT"
+#   dpi          matplotlib dots per inch (fonts scale with it)
+#   engine3d     forces3d through "matplotlib" or "paraview" (pvpython under xvfb-run;
+#                scripts/install-viz-deps.sh installs it)
+#   xdmf         true: render_all also writes an XDMF sidecar (.xmf + .xmf.h5) for every file
+#   from_plan    true: also picture the workflow's picture study (PLAN.picture_loose/dense/network,
+#                when the Snakefile defines PLAN): loose and dense as packing+forces, the
+#                conductivity network as current
+#   animate      {name: path} of 2D runs to animate (GIF; name.mp4 targets need ffmpeg)
+#   fps, every   animation frame rate, and use every k-th frame of the run
+#   anim_size    animation size "WIDTHxHEIGHT"
+#   shear2d      a 2D simple-shear run made here for the animation (pack -> compact -> deform):
+#                {enabled, n, phi_loose, phi_dense, pressure, strain, increment, mu,
+#                 snapshot_every, seed}; with enabled: true it is animated as "shear2d".
+# The project's config/schema.yaml must allow the `render` key (top level is closed); a schema:
+#   render: {type: object}   (the keys above are checked here, at parse time)
+import os
+import sys
+
+RENDER_DEFAULTS = {
+    "out_dir": None,
+    "files": {},
+    "views": ["packing", "forces"],
+    "frames": [-1],
+    "size": "1000x1000",
+    "dpi": 100,
+    "engine3d": "matplotlib",
+    "xdmf": True,
+    "from_plan": False,
+    "animate": {},
+    "fps": 6,
+    "every": 1,
+    "anim_size": "800x900",
+    "shear2d": {"enabled": False, "n": 132, "phi_loose": 0.43, "phi_dense": 0.80, "pressure": 6.0e-5,
+                "strain": 0.05, "increment": 1.0e-3, "mu": 0.3, "snapshot_every": 2, "seed": 1},
+}
+RENDER = {**RENDER_DEFAULTS, **(config.get("render") or {})}
+RENDER["shear2d"] = {**RENDER_DEFAULTS["shear2d"], **(RENDER["shear2d"] or {})}
+_unknown = set(RENDER) - set(RENDER_DEFAULTS)
+if _unknown:
+    raise ValueError(f"render: unknown config keys {sorted(_unknown)} (known: {sorted(RENDER_DEFAULTS)})")
+_VIEWS = ("packing", "forces", "current", "forces3d")
+RENDER_DIR = RENDER["out_dir"] or os.path.join(os.path.normpath(config.get("results_dir", "results")), "render")
+RENDER_PY = sys.executable
+# analysis/ next to this file's workflow/rules/ (independent of which Snakefile includes it)
+RENDER_PYPATH = os.path.abspath(os.path.join(str(workflow.current_basedir), "..", "..", "analysis"))
+RENDER_BIN = os.path.abspath(os.environ.get("GRANULAR_BIN", config.get("bin_dir", "build/bin")))
+RENDER_SHEAR = os.path.join(RENDER_DIR, "shear2d")
+
+
+def _render_entries():
+    """{name: {"path", "views", "frames"}} of every file to picture."""
+    out = {}
+    for name, v in (RENDER["files"] or {}).items():
+        v = {"path": v} if isinstance(v, str) else dict(v)
+        v.setdefault("views", RENDER["views"])
+        v.setdefault("frames", RENDER["frames"])
+        bad = set(v["views"]) - set(_VIEWS)
+        if bad:
+            raise ValueError(f"render.files.{name}: unknown views {sorted(bad)} (known: {_VIEWS})")
+        out[name] = v
+    if RENDER["from_plan"] and "PLAN" in globals():
+        out.setdefault("pictures_loose", {"path": PLAN.picture_loose(), "views": ["packing"], "frames": [-1]})
+        out.setdefault("pictures_dense", {"path": PLAN.picture_dense(), "views": ["packing", "forces"], "frames": [-1]})
+        out.setdefault("pictures_network", {"path": PLAN.picture_network(), "views": ["current"], "frames": [-1]})
+    if RENDER["shear2d"]["enabled"]:
+        out.setdefault("shear2d", {"path": f"{RENDER_SHEAR}/run.h5", "views": ["packing", "forces"], "frames": [0, -1]})
+    return out
+
+
+def _render_animations():
+    out = dict(RENDER["animate"] or {})
+    if RENDER["shear2d"]["enabled"]:
+        out.setdefault("shear2d", f"{RENDER_SHEAR}/run.h5")
+    return out
+
+
+def _render_input(w):
+    e = _render_entries()
+    if w.name not in e:
+        raise ValueError(f"render: no file named {w.name!r} (render.files has {sorted(e)})")
+    return e[w.name]["path"]
+
+
+def _animation_input(w):
+    a = _render_animations()
+    if w.name not in a:
+        raise ValueError(f"render: no run named {w.name!r} to animate (render.animate has {sorted(a)})")
+    return a[w.name]
+
+
+def render_targets():
+    """Every picture, sidecar and animation the render config asks for."""
+    out = []
+    for name, e in _render_entries().items():
+        for view in e["views"]:
+            for frame in e["frames"]:
+                out.append(f"{RENDER_DIR}/{name}.{view}.f{frame}.png")
+        if RENDER["xdmf"]:
+            out.append(f"{RENDER_DIR}/{name}.xmf")
+    out.extend(f"{RENDER_DIR}/{name}.gif" for name in _render_animations())
+    return out
+
+
+rule render_all:
+    """All pictures, XDMF sidecars and animations of the render config."""
+    input:
+        render_targets(),
+
+
+rule render_xdmf:
+    """XDMF 2 sidecar (ParaView's legacy XDMF reader) of one state/run/conductivity file."""
+    input:
+        _render_input,
+    output:
+        xmf=f"{RENDER_DIR}/{{name}}.xmf",
+        data=f"{RENDER_DIR}/{{name}}.xmf.h5",
+    log:
+        f"{RENDER_DIR}/logs/{{name}}.xdmf.log",
+    wildcard_constraints:
+        name=r"[A-Za-z0-9_.-]+",
+    params:
+        py=RENDER_PY,
+        pypath=RENDER_PYPATH,
+    shell:
+        "PYTHONPATH={params.pypath} {params.py} -m granular_viz xdmf {input} --out {output.xmf} > {log} 2>&1"
+
+
+rule render_picture:
+    """One PNG: file {name}, view {view}, frame {frame}."""
+    input:
+        _render_input,
+    output:
+        f"{RENDER_DIR}/{{name}}.{{view}}.f{{frame}}.png",
+    log:
+        f"{RENDER_DIR}/logs/{{name}}.{{view}}.f{{frame}}.log",
+    wildcard_constraints:
+        name=r"[A-Za-z0-9_-]+",
+        view="|".join(_VIEWS),
+        frame=r"-?\d+",
+    params:
+        py=RENDER_PY,
+        pypath=RENDER_PYPATH,
+        size=RENDER["size"],
+        dpi=RENDER["dpi"],
+        engine=lambda w: RENDER["engine3d"] if w.view == "forces3d" else "matplotlib",
+    shell:
+        "PYTHONPATH={params.pypath} {params.py} -m granular_viz render {input} --frame {wildcards.frame}"
+        " --view {wildcards.view} --engine {params.engine} --size {params.size} --dpi {params.dpi}"
+        " --out {output} > {log} 2>&1"
+
+
+rule render_animation:
+    """Force chains over a 2D run's frames: GIF (Pillow) or MP4 (ffmpeg)."""
+    input:
+        _animation_input,
+    output:
+        f"{RENDER_DIR}/{{name}}.{{ext}}",
+    log:
+        f"{RENDER_DIR}/logs/{{name}}.{{ext}}.log",
+    wildcard_constraints:
+        name=r"[A-Za-z0-9_-]+",
+        ext="gif|mp4",
+    params:
+        py=RENDER_PY,
+        pypath=RENDER_PYPATH,
+        fps=RENDER["fps"],
+        every=RENDER["every"],
+        size=RENDER["anim_size"],
+    shell:
+        "PYTHONPATH={params.pypath} {params.py} -m granular_viz animate {input} --out {output}"
+        " --fps {params.fps} --every {params.every} --size {params.size} > {log} 2>&1"
+
+
+# ---- the 2D simple-shear run behind the animation (one rule per tool call) ----
+rule render_shear2d_pack:
+    output:
+        f"{RENDER_SHEAR}/loose.h5",
+    log:
+        f"{RENDER_DIR}/logs/shear2d.pack.log",
+    params:
+        bin=RENDER_BIN,
+        n=RENDER["shear2d"]["n"],
+        phi=RENDER["shear2d"]["phi_loose"],
+        seed=RENDER["shear2d"]["seed"],
+    shell:
+        "{params.bin}/pack --dim 2 --n {params.n} --phi {params.phi} --seed {params.seed} --out {output} > {log} 2>&1"
+
+
+rule render_shear2d_compact:
+    input:
+        f"{RENDER_SHEAR}/loose.h5",
+    output:
+        f"{RENDER_SHEAR}/dense.h5",
+    log:
+        f"{RENDER_DIR}/logs/shear2d.compact.log",
+    params:
+        bin=RENDER_BIN,
+        phi=RENDER["shear2d"]["phi_dense"],
+        pressure=RENDER["shear2d"]["pressure"],
+    shell:
+        "{params.bin}/compact {input} --phi {params.phi} --pressure {params.pressure} --out {output} > {log} 2>&1"
+
+
+rule render_shear2d_deform:
+    input:
+        f"{RENDER_SHEAR}/dense.h5",
+    output:
+        f"{RENDER_SHEAR}/run.h5",
+    log:
+        f"{RENDER_DIR}/logs/shear2d.deform.log",
+    params:
+        bin=RENDER_BIN,
+        strain=RENDER["shear2d"]["strain"],
+        increment=RENDER["shear2d"]["increment"],
+        mu=RENDER["shear2d"]["mu"],
+        pressure=RENDER["shear2d"]["pressure"],
+        every=RENDER["shear2d"]["snapshot_every"],
+    shell:
+        "{params.bin}/deform {input} --mode simple-shear --strain {params.strain} --increment {params.increment}"
+        " --mu {params.mu} --pressure {params.pressure} --snapshot-every {params.every} --out {output} > {log} 2>&1"
