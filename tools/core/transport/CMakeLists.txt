@@ -4,3 +4,8 @@ add_library(granular_transport STATIC src/resistance.cpp src/conduction.cpp src/
 target_include_directories(granular_transport PUBLIC include)
 target_link_libraries(granular_transport PUBLIC granular_geometry)
 target_compile_options(granular_transport PRIVATE -Wall -Wextra)
+
+# granular_transport_io: the conduct and rdf tools as library functions over in-memory files.
+add_library(granular_transport_io STATIC src/files.cpp)
+target_link_libraries(granular_transport_io PUBLIC granular_transport granular_core)
+target_compile_options(granular_transport_io PRIVATE -Wall -Wextra)

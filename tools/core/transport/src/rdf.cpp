@@ -72,6 +72,8 @@ PairHistogram pair_histogram(const Box<D>& box, std::span<const Vec<D>> x, std::
                              double rmax, int bins) {
   PairHistogram h = prepare<D>(box, x.size(), radius, rmax, bins);
   const std::size_t n = x.size();
+  for (std::size_t p = 0; p < n; ++p)
+    if (!x[p].allFinite()) throw std::invalid_argument("rdf: position of particle " + std::to_string(p) + " is not finite");
   const double rabs = rmax * h.mean_diameter, r2max = rabs * rabs;
   const double inv_bin = 1.0 / (h.bin_width * h.mean_diameter);
   constexpr int m = 2;  // half-width cells: 5^D stencil of smaller cells, fewer distance checks
