@@ -26,16 +26,15 @@ import plan as planlib  # noqa: E402
 PLAN = planlib.build(config)
 R = PLAN.root
 BIN = os.path.abspath(os.environ.get("GRANULAR_BIN", config["bin_dir"]))
-PY = sys.executable  # Debian's /usr/bin/python3 (snakemake's own interpreter)
 
 
 wildcard_constraints:
-    seed=r"\d+",
-    scene=r"d[23]_n\d+_[A-Za-z0-9]+_phi[0-9.]+",
-    phi0=r"[0-9.]+",
+    seed=r"[0-9]{1,9}",
+    scene=r"d[23]_n[0-9]{1,9}_[A-Za-z0-9]{1,32}_phi[0-9.]{1,12}",
+    phi0=r"[0-9.]{1,12}",
     study="|".join(planlib.MECHANICS_STUDIES),
-    case=r"[A-Za-z0-9._]+",
-    rdfset=r"[A-Za-z0-9_]+",
+    case=r"[A-Za-z0-9._]{1,200}",
+    rdfset=r"[A-Za-z0-9_]{1,64}",
 
 
 include: "workflow/rules/common.smk"

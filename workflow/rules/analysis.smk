@@ -33,13 +33,6 @@ rule monte_carlo:
         "../scripts/monte_carlo.py"
 
 
-def rdf_reference(wildcards):
-    s = PLAN.rdf_sets[wildcards.rdfset]
-    if s.reference == "percus_yevick":
-        return [PLAN.py_file(s.scene.dim, s.phi)]
-    return [PLAN.mc_file(seed) for seed in config["monte_carlo"]["seeds"]]
-
-
 rule aggregate_rdf:
     """One rdf ensemble with its reference curve -> results/data/rdf_<set>.nc."""
     input:

@@ -82,3 +82,40 @@ def study_table(study):
 
 def deform_runtime(wildcards):
     return planlib.deform_runtime_minutes(config, run_of(wildcards))
+
+
+def conduct_law_flag(law):
+    if law == "table":
+        table = config["measured"]["load_resistance"]
+        if not table:
+            raise ValueError("conduct law 'table' needs measured.load_resistance in the config")
+        return f"--law table:{table}"
+    return f"--law {law}"
+
+
+def steel_flags():
+    s = config["steel_balls"]
+    return (f"--radius-m {0.5 * float(s['diameter_m'])} --youngs-modulus-pa {float(s['youngs_modulus_mpa']) * 1e6}"
+            f" --poisson {s['poisson']} --particle-conductivity {s['conductivity_s_per_m']}"
+            f" --pressure-pa {s['confining_pressure_pa']}")
+
+
+def rdf_reference(wildcards):
+    s = PLAN.rdf_sets[wildcards.rdfset]
+    if s.reference == "percus_yevick":
+        return [PLAN.py_file(s.scene.dim, s.phi)]
+    return [PLAN.mc_file(seed) for seed in config["monte_carlo"]["seeds"]]
+
+
+def fig_out(name):
+    return {
+        "png": f"{R}/figures/{name}.png",
+        "pdf": f"{R}/figures/{name}.pdf",
+        "caption": f"{R}/figures/{name}.caption.md",
+    }
+
+
+COMMON = {"profile": config["profile"], "steel": config["steel_balls"], "measured": config["measured"]}
+
+
+COMMON = {"profile": config["profile"], "steel": config["steel_balls"], "measured": config["measured"]}

@@ -1,18 +1,8 @@
 # One rule per figure; each runs one thin script of analysis/figures/ that writes PNG, PDF and a
 # caption file (the caption names the scene and the ensemble size; README.md collects them).
 
+# Figure scripts live in analysis/figures (paths relative to this file).
 FIGDIR = "../../analysis/figures"
-
-
-def fig_out(name):
-    return {
-        "png": f"{R}/figures/{name}.png",
-        "pdf": f"{R}/figures/{name}.pdf",
-        "caption": f"{R}/figures/{name}.caption.md",
-    }
-
-
-COMMON = {"profile": config["profile"], "steel": config["steel_balls"], "measured": config["measured"]}
 
 
 rule fig03_autocorrelation:
@@ -133,42 +123,199 @@ rule fig11_contact_resistance:
         f"{FIGDIR}/fig11_contact_resistance.py"
 
 
-def mechanics_figure(name, study):
-    """Declare a figure rule reading one study's NetCDF (rules in a loop need `name:`)."""
-
-    rule:
-        name:
-            name
-        input:
-            data=PLAN.data(study),
-        output:
-            **fig_out(name),
-        log:
-            PLAN.log(f"figures/{name}"),
-        params:
-            **COMMON,
-        script:
-            f"{FIGDIR}/{name}.py"
+rule fig12_dilatancy_friction:
+    input:
+        data=PLAN.data("friction"),
+    output:
+        **fig_out("fig12_dilatancy_friction"),
+    log:
+        PLAN.log("figures/fig12_dilatancy_friction"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/fig12_dilatancy_friction.py"
 
 
-for _name, _study in [
-    ("fig12_dilatancy_friction", "friction"),
-    ("fig13_stress_ratio_friction", "friction"),
-    ("fig14_coordination_friction", "friction"),
-    ("fig15_dilatancy_nonlinearity", "nonlinearity"),
-    ("fig16_stress_ratio_nonlinearity", "nonlinearity"),
-    ("fig17_dilatancy_density", "density"),
-    ("fig18_solid_fraction_density", "density"),
-    ("fig19_stress_ratio_density", "density"),
-    ("fig20_coordination_density", "density"),
-    ("fig21_conductivity_density", "density"),
-    ("fig22_exact_vs_meanfield", "density"),
-    ("fig23_strength_physical", "density"),
-    ("fig24_conductivity_physical", "density"),
-    ("figS1_sample_size", "sample_size"),
-    ("figS2_conductivity_anisotropy", "density"),
-]:
-    mechanics_figure(_name, _study)
+rule fig13_stress_ratio_friction:
+    input:
+        data=PLAN.data("friction"),
+    output:
+        **fig_out("fig13_stress_ratio_friction"),
+    log:
+        PLAN.log("figures/fig13_stress_ratio_friction"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/fig13_stress_ratio_friction.py"
+
+
+rule fig14_coordination_friction:
+    input:
+        data=PLAN.data("friction"),
+    output:
+        **fig_out("fig14_coordination_friction"),
+    log:
+        PLAN.log("figures/fig14_coordination_friction"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/fig14_coordination_friction.py"
+
+
+rule fig15_dilatancy_nonlinearity:
+    input:
+        data=PLAN.data("nonlinearity"),
+    output:
+        **fig_out("fig15_dilatancy_nonlinearity"),
+    log:
+        PLAN.log("figures/fig15_dilatancy_nonlinearity"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/fig15_dilatancy_nonlinearity.py"
+
+
+rule fig16_stress_ratio_nonlinearity:
+    input:
+        data=PLAN.data("nonlinearity"),
+    output:
+        **fig_out("fig16_stress_ratio_nonlinearity"),
+    log:
+        PLAN.log("figures/fig16_stress_ratio_nonlinearity"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/fig16_stress_ratio_nonlinearity.py"
+
+
+rule fig17_dilatancy_density:
+    input:
+        data=PLAN.data("density"),
+    output:
+        **fig_out("fig17_dilatancy_density"),
+    log:
+        PLAN.log("figures/fig17_dilatancy_density"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/fig17_dilatancy_density.py"
+
+
+rule fig18_solid_fraction_density:
+    input:
+        data=PLAN.data("density"),
+    output:
+        **fig_out("fig18_solid_fraction_density"),
+    log:
+        PLAN.log("figures/fig18_solid_fraction_density"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/fig18_solid_fraction_density.py"
+
+
+rule fig19_stress_ratio_density:
+    input:
+        data=PLAN.data("density"),
+    output:
+        **fig_out("fig19_stress_ratio_density"),
+    log:
+        PLAN.log("figures/fig19_stress_ratio_density"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/fig19_stress_ratio_density.py"
+
+
+rule fig20_coordination_density:
+    input:
+        data=PLAN.data("density"),
+    output:
+        **fig_out("fig20_coordination_density"),
+    log:
+        PLAN.log("figures/fig20_coordination_density"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/fig20_coordination_density.py"
+
+
+rule fig21_conductivity_density:
+    input:
+        data=PLAN.data("density"),
+    output:
+        **fig_out("fig21_conductivity_density"),
+    log:
+        PLAN.log("figures/fig21_conductivity_density"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/fig21_conductivity_density.py"
+
+
+rule fig22_exact_vs_meanfield:
+    input:
+        data=PLAN.data("density"),
+    output:
+        **fig_out("fig22_exact_vs_meanfield"),
+    log:
+        PLAN.log("figures/fig22_exact_vs_meanfield"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/fig22_exact_vs_meanfield.py"
+
+
+rule fig23_strength_physical:
+    input:
+        data=PLAN.data("density"),
+    output:
+        **fig_out("fig23_strength_physical"),
+    log:
+        PLAN.log("figures/fig23_strength_physical"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/fig23_strength_physical.py"
+
+
+rule fig24_conductivity_physical:
+    input:
+        data=PLAN.data("density"),
+    output:
+        **fig_out("fig24_conductivity_physical"),
+    log:
+        PLAN.log("figures/fig24_conductivity_physical"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/fig24_conductivity_physical.py"
+
+
+rule figS1_sample_size:
+    input:
+        data=PLAN.data("sample_size"),
+    output:
+        **fig_out("figS1_sample_size"),
+    log:
+        PLAN.log("figures/figS1_sample_size"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/figS1_sample_size.py"
+
+
+rule figS2_conductivity_anisotropy:
+    input:
+        data=PLAN.data("density"),
+    output:
+        **fig_out("figS2_conductivity_anisotropy"),
+    log:
+        PLAN.log("figures/figS2_conductivity_anisotropy"),
+    params:
+        **COMMON,
+    script:
+        f"{FIGDIR}/figS2_conductivity_anisotropy.py"
 
 
 rule figS3_active_contacts:

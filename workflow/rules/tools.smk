@@ -117,22 +117,6 @@ rule deform:
         " --out {output} > {log} 2>&1"
 
 
-def conduct_law_flag(law):
-    if law == "table":
-        table = config["measured"]["load_resistance"]
-        if not table:
-            raise ValueError("conduct law 'table' needs measured.load_resistance in the config")
-        return f"--law table:{table}"
-    return f"--law {law}"
-
-
-def steel_flags():
-    s = config["steel_balls"]
-    return (f"--radius-m {0.5 * float(s['diameter_m'])} --youngs-modulus-pa {float(s['youngs_modulus_mpa']) * 1e6}"
-            f" --poisson {s['poisson']} --particle-conductivity {s['conductivity_s_per_m']}"
-            f" --pressure-pa {s['confining_pressure_pa']}")
-
-
 rule conduct_run:
     """Effective conductivity (exact and mean-field) at every snapshot of a deform run (Sec. VI, VIII)."""
     input:

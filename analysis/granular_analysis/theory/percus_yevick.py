@@ -91,7 +91,7 @@ def wertheim_ck(eta: float, k: np.ndarray) -> np.ndarray:
     a, b, c3 = -l1, -6 * eta * l2, -0.5 * eta * l1  # c(r) = a + b r + c3 r^3
     k = np.asarray(k, dtype=float)
     out = np.empty_like(k)
-    small = k < 1e-2
+    small = k < 1.0  # the closed form cancels catastrophically at small k: Taylor series there
     ks = k[~small]
     s, co = np.sin(ks), np.cos(ks)
     i1 = (s - ks * co) / ks ** 2                                   # int r sin
@@ -99,10 +99,15 @@ def wertheim_ck(eta: float, k: np.ndarray) -> np.ndarray:
     i4 = ((4 * ks ** 3 - 24 * ks) * s - (ks ** 4 - 12 * ks ** 2 + 24) * co + 24) / ks ** 5  # int r^4 sin
     out[~small] = 4 * np.pi / ks * (a * i1 + b * i2 + c3 * i4)
     kk = k[small]
-    # 4 pi int r^2 c(r) (1 - (kr)^2/6) dr
-    m0 = a / 3 + b / 4 + c3 / 6
-    m2 = a / 5 + b / 6 + c3 / 8
-    out[small] = 4 * np.pi * (m0 - kk ** 2 / 6 * m2)
+    # 4 pi sum_m (-1)^m k^2m / (2m+1)! int_0^1 r^(2m+2) c(r) dr
+    acc = np.zeros_like(kk)
+    fact = 1.0
+    for m in range(14):
+        if m:
+            fact *= (2 * m) * (2 * m + 1)
+        mom = a / (2 * m + 3) + b / (2 * m + 4) + c3 / (2 * m + 6)
+        acc += (-1) ** m * kk ** (2 * m) / fact * mom
+    out[small] = 4 * np.pi * acc
     return out
 
 

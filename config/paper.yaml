@@ -1,0 +1,27 @@
+# `paper`: the paper's N and ensemble sizes (FIGURES.md). Hours to a day on a workstation; meant for
+# a cluster: snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml
+profile: paper
+studies:
+  autocorrelation: {length: 50, max_shuffles: 20, trials: 10000, seed: 1}
+  pictures: {dim: 2, n: 132, phi_loose: 0.43, phi_dense: 0.80, seed: 1}
+  rdf:
+    rmax: 3.0
+    bins: 120
+    sets:
+      fig06: {dim: 2, n: 132, phi: 0.43, compacted: false, realizations: 100, reference: percus_yevick}
+      fig07: {dim: 2, n: 132, phi: 0.80, compacted: true, realizations: 100, reference: monte_carlo}
+      fig08: {dim: 3, n: 132, phi: 0.27, compacted: false, realizations: 30, reference: percus_yevick}
+      fig09: {dim: 3, n: 90, phi: 0.58, compacted: true, realizations: 10, reference: percus_yevick, rmax: 2.0}
+  friction:
+    {dim: 3, n: 48, phi0: 0.60, mode: simple-shear, strain: 0.20, mu: [0.0, 0.3, 0.5], lambda: 0.0,
+     dispersity: [mono, poly], realizations: 5}
+  nonlinearity:
+    {dim: 3, n: 48, phi0: 0.60, mode: triaxial-mean-pressure, strain: 0.20, mu: 0.15,
+     lambda: [0.0, 0.333, 0.5, 1.0], dispersity: [mono], realizations: 5}
+  density:
+    {dim: 3, n: 100, phi0: [0.52, 0.56, 0.60], mode: triaxial, strain: 0.20, mu: 0.15, lambda: 0.0,
+     dispersity: [mono], realizations: 5, conduct: {law: hertz}}
+  sample_size:
+    {dim: 3, n: [48, 100, 200, 500, 1000, 2000], phi0: 0.60, mode: triaxial, strain: 0.20, mu: 0.15,
+     lambda: 0.0, dispersity: [mono], realizations: 5}
+monte_carlo: {n: 132, phi: 0.80, seeds: [1, 2, 3, 4], sweeps_equilibrate: 5000, sweeps_sample: 50000, sample_every: 10}

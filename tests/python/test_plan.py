@@ -1,0 +1,60 @@
+"""The run table built from each profile's config (no Snakemake needed)."""
+import copy
+import os
+
+import pytest
+import yaml
+
+import plan as planlib
+
+PROFILES = ("quick", "test", "paper", "large")
+
+
+def merged(repo, profile):
+    def deep(a, b):
+        for k, v in b.items():
+            a[k] = deep(a.get(k, {}), v) if isinstance(v, dict) and isinstance(a.get(k), dict) else v
+        return a
+    with open(os.path.join(repo, "config", "config.yaml")) as fh:
+        base = yaml.safe_load(fh)
+    with open(os.path.join(repo, "config", f"{profile}.yaml")) as fh:
+        return deep(base, yaml.safe_load(fh) or {})
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_schema_and_plan(repo, profile):
+    import jsonschema
+    cfg = merged(repo, profile)
+    with open(os.path.join(repo, "config", "schema.yaml")) as fh:
+        jsonschema.validate(cfg, yaml.safe_load(fh))
+    p = planlib.build(cfg)
+    assert len(p.targets()) == 2 * len(planlib.FIGURES) + 1
+    for study in planlib.MECHANICS_STUDIES:
+        runs = p.study_cases(study)
+        assert runs, study
+        for r in runs:
+            assert set(planlib.PRIMARY[study]) <= set(r.swept)
+            assert len(r.seeds) == cfg["studies"][study]["realizations"]
+
+
+def test_paper_ensembles(repo):
+    p = planlib.build(merged(repo, "paper"))
+    assert [len(p.rdf_sets[k].seeds) for k in ("fig06", "fig07", "fig08", "fig09")] == [100, 100, 30, 10]
+    fr = p.study_cases("friction")
+    assert len(fr) == 6 and all(len(r.seeds) == 5 and r.scene.n == 48 for r in fr)
+    assert {r.swept["mu"] for r in fr} == {0.0, 0.3, 0.5}
+    assert max(r.scene.n for r in p.study_cases("sample_size")) >= 2000
+
+
+def test_poly_counts_must_match_n(repo):
+    cfg = copy.deepcopy(merged(repo, "quick"))
+    cfg["studies"]["friction"]["n"] = 50
+    with pytest.raises(ValueError, match="not n = 50"):
+        planlib.build(cfg)
+
+
+def test_case_names_unique_and_parsable(repo):
+    p = planlib.build(merged(repo, "quick"))
+    names = [c for (_, c) in p.runs]
+    assert len(names) == len(set((s, c) for (s, c) in p.runs))
+    assert all(" " not in n and "/" not in n for n in names)
