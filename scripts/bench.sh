@@ -28,3 +28,5 @@ for b in "$root"/bench/*.sh; do
   echo "== $(basename "$b")"
   "$b" "$bin" $quick
 done
+echo "== fuzz test of the state reader, 3000 mutations"
+GRANULAR_FUZZ_ITERATIONS=3000 "$bin/test_core" --gtest_filter='FuzzReader.*'

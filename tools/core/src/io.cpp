@@ -3,7 +3,12 @@
 
 #include <fcntl.h>
 #include <hdf5.h>
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
 
 #include <cmath>
 #include <cstring>
@@ -40,6 +45,7 @@ struct H {
 struct Ctx {
   std::string file;
   bool writing;
+  std::uintmax_t file_size = 0;  // when reading: no uncompressed dataset can be larger
   [[noreturn]] void fail(const std::string& what) const {
     if (writing) throw OutputError(file + ": " + what);
     throw InputError(file + ": " + what);
@@ -167,7 +173,9 @@ std::vector<T> read_dataset(const Ctx& c, hid_t loc, const std::string& name, st
   H ds(c.check(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), "cannot open dataset " + name), H5Dclose);
   const auto dims = dims_of(c, ds);
   const hsize_t count = std::accumulate(dims.begin(), dims.end(), hsize_t{1}, std::multiplies<>());
-  if (count > (hsize_t{1} << 34)) c.fail("dataset " + name + " is implausibly large");
+  // We never compress, so a dataset larger than the file is a corrupt header, not data.
+  if (count > (hsize_t{1} << 34) || (c.file_size > 0 && count * sizeof(T) > c.file_size + (1u << 20)))
+    c.fail("dataset " + name + " claims more data than the file holds (corrupt file?)");
   std::vector<T> out(count);
   if (count) c.ok(H5Dread(ds, native<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), "cannot read dataset " + name + " (truncated file?)");
   if (dims_out) *dims_out = dims;
@@ -204,7 +212,9 @@ std::vector<std::string> read_str_list_attr(const Ctx& c, hid_t loc, const std::
   H space(H5Aget_space(a), H5Sclose);
   const hssize_t n = H5Sget_simple_extent_npoints(space);
   H ft(H5Aget_type(a), H5Tclose);
-  if (H5Tget_class(ft) != H5T_STRING || H5Tis_variable_str(ft) <= 0 || n < 0) c.fail("attribute " + name + " is not a string list");
+  if (H5Tget_class(ft) != H5T_STRING || H5Tis_variable_str(ft) <= 0 || n < 0 ||
+      (c.file_size > 0 && static_cast<std::uintmax_t>(n) > c.file_size))
+    c.fail("attribute " + name + " is not a string list");
   std::vector<char*> p(n, nullptr);
   H t = vlen_str();
   if (n) c.ok(H5Aread(a, t, p.data()), "cannot read attribute");
@@ -231,7 +241,7 @@ std::vector<std::string> list_names(const Ctx& c, hid_t loc, const std::string& 
   if (!exists(loc, group)) return names;
   H g(c.check(H5Gopen2(loc, group.c_str(), H5P_DEFAULT), "group " + group), H5Gclose);
   H5G_info_t info;
-  H5Gget_info(g, &info);
+  if (H5Gget_info(g, &info) < 0 || (c.file_size > 0 && info.nlinks > c.file_size)) c.fail("cannot list " + group);
   for (hsize_t k = 0; k < info.nlinks; ++k) {
     const ssize_t len = H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, k, nullptr, 0, H5P_DEFAULT);
     if (len < 0) c.fail("cannot list " + group);
@@ -464,12 +474,13 @@ void write_file(const fs::path& path, const FileModel& model, const WriteOptions
   }
 }
 
-FileModel read_file(const fs::path& path) {
+FileModel read_file_unguarded(const fs::path& path) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   Ctx c{path.string(), false};
   std::error_code ec;
   if (!fs::exists(path, ec)) c.fail("no such file");
   if (fs::is_directory(path, ec)) c.fail("is a directory");
+  c.file_size = fs::file_size(path, ec);
   if (H5Fis_hdf5(path.c_str()) <= 0) c.fail("not an HDF5 file");
   H f(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!f.ok()) c.fail("cannot open (truncated or corrupt HDF5 file?)");
@@ -604,6 +615,59 @@ FileModel read_file(const fs::path& path) {
       m.tables[tname][col] = read_dataset<double>(c, f, "/tables/" + tname + "/" + col);
   }
   return m;
+}
+
+// The HDF5 library can crash (segfault in its heap code) on a maliciously or accidentally
+// corrupted file, which no check of ours can prevent. So a file is first read in a forked child:
+// if the child dies, or takes more than a minute, the file is refused with a one-line error and
+// the tool itself never crashes. Only then is it read for real.
+FileModel read_file(const fs::path& path) {
+  int fds[2];
+  if (::pipe(fds) != 0) return read_file_unguarded(path);
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    return read_file_unguarded(path);
+  }
+  if (pid == 0) {
+    ::close(fds[0]);
+    ::alarm(60);
+    int code = 0;
+    std::string msg;
+    try {
+      (void)read_file_unguarded(path);
+    } catch (const std::exception& e) {
+      code = 3;
+      msg = e.what();
+    }
+    if (!msg.empty()) {
+      ssize_t w = ::write(fds[1], msg.data(), msg.size());
+      (void)w;
+    }
+    ::close(fds[1]);
+    ::_exit(code);
+  }
+  ::close(fds[1]);
+  std::string msg;
+  char buf[512];
+  ssize_t got;
+  while ((got = ::read(fds[0], buf, sizeof buf)) > 0) msg.append(buf, got);
+  ::close(fds[0]);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (WIFSIGNALED(status)) {
+    if (WTERMSIG(status) == SIGALRM) throw InputError(path.string() + ": reading timed out (corrupt HDF5 file?)");
+    throw InputError(path.string() + ": corrupt HDF5 file (the HDF5 library failed reading it, signal " +
+                     std::to_string(WTERMSIG(status)) + ")");
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) != 0) {
+    if (msg.empty()) msg = path.string() + ": unreadable file";
+    throw InputError(msg);
+  }
+  return read_file_unguarded(path);
 }
 
 template <int D>

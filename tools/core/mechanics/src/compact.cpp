@@ -122,7 +122,11 @@ struct Compactor {
         c.imposed(a, b) = sign[leg] * d;
         const auto ir = advance(s, c, mech, ws);
         account(ir);
-        record("shear", ir);
+        const Measures<D> m = record("shear", ir);
+        if (o.debug)
+          log("  shear " + std::to_string(a) + std::to_string(b) + " " + std::to_string(sign[leg] * d) + ": it " +
+              std::to_string(ir.iterations) + " cuts " + std::to_string(ir.cuts) + " conv " +
+              std::to_string(ir.converged) + " " + describe(m) + " " + ir.message);
       }
   }
 

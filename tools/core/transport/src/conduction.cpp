@@ -26,6 +26,65 @@ struct WindingRank {
   }
 };
 
+
+struct CgReport {
+  int iterations = 0;
+  bool converged = true;
+};
+
+// Jacobi-preconditioned conjugate gradients on the D right-hand sides at once: D independent
+// recurrences sharing one pass over the matrix per iteration (the pass, not the flops, is what
+// costs on these memory-bound sparse products). On packing-like 3D networks this beats Eigen's
+// incomplete Cholesky (fewer but far dearer iterations) and D separate solves. Each column stops
+// when |r_k| <= tol |b_k|.
+template <int D>
+CgReport block_jacobi_cg(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
+                         double tol, int max_iterations) {
+  using Block = Eigen::Matrix<double, Eigen::Dynamic, D, Eigen::RowMajor>;
+  const Eigen::Index u = A.rows();
+  // Column-major symmetric A: column c's entries are row c's, so the product reads columns.
+  const int* outer = A.outerIndexPtr();
+  const int* inner = A.innerIndexPtr();
+  const double* val = A.valuePtr();
+  Eigen::VectorXd dinv = A.diagonal().cwiseInverse();
+  Block x = Block::Zero(u, D), r = B, z(u, D), p(u, D), ap(u, D);
+  Eigen::Matrix<double, 1, D> rz, bnorm, alpha, beta;
+  std::array<bool, D> done{};
+  for (int k = 0; k < D; ++k) {
+    bnorm[k] = r.col(k).norm();
+    done[k] = bnorm[k] == 0.0;
+  }
+  z = dinv.asDiagonal() * r;
+  p = z;
+  rz = (r.cwiseProduct(z)).colwise().sum();
+  CgReport rep;
+  auto all_done = [&] { return std::all_of(done.begin(), done.end(), [](bool b) { return b; }); };
+  while (!all_done()) {
+    if (rep.iterations >= max_iterations) {
+      rep.converged = false;
+      break;
+    }
+    ++rep.iterations;
+    for (Eigen::Index c = 0; c < u; ++c) {
+      Eigen::Matrix<double, 1, D> acc = Eigen::Matrix<double, 1, D>::Zero();
+      for (int e = outer[c]; e < outer[c + 1]; ++e) acc += val[e] * p.row(inner[e]);
+      ap.row(c) = acc;
+    }
+    const Eigen::Matrix<double, 1, D> pap = (p.cwiseProduct(ap)).colwise().sum();
+    for (int k = 0; k < D; ++k) alpha[k] = done[k] || !(pap[k] > 0.0) ? 0.0 : rz[k] / pap[k];
+    x += p * alpha.asDiagonal();
+    r -= ap * alpha.asDiagonal();
+    for (int k = 0; k < D; ++k)
+      if (!done[k] && r.col(k).norm() <= tol * bnorm[k]) done[k] = true;
+    z = dinv.asDiagonal() * r;
+    const Eigen::Matrix<double, 1, D> rz_new = (r.cwiseProduct(z)).colwise().sum();
+    for (int k = 0; k < D; ++k) beta[k] = done[k] || rz[k] == 0.0 ? 0.0 : rz_new[k] / rz[k];
+    rz = rz_new;
+    p = z + p * beta.asDiagonal();
+  }
+  X = x;
+  return rep;
+}
 }  // namespace
 
 std::string_view solver_name(Solver s) {
@@ -192,17 +251,10 @@ ConductionResult<D> solve_conduction(const Box<D>& box, std::span<const Vec<D>> 
       if (ldlt.info() != Eigen::Success) throw std::runtime_error("solve_conduction: LDL^T factorisation failed");
       sol = ldlt.solve(rhs);
     } else {
-      // Jacobi-preconditioned CG: on packing-like 3D networks it beats Eigen's incomplete
-      // Cholesky in time (more iterations, each far cheaper) at N = 1e5.
-      Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper> cg;
-      cg.setTolerance(options.cg_tolerance);
-      cg.setMaxIterations(options.cg_max_iterations > 0 ? options.cg_max_iterations : 10 * u + 100);
-      cg.compute(L);
-      for (int k = 0; k < D; ++k) {
-        sol.col(k) = cg.solve(rhs.col(k));
-        res.iterations = std::max(res.iterations, static_cast<int>(cg.iterations()));
-        if (cg.info() != Eigen::Success) res.converged = false;
-      }
+      const CgReport rep = block_jacobi_cg<D>(L, rhs, sol, options.cg_tolerance,
+                                              options.cg_max_iterations > 0 ? options.cg_max_iterations : 10 * u + 100);
+      res.iterations = rep.iterations;
+      res.converged = rep.converged;
     }
     for (int p = 0; p < n; ++p)
       if (index[p] >= 0) phi.row(p) = sol.row(index[p]);

@@ -39,6 +39,7 @@ struct CompactOptions {
   double stall_dphi = 2e-4;           // densification that counts as progress over stall_cycles
   double phi_tolerance = 2e-3;        // the final phi may fall short of the target by this much
   std::function<void(const std::string&)> log;  // progress lines (nullptr = silent)
+  bool debug = false;                 // also log every increment
 };
 
 /// One record of the compaction history.

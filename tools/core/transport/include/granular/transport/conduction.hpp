@@ -36,7 +36,7 @@ namespace granular::transport {
 enum class Solver {
   kAuto,  // sparse LDL^T below ConductionOptions::ldlt_max_unknowns unknowns, CG above
   kLdlt,  // Eigen SimplicialLDLT (exact, direct)
-  kCg,    // conjugate gradients with a Jacobi preconditioner
+  kCg,    // Jacobi-preconditioned conjugate gradients, all D right-hand sides in one pass
 };
 /// Name of a solver ("auto", "ldlt", "cg").
 std::string_view solver_name(Solver s);
