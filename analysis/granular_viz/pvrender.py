@@ -6,6 +6,7 @@ Needs Debian's paraview, python3-paraview and xvfb (scripts/install-viz-deps.sh)
 from __future__ import annotations
 
 import os
+import random
 import shutil
 import subprocess
 import tempfile
@@ -25,7 +26,17 @@ def pvpython_command() -> list[str]:
     xv = shutil.which("xvfb-run")
     if xv is None:
         raise RuntimeError("xvfb-run not found (no DISPLAY): run scripts/install-viz-deps.sh")
-    return [xv, "-a", pv]
+    # -a picks a free display starting at -n; a random start avoids racing other xvfb-run users
+    return [xv, "-a", "-n", str(random.randint(100, 30000)), pv]
+
+
+def run_pvpython(args, timeout=600, attempts=3):
+    """Run pvpython headless; retry when the X server was not reachable (an xvfb-run race)."""
+    for k in range(attempts):
+        p = subprocess.run(pvpython_command() + list(args), capture_output=True, text=True, timeout=timeout)
+        if p.returncode == 0 or "bad X server connection" not in p.stderr:
+            return p
+    return p
 
 
 def render_paraview(path, frame=-1, out="render3d.png", width=1000, height=1000, timeout=600) -> str:
@@ -38,8 +49,7 @@ def render_paraview(path, frame=-1, out="render3d.png", width=1000, height=1000,
     with tempfile.TemporaryDirectory(prefix="granular_viz_pv_") as d:
         side = xdmf.write_xdmf(path, os.path.join(d, "state.xmf"), force=True)
         tmp = os.path.join(d, "out.png")
-        cmd = pvpython_command() + [SCRIPT, side, str(t), tmp, str(width), str(height)]
-        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        p = run_pvpython([SCRIPT, side, str(t), tmp, str(width), str(height)], timeout=timeout)
         if p.returncode != 0 or not os.path.exists(tmp):
             tail = (p.stderr or p.stdout).strip().splitlines()[-5:]
             raise RuntimeError("pvpython failed: " + " | ".join(tail))

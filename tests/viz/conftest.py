@@ -13,18 +13,28 @@ sys.path.insert(0, str(ROOT / "analysis"))
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 BIN = pathlib.Path(os.environ.get("GRANULAR_BIN", ROOT / "build" / "bin"))
 PYTHON = "/usr/bin/python3"
+# Without GRANULAR_BIN, tools not yet in build/bin are also looked for in the other build*/bin
+# folders (tools being written in parallel); GRANULAR_BIN set means exactly that folder.
+SEARCH = [BIN] if "GRANULAR_BIN" in os.environ else [BIN] + sorted(p for p in ROOT.glob("build*/bin") if p != BIN)
 
 import synthetic  # noqa: E402
 
 
+def tool_path(name):
+    for d in SEARCH:
+        if (d / name).exists():
+            return d / name
+    return None
+
+
 def have_tool(name):
-    return (BIN / name).exists()
+    return tool_path(name) is not None
 
 
 def run_tool(name, *args, timeout=900):
     if not have_tool(name):
-        pytest.skip(f"{BIN / name} not built yet")
-    p = subprocess.run([str(BIN / name), *map(str, args)], capture_output=True, text=True, timeout=timeout)
+        pytest.skip(f"{name} not built yet (looked in {', '.join(map(str, SEARCH))})")
+    p = subprocess.run([str(tool_path(name)), *map(str, args)], capture_output=True, text=True, timeout=timeout)
     if p.returncode != 0:
         raise AssertionError(f"{name} {' '.join(map(str, args))} exited {p.returncode}:\n{p.stderr}")
     return p
@@ -46,7 +56,9 @@ def pvpython_or_skip():
         pytest.skip("ParaView absent (pvpython not found): scripts/install-viz-deps.sh installs it; CI runs this")
     if shutil.which("xvfb-run") is None and not os.environ.get("DISPLAY"):
         pytest.skip("xvfb-run absent and no DISPLAY: scripts/install-viz-deps.sh installs xvfb; CI runs this")
-    return ([shutil.which("xvfb-run"), "-a"] if not os.environ.get("DISPLAY") else []) + [pv]
+    from granular_viz import pvrender
+
+    return pvrender.pvpython_command()
 
 
 @pytest.fixture(scope="session")
@@ -56,8 +68,8 @@ def synth(tmp_path_factory):
     d = tmp_path_factory.mktemp("synth")
     out = {}
     for name, kw in {
-        "run2d": dict(dim=2, n=10, frames=5, gamma_max=0.2),
-        "run3d": dict(dim=3, n=3, frames=3, gamma_max=0.15),
+        "run2d": dict(dim=2, n=10, frames=5, gamma_max=0.06),
+        "run3d": dict(dim=3, n=3, frames=3, gamma_max=0.06),
         "empty2d": dict(dim=2, n=6, frames=3, empty_frame=True),
         "state2d": dict(dim=2, n=8, frames=1, kind="state", conduction=False, polydisperse=True),
     }.items():
@@ -90,4 +102,11 @@ def tool_files(tmp_path_factory):
     if have_tool("conduct") and "deform" in files:
         run_tool("conduct", files["deform"], "--out", d / "run-k.h5")
         files["conduct"] = d / "run-k.h5"
+    elif have_tool("conduct"):  # no deform yet: real conduct output on synthetic lattice runs
+        for dim, n in ((3, 3), (2, 10)):
+            src = d / f"synthetic{dim}d.h5"
+            synthetic.write(src, dim=dim, n=n, frames=3, conduction=False)
+            run_tool("conduct", src, "--out", d / f"synthetic{dim}d-k.h5")
+        files["conduct"] = d / "synthetic3d-k.h5"
+        files["conduct2d"] = d / "synthetic2d-k.h5"
     return files

@@ -18,7 +18,7 @@ import h5py
 import numpy as np
 
 
-def lattice(dim: int, n: int, radius: float = 0.5, squeeze: float = 0.995):
+def lattice(dim: int, n: int, radius: float = 0.5, squeeze: float = 1.02):
     """Positions [N][D] and cell rows [D][D] of an n-per-side lattice of spacing 2r*squeeze."""
     d = 2 * radius * squeeze
     if dim == 2:
@@ -34,6 +34,11 @@ def lattice(dim: int, n: int, radius: float = 0.5, squeeze: float = 0.995):
     return np.array(pts, dtype=float) + 0.01 * d, edges
 
 
+# Near-contacts within this fraction of a radius count as contacts (the lattice has small gaps so
+# that shear never makes overlaps beyond a few percent, which the tools would refuse).
+CONTACT_TOL = 0.1
+
+
 def find_contacts(x, radius, edges, tol=0.0):
     """Brute-force contacts over periodic images: i<j, shift with |x_j + shift.H - x_i| < r_i+r_j+tol."""
     D = x.shape[1]
@@ -45,12 +50,12 @@ def find_contacts(x, radius, edges, tol=0.0):
         touch = dist < (radius[:, None] + radius[None, :] + tol)
         ii, jj = np.nonzero(touch)
         for i, j in zip(ii, jj):
-            if i < j or (i == j and False):
+            if i < j:
                 ci.append(i), cj.append(j), cs.append(s)
     return np.array(ci, dtype=np.int32), np.array(cj, dtype=np.int32), np.array(cs, dtype=np.int32).reshape(-1, D)
 
 
-def make_frames(dim=2, n=8, frames=5, gamma_max=0.1, seed=1, jiggle=0.003, radius=0.5, polydisperse=False):
+def make_frames(dim=2, n=8, frames=5, gamma_max=0.06, seed=1, jiggle=0.002, radius=0.5, polydisperse=False):
     rng = np.random.default_rng(seed)
     x0, e0 = lattice(dim, n, radius)
     N = len(x0)
@@ -66,7 +71,7 @@ def make_frames(dim=2, n=8, frames=5, gamma_max=0.1, seed=1, jiggle=0.003, radiu
         s = s0 + jiggle * rng.standard_normal(s0.shape) / n
         s -= np.floor(s)
         x = s @ e
-        ci, cj, cs = find_contacts(x, r, e)
+        ci, cj, cs = find_contacts(x, r, e, tol=CONTACT_TOL * radius)
         l = x[cj] + cs @ e - x[ci]
         nvec = l / np.linalg.norm(l, axis=1)[:, None]
         angle = np.pi / 4 + 0.3 * t / max(frames - 1, 1)
@@ -84,7 +89,7 @@ def make_frames(dim=2, n=8, frames=5, gamma_max=0.1, seed=1, jiggle=0.003, radiu
     return r, out
 
 
-def write(path, dim=2, n=8, frames=5, kind="run", conduction=True, seed=1, gamma_max=0.1, empty_frame=False,
+def write(path, dim=2, n=8, frames=5, kind="run", conduction=True, seed=1, gamma_max=0.06, empty_frame=False,
           polydisperse=False):
     """Write a synthetic file; returns a dict of the expected sizes."""
     r, fr = make_frames(dim, n, frames, gamma_max, seed, polydisperse=polydisperse)
@@ -154,7 +159,7 @@ if __name__ == "__main__":
     ap.add_argument("--dim", type=int, default=2)
     ap.add_argument("--n", type=int, default=8)
     ap.add_argument("--frames", type=int, default=5)
-    ap.add_argument("--gamma", type=float, default=0.1)
+    ap.add_argument("--gamma", type=float, default=0.06)
     ap.add_argument("--seed", type=int, default=1)
     a = ap.parse_args()
     print(write(a.out, a.dim, a.n, a.frames, seed=a.seed, gamma_max=a.gamma))

@@ -195,12 +195,12 @@ def test_h5dump_layout_synthetic(synth):
         check_layout(src)
 
 
-@pytest.mark.parametrize("tool", ["pack", "pack2d", "shuffle", "compact", "deform", "conduct"])
+@pytest.mark.parametrize("tool", ["pack", "pack2d", "shuffle", "compact", "deform", "conduct", "conduct2d"])
 def test_h5dump_layout_tool_output(tool_files, tool):
     if tool not in tool_files:
         pytest.skip(f"{tool} not built yet (or an upstream tool missing)")
     d = check_layout(tool_files[tool])
-    if tool == "conduct":
+    if tool.startswith("conduct"):
         assert "/connectivity/contacts/current" in d
         assert "/particles/trajectory/potential/value" in d
 

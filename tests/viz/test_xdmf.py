@@ -3,7 +3,6 @@ what the state file says, periodic contacts never span the cell, and ParaView's 
 them with the right points, cells and time steps."""
 import json
 import os
-import subprocess
 import xml.etree.ElementTree as ET
 
 import h5py
@@ -113,12 +112,13 @@ def test_sidecar_is_valid_and_consistent(synth, tmp_path, name):
             # every segment starts at its particle's centre ...
             start_particle = np.where(part == 2, fr.j[row], fr.i[row])
             np.testing.assert_allclose(a, fr.position[start_particle], atol=1e-12)
-            # ... and no segment spans the cell: length at most r_i + r_j (plus overlap slack)
+            # ... and no segment spans the cell: length at most r_i + r_j (plus the synthetic
+            # files' near-contact gap, 5% of a diameter)
             L = np.linalg.norm(b - a, axis=1)
-            assert L.max() <= (fr.radius[fr.i[row]] + fr.radius[fr.j[row]]).max() * 1.01
+            assert L.max() <= (fr.radius[fr.i[row]] + fr.radius[fr.j[row]]).max() * 1.06
             # spokes end at the contact point, inside their own particle
             sp = part > 0
-            assert np.all(L[sp] <= np.where(part[sp] == 1, fr.radius[fr.i[row[sp]]], fr.radius[fr.j[row[sp]]]) * 1.01)
+            assert np.all(L[sp] <= np.where(part[sp] == 1, fr.radius[fr.i[row[sp]]], fr.radius[fr.j[row[sp]]]) * 1.06)
             # whole segments (shift 0) end at j's centre
             wh = part == 0
             np.testing.assert_allclose(b[wh], fr.position[fr.j[row[wh]]], atol=1e-12)
@@ -154,8 +154,10 @@ def test_default_sidecar_next_to_file(synth, tmp_path):
 
 
 def _probe(paths):
-    cmd = pvpython_or_skip() + [os.path.join(os.path.dirname(__file__), "pv_probe.py"), *map(str, paths)]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    pvpython_or_skip()
+    from granular_viz import pvrender
+
+    p = pvrender.run_pvpython([os.path.join(os.path.dirname(__file__), "pv_probe.py"), *map(str, paths)], timeout=900)
     assert p.returncode == 0, p.stderr[-2000:]
     errors = [line for line in (p.stdout + p.stderr).splitlines() if "ERR|" in line]
     assert not errors, errors[:5]  # the legacy reader must not complain (e.g. about caching)
