@@ -86,9 +86,11 @@ def test_interrdf_agrees_with_rdf_tool(tool_files, tmp_path):
         np.testing.assert_allclose(a.results.bins / dmean, r, rtol=1e-6, atol=1e-9)
         gs.append(a.results.rdf)
     gm = np.mean(gs, axis=0)
-    # same estimator up to the density normalisation (N vs N-1 pairs): agree within noise
-    tol = 4 * np.maximum(gerr, 0.02) + 0.02 + gm / (N - 1)
-    assert np.all(np.abs(g - gm) <= tol), np.c_[r, g, gm, gerr]
+    # Same estimator and normalisation (pairs over N(N-1), shell volume, mean over realizations):
+    # they agree to MDAnalysis' float32 positions, far inside the ensemble's standard error.
+    assert gm[r > 1.1].max() > 1.1  # a real contact peak, not an empty comparison
+    np.testing.assert_allclose(g, gm, rtol=1e-4, atol=1e-4)
+    assert np.all(np.isfinite(gerr)) and gerr.max() > 0
 
 
 def test_xarray_opens_observables_through_loader(synth):
