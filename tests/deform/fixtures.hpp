@@ -1,0 +1,59 @@
+#pragma once
+// Seeded packings for the deform tests, generated on the fly (pack + compaction), cached per
+// process so several tests share one compaction.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <random>
+#include <tuple>
+
+#include "granular/deform/deform.hpp"
+#include "granular/mechanics/compact.hpp"
+#include "granular/pack.hpp"
+
+namespace granular::testing {
+
+/// How a test packing is made.
+struct PackingRecipe {
+  int n = 48;
+  std::uint64_t seed = 1;
+  double phi = 0.60;        // compaction target
+  double mu_compact = 0.0;  // friction during compaction (> 0 jams looser)
+  int max_cycles = 60;      // shear cycles allowed (0: jammed by the approach alone)
+  auto key() const { return std::make_tuple(n, seed, phi, mu_compact, max_cycles); }
+};
+
+/// A packing jammed at the default pressure of dimension D (or the densest the compaction reached
+/// when the target is beyond reach: still equilibrated at P).
+template <int D>
+const State<D>& packing(const PackingRecipe& r) {
+  static std::map<decltype(r.key()), State<D>> cache;
+  auto it = cache.find(r.key());
+  if (it != cache.end()) return it->second;
+  PackOptions po;
+  po.dim = D;
+  po.n = r.n;
+  po.phi = D == 3 ? 0.30 : 0.50;
+  po.seed = r.seed;
+  std::mt19937_64 rng(r.seed);
+  State<D> s = pack<D>(po, rng);
+  mechanics::CompactOptions co;
+  co.phi_target = r.phi;
+  co.mechanics.mu = r.mu_compact;
+  co.max_cycles = r.max_cycles;
+  co.stall_cycles = std::min(co.stall_cycles, 6);
+  try {
+    mechanics::run_compact(co, s);
+  } catch (const mechanics::CompactFailed&) {
+    // Target beyond reach: keep the densest jammed state (deform re-equilibrates at P anyway).
+  }
+  return cache.emplace(r.key(), std::move(s)).first->second;
+}
+
+/// Rows of a run (the observer-free result keeps them).
+template <int D>
+deform::DeformResult<D> run(const deform::DeformOptions& o, State<D> s) {
+  return deform::run_deform<D>(o, s);
+}
+
+}  // namespace granular::testing

@@ -1,0 +1,184 @@
+// deform: simple shear or triaxial compression of a dense packing at constant confining stress,
+// with friction (paper Sec. VII, Figs. 12-20). Parses, reads, calls run_deform, writes.
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "granular/cli.hpp"
+#include "granular/deform/deform.hpp"
+#include "granular/deform/run_file.hpp"
+
+using namespace granular;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string num(double v) {
+  std::ostringstream os;
+  os.precision(4);
+  os << v;
+  return os.str();
+}
+
+struct Cmd {
+  std::string input;
+  deform::DeformOptions opt;
+  cli::CommonOptions common;
+  bool resume = false;
+  int argc;
+  char** argv;
+};
+
+template <int D>
+int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
+  const deform::DeformOptions& opt = cmd.opt;
+  const fs::path& out = cmd.common.out;
+  const auto params = deform::option_parameters(opt, D);
+
+  // Resume point, if asked and there is something to resume.
+  std::optional<deform::ResumePoint<D>> rp;
+  if (cmd.resume && fs::exists(out)) {
+    io::FileModel prev = io::read_file(out);
+    const std::string why = deform::options_mismatch(prev.parameters, params);
+    if (!why.empty()) throw cli::UsageError("--resume " + out.string() + ": options differ (" + why + ")");
+    if (prev.complete) {
+      auto st = prev.parameters.find("status");
+      if (st != prev.parameters.end() && st->second != "done")
+        throw cli::RunFailed(out.string() + ": the run already ended: " + st->second);
+      cli::log(cli::LogLevel::kInfo, out.string() + " is complete: nothing to resume");
+      return 0;
+    }
+    rp = deform::resume_point<D>(std::move(prev), out.string());
+    state = rp->state;
+  } else {
+    io::check_output_path(out, {cmd.common.force});
+  }
+
+  io::FileModel base;
+  if (rp) {
+    base = std::move(rp->model);
+    base.parameters["resume_count"] = std::to_string(std::stoi(base.parameters["resume_count"]) + 1);
+    base.parameters["resume_command_lines"] +=
+        (base.parameters["resume_command_lines"].empty() ? "" : "\n") + cli::make_provenance("deform", cmd.argc, cmd.argv, "", {}).command_line;
+  } else {
+    nlohmann::json j(params);
+    j["input"] = cmd.input;
+    base.provenance = cli::make_provenance("deform", cmd.argc, cmd.argv, j.dump(), {cmd.input},
+                                           {cli::provenance_json(in.provenance)});
+    base.radius = state.radius;
+    base.parameters = params;
+    base.parameters["input"] = cmd.input;
+    base.parameters["resume_count"] = "0";
+    base.parameters["resume_command_lines"] = "";
+    base.rng_state = in.rng_state;  // deform draws no random numbers; the parent's state is kept
+  }
+  deform::RunRecorder<D> rec(std::move(base));
+
+  const double S = opt.strain;
+  cli::Progress progress("deform " + std::string(deform::to_string(opt.mode)) + " strain", S);
+  const io::WriteOptions checkpoint{cmd.common.force, /*replace_incomplete=*/true};
+  bool wrote_once = false;
+  deform::Observer<D> obs;
+  obs.increment = [&](const deform::Row<D>& r) {
+    rec.add_row(r);
+    if (!r.converged)
+      cli::log(cli::LogLevel::kWarn, "increment " + std::to_string(r.step) + " (strain " + num(r.time) +
+                                         ") did not converge: " + r.message + " (residual " + num(r.residual) + ")");
+    cli::log(cli::LogLevel::kDebug, "increment " + std::to_string(r.step) + " strain " + num(r.time) + " p " +
+                                        num(r.measures.pressure) + " q/p " + num(r.measures.stress_ratio) +
+                                        " ev " + num(r.volumetric_strain) + " Z " + num(r.measures.z) + " it " +
+                                        std::to_string(r.iterations));
+    progress.update(r.time, r.step);
+  };
+  obs.snapshot = [&](const State<D>& s, const deform::Cursor<D>& c, deform::SnapshotKind kind) {
+    rec.add_snapshot(s, c);
+    if (kind == deform::SnapshotKind::kFinal) return;
+    rec.model().complete = false;
+    rec.model().parameters["status"] = "running";
+    io::write_file(out, rec.model(), wrote_once ? io::WriteOptions{true, true} : checkpoint);
+    wrote_once = true;
+  };
+
+  deform::DeformResult<D> res;
+  try {
+    res = deform::run_deform<D>(opt, state, obs, rp ? &rp->cursor : nullptr);
+  } catch (const std::invalid_argument& e) {
+    throw cli::UsageError(e.what());
+  }
+  progress.finish();
+  auto& m = rec.model();
+  m.complete = true;
+  m.parameters["status"] = res.failed ? "failed: " + res.message : "done";
+  m.parameters["increments"] = std::to_string(res.cursor.step);
+  m.parameters["nonconverged"] = std::to_string(res.nonconverged);
+  io::write_file(out, m, wrote_once ? io::WriteOptions{true, true} : checkpoint);
+  const auto& last = res.rows.empty() ? deform::Row<D>{} : res.rows.back();
+  cli::log(cli::LogLevel::kInfo,
+           std::to_string(res.increments) + " increments in " + num(res.seconds) + " s (" +
+               num(res.increments ? 1e3 * res.seconds / res.increments : 0.0) + " ms each), " +
+               std::to_string(res.nonconverged) + " not converged; strain " + num(res.cursor.time) + ": q/p " +
+               num(last.measures.stress_ratio) + ", ev " + num(last.volumetric_strain) + ", Z " +
+               num(last.measures.z) + " -> " + out.string());
+  if (res.failed) throw cli::RunFailed(res.message);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return cli::main_guard("deform", [&] {
+    CLI::App app{"deform: quasi-static simple shear or triaxial compression of a packing at constant confining stress "
+                 "(Zhuang et al. 1995, Sec. VII)",
+                 "deform"};
+    Cmd cmd;
+    cmd.argc = argc;
+    cmd.argv = argv;
+    deform::DeformOptions& opt = cmd.opt;
+    std::string mode = "triaxial", solver(mechanics::to_string(opt.mechanics.solver));
+    std::optional<double> lambda;
+    std::string modes, solvers;
+    for (const auto& [k, n] : deform::kModeNames) modes += (modes.empty() ? "" : "|") + std::string(n);
+    for (const auto& [k, n] : mechanics::kSolverNames) solvers += (solvers.empty() ? "" : "|") + std::string(n);
+    app.add_option("input", cmd.input, "dense packing (from compact)")->required();
+    app.add_option("--mode", mode, modes)->capture_default_str();
+    app.add_option("--strain", opt.strain, "total control strain: shear gamma, or axial compression")->required();
+    app.add_option("--mu", opt.mechanics.mu, "Coulomb friction coefficient (inf: no sliding)")->capture_default_str();
+    app.add_option("--pressure", opt.pressure, "confining pressure p R / k_n (default 4e-5 in 3D, 6e-5 in 2D)");
+    app.add_option("--lambda", lambda, "power-law contact k_n = C f_n^lambda (0 = linear, 1/3 Hertz-like)");
+    app.add_option("--increment", opt.increment, "control strain per increment")->capture_default_str();
+    app.add_option("--tolerance", opt.mechanics.tolerance, "force/torque balance relative to the mean contact force")
+        ->capture_default_str();
+    app.add_option("--solver", solver, solvers)->capture_default_str();
+    app.add_option("--snapshot-every", opt.snapshot_every, "a snapshot (frame + checkpoint) every K increments")
+        ->capture_default_str();
+    app.add_flag("--resume", cmd.resume, "continue an interrupted run from the last snapshot in --out");
+    app.add_flag("--strict", opt.strict, "stop with exit 1 at the first increment that does not converge");
+    cli::add_common(app, cmd.common, /*seed=*/true, /*threads=*/true);
+    cli::parse(app, argc, argv);
+    cli::set_log_level(cmd.common.log_level);
+
+    auto m = deform::mode_from_string(mode);
+    if (!m) throw cli::UsageError("--mode " + mode + ": expected " + modes);
+    opt.mode = *m;
+    auto s = mechanics::solver_from_string(solver);
+    if (!s) throw cli::UsageError("--solver " + solver + ": expected " + solvers);
+    opt.mechanics.solver = *s;
+    if (lambda) {
+      opt.mechanics.lambda = *lambda;
+      opt.mechanics.law = *lambda == 0.0 ? mechanics::LawKind::kLinear : mechanics::LawKind::kPower;
+    }
+    if (cmd.common.threads < 0) throw cli::UsageError("--threads " + std::to_string(cmd.common.threads) + ": must be >= 0");
+    opt.mechanics.threads = cli::set_threads(cmd.common.threads);
+    try {
+      opt.validate();
+    } catch (const std::invalid_argument& e) {
+      throw cli::UsageError(e.what());
+    }
+    if (!cmd.resume) io::check_output_path(cmd.common.out, {cmd.common.force});
+
+    io::FileModel in = io::read_file(cmd.input);
+    AnyState any = io::state_from_model(in, cmd.input);
+    if (auto* s2 = std::get_if<State<2>>(&any)) return run<2>(cmd, in, std::move(*s2));
+    return run<3>(cmd, in, std::move(std::get<State<3>>(any)));
+  });
+}
