@@ -3,7 +3,7 @@
 // provides compacted states; bench/ has the real benchmark on packings.
 #include <gtest/gtest.h>
 
-#include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <random>
 
@@ -15,9 +15,8 @@ using namespace granular;
 using namespace granular::transport;
 
 namespace {
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
+// CPU time of the process: on a shared, loaded machine wall time measures the neighbours.
+double cpu_seconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
 
 // N spheres of radius 1 at solid fraction 0.6 (overlapping: only the graph matters), contacts
 // between centres closer than a cutoff chosen for mean coordination ~6.
@@ -74,10 +73,10 @@ TEST(DISABLED_Timing, Conduction) {
       if (sv == Solver::kLdlt && n > 20000) continue;
       ConductionOptions o;
       o.solver = sv;
-      const auto t0 = std::chrono::steady_clock::now();
+      const double t0 = cpu_seconds();
       const auto r = solve_conduction<3>(s.box, s.position, s.contacts, g, o);
-      std::printf("conduction N=%d contacts=%zu solver=%s: %.3f s (iterations %d, kirchhoff %.1e, Kzz %.6f MF %.6f)\n", n,
-                  s.contacts.size(), std::string(solver_name(sv)).c_str(), seconds_since(t0), r.iterations,
+      std::printf("conduction N=%d contacts=%zu solver=%s: %.3f s CPU (iterations %d, kirchhoff %.1e, Kzz %.6f MF %.6f)\n", n,
+                  s.contacts.size(), std::string(solver_name(sv)).c_str(), cpu_seconds() - t0, r.iterations,
                   r.kirchhoff_residual, r.exact(2, 2), r.mean_field(2, 2));
     }
   }
@@ -93,10 +92,10 @@ TEST(DISABLED_Timing, Rdf) {
   for (auto& p : x) p = box.to_cartesian(Vec<3>(u(rng), u(rng), u(rng)));
   std::vector<double> radius(n, 0.5);
   for (double rmax : {3.0, 5.0}) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = cpu_seconds();
     const auto h = pair_histogram<3>(box, x, radius, rmax, 150);
     double pairs = 0;
     for (double c : h.counts) pairs += c;
-    std::printf("rdf N=%d rmax=%.1f: %.3f s (%.3g pairs)\n", n, rmax, seconds_since(t0), pairs);
+    std::printf("rdf N=%d rmax=%.1f: %.3f s CPU (%.3g pairs)\n", n, rmax, cpu_seconds() - t0, pairs);
   }
 }
