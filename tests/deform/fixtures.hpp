@@ -11,7 +11,7 @@
 #include "granular/mechanics/compact.hpp"
 #include "granular/pack.hpp"
 
-namespace granular::testing {
+namespace granular::deform_test {
 
 /// How a test packing is made.
 struct PackingRecipe {
@@ -56,4 +56,4 @@ deform::DeformResult<D> run(const deform::DeformOptions& o, State<D> s) {
   return deform::run_deform<D>(o, s);
 }
 
-}  // namespace granular::testing
+}  // namespace granular::deform_test

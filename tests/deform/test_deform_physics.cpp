@@ -14,8 +14,8 @@
 
 using namespace granular;
 using namespace granular::deform;
-using granular::testing::packing;
-using granular::testing::PackingRecipe;
+using granular::deform_test::packing;
+using granular::deform_test::PackingRecipe;
 
 namespace {
 
@@ -177,7 +177,7 @@ TEST(DeformPhysics, RigidRotationChangesNoInvariant) {
     o.mechanics.tolerance = 1e-9;
     o.strain = 0.004;
     o.increment = 5e-4;
-    const auto ra = testing::run<2>(o, a), rb = testing::run<2>(o, b);
+    const auto ra = deform_test::run<2>(o, a), rb = deform_test::run<2>(o, b);
     ASSERT_EQ(ra.rows.size(), rb.rows.size());
     // Static check first: the same contacts, so the same invariants, right after rotation.
     for (size_t k = 0; k < ra.rows.size(); ++k) {
@@ -201,7 +201,7 @@ TEST(DeformPhysics, RigidRotationChangesNoInvariant) {
     o.mechanics.tolerance = 1e-9;
     o.strain = 0.004;
     o.increment = 5e-4;
-    const auto ra = testing::run<3>(o, a), rb = testing::run<3>(o, b);
+    const auto ra = deform_test::run<3>(o, a), rb = deform_test::run<3>(o, b);
     ASSERT_EQ(ra.rows.size(), rb.rows.size());
     for (size_t k = 0; k < ra.rows.size(); ++k) {
       const auto &x = ra.rows[k].measures, &y = rb.rows[k].measures;
@@ -292,7 +292,7 @@ TEST(DeformPhysics, FrictionDilatancyStrengthAndCoordination) {
       o.mechanics.mu = mus[k];
       o.strain = gmax;
       o.increment = 5e-4;
-      auto r = testing::run<3>(o, s);
+      auto r = deform_test::run<3>(o, s);
       EXPECT_TRUE(r.reached) << r.message;
       runs[k].push_back(std::move(r.rows));
     }
@@ -339,8 +339,8 @@ TEST(DeformPhysics, LooseContractsAndHardensDenseDilatesAndSoftens) {
     o.mechanics.mu = 0.15;
     o.strain = emax;
     o.increment = 1e-3;
-    auto d = testing::run<3>(o, packing<3>({48, seed}));
-    auto l = testing::run<3>(o, packing<3>({48, seed, 0.70, 1.0, 0}));
+    auto d = deform_test::run<3>(o, packing<3>({48, seed}));
+    auto l = deform_test::run<3>(o, packing<3>({48, seed, 0.70, 1.0, 0}));
     EXPECT_TRUE(d.reached && l.reached);
     dense.push_back(std::move(d.rows));
     loose.push_back(std::move(l.rows));

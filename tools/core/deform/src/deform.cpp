@@ -128,6 +128,12 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& state, const Observ
     cur = *resume;
     fresh_workspace(ws);
   } else {
+    // The input must be a packing that carries (about) its confining pressure: deform does not
+    // compact (an unjammed input has no stiffness to hold the pressure with).
+    const auto m0 = mechanics::measure(state, mech);
+    if (!(m0.pressure >= o.min_input_pressure * P))
+      throw InputStateError("the packing carries p = " + fmt(m0.pressure) + ", not the confining pressure P = " +
+                            fmt(P) + " (not jammed at P: compact it at this pressure first)");
     // Initial equilibrium at p = P (isotropic), friction on: row 0 and the first snapshot.
     const auto ir = mechanics::advance(state, control_for<D>(o.mode, 0.0, P), mech, ws);
     cur = Cursor<D>{};

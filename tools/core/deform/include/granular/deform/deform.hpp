@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -58,6 +59,7 @@ struct DeformOptions {
   int snapshot_every = 100;        // a snapshot (frame) every K increments, plus initial and final
   bool strict = false;             // stop at the first increment that does not converge
   int max_stalled = 3;             // consecutive increments with no progress at all before giving up
+  double min_input_pressure = 0.2; // the input must carry p >= this x P (a jammed packing)
   mechanics::MechanicsOptions mechanics;  // mu, law/lambda, tolerance, solver, threads
 
   DeformOptions();
@@ -115,6 +117,11 @@ struct Observer {
   std::function<void(const State<D>&, const Cursor<D>&, SnapshotKind)> snapshot;
 };
 
+/// The input state cannot be deformed as asked (e.g. it does not carry the confining pressure).
+struct InputStateError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 /// Outcome of run_deform.
 template <int D>
 struct DeformResult {
@@ -132,7 +139,8 @@ struct DeformResult {
 };
 
 /// Run (or, with `resume`, continue from a snapshot) the deformation of `state` in place.
-/// Does no I/O. Throws std::invalid_argument on invalid options.
+/// Does no I/O. Throws std::invalid_argument on invalid options, InputStateError when the state
+/// does not carry the confining pressure.
 template <int D>
 DeformResult<D> run_deform(const DeformOptions& options, State<D>& state, const Observer<D>& observer = {},
                            const Cursor<D>* resume = nullptr);

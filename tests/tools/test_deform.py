@@ -1,0 +1,190 @@
+"""End-to-end tests of `deform`: exit codes, file layout, and crash safety (issue 4, issue 8):
+SIGKILL at random moments, the output path is absent or a complete readable file, and --resume
+reaches the same numbers as an uninterrupted run, bit for bit, without duplicated rows."""
+import os
+import random
+import signal
+import subprocess
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import run, tool
+
+OBSERVABLES = ["strain", "stress", "pressure", "stress_ratio", "volumetric_strain", "solid_fraction",
+               "coordination", "coordination_nonrattler", "rattlers", "sliding_fraction", "fabric",
+               "iterations", "solver_iterations", "residual", "converged", "cuts"]
+
+# A small jammed 2D packing (disks at P = 6e-5), made by the real tools.
+DENSE_2D = dict(dim=2, n=40, seed=3, loose_phi=0.5, phi=0.80)
+
+
+@pytest.fixture(scope="module")
+def dense(tmp_path_factory):
+    d = tmp_path_factory.mktemp("deform_input")
+    p = DENSE_2D
+    run("pack", "--dim", p["dim"], "--n", p["n"], "--phi", p["loose_phi"], "--seed", p["seed"],
+        "--out", d / "loose.h5")
+    run("compact", d / "loose.h5", "--phi", p["phi"], "--out", d / "dense.h5")
+    return d / "dense.h5"
+
+
+SHEAR = ["--mode", "simple-shear", "--mu", "0.3", "--increment", "5e-4", "--log-level", "warn", "--threads", "1"]
+
+
+def observables(path):
+    with h5py.File(path) as f:
+        return {name: {k: f[f"observables/{name}/{k}"][()] for k in ("step", "time", "value")}
+                for name in f["observables"]}
+
+
+def check_consistent(path):
+    """A run file, complete or a checkpoint: readable, every series the same rows, no duplicate."""
+    with h5py.File(path) as f:
+        assert f.attrs["granular_kind"] == "run"
+        assert int(f.attrs["complete"]) in (0, 1)
+        rows = {name: f[f"observables/{name}/step"].shape[0] for name in f["observables"]}
+        assert len(set(rows.values())) == 1, rows
+        steps = f["observables/pressure/step"][()]
+        assert np.all(np.diff(steps) == 1) and steps[0] == 0, steps
+        frames = f["particles/trajectory/position/step"][()]
+        assert np.all(np.diff(frames) > 0), frames
+        assert frames[-1] == steps[-1]  # the checkpoint ends at its last snapshot
+        for name in f["observables"]:
+            assert np.all(np.isfinite(f[f"observables/{name}/value"][()])), name
+        return int(f.attrs["complete"]), len(steps)
+
+
+def test_help_version_and_usage_errors(tmp, dense):
+    p = run("deform", "--help")
+    assert "--mode" in p.stdout and "--resume" in p.stdout and "simple-shear" in p.stdout
+    assert run("deform", "--version").stdout.strip()
+    out = tmp / "r.h5"
+    for args, code, needle in [
+        (["--mode", "shear", "--strain", "0.01"], 2, "--mode shear"),
+        (["--strain", "-0.1"], 2, "--strain"),
+        (["--strain", "0.01", "--mu", "-1"], 2, "--mu"),
+        (["--strain", "0.01", "--increment", "0"], 2, "--increment"),
+        (["--strain", "0.01", "--solver", "magic"], 2, "--solver magic"),
+        (["--strain", "0.01", "--lambda", "2"], 2, "--lambda"),
+    ]:
+        r = run("deform", dense, *args, "--out", out, check=False)
+        assert r.returncode == code, (args, r.stderr)
+        assert needle in r.stderr and r.stderr.startswith("deform: ")
+        assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert not out.exists()
+
+
+def test_bad_inputs_and_outputs(tmp, dense):
+    (tmp / "text.h5").write_text("not hdf5")
+    for path, code in [(tmp / "missing.h5", 3), (tmp / "text.h5", 3)]:
+        r = run("deform", path, "--strain", "0.01", "--out", tmp / "r.h5", check=False)
+        assert r.returncode == code and r.stderr.startswith("deform: "), r.stderr
+        assert not (tmp / "r.h5").exists()
+    # A loose packing carries no pressure: refused with a reason, nothing written.
+    run("pack", "--dim", "2", "--n", "20", "--phi", "0.3", "--out", tmp / "loose.h5")
+    r = run("deform", tmp / "loose.h5", "--strain", "0.01", "--out", tmp / "r.h5", check=False)
+    assert r.returncode == 3 and "not jammed" in r.stderr, r.stderr
+    assert not (tmp / "r.h5").exists()
+    r = run("deform", dense, "--strain", "0.01", "--out", "/nonexistent-dir/r.h5", check=False)
+    assert r.returncode == 4
+    (tmp / "exists.h5").write_bytes(b"x")
+    r = run("deform", dense, "--strain", "0.01", "--out", tmp / "exists.h5", check=False)
+    assert r.returncode == 4 and "exists" in r.stderr
+    assert (tmp / "exists.h5").read_bytes() == b"x"
+
+
+def test_run_file_layout(tmp, dense):
+    out = tmp / "run.h5"
+    run("deform", dense, *SHEAR, "--strain", "0.004", "--snapshot-every", "3", "--out", out)
+    complete, rows = check_consistent(out)
+    assert complete == 1 and rows == 9  # row 0 (initial equilibrium) + 8 increments
+    obs = observables(out)
+    for name in OBSERVABLES:
+        assert name in obs, name
+    assert obs["stress"]["value"].shape == (9, 2, 2) and obs["fabric"]["value"].shape == (9, 2, 2)
+    np.testing.assert_allclose(obs["pressure"]["time"], np.arange(9) * 5e-4, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(obs["strain"]["value"][:, 0, 1], obs["strain"]["time"], rtol=1e-9, atol=1e-15)
+    assert obs["volumetric_strain"]["value"][0] == 0.0
+    assert np.all(obs["converged"]["value"] == 1)
+    np.testing.assert_allclose(obs["pressure"]["value"], 6e-5, rtol=1e-4)
+    with h5py.File(out) as f:
+        assert list(f["particles/trajectory/position/step"][()]) == [0, 3, 6, 8]
+        assert f["connectivity/contacts/offset"].shape == (5,)
+        par = f["parameters"].attrs
+        assert par["mode"] == "simple-shear" and par["status"] == "done"
+        assert "deform" == f["parameters/provenance"].attrs["tool"]
+    # Refuses to overwrite, --force replaces.
+    r = run("deform", dense, *SHEAR, "--strain", "0.004", "--out", out, check=False)
+    assert r.returncode == 4
+    run("deform", dense, *SHEAR, "--strain", "0.002", "--out", out, "--force")
+    assert check_consistent(out) == (1, 5)
+
+
+def test_resume_of_complete_file_and_option_mismatch(tmp, dense):
+    out = tmp / "run.h5"
+    run("deform", dense, *SHEAR, "--strain", "0.002", "--out", out)
+    before = out.read_bytes()
+    r = run("deform", dense, *SHEAR, "--strain", "0.002", "--out", out, "--resume")
+    assert r.returncode == 0 and out.read_bytes() == before  # nothing to do
+    r = run("deform", dense, *[a if a != "0.3" else "0.5" for a in SHEAR], "--strain", "0.002", "--out", out,
+            "--resume", check=False)
+    assert r.returncode == 2 and "--mu" in r.stderr, r.stderr
+    assert out.read_bytes() == before
+
+
+def test_strict_stops_on_nonconvergence(tmp, dense):
+    out = tmp / "strict.h5"
+    # A tolerance below round-off cannot be met: the first increment fails.
+    r = run("deform", dense, *SHEAR, "--strain", "0.002", "--tolerance", "1e-17", "--strict", "--out", out,
+            check=False)
+    assert r.returncode == 1 and "did not converge" in r.stderr, r.stderr
+    with h5py.File(out) as f:  # what was done is kept, and says how it ended
+        assert f["parameters"].attrs["status"].startswith("failed")
+        assert f["observables/converged/value"][-1] == 0
+
+
+def test_sigkill_and_resume_give_the_uninterrupted_result(tmp, dense):
+    args = [dense, *SHEAR, "--strain", "0.012", "--snapshot-every", "3"]
+    t0 = time.monotonic()
+    run("deform", *args, "--out", tmp / "ref.h5")
+    wall = time.monotonic() - t0
+    out = tmp / "killed.h5"
+    rng = random.Random(8)
+    kills = 0
+    for attempt in range(12):
+        p = subprocess.Popen([tool("deform"), *map(str, args), "--out", str(out), "--resume"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        try:
+            p.wait(timeout=rng.uniform(0.1, 0.4) * wall)
+        except subprocess.TimeoutExpired:
+            os.kill(p.pid, signal.SIGKILL)
+            p.wait()
+            kills += 1
+        else:
+            assert p.returncode == 0, p.stderr.read()
+        p.stderr.close()
+        if out.exists():
+            complete, _ = check_consistent(out)
+            if complete:
+                break
+        if kills >= 5:
+            break
+    r = run("deform", *args, "--out", out, "--resume")
+    assert r.returncode == 0
+    assert kills >= 3, f"only {kills} kills landed (run takes {wall:.2f} s)"
+    assert check_consistent(out)[0] == 1
+    assert not list(tmp.glob(".killed.h5.tmp.*")), "stale temporary files left after --resume"
+    ref, got = observables(tmp / "ref.h5"), observables(out)
+    assert ref.keys() == got.keys()
+    for name in ref:
+        for k in ("step", "time", "value"):
+            assert np.array_equal(ref[name][k], got[name][k]), (name, k)
+    with h5py.File(tmp / "ref.h5") as a, h5py.File(out) as b:
+        for ds in ["particles/trajectory/position/value", "particles/trajectory/box/edges/value",
+                   "connectivity/contacts/tangential_force", "connectivity/contacts/normal_force"]:
+            assert np.array_equal(a[ds][()], b[ds][()]), ds
+        assert b["parameters"].attrs["status"] == "done"
+        assert int(b["parameters"].attrs["resume_count"]) >= 1
