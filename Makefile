@@ -10,6 +10,7 @@ CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=/usr/bin/python3
 PYTEST ?= /usr/bin/python3 -m pytest
 SNAKEMAKE ?= /usr/bin/snakemake
 PROFILE ?= quick
+PYTEST_DIRS = $(wildcard tests/tools tests/python tests/viz tests/robustness tests/slurm)
 
 .PHONY: all deps build test test-cpp test-python figures bench sanitize clean
 
@@ -25,7 +26,7 @@ build: deps
 test: build
 	@scripts/install-deps.sh test
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
-	GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q tests/tools tests/python
+	GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q $(PYTEST_DIRS)
 
 test-cpp: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)

@@ -1,28 +1,33 @@
 #!/usr/bin/env bash
 # Install the Debian packages this project needs, only those missing.
 # Fast when everything is present: one dpkg-query, no apt-get call.
-# Usage: scripts/install-deps.sh [core|test|figures|bench|all]   (default: core)
+# Usage: scripts/install-deps.sh [core|test|figures|viz|bench|all]   (default: core)
 set -euo pipefail
 
 core=(cmake g++ make pkg-config libeigen3-dev libhdf5-dev hdf5-tools libcli11-dev
       libgtest-dev libgmock-dev libsuitesparse-dev nlohmann-json3-dev)
 python=(python3-numpy python3-h5py python3-xarray python3-netcdf4 python3-matplotlib
         python3-scipy python3-pytest python3-yaml python3-jsonschema snakemake)
-test_extra=(python3-mdanalysis)
+test_extra=(python3-mdanalysis python3-pil)
+# ParaView (legacy XDMF reader, pvpython) and a virtual X server for the headless render tests.
+viz=(paraview python3-paraview xvfb xauth)
 bench_extra=(libbenchmark-dev linux-perf)
 
 want=("${core[@]}")
 case "${1:-core}" in
   core) ;;
-  test|figures) want+=("${python[@]}" "${test_extra[@]}") ;;
-  bench|all) want+=("${python[@]}" "${test_extra[@]}" "${bench_extra[@]}") ;;
-  *) echo "install-deps: unknown set '$1' (core|test|figures|bench|all)" >&2; exit 2 ;;
+  figures) want+=("${python[@]}" "${test_extra[@]}") ;;
+  test) want+=("${python[@]}" "${test_extra[@]}" "${viz[@]}") ;;
+  viz) want+=("${python[@]}" "${test_extra[@]}" "${viz[@]}") ;;
+  bench|all) want+=("${python[@]}" "${test_extra[@]}" "${viz[@]}" "${bench_extra[@]}") ;;
+  *) echo "install-deps: unknown set '$1' (core|test|figures|viz|bench|all)" >&2; exit 2 ;;
 esac
 
+# One dpkg-query for all packages; anything not reported as installed is missing.
+installed=$(dpkg-query -W -f='${Package} ${db:Status-Status}\n' "${want[@]}" 2>/dev/null | awk '$2 == "installed" {print $1}')
 missing=()
 for p in "${want[@]}"; do
-  status=$(dpkg-query -W -f='${db:Status-Status}' "$p" 2>/dev/null || true)
-  [ "$status" = "installed" ] || missing+=("$p")
+  grep -qx "$p" <<<"$installed" || missing+=("$p")
 done
 [ ${#missing[@]} -eq 0 ] && exit 0
 
