@@ -52,7 +52,7 @@ properties:
   bin_dir: {type: string}
   results_dir: {type: string}
   log_level: {enum: [quiet, warn, info, debug]}
-  tool_threads: {type: integer, minimum: 0}
+  tool_threads: {type: integer, minimum: 1}
   first_seed: {type: integer, minimum: 0}
   realizations_by: {enum: [shuffle, pack]}
   pack_seed: {type: integer, minimum: 0}

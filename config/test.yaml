@@ -15,7 +15,7 @@ studies:
       fig06: {dim: 2, n: 40, phi: 0.43, compacted: false, realizations: 2, reference: percus_yevick, rmax: 2.5, bins: 50}
       fig07: {dim: 2, n: 40, phi: 0.80, compacted: true, realizations: 1, reference: monte_carlo, rmax: 2.5, bins: 50}
       fig08: {dim: 3, n: 30, phi: 0.27, compacted: false, realizations: 2, reference: percus_yevick}
-      fig09: {dim: 3, n: 30, phi: 0.58, compacted: true, realizations: 1, reference: percus_yevick}
+      fig09: {dim: 3, n: 30, phi: 0.58, compacted: true, realizations: 1, reference: percus_yevick, rmax: 1.4}
   friction:
     {dim: 3, n: 30, phi0: 0.60, mode: simple-shear, strain: 0.01, mu: [0.0, 0.3], lambda: 0.0,
      dispersity: [mono], realizations: 2}

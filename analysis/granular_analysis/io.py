@@ -69,8 +69,12 @@ OBSERVABLE_ALIASES: dict[str, tuple[str, ...]] = {
     "converged": ("converged",),
     "conductivity_exact": ("conductivity_exact", "conductivity"),
     "conductivity_meanfield": ("conductivity_meanfield", "conductivity_mean_field"),
+    "conductivity_meanfield_uniform": ("conductivity_mean_field_uniform",),  # eq. 17 with Rbar_c
+    "conductivity_exact_reduced": ("conductivity_exact_reduced",),
+    "conductivity_meanfield_reduced": ("conductivity_mean_field_reduced",),
+    "mean_contact_resistance": ("mean_contact_resistance",),
     "conducting_contacts": ("conducting_contacts",),
-    "spanning_particles": ("spanning_particles",),
+    "spanning_particles": ("spanning_particles", "spanning_cluster_particles"),
 }
 
 
@@ -182,6 +186,9 @@ def load(path: str | os.PathLike, require_complete: bool = True) -> xr.Dataset:
                     data[f"{tname}_{col}"] = ((f"{tname}_row",), np.asarray(ds[()]))
         if _PARAMS in f:
             for k, v in f[_PARAMS].attrs.items():
+                if k == "rng_state":  # long generator state: only say it is there
+                    attrs["has_rng_state"] = int(bool(_text(v)))
+                    continue
                 attrs["param_" + k] = _text(v)
         if _PROV in f:
             for k, v in f[_PROV].attrs.items():

@@ -78,14 +78,17 @@ def conductivity_table(path: str, run: xr.Dataset | None = None) -> xr.Dataset:
     else:
         strain = np.abs(ds["time"].values.astype(float))
     out["strain"] = (("row",), strain)
-    for key, name in (("exact", "conductivity_exact"), ("meanfield", "conductivity_meanfield")):
+    for key, name in (("exact", "conductivity_exact"), ("meanfield", "conductivity_meanfield"),
+                      ("meanfield_uniform", "conductivity_meanfield_uniform"),
+                      ("exact_reduced", "conductivity_exact_reduced"),
+                      ("meanfield_reduced", "conductivity_meanfield_reduced")):
         if io.has_observable(ds, name):
             k = io.observable(ds, name).values.astype(float)
             out[f"K_zz_{key}"] = (("row",), k[:, -1, -1])
             out[f"K_xx_{key}"] = (("row",), _lateral(k))
             with np.errstate(divide="ignore", invalid="ignore"):
                 out[f"K_anisotropy_{key}"] = (("row",), k[:, -1, -1] / _lateral(k))
-    for name in ("conducting_contacts", "spanning_particles"):
+    for name in ("conducting_contacts", "spanning_particles", "mean_contact_resistance"):
         if io.has_observable(ds, name):
             out[name] = (("row",), io.observable(ds, name).values.astype(float))
     if run is not None and "fabric_anisotropy" in run:

@@ -95,7 +95,7 @@ def conduct_law_flag(law):
 
 def steel_flags():
     s = config["steel_balls"]
-    return (f"--radius-m {0.5 * float(s['diameter_m'])} --youngs-modulus-pa {float(s['youngs_modulus_mpa']) * 1e6}"
+    return (f"--radius-m {0.5 * float(s['diameter_m'])} --youngs-modulus {float(s['youngs_modulus_mpa']) * 1e6}"
             f" --poisson {s['poisson']} --particle-conductivity {s['conductivity_s_per_m']}"
             f" --pressure-pa {s['confining_pressure_pa']}")
 

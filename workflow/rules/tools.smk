@@ -130,11 +130,10 @@ rule conduct_run:
         law=lambda w: conduct_law_flag(run_of(w).conduct_law),
         material=steel_flags(),
         log_level=config["log_level"],
-    threads: config["tool_threads"]
     resources:
         runtime=10,
     shell:
-        "{params.bin}/conduct {input} {params.law} {params.material} --threads {threads}"
+        "{params.bin}/conduct {input} {params.law} {params.material}"
         " --log-level {params.log_level} --out {output} > {log} 2>&1"
 
 
@@ -153,7 +152,7 @@ rule conduct_packing:
     resources:
         runtime=5,
     shell:
-        "{params.bin}/conduct {input} --law hertz {params.material} --threads 1"
+        "{params.bin}/conduct {input} --law hertz {params.material}"
         " --log-level {params.log_level} --out {output} > {log} 2>&1"
 
 
@@ -173,5 +172,5 @@ rule rdf:
     resources:
         runtime=5,
     shell:
-        "{params.bin}/rdf {input} --rmax {params.rmax} --bins {params.bins}"
+        "{params.bin}/rdf {input} --rmax {params.rmax} --bins {params.bins} --threads 1"
         " --log-level {params.log_level} --out {output} > {log} 2>&1"

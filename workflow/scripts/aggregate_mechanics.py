@@ -33,8 +33,11 @@ for c in cases:
     if c["conductivity"]:
         tabs = [mechanics.conductivity_table(p, r) for p, r in zip(c["conductivity"], runs)]
         loaded += tabs
-        n_k = max(t.sizes["row"] for t in tabs)
-        grid_k = np.linspace(0.0, max_strain, max(n_k, 2))
+        xs = [t["strain"].values for t in tabs]
+        if all(x.shape == xs[0].shape and np.allclose(x, xs[0]) for x in xs):
+            grid_k = xs[0]  # the snapshot strains (the same in every realization)
+        else:  # adaptive increments moved the snapshots: a uniform grid over the common range
+            grid_k = np.linspace(0.0, min(x.max() for x in xs), max(t.sizes["row"] for t in tabs))
         ck = ensemble.stack_runs(tabs, x="strain", grid=grid_k).rename(strain="strain_k")
         cond[key] = ck
 

@@ -68,13 +68,27 @@ def compact(argv):
     x, r, h = last_state(ds)
     d = x.shape[1]
     vol = np.sum(np.pi * r ** 2) if d == 2 else np.sum(4 / 3 * np.pi * r ** 3)
-    f = (vol / a.phi / abs(np.linalg.det(h))) ** (1 / d)
-    x, h = x * f, h * f
-    i, j, sh = neighbour_contacts(x, r, h, 1.15)
+    f_total = (vol / a.phi / abs(np.linalg.det(h))) ** (1 / d)
+    # shrink in stages, relaxing overlaps by steepest descent on the harmonic overlap energy
+    # (all pairs, minimum image): a crude soft-sphere compaction, NOT the paper's algorithm
+    for stage in range(1, 41):
+        f = f_total ** (stage / 40) / f_total ** ((stage - 1) / 40)
+        x, h = x * f, h * f
+        hinv = np.linalg.inv(h)
+        for _ in range(60 if stage < 40 else 3000):
+            dx = x[None, :, :] - x[:, None, :]
+            dx -= np.round(dx @ hinv) @ h
+            dist = np.linalg.norm(dx, axis=-1) + np.eye(len(r)) * 1e9
+            ov = np.clip(r[:, None] + r[None, :] - dist, 0, None)
+            if ov.max() < (1e-3 if stage < 40 else 2e-4):
+                break
+            x = x - 0.4 * np.einsum("ij,ijk->ik", ov / dist, dx)
+    i, j, sh = neighbour_contacts(x, r, h, 1.0)
     m = len(i)
-    rng = np.random.default_rng(a.seed)
+    dx = x[j] + sh @ h - x[i]
+    overlap = np.clip(r[i] + r[j] - np.linalg.norm(dx, axis=1), 0, None)
     fr = {"step": 0, "time": 0.0, "edges": h, "position": x,
-          "contacts": {"i": i, "j": j, "shift": sh, "normal_force": rng.exponential(a.pressure * 4, m),
+          "contacts": {"i": i, "j": j, "shift": sh, "normal_force": overlap * a.pressure / max(overlap.mean(), 1e-12),
                        "tangential_force": np.zeros((m, d)), "sliding": np.zeros(m, np.uint8)}}
     io.write(a.out, {"kind": "state", "dim": d, "radius": r, "frames": [fr], "provenance": prov(a, [a.input]),
                      "parameters": {"solid_fraction": a.phi}})
@@ -125,12 +139,14 @@ def deform(argv):
            "pressure": (steps, e, p), "coordination": (steps, e, z), "coordination_nonrattler": (steps, e, z + 0.3),
            "solid_fraction": (steps, e, phi), "stress": (steps, e, stress), "fabric": (steps, e, fabric),
            "converged": (steps, e, np.ones(e.size, np.uint8)), "iterations": (steps, e, np.full(e.size, 3))}
-    i, j, sh = neighbour_contacts(x, r, h, 1.15)
+    c0 = io.contacts_of_frame(ds, -1)
+    i, j, sh = c0["contact_i"].values, c0["contact_j"].values, c0["contact_shift"].values
+    f0 = c0["normal_force"].values
     frames = []
     for k in range(0, e.size, a.snapshot_every):
         m = len(i)
         frames.append({"step": k, "time": e[k], "edges": h, "position": x,
-                       "contacts": {"i": i, "j": j, "shift": sh, "normal_force": rng.exponential(a.pressure * 4, m),
+                       "contacts": {"i": i, "j": j, "shift": sh, "normal_force": f0 * rng.uniform(0.5, 1.5, m),
                                     "tangential_force": np.zeros((m, d)), "sliding": np.zeros(m, np.uint8)}})
     io.write(a.out, {"kind": "run", "dim": d, "radius": r, "frames": frames, "observables": obs,
                      "provenance": prov(a, [a.input])})
@@ -154,8 +170,10 @@ def conduct(argv):
     for k in range(nf):
         kmf[k] = fab[idx[k]] * 1e3 * (1 + rng.normal(0, 0.02))
     kex = kmf * 0.7
-    obs = {"conductivity_exact": (steps, t, kex), "conductivity_meanfield": (steps, t, kmf),
-           "conducting_contacts": (steps, t, np.full(nf, 100.0)), "spanning_particles": (steps, t, np.full(nf, 40.0))}
+    obs = {"conductivity_exact": (steps, t, kex), "conductivity_mean_field": (steps, t, kmf),
+           "conductivity_mean_field_uniform": (steps, t, 0.9 * kmf),
+           "conducting_contacts": (steps, t, np.full(nf, 100.0)),
+           "spanning_cluster_particles": (steps, t, np.full(nf, 40.0))}
     x, r, h = last_state(ds)
     frames = []
     for k in range(nf):
@@ -166,7 +184,7 @@ def conduct(argv):
                        "contacts": {"i": c["contact_i"].values, "j": c["contact_j"].values,
                                     "shift": c["contact_shift"].values, "normal_force": c["normal_force"].values,
                                     "tangential_force": c["tangential_force"].values, "sliding": c["sliding"].values,
-                                    "resistance_ohm": 1.0 / np.maximum(c["normal_force"].values, 1e-12) ** (1 / 3)}})
+                                    "conductance": np.maximum(c["normal_force"].values, 0) ** (1 / 3)}})
         _ = m
     io.write(a.out, {"kind": "conductivity", "dim": d, "radius": r, "frames": frames, "observables": obs,
                      "provenance": prov(a, [a.input])})

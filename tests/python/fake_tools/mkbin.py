@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""mkbin.py REAL_BIN OUT_DIR: a bin dir with the real tools where built, SYNTHETIC stand-ins otherwise.
+"""mkbin.py REAL_BIN[:REAL_BIN2...] OUT_DIR: a bin dir with the real tools where built (first
+directory of the search path that has it), SYNTHETIC stand-ins otherwise.
 
 Prints the names of the stand-ins used (one line, space separated; empty when all are real).
 """
@@ -18,8 +19,9 @@ def make(real_bin: str, out: str) -> list[str]:
         dst = os.path.join(out, t)
         if os.path.lexists(dst):
             os.remove(dst)
-        src = os.path.join(real_bin, t)
-        if os.path.exists(src):
+        found = [os.path.join(d, t) for d in real_bin.split(":") if os.access(os.path.join(d, t), os.X_OK)]
+        src = found[0] if found else ""
+        if src:
             os.symlink(os.path.abspath(src), dst)
         elif t in FAKEABLE:
             os.symlink(fake, dst)

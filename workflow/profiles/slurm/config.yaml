@@ -1,22 +1,36 @@
-# Snakemake 7.21 profile for a SLURM cluster (its built-in --slurm executor: sbatch + sacct/squeue).
+# Snakemake 7.21 profile for a SLURM cluster: the built-in `--slurm` executor (one `sbatch` per
+# job; status via sacct, or `scontrol show job` where there is no accounting database).
 #   /usr/bin/snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml
-# Per-rule resources come from the rules (`runtime` in minutes, `mem_mb`; deform scales its runtime
-# with N and strain via config `resources`), defaults below. Partition/account: edit or pass
-# --default-resources slurm_partition=... slurm_account=...
+# docs/slurm.md explains every entry, where the logs go, and how this profile is tested for real
+# (tests/slurm: a single-node slurmctld + slurmd on 127.0.0.1).
+#
+# Resources per job, as sbatch sees them:
+#   --cpus-per-task = the rule's threads (compact/deform: config `tool_threads`, default 1)
+#   -t (minutes)    = the rule's `runtime` (deform: 10 + resources.deform_per_particle_minutes
+#                     * N * strain/0.2 from the config; compact: 10 + N/20; others fixed), else 30
+#   --mem (MB)      = `mem_mb` below (set-resources per rule, else default-resources)
+#   -p / -A         = `slurm_partition` / `slurm_account` if given, else the cluster's default
+#                     partition (sinfo's `*`) and the account sacct guesses (or none)
+# Site settings without editing this file (CLI values replace the whole list, so repeat them):
+#   --default-resources mem_mb=1000 runtime=30 slurm_partition=PART slurm_account=ACC
 slurm: true
-jobs: 100
-latency-wait: 60
+jobs: 100                         # jobs queued/running at once
+max-jobs-per-second: 5            # sbatch rate
+max-status-checks-per-second: 2   # sacct/scontrol rate (the executor polls each active job)
+latency-wait: 60                  # shared file systems: wait for outputs to appear on the submit host
 rerun-incomplete: true
-keep-going: true
+keep-going: true                  # one failed realization does not stop the other ensembles
 printshellcmds: true
-max-jobs-per-second: 5
 default-resources:
   - mem_mb=1000
   - runtime=30
-  - slurm_partition=debug
-set-threads:
-  - deform=1
-  - compact=1
 set-resources:
-  - monte_carlo:runtime=120
+  # tools whose memory grows with N (the `large` profile goes to N = 20000 per cell)
+  - compact:mem_mb=2000
+  - deform:mem_mb=2000
+  - conduct_run:mem_mb=2000
+  # Python steps: PY's numerical inverse and the mechanics aggregation hold whole grids
   - percus_yevick:mem_mb=2000
+  - aggregate_mechanics:mem_mb=2000
+  # the hard-disk Monte Carlo reference (paper sweeps) is the longest Python step
+  - monte_carlo:runtime=120
