@@ -253,14 +253,6 @@ std::vector<std::string> list_names(const Ctx& c, hid_t loc, const std::string& 
   return names;
 }
 
-void fsync_path(const fs::path& p) {
-  const int fd = ::open(p.c_str(), O_RDONLY);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
-}
-
 void write_contents(const Ctx& c, hid_t f, const FileModel& m) {
   const int D = m.dim;
   const hsize_t N = m.radius.size();
@@ -446,6 +438,9 @@ void check_output_path(const fs::path& path, const WriteOptions& opt) {
   if (::access(dir.c_str(), W_OK) != 0) throw OutputError(path.string() + ": directory " + dir.string() + " is not writable");
 }
 
+// The file is built in memory (HDF5's core driver, no backing store) and its image written with
+// plain POSIX calls: a full disk or an I/O error is then ours to report, and HDF5 never holds a
+// half-closed file on disk (which made it crash in its exit handler after ENOSPC).
 void write_file(const fs::path& path, const FileModel& model, const WriteOptions& opt) {
   check_output_path(path, opt);
   fs::path dir = path.parent_path();
@@ -453,24 +448,46 @@ void write_file(const fs::path& path, const FileModel& model, const WriteOptions
                        ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()));
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   Ctx c{path.string(), true};
-  try {
-    {
-      H f(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-      if (!f.ok()) c.fail("cannot create temporary file " + tmp.string());
-      write_contents(c, f, model);
-      if (H5Fflush(f, H5F_SCOPE_GLOBAL) < 0) c.fail("flush failed (disk full?)");
-      const hid_t id = f.id;
-      f.id = -1;
-      if (H5Fclose(id) < 0) c.fail("close failed (disk full?)");
-    }
-    fsync_path(tmp);
-    std::error_code ec;
-    fs::rename(tmp, path, ec);
-    if (ec) c.fail("cannot rename temporary file into place: " + ec.message());
-  } catch (...) {
+  std::vector<char> image;
+  {
+    H fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+    if (H5Pset_fapl_core(fapl, 1 << 20, 0) < 0) c.fail("cannot set up the in-memory HDF5 driver");
+    H f(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl), H5Fclose);
+    if (!f.ok()) c.fail("cannot create the in-memory HDF5 file");
+    write_contents(c, f, model);
+    if (H5Fflush(f, H5F_SCOPE_GLOBAL) < 0) c.fail("HDF5 flush failed");
+    const ssize_t size = H5Fget_file_image(f, nullptr, 0);
+    if (size <= 0) c.fail("cannot get the HDF5 file image");
+    image.resize(size);
+    if (H5Fget_file_image(f, image.data(), image.size()) != size) c.fail("cannot get the HDF5 file image");
+  }
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_TRUNC, 0644);
+  if (fd < 0) c.fail("cannot create temporary file " + tmp.string() + ": " + std::strerror(errno));
+  auto abandon = [&](const std::string& what) {
+    const int err = errno;
+    ::close(fd);
     std::error_code ec;
     fs::remove(tmp, ec);
-    throw;
+    c.fail(what + ": " + std::strerror(err));
+  };
+  size_t done = 0;
+  while (done < image.size()) {
+    const ssize_t w = ::write(fd, image.data() + done, image.size() - done);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) abandon("write failed (disk full?)");
+    done += static_cast<size_t>(w);
+  }
+  if (::fsync(fd) != 0) abandon("write failed (disk full?)");
+  if (::close(fd) != 0) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    c.fail(std::string("write failed (disk full?): ") + std::strerror(errno));
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    c.fail("cannot rename temporary file into place: " + ec.message());
   }
 }
 
