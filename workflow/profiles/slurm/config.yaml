@@ -16,7 +16,7 @@
 slurm: true
 jobs: 100                         # jobs queued/running at once
 max-jobs-per-second: 5            # sbatch rate
-max-status-checks-per-second: 2   # sacct/scontrol rate (the executor polls each active job)
+max-status-checks-per-second: 1   # job status polls/s; Snakemake 7.21 turns any value > 1 into 0.03 (33 s)
 latency-wait: 60                  # shared file systems: wait for outputs to appear on the submit host
 rerun-incomplete: true
 keep-going: true                  # one failed realization does not stop the other ensembles

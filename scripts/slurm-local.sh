@@ -1,0 +1,232 @@
+#!/usr/bin/env bash
+# A throwaway single-node SLURM cluster on 127.0.0.1, for testing the Snakemake SLURM profile.
+#
+#   scripts/slurm-local.sh start    install slurm-wlm + munge if missing, write the config into the
+#                                   state dir, start munged, slurmctld, slurmd; wait for `idle`
+#   scripts/slurm-local.sh status   daemons alive? sinfo / squeue
+#   scripts/slurm-local.sh stop     cancel jobs, stop slurmd, slurmctld, munged; no daemon left
+#   scripts/slurm-local.sh env      print `export SLURM_CONF=...` for clients (sbatch, sinfo, ...)
+#
+# Everything lives in one state dir, $SLURM_LOCAL_DIR (default /tmp/granular-slurm-local):
+#   slurm.conf cgroup.conf env   munge/ (key, socket, pid, log)   ctld/ spool/   log/
+#   log/jobcomp.txt              one line per finished job (JobId, JobName, JobState, ...): the
+#                                record that jobs really ran (there is no slurmdbd, so no sacct)
+# Nothing is written to /etc: clients find the cluster through SLURM_CONF (see `env`), munge talks
+# over the state dir's socket (AuthInfo=socket=...), and the ports are picked free at start, so it
+# never collides with a real /etc/slurm or another developer's test cluster on the same machine.
+# Runs as root (SlurmUser=root), as CI does; no cgroups (proctrack/linuxproc, task/none).
+#
+# Environment: SLURM_LOCAL_DIR, SLURM_LOCAL_CPUS (default min(2, nproc)),
+#              SLURM_LOCAL_MEM_MB (default half of MemTotal, at most 8000, at least 2000),
+#              SLURM_LOCAL_TIMEOUT (seconds to wait for the node to become idle, default 60).
+set -euo pipefail
+
+S=${SLURM_LOCAL_DIR:-/tmp/granular-slurm-local}
+CONF=$S/slurm.conf
+PKGS=(slurm-wlm munge)
+HOST=$(hostname -s)
+
+log() { echo "slurm-local: $*" >&2; }
+die() { log "$*"; exit 1; }
+
+install_missing() {
+  local installed missing=() p
+  installed=$(dpkg-query -W -f='${Package} ${db:Status-Status}\n' "${PKGS[@]}" 2>/dev/null | awk '$2 == "installed" {print $1}')
+  for p in "${PKGS[@]}"; do grep -qx "$p" <<<"$installed" || missing+=("$p"); done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  [ "$(id -u)" -eq 0 ] || die "need root to install ${missing[*]}"
+  log "installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  # Debian's postinst would try to start the daemons through systemd/init: there is none, and we
+  # start our own below, so forbid service starts during the install (policy-rc.d exit 101).
+  local prc=/usr/sbin/policy-rc.d created=0
+  if [ ! -e $prc ]; then printf '#!/bin/sh\nexit 101\n' >$prc; chmod +x $prc; created=1; fi
+  apt-get install -y --no-install-recommends "${missing[@]}" >&2 ||
+    { apt-get update >&2 && apt-get install -y --no-install-recommends "${missing[@]}" >&2; }
+  [ $created -eq 1 ] && rm -f $prc
+  return 0
+}
+
+free_ports() {  # two free TCP ports on 127.0.0.1
+  /usr/bin/python3 - <<'EOF'
+import socket
+socks = [socket.socket() for _ in range(2)]
+for s in socks:
+    s.bind(("127.0.0.1", 0))
+print(" ".join(str(s.getsockname()[1]) for s in socks))
+EOF
+}
+
+pid_of() { [ -s "$1" ] && cat "$1" 2>/dev/null || true; }
+alive() { local p; p=$(pid_of "$1"); [ -n "$p" ] && kill -0 "$p" 2>/dev/null; }
+
+write_config() {
+  local ports cpus mem total
+  read -r -a ports <<<"$(free_ports)"
+  cpus=${SLURM_LOCAL_CPUS:-$(( $(nproc) < 2 ? $(nproc) : 2 ))}
+  total=$(awk '/MemTotal/ {print int($2 / 1024)}' /proc/meminfo)
+  mem=${SLURM_LOCAL_MEM_MB:-$(( total / 2 < 8000 ? total / 2 : 8000 ))}
+  [ "$mem" -ge 2000 ] || mem=2000   # the workflow's largest request (percus_yevick mem_mb=2000)
+  mkdir -p "$S"/{munge,ctld,spool,log}
+  chmod 700 "$S/munge"
+  cat >"$CONF" <<EOF
+# Written by scripts/slurm-local.sh: a single-node test cluster on 127.0.0.1, no accounting DB.
+ClusterName=granular-local
+SlurmctldHost=$HOST(127.0.0.1)
+SlurmctldPort=${ports[0]}
+SlurmdPort=${ports[1]}
+SlurmUser=root
+SlurmdUser=root
+AuthType=auth/munge
+CredType=cred/munge
+AuthInfo=socket=$S/munge/munge.socket
+StateSaveLocation=$S/ctld
+SlurmdSpoolDir=$S/spool
+SlurmctldPidFile=$S/slurmctld.pid
+SlurmdPidFile=$S/slurmd.pid
+SlurmctldLogFile=$S/log/slurmctld.log
+SlurmdLogFile=$S/log/slurmd.log
+SlurmctldDebug=info
+SlurmdDebug=info
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_Core_Memory
+SchedulerType=sched/backfill
+SlurmdParameters=config_overrides
+AccountingStorageType=accounting_storage/none
+JobAcctGatherType=jobacct_gather/none
+JobCompType=jobcomp/filetxt
+JobCompLoc=$S/log/jobcomp.txt
+MpiDefault=none
+ReturnToService=2
+SlurmctldTimeout=30
+SlurmdTimeout=30
+InactiveLimit=0
+MinJobAge=600
+KillWait=5
+Waittime=0
+NodeName=$HOST NodeAddr=127.0.0.1 NodeHostname=$HOST CPUs=$cpus RealMemory=$mem State=UNKNOWN
+PartitionName=debug Nodes=$HOST Default=YES MaxTime=INFINITE State=UP
+EOF
+  cat >"$S/cgroup.conf" <<EOF
+# Not enforced: slurm.conf uses proctrack/linuxproc and task/none (no cgroup plugin is loaded).
+CgroupAutomount=no
+ConstrainCores=no
+ConstrainRAMSpace=no
+EOF
+  echo "export SLURM_CONF=$CONF" >"$S/env"
+}
+
+wait_idle() {
+  local t=${SLURM_LOCAL_TIMEOUT:-60} i state=""
+  for ((i = 0; i < t * 2; i++)); do
+    state=$(SLURM_CONF=$CONF sinfo -h -N -n "$HOST" -o '%T' 2>/dev/null || true)
+    [ "$state" = idle ] && return 0
+    alive "$S/slurmctld.pid" || die "slurmctld died; see $S/log/slurmctld.log:$(echo; tail -20 "$S/log/slurmctld.log" 2>/dev/null)"
+    # slurmd writes its pid file only once it is up; until then the pid is the one we recorded.
+    alive "$S/slurmd.launch.pid" || alive "$S/slurmd.pid" || die "slurmd died; see $S/log/slurmd.log:$(echo; tail -20 "$S/log/slurmd.log" "$S/log/slurmd.out" 2>/dev/null)"
+    sleep 0.5
+  done
+  die "node $HOST not idle after ${t}s (state '${state}'); logs in $S/log"
+}
+
+start() {
+  install_missing
+  if alive "$S/slurmctld.pid" || alive "$S/slurmd.pid" || alive "$S/munge/munged.pid"; then
+    die "a cluster is already running from $S (run: $0 stop)"
+  fi
+  # Reuse the state dir only if it is empty or one of ours (never wipe an arbitrary directory).
+  if [ -d "$S" ] && [ -n "$(ls -A "$S")" ]; then
+    grep -qs '^# Written by scripts/slurm-local.sh' "$CONF" || die "$S is not empty and not a slurm-local state dir"
+    rm -rf "$S"
+  fi
+  mkdir -p "$S"
+  write_config
+  # munge: a fresh key, our own socket/pid/log/seed (the system's /run/munge is left alone).
+  mungekey --create --keyfile="$S/munge/munge.key" --force >/dev/null 2>&1 ||
+    { dd if=/dev/urandom of="$S/munge/munge.key" bs=1024 count=1 status=none; }
+  chmod 400 "$S/munge/munge.key"
+  munged --force --key-file="$S/munge/munge.key" --socket="$S/munge/munge.socket" \
+    --pid-file="$S/munge/munged.pid" --log-file="$S/munge/munged.log" --seed-file="$S/munge/munged.seed" \
+    || die "munged failed to start: $(tail -5 "$S/munge/munged.log" 2>/dev/null)"
+  local i
+  for ((i = 0; i < 50; i++)); do [ -S "$S/munge/munge.socket" ] && break; sleep 0.1; done
+  munge -S "$S/munge/munge.socket" -n | unmunge -S "$S/munge/munge.socket" >/dev/null ||
+    die "munge round trip failed"
+  # The daemons in the foreground (-D), in their own sessions so the caller's signals and terminal
+  # do not reach them; stdout/stderr kept next to their log files.
+  setsid slurmctld -D -i -f "$CONF" >"$S/log/slurmctld.out" 2>&1 </dev/null &
+  echo $! >"$S/slurmctld.launch.pid"
+  setsid slurmd -D -f "$CONF" -N "$HOST" >"$S/log/slurmd.out" 2>&1 </dev/null &
+  echo $! >"$S/slurmd.launch.pid"
+  # Until the daemons write their own pid files, the launch pids are the daemons (setsid execs).
+  cp "$S/slurmctld.launch.pid" "$S/slurmctld.pid"
+  wait_idle
+  log "up: node $HOST idle, partition debug; state in $S; clients: source $S/env (SLURM_CONF=$CONF)"
+}
+
+stop_pid() {  # stop_pid NAME PIDFILE...: TERM, wait up to 15 s, then KILL
+  local name=$1 f p i pids=()
+  shift
+  for f in "$@"; do p=$(pid_of "$f"); [ -n "$p" ] && kill -0 "$p" 2>/dev/null && pids+=("$p"); done
+  [ ${#pids[@]} -eq 0 ] && return 0
+  kill -TERM "${pids[@]}" 2>/dev/null || true
+  for ((i = 0; i < 150; i++)); do
+    kill -0 "${pids[@]}" 2>/dev/null || { log "stopped $name"; return 0; }
+    sleep 0.1
+  done
+  log "$name did not stop on TERM: KILL"
+  kill -KILL "${pids[@]}" 2>/dev/null || true
+}
+
+leftovers() {  # pids of slurmstepd/job processes started by this cluster (their env names our conf)
+  local p
+  for p in /proc/[0-9]*; do
+    [ -r "$p/environ" ] || continue
+    if tr '\0' '\n' <"$p/environ" 2>/dev/null | grep -qxF "SLURM_CONF=$CONF"; then
+      [ "${p#/proc/}" != "$$" ] && echo "${p#/proc/}"
+    fi
+  done
+  for p in /proc/[0-9]*; do
+    tr '\0' ' ' <"$p/cmdline" 2>/dev/null | grep -q "^slurmstepd: \[" || continue
+    # a step daemon of ours has our spool dir open as its cwd
+    [ "$(readlink "$p/cwd" 2>/dev/null)" = "$S/spool" ] && echo "${p#/proc/}"
+  done
+  return 0
+}
+
+stop() {
+  [ -d "$S" ] || { log "nothing to stop ($S does not exist)"; return 0; }
+  if alive "$S/slurmctld.pid"; then
+    SLURM_CONF=$CONF timeout 10 scancel --full -u root >/dev/null 2>&1 || true
+    sleep 1
+  fi
+  stop_pid slurmd "$S/slurmd.pid" "$S/slurmd.launch.pid"
+  stop_pid slurmctld "$S/slurmctld.pid" "$S/slurmctld.launch.pid"
+  local left p
+  left=$(leftovers | sort -u | grep -vx "$$" || true)
+  if [ -n "$left" ]; then
+    log "killing leftover job processes: $(echo $left)"
+    for p in $left; do kill -KILL "$p" 2>/dev/null || true; done
+  fi
+  stop_pid munged "$S/munge/munged.pid"
+  rm -f "$S/munge/munge.socket" "$S/munge/munge.socket.lock"
+}
+
+status() {
+  local rc=0 d
+  for d in slurmctld:slurmctld.pid slurmd:slurmd.pid munged:munge/munged.pid; do
+    if alive "$S/${d#*:}"; then echo "${d%%:*}: running (pid $(pid_of "$S/${d#*:}"))"; else echo "${d%%:*}: not running"; rc=1; fi
+  done
+  if [ $rc -eq 0 ]; then SLURM_CONF=$CONF sinfo -N -l; SLURM_CONF=$CONF squeue; fi
+  return $rc
+}
+
+case "${1:-}" in
+  start) start ;;
+  stop) stop ;;
+  status) status ;;
+  env) [ -f "$S/env" ] && cat "$S/env" || die "no cluster config in $S" ;;
+  *) echo "usage: $0 start|stop|status|env   (state dir \$SLURM_LOCAL_DIR, default $S)" >&2; exit 2 ;;
+esac
