@@ -156,10 +156,12 @@ start() {
     die "munge round trip failed"
   # The daemons in the foreground (-D), in their own sessions so the caller's signals and terminal
   # do not reach them; stdout/stderr kept next to their log files.
+  export SLURM_CONF=$CONF SLURM_LOCAL_DAEMON=$S   # the mark `stop` finds leftovers by
   setsid slurmctld -D -i -f "$CONF" >"$S/log/slurmctld.out" 2>&1 </dev/null &
   echo $! >"$S/slurmctld.launch.pid"
   setsid slurmd -D -f "$CONF" -N "$HOST" >"$S/log/slurmd.out" 2>&1 </dev/null &
   echo $! >"$S/slurmd.launch.pid"
+  unset SLURM_LOCAL_DAEMON
   # Until the daemons write their own pid files, the launch pids are the daemons (setsid execs).
   cp "$S/slurmctld.launch.pid" "$S/slurmctld.pid"
   wait_idle
@@ -180,32 +182,54 @@ stop_pid() {  # stop_pid NAME PIDFILE...: TERM, wait up to 15 s, then KILL
   kill -KILL "${pids[@]}" 2>/dev/null || true
 }
 
-leftovers() {  # pids of slurmstepd/job processes started by this cluster (their env names our conf)
-  local p
-  for p in /proc/[0-9]*; do
-    [ -r "$p/environ" ] || continue
-    if tr '\0' '\n' <"$p/environ" 2>/dev/null | grep -qxF "SLURM_CONF=$CONF"; then
-      [ "${p#/proc/}" != "$$" ] && echo "${p#/proc/}"
-    fi
-  done
-  for p in /proc/[0-9]*; do
-    tr '\0' ' ' <"$p/cmdline" 2>/dev/null | grep -q "^slurmstepd: \[" || continue
-    # a step daemon of ours has our spool dir open as its cwd
-    [ "$(readlink "$p/cwd" 2>/dev/null)" = "$S/spool" ] && echo "${p#/proc/}"
-  done
-  return 0
+leftovers() {  # pids of this cluster's processes still alive: daemons, slurmstepd, jobs
+  # The daemons are started with SLURM_LOCAL_DAEMON=$S in their environment (slurmstepd inherits it
+  # from slurmd); their descendants are the jobs. The caller's own process tree is never listed.
+  /usr/bin/python3 -c '
+import os, sys
+mark = ("SLURM_LOCAL_DAEMON=" + sys.argv[1]).encode()
+parent, roots = {}, set()
+for d in os.listdir("/proc"):
+    if not d.isdigit():
+        continue
+    try:
+        with open(f"/proc/{d}/stat", "rb") as f:
+            parent[int(d)] = int(f.read().rsplit(b")", 1)[1].split()[1])
+        with open(f"/proc/{d}/environ", "rb") as f:
+            if mark in f.read().split(b"\0"):
+                roots.add(int(d))
+    except (OSError, IndexError, ValueError):
+        pass
+mine, p = set(), os.getpid()
+while p > 1 and p not in mine:
+    mine.add(p)
+    p = parent.get(p, 0)
+def ours(p):
+    seen = set()
+    while p > 1 and p not in seen:
+        if p in roots:
+            return True
+        seen.add(p)
+        p = parent.get(p, 0)
+    return False
+print(" ".join(str(p) for p in sorted(parent) if p not in mine and ours(p)))
+' "$S"
 }
 
 stop() {
   [ -d "$S" ] || { log "nothing to stop ($S does not exist)"; return 0; }
   if alive "$S/slurmctld.pid"; then
     SLURM_CONF=$CONF timeout 10 scancel --full -u root >/dev/null 2>&1 || true
-    sleep 1
+    local i
+    for ((i = 0; i < 20; i++)); do
+      [ -z "$(SLURM_CONF=$CONF squeue -h -o %i 2>/dev/null)" ] && break
+      sleep 0.5
+    done
   fi
   stop_pid slurmd "$S/slurmd.pid" "$S/slurmd.launch.pid"
   stop_pid slurmctld "$S/slurmctld.pid" "$S/slurmctld.launch.pid"
   local left p
-  left=$(leftovers | sort -u | grep -vx "$$" || true)
+  left=$(leftovers)
   if [ -n "$left" ]; then
     log "killing leftover job processes: $(echo $left)"
     for p in $left; do kill -KILL "$p" 2>/dev/null || true; done
