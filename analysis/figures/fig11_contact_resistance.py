@@ -20,7 +20,7 @@ ax.axvline(a["mean_contact_force_n"], color="0.5", ls=":")
 ax.text(a["mean_contact_force_n"] * 1.1, ax.get_ylim()[1] * 0.5, "typical load\nin the test", fontsize=8, color="0.4")
 ax.set_xlabel("normal load $f_n$ (N)")
 ax.set_ylabel(r"contact resistance $R_c$ ($\Omega$)")
-ax.legend(loc="upper right")
+ax.legend(loc="lower left")
 caption = (f"Steel balls, Table I as printed: d = {a['steel_diameter_m'] * 1e3:.2f} mm, E = {a['steel_youngs_modulus_mpa']:g} MPa, "
            f"nu = {a['steel_poisson']}, k_p = {a['steel_conductivity_s_per_m']} S/m (printed units doubtful: see config). "
            f"Typical load 4 pi R^2 P/(Z phi) at P = {a['steel_confining_pressure_pa']:g} Pa (assumed), Z = 6, phi = 0.6. {meas}")

@@ -23,7 +23,7 @@ for ax, ds in zip(axes, (fr, de)):
         ax.axhline(f, color="0.3", ls=ls, lw=1, label=lab)
     ax.set_xlabel(gp.XLABEL.get(ds.attrs["mode"]))
     ax.legend(fontsize=6.5, ncol=2)
-axes[0].set_ylabel(r"fraction of active contacts $f = Z/Z_{max}$, $Z_{max}$ = %d" % zmax)
+axes[0].set_ylabel(r"active contacts $f = Z/Z_{max}$ ($Z_{max}$ = %d)" % zmax)
 axes[0].set_title("simple shear (Figs. 12-14 runs)", fontsize=9)
 axes[1].set_title("triaxial (Figs. 17-20 runs)", fontsize=9)
 lo = float(min(fr["coordination_mean"].min(), de["coordination_mean"].min())) / zmax

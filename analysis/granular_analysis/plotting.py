@@ -172,7 +172,7 @@ def rdf_figure(snakemake, number: int, what: str, paper_says: str) -> None:
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     err = ds["g_stderr"].values if "g_stderr" in ds else None
     ax.errorbar(ds["r"].values, ds["g"].values, yerr=err, fmt="o", ms=2.5, capsize=1.5, lw=0.8,
-                label=f"simulation, {a['realizations']} realizations (mean +- s.e.)")
+                label=f"simulation, {a['realizations']} realization(s) (mean +- s.e.)")
     rr = ds["r_ref"].values
     m = rr <= ds["r"].values.max() + 1e-9
     if a["reference"] == "percus_yevick":

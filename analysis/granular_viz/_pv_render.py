@@ -2,7 +2,7 @@
 sidecar in 3D. Spheres (translucent, true radii) coloured by contact count, contacts as tubes whose
 radius is proportional to f_n, the periodic cell as a wireframe.
 
-usage: pvpython _pv_render.py FILE.xmf FRAME OUT.png WIDTH HEIGHT
+usage: pvpython _pv_render.py FILE.xmf FRAME OUT.png WIDTH HEIGHT [LABEL]
 """
 import sys
 
@@ -22,7 +22,7 @@ def grid_reader(xmf, kind):
     return MergeBlocks(Input=r)
 
 
-def main(xmf, frame, out, width, height):
+def main(xmf, frame, out, width, height, label):
     r = XDMFReader(FileNames=[xmf])
     r.UpdatePipelineInformation()
     times = list(r.TimestepValues) if r.TimestepValues else [0.0]
@@ -93,7 +93,7 @@ def main(xmf, frame, out, width, height):
         lut.RescaleTransferFunction(0.0, max(vals) if vals else 1.0)
         _bar(td, view, lut, "normal force")
 
-    txt = Text(Text="%s  frame %d  t = %.4g   tubes: radius proportional to f_n (capped at 0.22)" % (xmf.split("/")[-1], frame, t))
+    txt = Text(Text="%s  frame %d  t = %.4g   tubes: radius proportional to f_n (capped at 0.22)" % (label, frame, t))
     tdisp = Show(txt, view)
     tdisp.FontSize = 12
     tdisp.Color = [0.2, 0.2, 0.2]
@@ -118,4 +118,5 @@ def _bar(display, view, lut, title):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), int(sys.argv[5]))
+    main(sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), int(sys.argv[5]),
+         sys.argv[6] if len(sys.argv) > 6 else sys.argv[1].split("/")[-1])

@@ -3,8 +3,8 @@
 Each frame shows the sheared periodic cell with the force network (width proportional to f_n,
 red = sliding), drawn exactly as render's "forces" view, in fixed axes spanning every frame's cell
 so that the cell's tilt under simple shear is visible.  When the run records observables, a strip
-below plots the stress ratio (or the first of stress_ratio, pressure, ... found) against strain
-with a marker at the current frame: chains form while it rises and buckle where it drops.
+below plots the stress ratio (or the first of stress_ratio, pressure, ... found) against the
+observable's time (the accumulated control strain) with a marker at the current frame: chains form while it rises and buckle where it drops.
 """
 from __future__ import annotations
 
@@ -21,21 +21,21 @@ from matplotlib import animation  # noqa: E402
 from . import layout, render  # noqa: E402
 
 STRIP_CANDIDATES = ("stress_ratio", "deviatoric_stress_ratio", "pressure", "mean_pressure")
-STRAIN_CANDIDATES = ("strain", "control_strain", "shear_strain")
 
 
 def _observable_at(sf, names):
+    """(name, (time, value)) of the first scalar observable found among names."""
     for n in names:
-        o = sf.observable(n)
-        if o is not None and np.ndim(o[1]) == 1:
-            return n, o
+        g = sf.observable_series(n)
+        if g is not None and np.ndim(g[1]) == 1:
+            return n, g
     return None, None
 
 
-def _at_steps(obs, steps):
-    """Observable value at each frame step (the last sample with step <= frame step)."""
-    s, v = obs
-    k = np.clip(np.searchsorted(s, steps, side="right") - 1, 0, len(s) - 1)
+def _at_times(obs, times):
+    """Observable value at each frame time (the last sample with time <= frame time)."""
+    t, v = obs
+    k = np.clip(np.searchsorted(t, np.asarray(times) + 1e-12 * (1 + np.abs(times)), side="right") - 1, 0, len(t) - 1)
     return v[k]
 
 
@@ -59,20 +59,17 @@ def animate(path, out, fps=6.0, every=1, max_frames=400, scale="frame", width=80
             fn = sf.h5[layout.C_FN][()]
             run_scale = fn[fn > 0].mean() if np.any(fn > 0) else 1.0
         yname, yobs = _observable_at(sf, STRIP_CANDIDATES)
-        xname, xobs = _observable_at(sf, STRAIN_CANDIDATES)
-        steps = sf.steps[idx]
+        times = sf.times[idx]  # the accumulated control strain (README "File format")
         fig = plt.figure(figsize=((width + 0.25) / dpi, (height + 0.25) / dpi), dpi=dpi)  # exact pixels
         if yobs is not None:
             ax = fig.add_axes([0.02, 0.26, 0.96, 0.68])
             sax = fig.add_axes([0.13, 0.06, 0.82, 0.15])
-            xs = _at_steps(xobs, yobs[0]) if xobs is not None else yobs[0]
-            sax.plot(xs, yobs[1], color="0.4", lw=1)
-            sax.set_xlabel(xname or "step", fontsize=8)
-            sax.set_ylabel(yname, fontsize=8)
-            sax.tick_params(labelsize=7)
-            fx = _at_steps(xobs, steps) if xobs is not None else steps
-            fy = _at_steps(yobs, steps)
-            (marker,) = sax.plot([fx[0]], [fy[0]], "o", color=render.SLIDING_COLOR, ms=6)
+            sax.plot(yobs[0], yobs[1], color="0.4", lw=1)
+            sax.set_xlabel("control strain (frame time)", fontsize=render._fs(fig) - 1)
+            sax.set_ylabel(yname, fontsize=render._fs(fig) - 1)
+            sax.tick_params(labelsize=render._fs(fig) - 2)
+            fy = _at_times(yobs, times)
+            (marker,) = sax.plot([times[0]], [fy[0]], "o", color=render.SLIDING_COLOR, ms=6)
         else:
             ax = fig.add_axes([0.02, 0.04, 0.96, 0.90])
             marker = None
@@ -83,12 +80,9 @@ def animate(path, out, fps=6.0, every=1, max_frames=400, scale="frame", width=80
             render._setup_axes(ax, edges)
             fr = sf.frame(int(idx[k]))
             render.draw_forces(ax, sf, fr, scale=run_scale)
-            extra = ""
-            if xobs is not None:
-                extra = f"  {xname} = {_at_steps(xobs, [fr.step])[0]:.4g}"
-            label.set_text(render._label(sf, fr) + extra)
+            label.set_text(render._label(sf, fr) + ("" if sf.complete else "  (run incomplete)"))
             if marker is not None:
-                marker.set_data([fx[k]], [fy[k]])
+                marker.set_data([times[k]], [fy[k]])
             return []
 
         anim = animation.FuncAnimation(fig, draw, frames=len(idx), blit=False)

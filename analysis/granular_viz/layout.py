@@ -112,6 +112,7 @@ class StateFile:
             raise ValueError(f"{self.path}: no particle trajectory ({POSITION} missing; kind "
                              f"{f.attrs.get('granular_kind', '?')})")
         self.kind = _str(f.attrs.get("granular_kind", ""))
+        self.complete = bool(int(f.attrs.get("complete", 1)))
         self.dim = int(f[BOX].attrs["dimension"])
         self.n_frames, self.n_particles, d = f[POSITION].shape
         if d != self.dim:
@@ -176,6 +177,14 @@ class StateFile:
             return None
         g = self.h5[p]
         return g["step"][()], g["value"][()]
+
+    def observable_series(self, name: str):
+        """(time, value) of an observable, or None if absent (time = accumulated control strain)."""
+        p = observable_path(name)
+        if p not in self.h5:
+            return None
+        g = self.h5[p]
+        return g["time"][()], g["value"][()]
 
     def observable_names(self) -> list[str]:
         return sorted(self.h5[OBSERVABLES]) if OBSERVABLES in self.h5 else []

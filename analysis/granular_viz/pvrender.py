@@ -49,7 +49,8 @@ def render_paraview(path, frame=-1, out="render3d.png", width=1000, height=1000,
     with tempfile.TemporaryDirectory(prefix="granular_viz_pv_") as d:
         side = xdmf.write_xdmf(path, os.path.join(d, "state.xmf"), force=True)
         tmp = os.path.join(d, "out.png")
-        p = run_pvpython([SCRIPT, side, str(t), tmp, str(width), str(height)], timeout=timeout)
+        p = run_pvpython([SCRIPT, side, str(t), tmp, str(width), str(height), os.path.basename(str(path))],
+                         timeout=timeout)
         if p.returncode != 0 or not os.path.exists(tmp):
             tail = (p.stderr or p.stdout).strip().splitlines()[-5:]
             raise RuntimeError("pvpython failed: " + " | ".join(tail))

@@ -244,18 +244,16 @@ def render(path, frame=-1, out="render.png", view=None, width=1000, height=1000,
             ax = fig.add_axes([0.02, 0.06, 0.96, 0.86], projection="3d")
             draw_forces3d(ax, sf, fr)
         else:
-            ax = fig.add_axes([0.03, 0.06, 0.78, 0.84])
-            cax = fig.add_axes([0.84, 0.2, 0.025, 0.6])
+            bar = view == "packing" or (view == "current" and "potential" in fr.particle_fields)
+            ax = fig.add_axes([0.03, 0.06, 0.78, 0.84] if bar else [0.03, 0.06, 0.94, 0.84])
+            cax = fig.add_axes([0.84, 0.2, 0.025, 0.6]) if bar else None
             _setup_axes(ax, [fr.edges])
             if view == "packing":
                 draw_packing(ax, sf, fr, cax)
             elif view == "forces":
                 draw_forces(ax, sf, fr)
-                cax.set_visible(False)
             else:
                 draw_current(ax, sf, fr, cax)
-                if "potential" not in fr.particle_fields:
-                    cax.set_visible(False)
         fig.text(0.01, 0.01, _label(sf, fr), fontsize=_fs(ax) - 1, color="0.3")
         _save(fig, out, dpi)
     return out

@@ -11,12 +11,21 @@ TOOLS = ("pack", "shuffle", "compact", "deform", "conduct", "rdf")
 
 
 def real_bin() -> str:
-    """The built tools: $GRANULAR_BIN (set by `make test`) or build/bin."""
-    return os.path.abspath(os.environ.get("GRANULAR_BIN", os.path.join(REPO, "build", "bin")))
+    """The built tools: $GRANULAR_BIN (set by `make test`; may be a ':' search path) or build/bin."""
+    raw = os.environ.get("GRANULAR_BIN", os.path.join(REPO, "build", "bin"))
+    return ":".join(os.path.abspath(d) for d in raw.split(":"))
+
+
+def tool_path(name: str) -> str | None:
+    for d in real_bin().split(":"):
+        p = os.path.join(d, name)
+        if os.access(p, os.X_OK):
+            return p
+    return None
 
 
 def have_tool(name: str) -> bool:
-    return os.access(os.path.join(real_bin(), name), os.X_OK)
+    return tool_path(name) is not None
 
 
 @pytest.fixture(scope="session")
@@ -28,8 +37,8 @@ def repo():
 def tool():
     """tool('pack') -> path, or skip with the reason that the binary is not built yet."""
     def get(name):
-        p = os.path.join(real_bin(), name)
-        if not os.access(p, os.X_OK):
+        p = tool_path(name)
+        if p is None:
             pytest.skip(f"{name} not built in {real_bin()} (tool still being written)")
         return p
     return get

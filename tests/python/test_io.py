@@ -125,3 +125,35 @@ def test_real_run_file(tmp_path, tool):
     t = mechanics.run_table(str(tmp_path / "r.h5"))
     for v in ("strain", "stress_ratio", "volumetric_strain", "coordination", "solid_fraction"):
         assert v in t and np.all(np.isfinite(t[v].values)), v
+
+
+def test_real_rdf_and_conduct_files(tmp_path, tool):
+    """rdf and conduct outputs through the loader (conduct on a state needs contacts: skips until compact)."""
+    pack, shuffle, rdf = tool("pack"), tool("shuffle"), tool("rdf")
+    subprocess.run([pack, "--dim", "3", "--n", "132", "--phi", "0.27", "--seed", "1", "--out", str(tmp_path / "a.h5")],
+                   check=True, capture_output=True)
+    subprocess.run([shuffle, str(tmp_path / "a.h5"), "--seed", "2", "--out", str(tmp_path / "b.h5")],
+                   check=True, capture_output=True)
+    subprocess.run([rdf, str(tmp_path / "a.h5"), str(tmp_path / "b.h5"), "--rmax", "3", "--bins", "60",
+                    "--out", str(tmp_path / "r.h5")], check=True, capture_output=True)
+    g = io.rdf(tmp_path / "r.h5")
+    assert g.sizes["r"] == 60 and np.all(np.isfinite(g["g"].values))
+    assert np.all(g["g"].values[g["r"].values < 0.95] == 0)
+    assert abs(np.mean(g["g"].values[g["r"].values > 2]) - 1) < 0.1
+    compact, conduct = tool("compact"), tool("conduct")
+    subprocess.run([compact, str(tmp_path / "a.h5"), "--phi", "0.58", "--pressure", "4e-5", "--out",
+                    str(tmp_path / "d.h5")], check=True, capture_output=True)
+    subprocess.run([conduct, str(tmp_path / "d.h5"), "--law", "hertz", "--out", str(tmp_path / "k.h5")],
+                   check=True, capture_output=True)
+    k = io.load(tmp_path / "k.h5")
+    kex = io.observable(k, "conductivity_exact").values[-1]
+    kmf = io.observable(k, "conductivity_meanfield").values[-1]
+    assert np.all(np.diag(kex) <= np.diag(kmf) * (1 + 1e-9))  # exact never exceeds the mean field
+    # our own mean field from the file's conductances and branch vectors equals conduct's (SI units)
+    from granular_analysis.theory import contact
+    c = io.contacts_of_frame(k, -1)
+    rm = float(json.loads(k.attrs["provenance_options"])["radius_m"])
+    vol = abs(np.linalg.det(k["edges"].values[-1])) * rm ** 3
+    g = np.nan_to_num(c["contact_conductance"].values, nan=0.0, posinf=0.0)
+    ours = contact.meanfield_conductivity(g, io.branch_vectors(k, -1) * rm, vol)
+    np.testing.assert_allclose(ours, kmf, rtol=1e-6)
