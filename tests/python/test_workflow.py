@@ -95,7 +95,8 @@ def test_run(tmp_path_factory):
     sys.path.insert(0, os.path.join(REPO, "tests", "python", "fake_tools"))
     import mkbin
     fakes = mkbin.make(real_bin(), str(root / "bin"))
-    out = smk("--cores", "2", "--configfile", "config/test.yaml", "--config", f"results_dir={root}/results",
+    # --nolock: outputs go to a temporary directory, so a concurrent `make figures` is unaffected
+    out = smk("--cores", "2", "--nolock", "--configfile", "config/test.yaml", "--config", f"results_dir={root}/results",
               env={"GRANULAR_BIN": str(root / "bin")})
     logs = "\n".join(f"--- {p}\n" + open(p).read()[-1500:] for p in glob.glob(f"{root}/results/logs/**/*.log", recursive=True)
                      if out.returncode != 0)
