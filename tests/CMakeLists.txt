@@ -13,8 +13,9 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/test_io.cpp)
   target_link_libraries(test_core PRIVATE granular_core)
 endif()
 
-foreach(part mechanics deform transport tools robustness)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt AND NOT part IN_LIST GRANULAR_SKIP)
+foreach(part mechanics mechanics_physics deform transport tools robustness)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt AND NOT part IN_LIST GRANULAR_SKIP
+     AND NOT (part STREQUAL "mechanics_physics" AND "mechanics" IN_LIST GRANULAR_SKIP))
     add_subdirectory(${part})
   endif()
 endforeach()
