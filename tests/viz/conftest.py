@@ -11,12 +11,15 @@ import pytest
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "analysis"))
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-BIN = pathlib.Path(os.environ.get("GRANULAR_BIN", ROOT / "build" / "bin"))
 PYTHON = "/usr/bin/python3"
-# Without GRANULAR_BIN, tools not yet in build/bin are also looked for in the other build*/bin
-# folders (tools being written in parallel); GRANULAR_BIN set means exactly that folder.
-SEARCH = [BIN] if "GRANULAR_BIN" in os.environ else [BIN] + sorted(p for p in ROOT.glob("build*/bin") if p != BIN)
+# GRANULAR_BIN (a folder, or a ':' search path) names exactly where the tools are.  Without it,
+# build/bin first, then the other build*/bin folders (tools being written in parallel).
+if os.environ.get("GRANULAR_BIN"):
+    SEARCH = [pathlib.Path(p) for p in os.environ["GRANULAR_BIN"].split(":") if p]
+else:
+    SEARCH = [ROOT / "build" / "bin"] + sorted(p for p in ROOT.glob("build*/bin") if p != ROOT / "build" / "bin")
 
+import densify  # noqa: E402
 import synthetic  # noqa: E402
 
 
@@ -80,33 +83,50 @@ def synth(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def tool_files(tmp_path_factory):
-    """Real tool output for every tool that is built, small and quick: {tool: path}.
-    3D unless noted; missing tools are simply absent from the dict."""
+    """Real tool output for every tool that is built, small and quick: {key: path}.
+
+    pack, shuffle, compact, deform, conduct: 3D; pack2d, dense2d, deform2d, conduct2d: 2D.
+    Until `compact` exists, deform starts from densify.py's stand-in dense states ("dense3d",
+    "dense2d": pack output squeezed and relaxed in Python, contacts from overlaps); until `deform`
+    exists, conduct runs on synthetic lattice runs.  Missing tools leave their keys out."""
     d = tmp_path_factory.mktemp("tools")
     files = {}
-    if have_tool("pack"):
-        run_tool("pack", "--dim", "3", "--n", "80", "--phi", "0.3", "--seed", "3", "--out", d / "loose.h5")
-        files["pack"] = d / "loose.h5"
-        run_tool("pack", "--dim", "2", "--n", "132", "--phi", "0.43", "--seed", "1", "--out", d / "loose2d.h5")
-        files["pack2d"] = d / "loose2d.h5"
-    if have_tool("shuffle") and "pack" in files:
+    if not have_tool("pack"):
+        return files
+    run_tool("pack", "--dim", "3", "--n", "80", "--phi", "0.3", "--seed", "3", "--out", d / "loose.h5")
+    files["pack"] = d / "loose.h5"
+    run_tool("pack", "--dim", "2", "--n", "132", "--phi", "0.43", "--seed", "1", "--out", d / "loose2d.h5")
+    files["pack2d"] = d / "loose2d.h5"
+    if have_tool("shuffle"):
         run_tool("shuffle", files["pack"], "--seed", "4", "--out", d / "loose2.h5")
         files["shuffle"] = d / "loose2.h5"
-    if have_tool("compact") and "pack" in files:
-        run_tool("compact", files["pack"], "--phi", "0.55", "--pressure", "4e-5", "--out", d / "dense.h5")
-        files["compact"] = d / "dense.h5"
-    if have_tool("deform") and "compact" in files:
-        run_tool("deform", files["compact"], "--mode", "simple-shear", "--strain", "0.004", "--increment", "1e-3",
-                 "--mu", "0.3", "--pressure", "4e-5", "--out", d / "run.h5")
-        files["deform"] = d / "run.h5"
-    if have_tool("conduct") and "deform" in files:
-        run_tool("conduct", files["deform"], "--out", d / "run-k.h5")
-        files["conduct"] = d / "run-k.h5"
-    elif have_tool("conduct"):  # no deform yet: real conduct output on synthetic lattice runs
-        for dim, n in ((3, 3), (2, 10)):
-            src = d / f"synthetic{dim}d.h5"
-            synthetic.write(src, dim=dim, n=n, frames=3, conduction=False)
-            run_tool("conduct", src, "--out", d / f"synthetic{dim}d-k.h5")
-        files["conduct"] = d / "synthetic3d-k.h5"
-        files["conduct2d"] = d / "synthetic2d-k.h5"
+    # dense inputs: the real compact, else the stand-in
+    for dim, n, radii, phi_loose, phi_dense in ((3, 80, "0.8:40,1.1:40", 0.3, 0.66), (2, 60, "0.8:30,1.1:30", 0.5, 0.86)):
+        key = "dense3d" if dim == 3 else "dense2d"
+        loose = d / f"bi{dim}d.h5"
+        run_tool("pack", "--dim", dim, "--n", n, "--radii", radii, "--phi", phi_loose, "--seed", 7, "--out", loose)
+        if have_tool("compact"):
+            run_tool("compact", loose, "--phi", phi_dense, "--pressure", "1e-3", "--out", d / f"{key}.h5")
+            if dim == 3:
+                files["compact"] = d / f"{key}.h5"
+        else:
+            densify.main(str(loose), str(d / f"{key}.h5"), phi_dense, 1e-3)
+        files[key] = d / f"{key}.h5"
+    if have_tool("deform"):
+        for key, src in (("deform", files["dense3d"]), ("deform2d", files["dense2d"])):
+            run_tool("deform", src, "--mode", "simple-shear", "--strain", "0.002", "--increment", "1e-3",
+                     "--mu", "0.3", "--pressure", "1e-3", "--snapshot-every", "1", "--out", d / f"{key}.h5")
+            files[key] = d / f"{key}.h5"
+    if have_tool("conduct"):
+        if "deform" in files:
+            inputs = (("conduct", files["deform"]), ("conduct2d", files["deform2d"]))
+        else:  # no deform yet: real conduct output on synthetic lattice runs
+            inputs = []
+            for dim, n, key in ((3, 3, "conduct"), (2, 10, "conduct2d")):
+                src = d / f"synthetic{dim}d.h5"
+                synthetic.write(src, dim=dim, n=n, frames=3, conduction=False)
+                inputs.append((key, src))
+        for key, src in inputs:
+            run_tool("conduct", src, "--out", d / f"{key}.h5")
+            files[key] = d / f"{key}.h5"
     return files

@@ -197,7 +197,8 @@ def test_h5dump_layout_synthetic(synth):
         check_layout(src)
 
 
-@pytest.mark.parametrize("tool", ["pack", "pack2d", "shuffle", "compact", "deform", "conduct", "conduct2d"])
+@pytest.mark.parametrize("tool", ["pack", "pack2d", "shuffle", "compact", "dense3d", "dense2d", "deform", "deform2d",
+                                  "conduct", "conduct2d"])
 def test_h5dump_layout_tool_output(tool_files, tool):
     if tool not in tool_files:
         pytest.skip(f"{tool} not built yet (or an upstream tool missing)")
