@@ -41,9 +41,11 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/tools.smk"
 include: "workflow/rules/analysis.smk"
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/render.smk"
 
 
 rule all:
     input:
         PLAN.targets(),
+        render_targets(),
     default_target: True

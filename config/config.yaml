@@ -116,6 +116,13 @@ measured:
   load_resistance: null      # Fig. 11 (columns load_N, resistance_ohm); also conduct --law table:FILE
   triaxial: null             # Figs. 23-24 (columns axial_strain, deviator_pa, conductivity_s_per_m)
 
+# Pictures of force chains and current paths, XDMF sidecars for ParaView, and the 2D shear
+# animation (workflow/rules/render.smk documents every key).
+render:
+  from_plan: true            # picture the Figs. 4/5/10 packings (packing, forces, current)
+  xdmf: true
+  shear2d: {enabled: true, n: 132, strain: 0.05, increment: 1.0e-3, mu: 0.3, snapshot_every: 2}
+
 # Per-rule cluster resources (used by the SLURM profile; harmless locally).
 resources:
   default: {mem_mb: 1000, runtime: 30}

@@ -48,6 +48,7 @@ required: [profile, bin_dir, results_dir, log_level, tool_threads, first_seed, r
            steel_balls, measured, resources]
 additionalProperties: false
 properties:
+  render: {type: object}   # keys checked by workflow/rules/render.smk
   profile: {type: string}
   bin_dir: {type: string}
   results_dir: {type: string}

@@ -29,3 +29,9 @@ studies:
     {dim: 3, n: [30, 60], phi0: 0.60, mode: triaxial, strain: 0.006, mu: 0.15, lambda: 0.0,
      dispersity: [mono], realizations: 1}
 monte_carlo: {n: 40, phi: 0.80, seeds: [1], sweeps_equilibrate: 20, sweeps_sample: 40, sample_every: 5}
+render:
+  from_plan: true
+  xdmf: true
+  size: "400x400"
+  anim_size: "400x450"
+  shear2d: {enabled: true, n: 40, strain: 0.004, increment: 2.0e-3, mu: 0.3, snapshot_every: 1}
