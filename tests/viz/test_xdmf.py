@@ -208,3 +208,20 @@ def test_paraview_legacy_reader_opens_sidecars(synth, tool_files, tmp_path):
                 else:
                     assert "contacts" not in g
                 assert g["cell"]["cells"] == (4 if exp["dim"] == 2 else 12)
+
+
+@pytest.mark.parametrize("key", ["deform", "deform2d"])
+def test_net_force_balances_on_real_runs(tool_files, key):
+    """The sidecar's net_force uses the file's convention (tangential force acts on j): on the
+    converged frames of a real deform run every particle is in balance."""
+    if key not in tool_files:
+        pytest.skip("deform not built yet")
+    with layout.StateFile(tool_files[key]) as sf:
+        conv = sf.observable_series("converged")
+        for t in range(sf.n_frames):
+            fr = sf.frame(t)
+            if conv is not None and not np.all(conv[1][np.isclose(conv[0], fr.time)] == 1):
+                continue
+            mean = fr.normal_force[fr.normal_force > 0].mean()
+            assert np.linalg.norm(network.net_force(fr), axis=1).max() < 1e-4 * mean
+            assert np.abs(fr.tangential_force).max() > 1e-3 * mean or t == 0  # friction really present
