@@ -121,6 +121,7 @@ class StateFile:
         self.steps = f[POSITION_STEP][()]
         self.times = f[POSITION_TIME][()]
         self.has_contacts = C_OFFSET in f
+        self.has_rotation = ROTATION in f and f[ROTATION].shape[:2] == (self.n_frames, self.n_particles)
         self.offset = f[C_OFFSET][()] if self.has_contacts else np.zeros(self.n_frames + 1, dtype=np.int64)
         self.particle_field_names = sorted(
             k for k in f[TRAJ] if k not in TRAJ_RESERVED and isinstance(f[TRAJ][k], h5py.Group)

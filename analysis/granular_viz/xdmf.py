@@ -6,7 +6,8 @@ Every frame of the file is one step of a temporal collection holding three grids
 
 particles  Polyvertex, N one-vertex cells at the centres.  Point data: radius, contact_count
            (contacts carrying f_n > 0), net_force (vector sum of contact forces, 3 components;
-           about zero in equilibrium) and every per-particle field of the file (e.g. potential).
+           about zero in equilibrium), rotation (accumulated; angle in 2D, vector in 3D) when the
+           file has it, and every per-particle field of the file (e.g. potential).
            Positions, radius and the per-particle fields are read straight from the state file
            (absolute path, HDF5 hyperslab of frame t); nothing is copied.
 contacts   Polyline line cells. Cell data: normal_force, tangential_force (magnitude), sliding
@@ -211,6 +212,9 @@ def write_xdmf(state_path: str, out: str | None = None, force: bool = False) -> 
             out.append(_attr("radius", "Node", radius_item))
             out.append(_attr("contact_count", "Node", dslab("particles/contact_count", t, 1, True)))
             out.append(_attr("net_force", "Node", dslab("particles/net_force", t, 1, True), "Vector"))
+            if sf.has_rotation:  # accumulated rotation: angle (2D) or rotation vector (3D)
+                out.append(_attr("rotation", "Node", sslab(layout.ROTATION, t, 1, True),
+                                 "Scalar" if D == 2 else "Vector"))
             for k in sf.particle_field_names:
                 out.append(_attr(k, "Node", sslab(layout.particle_field_path(k), t, 1, True)))
             out.append("</Grid>")

@@ -83,6 +83,9 @@ def test_sidecar_is_valid_and_consistent(synth, tmp_path, name):
             np.testing.assert_array_equal(pos, fr.position)
             attrs = {a.get("Name"): a for a in p.findall("Attribute")}
             assert {"radius", "contact_count", "net_force"} <= set(attrs)
+            if sf.has_rotation:
+                np.testing.assert_array_equal(_eval(attrs["rotation"].find("DataItem"), None).reshape(exp["N"], -1),
+                                              sf.h5[layout.ROTATION][t].reshape(exp["N"], -1))
             np.testing.assert_array_equal(_eval(attrs["contact_count"].find("DataItem"), None),
                                           network.contact_count(fr))
             if "potential" in sf.particle_field_names:
@@ -191,6 +194,7 @@ def test_paraview_legacy_reader_opens_sidecars(synth, tool_files, tmp_path):
                 assert p["points"] == exp["N"] and p["cells"] == exp["N"], name
                 assert p["cell_types"] in ([VTK_POLY_VERTEX], [VTK_VERTEX]), p["cell_types"]
                 assert {"radius", "contact_count", "net_force"} <= set(p["point_arrays"])
+                assert ("rotation" in p["point_arrays"]) == sf.has_rotation
                 x = sf.frame(t).position[:5]
                 got = np.array(p["first_points"])
                 np.testing.assert_allclose(got[:, :exp["dim"]], x, rtol=1e-12, atol=1e-12)  # not a cached frame
