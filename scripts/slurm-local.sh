@@ -31,7 +31,8 @@ die() { log "$*"; exit 1; }
 
 install_missing() {
   local installed missing=() p
-  installed=$(dpkg-query -W -f='${Package} ${db:Status-Status}\n' "${PKGS[@]}" 2>/dev/null | awk '$2 == "installed" {print $1}')
+  # dpkg-query exits 1 for a package it has never seen: not an error here
+  installed=$( (dpkg-query -W -f='${Package} ${db:Status-Status}\n' "${PKGS[@]}" 2>/dev/null || true) | awk '$2 == "installed" {print $1}')
   for p in "${PKGS[@]}"; do grep -qx "$p" <<<"$installed" || missing+=("$p"); done
   [ ${#missing[@]} -eq 0 ] && return 0
   [ "$(id -u)" -eq 0 ] || die "need root to install ${missing[*]}"
@@ -41,10 +42,13 @@ install_missing() {
   # start our own below, so forbid service starts during the install (policy-rc.d exit 101).
   local prc=/usr/sbin/policy-rc.d created=0
   if [ ! -e $prc ]; then printf '#!/bin/sh\nexit 101\n' >$prc; chmod +x $prc; created=1; fi
-  apt-get install -y --no-install-recommends "${missing[@]}" >&2 ||
-    { apt-get update >&2 && apt-get install -y --no-install-recommends "${missing[@]}" >&2; }
-  [ $created -eq 1 ] && rm -f $prc
-  return 0
+  # another apt run on the shared machine holds the dpkg lock: wait for it instead of failing
+  local apt=(apt-get -o DPkg::Lock::Timeout=600 -y --no-install-recommends)
+  local ok=1
+  "${apt[@]}" install "${missing[@]}" >&2 ||
+    { apt-get -o DPkg::Lock::Timeout=600 update >&2 && "${apt[@]}" install "${missing[@]}" >&2; } || ok=0
+  [ $created -eq 0 ] || rm -f $prc
+  [ $ok -eq 1 ] || die "apt-get install ${missing[*]} failed"
 }
 
 free_ports() {  # two free TCP ports on 127.0.0.1
