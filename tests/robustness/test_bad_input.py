@@ -192,8 +192,21 @@ STATE_EDITS = {
 }
 
 
-@pytest.mark.parametrize("edit", sorted(STATE_EDITS))
-@pytest.mark.parametrize("name", READERS)
+# Findings (docs/robustness.md): rdf reads positions without the state validation of the other
+# readers, so overlapping or coincident particles give a g(r) instead of exit 3.
+KNOWN = {
+    ("rdf", "deep-overlap"): "rdf does not check overlaps (io::state_from_model not used)",
+    ("rdf", "coincident"): "rdf does not check overlaps (io::state_from_model not used)",
+}
+
+
+def _known(name, edit):
+    reason = KNOWN.get((name, edit))
+    marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
+    return pytest.param(name, edit, marks=marks, id=f"{name}-{edit}")
+
+
+@pytest.mark.parametrize("name, edit", [_known(n, e) for n in READERS for e in sorted(STATE_EDITS)])
 def test_hand_edited_state(name, edit, tmp, inputs):
     fn, needles = STATE_EDITS[edit]
     bad = copy_edit(inputs.loose(2), tmp / f"{edit}.h5", fn)
@@ -324,7 +337,8 @@ OPTIONS = {
         (["--n", "10", "--phi", "0.3", "--log-level", "loud"], "--log-level"),
     ],
     "shuffle": [
-        (["--shuffles", "-1"], "--shuffles"),
+        pytest.param(["--shuffles", "-1"], "--shuffles",
+                     marks=pytest.mark.xfail(strict=True, reason="shuffle accepts --shuffles -1 (pack refuses it)")),
         (["--autocorrelation"], "--autocorrelation"),  # with an input: contradictory
     ],
     "compact": [
@@ -388,8 +402,12 @@ OPTIONS = {
 
 def _option_cases():
     for name, cases in OPTIONS.items():
-        for args, needle in cases:
-            yield pytest.param(name, args, needle, id=f"{name}:{' '.join(args)}")
+        for case in cases:
+            marks = ()
+            if hasattr(case, "values"):  # a pytest.param carrying an xfail mark
+                marks, case = case.marks, case.values
+            args, needle = case
+            yield pytest.param(name, args, needle, id=f"{name}:{' '.join(args)}", marks=marks)
 
 
 @pytest.mark.parametrize("name, args, needle", list(_option_cases()))

@@ -14,14 +14,10 @@ import subprocess
 import h5py
 import pytest
 
-from conftest import TOOLS, ToolCrashed, assert_refused, fingerprint, leftovers, run
+from conftest import TOOLS, assert_refused, fingerprint, leftovers, run
 
-# Finding (docs/robustness.md, "full disk"): when H5Fflush/H5Fclose fail with ENOSPC, write_file
-# reports the right one-line error and removes the temporary, but the process then dies with
-# SIGSEGV in HDF5's atexit handler (H5_term_library -> H5F__close_cb on the half-closed file), so
-# the exit status is -11 instead of 4. Strict: the marker must go once io.cpp is fixed.
-FULL_DISK_CRASH = pytest.mark.xfail(raises=ToolCrashed, strict=True,
-                                    reason="SIGSEGV in H5_term_library after a failed H5Fclose (ENOSPC)")
+# History: until 7042717 a full disk made every tool print the right line and then die with SIGSEGV
+# in HDF5's exit handler (exit -11, not 4); assert_refused raises ToolCrashed on any signal death.
 
 
 def command(name, inputs):
@@ -115,7 +111,6 @@ def test_read_only_output_directory(name, tmp, inputs):
         assert_refused(p, name, 4, ["not writable", "read-only", "cannot create"], out, fp)
 
 
-@FULL_DISK_CRASH
 @pytest.mark.parametrize("name", TOOLS)
 def test_full_disk(name, tmp, inputs):
     """The output directory has ~8 KiB free, less than any of our files: exit 4 naming the disk or
@@ -130,7 +125,6 @@ def test_full_disk(name, tmp, inputs):
         assert sorted(x.name for x in d.iterdir()) == ["filler"]
 
 
-@FULL_DISK_CRASH
 def test_full_disk_large_pack(tmp):
     """An output much larger than the disk (~0.5 MB of positions on 200 KiB)."""
     with tmpfs(tmp / "small", size="200k") as d:
