@@ -106,6 +106,10 @@ class StateFile:
 
     def __init__(self, path: str | os.PathLike):
         self.path = os.path.abspath(os.fspath(path))
+        if not os.path.isfile(self.path):
+            raise FileNotFoundError(f"{self.path}: no such file")
+        if not h5py.is_hdf5(self.path):
+            raise ValueError(f"{self.path}: not an HDF5 file")
         self.h5 = h5py.File(self.path, "r")
         f = self.h5
         if POSITION not in f:
