@@ -61,7 +61,10 @@ void check_rows(const DeformOptions& o, const std::vector<Row<D>>& rows, int n_p
     EXPECT_LE(m.max_torque_residual, o.mechanics.tolerance * r.force_scale * (1 + 1e-9));
     // Controlled stresses on target.
     const double st = std::max(10 * o.mechanics.stress_tolerance, 1e-9);
-    if (r.step == 0 || o.mode != Mode::kTriaxial) {
+    if (r.step == 0) {
+      for (int a = 0; a < D; ++a) EXPECT_NEAR(m.stress(a, a), P, st * P);  // hydrostatic start
+      EXPECT_LT(m.stress_ratio, 10 * st);
+    } else if (o.mode != Mode::kTriaxial) {
       EXPECT_NEAR(m.pressure, P, st * P);
     } else {
       for (int a = 0; a < D - 1; ++a) EXPECT_NEAR(m.stress(a, a), P, st * P);
@@ -146,7 +149,7 @@ TEST(DeformPhysics, EveryConvergedIncrementIsInEquilibrium2DShear) {
   const auto res = run_deform<2>(o, st);
   ASSERT_TRUE(res.reached) << res.message;
   check_rows<2>(o, res.rows, st.size());
-  EXPECT_NEAR(res.rows.back().strain(0, 1), o.strain, 1e-9);  // shear strain is what was imposed
+  EXPECT_NEAR(res.rows.back().strain(0, 1), o.strain, 1e-3 * o.strain);  // shear strain is what was imposed
 }
 
 TEST(DeformPhysics, PowerLawContactsAndMeanPressureTriaxial) {

@@ -181,5 +181,5 @@ TEST(DeformControl, SignsAndModes) {
   EXPECT_EQ(s3.imposed(0, 2), 1e-3);  // x moves with z
   auto iso = control_for<3>(Mode::kTriaxial, 0.0, P);
   EXPECT_TRUE(iso.imposed.isZero());
-  EXPECT_EQ(iso.controlled.size(), 1u);
+  EXPECT_EQ(iso.controlled.size(), 6u);  // sigma_aa = P and sigma_ab = 0: hydrostatic start
 }

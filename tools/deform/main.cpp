@@ -123,6 +123,11 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
     throw io::InputError(cmd.input + ": " + e.what());
   }
   progress.finish();
+  if (!rp) {
+    if (!res.consolidated)
+      cli::log(cli::LogLevel::kWarn, "the input could not be consolidated to the hydrostatic stress P I (" +
+                                         res.consolidation_message + "): starting from p = P with its cell shape");
+  }
   auto& m = rec.model();
   m.complete = true;
   m.parameters["status"] = res.failed ? "failed: " + res.message : "done";

@@ -40,6 +40,58 @@ Row<D> make_row(const State<D>& s, const Cursor<D>& c, const mechanics::Incremen
   return r;
 }
 
+// Bring the input to the hydrostatic stress P I along a frictionless stress path: the targets move
+// from the input's stress to P I in steps of at most 5 % of P per component (a compacted packing
+// at constant cell shape can hold a large deviator), a failing step is halved. Frictionless: the
+// consolidation is part of the preparation, like the compaction; the tangential history starts
+// at zero when the deformation starts. The result sums the engine's accounts.
+template <int D>
+mechanics::IncrementResult<D> consolidate(State<D>& s, double P, const DeformOptions& o,
+                                          const mechanics::MechanicsOptions& mech, mechanics::Workspace<D>& ws) {
+  mechanics::MechanicsOptions m0 = mech;
+  m0.mu = 0.0;
+  m0.max_iterations = std::max(mech.max_iterations, 200);
+  const auto meas = mechanics::measure(s, m0);
+  const Mat<D> sig0 = 0.5 * (meas.stress + meas.stress.transpose());
+  const Mat<D> goal = P * Mat<D>::Identity();
+  const double dev = (sig0 - goal).cwiseAbs().maxCoeff() / P;
+  const int n = std::max(1, static_cast<int>(std::ceil(dev / o.consolidation_step)));
+  mechanics::IncrementResult<D> total;
+  total.converged = false;
+  double t = 0.0, dt = 1.0 / n;
+  State<D> saved;
+  while (t < 1.0 - 1e-12) {
+    const double t1 = std::min(1.0, t + dt);
+    const Mat<D> target = sig0 + t1 * (goal - sig0);
+    auto c = hydrostatic_control<D>(P);
+    for (auto& st : c.controlled) st.target = (st.weight.cwiseProduct(target)).sum();
+    saved = s;
+    ws.substep_fraction = 1.0;
+    const auto ir = mechanics::advance(s, c, m0, ws);
+    total.iterations += ir.iterations;
+    total.solver_iterations += ir.solver_iterations;
+    total.solver_seconds += ir.solver_seconds;
+    total.seconds += ir.seconds;
+    total.residual = ir.residual;
+    total.stress_error = ir.stress_error;
+    total.force_scale = ir.force_scale;
+    total.message = ir.message;
+    ++total.substeps;
+    if (ir.converged) {
+      t = t1;
+    } else {
+      s = saved;
+      ++total.cuts;
+      dt *= 0.5;
+      if (dt < 1.0 / (64.0 * n)) return total;
+    }
+  }
+  total.converged = true;
+  total.message.clear();
+  total.fraction_done = 1.0;
+  return total;
+}
+
 }  // namespace
 
 std::string_view to_string(Mode m) {
@@ -82,9 +134,27 @@ void DeformOptions::validate() const {
 }
 
 template <int D>
+mechanics::StrainControl<D> hydrostatic_control(double P) {
+  mechanics::StrainControl<D> c;
+  for (int a = 0; a < D; ++a) {
+    Mat<D> m = Mat<D>::Zero();
+    m(a, a) = 1.0;
+    c.controlled.push_back({m, m, P});
+  }
+  for (int a = 0; a < D; ++a)
+    for (int b = a + 1; b < D; ++b) {
+      Mat<D> m = Mat<D>::Zero(), w = Mat<D>::Zero();
+      m(a, b) = 1.0;  // upper-triangular shear of the cell
+      w(a, b) = w(b, a) = 0.5;
+      c.controlled.push_back({m, w, 0.0});
+    }
+  return c;
+}
+
+template <int D>
 mechanics::StrainControl<D> control_for(Mode mode, double d, double P) {
   using SC = mechanics::StrainControl<D>;
-  if (d == 0.0) return SC::isotropic_pressure(P);
+  if (d == 0.0) return hydrostatic_control<D>(P);
   switch (mode) {
     case Mode::kSimpleShear: return SC::simple_shear(d, P);
     case Mode::kTriaxial: return SC::triaxial(-d, P);
@@ -134,9 +204,23 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& state, const Observ
     if (!(m0.pressure >= o.min_input_pressure * P))
       throw InputStateError("the packing carries p = " + fmt(m0.pressure) + ", not the confining pressure P = " +
                             fmt(P) + " (not jammed at P: compact it at this pressure first)");
-    // Initial equilibrium at p = P (isotropic), friction on: row 0 and the first snapshot.
-    const auto ir = mechanics::advance(state, control_for<D>(o.mode, 0.0, P), mech, ws);
+    // Initial equilibrium under the hydrostatic stress P I (every normal stress P, shear stresses 0,
+    // the cell free to change shape): row 0 and the first snapshot.
+    const State<D> input = state;
+    auto ir = consolidate<D>(state, P, o, mech, ws);
+    res.consolidated = ir.converged;
+    if (!ir.converged) {
+      // No hydrostatic state reachable along the path (the engine could not follow it): keep the
+      // input's cell shape and only hold p = P, as the compaction did. Recorded in the result.
+      res.consolidation_message = ir.message;
+      state = input;
+      ws = mechanics::Workspace<D>();
+      const int cons_iterations = ir.iterations;
+      ir = mechanics::advance(state, mechanics::StrainControl<D>::isotropic_pressure(P), mech, ws);
+      ir.iterations += cons_iterations;
+    }
     cur = Cursor<D>{};
+    cur.consolidated = res.consolidated;
     cur.volume0 = state.box.volume();
     cur.substep_fraction = 1.0;
     if (!ir.converged) ++cur.nonconverged;
@@ -186,6 +270,8 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& state, const Observ
   return res;
 }
 
+template mechanics::StrainControl<2> hydrostatic_control<2>(double);
+template mechanics::StrainControl<3> hydrostatic_control<3>(double);
 template mechanics::StrainControl<2> control_for<2>(Mode, double, double);
 template mechanics::StrainControl<3> control_for<3>(Mode, double, double);
 template DeformResult<2> run_deform<2>(const DeformOptions&, State<2>&, const Observer<2>&, const Cursor<2>*);

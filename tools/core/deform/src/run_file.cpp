@@ -38,6 +38,7 @@ const char* const kCursorSubstep = "resume_substep_fraction";
 const char* const kCursorNonconv = "resume_nonconverged";
 const char* const kCursorStalled = "resume_stalled";
 const char* const kVolume0 = "volume0";
+const char* const kInitial = "initial_state";  // hydrostatic | isotropic-pressure
 
 }  // namespace
 
@@ -145,6 +146,7 @@ void RunRecorder<D>::add_snapshot(const State<D>& s, const Cursor<D>& c) {
   p[kCursorNonconv] = std::to_string(c.nonconverged);
   p[kCursorStalled] = std::to_string(c.stalled);
   p[kVolume0] = exact(c.volume0);
+  p[kInitial] = c.consolidated ? "hydrostatic" : "isotropic-pressure";
 }
 
 template <int D>
@@ -172,6 +174,7 @@ ResumePoint<D> resume_point(io::FileModel m, const std::string& name) {
   c.nonconverged = std::stoi(p.at(kCursorNonconv));
   c.stalled = p.count(kCursorStalled) ? std::stoi(p.at(kCursorStalled)) : 0;
   c.volume0 = parse_double(p.at(kVolume0), kVolume0);
+  c.consolidated = p.count(kInitial) && p.at(kInitial) == "hydrostatic";
   if (m.frames.back().step != c.step)
     throw io::InputError(name + ": last snapshot (step " + std::to_string(m.frames.back().step) +
                          ") does not match the resume point (step " + std::to_string(c.step) + ")");

@@ -4,7 +4,7 @@
 //
 // Conventions (docs/deform.md):
 //  - Units as state.hpp (R ~ 1, k_n = 1, pressure p R / k_n); stress COMPRESSION POSITIVE.
-//  - Modes, each preceded by an isotropic equilibrium at p = P (row 0):
+//  - Modes, each preceded by an equilibrium under the hydrostatic stress P I (row 0, hydrostatic_control):
 //      simple-shear            dE(0, D-1) = d gamma per increment (x moves with z in 3D, with y in 2D);
 //                              the mean pressure p = P is held by an isotropic volumetric strain.
 //      triaxial                axial COMPRESSION dE(D-1, D-1) = -d per increment; every lateral
@@ -60,6 +60,7 @@ struct DeformOptions {
   bool strict = false;             // stop at the first increment that does not converge
   int max_stalled = 3;             // consecutive increments with no progress at all before giving up
   double min_input_pressure = 0.2; // the input must carry p >= this x P (a jammed packing)
+  double consolidation_step = 0.05;  // initial stress path to P I: largest target change per step (x P)
   mechanics::MechanicsOptions mechanics;  // mu, law/lambda, tolerance, solver, threads
 
   DeformOptions();
@@ -68,6 +69,11 @@ struct DeformOptions {
   /// The confining pressure used in dimension dim.
   double pressure_for(int dim) const { return pressure.value_or(default_pressure(dim)); }
 };
+
+/// The initial equilibrium: every normal stress held at P by its own normal strain, every shear
+/// stress held at 0 by an upper-triangular shear of the cell (an isotropically consolidated start).
+template <int D>
+mechanics::StrainControl<D> hydrostatic_control(double P);
 
 /// The engine control of one increment of control strain d (d = 0: the initial equilibrium).
 template <int D>
@@ -104,6 +110,7 @@ struct Cursor {
   double substep_fraction = 1.0;  // the engine's sub-step memory
   int nonconverged = 0;           // increments that did not converge so far
   int stalled = 0;                // consecutive increments without progress
+  bool consolidated = false;      // the initial state is hydrostatic (P I), else p = P only
 };
 
 /// When a snapshot is taken.
@@ -134,6 +141,8 @@ struct DeformResult {
   long long solver_iterations = 0;
   double seconds = 0.0;
   double solver_seconds = 0.0;
+  bool consolidated = false;   // the initial state reached P I (else only p = P, cell shape kept)
+  std::string consolidation_message;  // why the hydrostatic consolidation failed
   Cursor<D> cursor;            // at the end
   std::vector<Row<D>> rows;    // rows produced in this call
 };
