@@ -17,9 +17,9 @@ namespace granular::deform_test {
 struct PackingRecipe {
   int n = 48;
   std::uint64_t seed = 1;
-  double phi = 0.60;        // compaction target
+  double phi = 0.66;        // compaction target (beyond reach: densify until the cycles stall)
   double mu_compact = 0.0;  // friction during compaction (> 0 jams looser)
-  int max_cycles = 60;      // shear cycles allowed (0: jammed by the approach alone)
+  int max_cycles = 12;      // shear cycles allowed (0: jammed by the approach alone)
   auto key() const { return std::make_tuple(n, seed, phi, mu_compact, max_cycles); }
 };
 
@@ -41,7 +41,7 @@ const State<D>& packing(const PackingRecipe& r) {
   co.phi_target = r.phi;
   co.mechanics.mu = r.mu_compact;
   co.max_cycles = r.max_cycles;
-  co.stall_cycles = std::min(co.stall_cycles, 6);
+  co.stall_cycles = std::min(co.stall_cycles, 4);
   try {
     mechanics::run_compact(co, s);
   } catch (const mechanics::CompactFailed&) {

@@ -99,6 +99,15 @@ State<D> rotated(const State<D>& s0, const Mat<D>& R) {
   for (int i = 0; i < s.size(); ++i) s.position[i] = s.box.wrap(R * s0.position[i]);
   return s;
 }
+// Contacts and normal forces from the overlaps (frictionless: no tangential history to keep).
+template <int D>
+State<D> refreshed(State<D> s) {
+  mechanics::MechanicsOptions mo;
+  mo.reference_pressure = default_pressure(D);
+  mechanics::Workspace<D> ws;
+  mechanics::refresh_contacts(s, mo, ws);
+  return s;
+}
 
 // Ensemble-mean curve helper: value of f at strain t, averaged over runs.
 template <int D, class F>
@@ -139,7 +148,7 @@ TEST(DeformPhysics, EveryConvergedIncrementIsInEquilibrium3DTriaxial) {
 }
 
 TEST(DeformPhysics, EveryConvergedIncrementIsInEquilibrium2DShear) {
-  const State<2>& s = packing<2>({64, 3, 0.84});
+  const State<2>& s = packing<2>({64, 3, 0.86});
   DeformOptions o;
   o.mode = Mode::kSimpleShear;
   o.mechanics.mu = 0.3;
@@ -172,8 +181,8 @@ TEST(DeformPhysics, PowerLawContactsAndMeanPressureTriaxial) {
 // triaxial loading is invariant). Measured differences ~1e-9 relative; asserted 1e-5.
 TEST(DeformPhysics, RigidRotationChangesNoInvariant) {
   {
-    const State<2> a = squared(packing<2>({64, 3, 0.84}));
-    const State<2> b = rotated<2>(a, -Mat<2>::Identity());
+    const State<2> a = refreshed(squared(packing<2>({64, 3, 0.86})));
+    const State<2> b = refreshed(rotated<2>(squared(packing<2>({64, 3, 0.86})), -Mat<2>::Identity()));
     DeformOptions o;
     o.mode = Mode::kSimpleShear;
     o.mechanics.mu = 0.3;
@@ -194,10 +203,11 @@ TEST(DeformPhysics, RigidRotationChangesNoInvariant) {
     }
   }
   {
-    const State<3> a = squared(packing<3>({48, 1}));
+    const State<3> a0 = squared(packing<3>({48, 1}));
+    const State<3> a = refreshed(a0);
     Mat<3> R;
     R << 0, -1, 0, 1, 0, 0, 0, 0, 1;
-    const State<3> b = rotated<3>(a, R);
+    const State<3> b = refreshed(rotated<3>(a0, R));
     DeformOptions o;
     o.mode = Mode::kTriaxial;
     o.mechanics.mu = 0.5;
@@ -221,7 +231,7 @@ TEST(DeformPhysics, RigidRotationChangesNoInvariant) {
 
 // Resume from a checkpoint file written at a snapshot repeats the uninterrupted run bit for bit.
 TEST(DeformPhysics, ResumeFromCheckpointIsBitForBit) {
-  const State<2>& s0 = packing<2>({64, 3, 0.84});
+  const State<2>& s0 = packing<2>({64, 3, 0.86});
   DeformOptions o;
   o.mode = Mode::kSimpleShear;
   o.mechanics.mu = 0.3;

@@ -31,7 +31,8 @@ def dense(tmp_path_factory):
     return d / "dense.h5"
 
 
-SHEAR = ["--mode", "simple-shear", "--mu", "0.3", "--increment", "5e-4", "--log-level", "warn", "--threads", "1"]
+BASE = ["--mode", "simple-shear", "--mu", "0.3", "--log-level", "warn", "--threads", "1"]
+SHEAR = BASE + ["--increment", "5e-4"]
 
 
 def observables(path):
@@ -147,7 +148,7 @@ def test_strict_stops_on_nonconvergence(tmp, dense):
 
 
 def test_sigkill_and_resume_give_the_uninterrupted_result(tmp, dense):
-    args = [dense, *SHEAR, "--increment", "5e-5", "--strain", "0.02", "--snapshot-every", "10"]
+    args = [dense, *BASE, "--increment", "5e-5", "--strain", "0.02", "--snapshot-every", "10"]
     t0 = time.monotonic()
     run("deform", *args, "--out", tmp / "ref.h5")
     wall = time.monotonic() - t0
