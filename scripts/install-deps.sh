@@ -24,7 +24,8 @@ case "${1:-core}" in
 esac
 
 # One dpkg-query for all packages; anything not reported as installed is missing.
-installed=$(dpkg-query -W -f='${Package} ${db:Status-Status}\n' "${want[@]}" 2>/dev/null | awk '$2 == "installed" {print $1}')
+# (dpkg-query exits 1 for a package this machine has never heard of: that is "missing", not an error.)
+installed=$( (dpkg-query -W -f='${Package} ${db:Status-Status}\n' "${want[@]}" 2>/dev/null || true) | awk '$2 == "installed" {print $1}')
 missing=()
 for p in "${want[@]}"; do
   grep -qx "$p" <<<"$installed" || missing+=("$p")
