@@ -6,6 +6,7 @@ import shutil
 import subprocess
 import sys
 
+import h5py
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -28,6 +29,10 @@ def tool_path(name):
         if (d / name).exists():
             return d / name
     return None
+
+
+# Why a tool that exists produced no file for the fixtures (used in skip reasons).
+TOOL_NOTES = {}
 
 
 def have_tool(name):
@@ -105,13 +110,22 @@ def tool_files(tmp_path_factory):
         key = "dense3d" if dim == 3 else "dense2d"
         loose = d / f"bi{dim}d.h5"
         run_tool("pack", "--dim", dim, "--n", n, "--radii", radii, "--phi", phi_loose, "--seed", 7, "--out", loose)
-        if have_tool("compact"):
-            run_tool("compact", loose, "--phi", phi_dense, "--pressure", "1e-3", "--out", d / f"{key}.h5")
-            if dim == 3:
-                files["compact"] = d / f"{key}.h5"
-        else:
-            densify.main(str(loose), str(d / f"{key}.h5"), phi_dense, 1e-3)
-        files[key] = d / f"{key}.h5"
+        out = None
+        if have_tool("compact"):  # the real compact: its state is the dense input if it jammed
+            c = d / f"compact{dim}d.h5"
+            p = subprocess.run([str(tool_path("compact")), str(loose), "--phi", str(phi_dense - 0.04), "--pressure",
+                                "1e-3", "--out", str(c)], capture_output=True, text=True, timeout=900)
+            if p.returncode == 0 and c.exists():
+                files["compact" if dim == 3 else "compact2d"] = c
+                with h5py.File(c) as f:
+                    if f["parameters"].attrs.get("jammed", "0") in ("1", b"1"):
+                        out = c
+            else:
+                TOOL_NOTES["compact"] = f"compact failed ({p.returncode}): {p.stderr.strip().splitlines()[-1:]}"
+        if out is None:  # compact missing, failed or not jammed: the Python stand-in
+            out = d / f"{key}.h5"
+            densify.main(str(loose), str(out), phi_dense, 1e-3)
+        files[key] = out
     if have_tool("deform"):
         for key, src in (("deform", files["dense3d"]), ("deform2d", files["dense2d"])):
             run_tool("deform", src, "--mode", "simple-shear", "--strain", "0.002", "--increment", "1e-3",

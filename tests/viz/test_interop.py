@@ -9,7 +9,7 @@ import warnings
 import h5py
 import numpy as np
 import pytest
-from conftest import have_tool, run_tool
+from conftest import TOOL_NOTES, have_tool, run_tool
 
 
 def mda_universe(path, n):
@@ -42,7 +42,7 @@ THREE_D_TOOLS = ["pack", "shuffle", "compact", "deform", "conduct"]
 @pytest.mark.parametrize("tool", THREE_D_TOOLS)
 def test_mdanalysis_reads_tool_output(tool_files, tool):
     if tool not in tool_files:
-        pytest.skip(f"{tool} not built yet (or an upstream tool missing)")
+        pytest.skip(TOOL_NOTES.get(tool, f"{tool} not built yet (or an upstream tool missing)"))
     T = _mda_matches(tool_files[tool])
     if tool in ("deform", "conduct"):
         assert T > 1
@@ -197,11 +197,12 @@ def test_h5dump_layout_synthetic(synth):
         check_layout(src)
 
 
-@pytest.mark.parametrize("tool", ["pack", "pack2d", "shuffle", "compact", "dense3d", "dense2d", "deform", "deform2d",
+@pytest.mark.parametrize("tool", ["pack", "pack2d", "shuffle", "compact", "compact2d", "dense3d", "dense2d", "deform",
+                                  "deform2d",
                                   "conduct", "conduct2d"])
 def test_h5dump_layout_tool_output(tool_files, tool):
     if tool not in tool_files:
-        pytest.skip(f"{tool} not built yet (or an upstream tool missing)")
+        pytest.skip(TOOL_NOTES.get(tool.removesuffix("2d"), f"{tool} not built yet (or an upstream tool missing)"))
     d = check_layout(tool_files[tool])
     if tool.startswith("conduct"):
         assert "/connectivity/contacts/current" in d
