@@ -11,6 +11,9 @@ from paraview.simple import (Calculator, CellDatatoPointData, ColorBy, GetActive
                              XDMFReader, servermanager)
 
 
+LOADED_MIN = 1e-12  # as granular_viz.network.LOADED_MIN (this script runs in pvpython, apart)
+
+
 def grid_reader(xmf, kind):
     """A reader restricted to one kind of grid (the legacy reader names them kind, kind[1], ...)."""
     r = XDMFReader(FileNames=[xmf])
@@ -66,20 +69,20 @@ def main(xmf, frame, out, width, height, label):
         lut.ApplyPreset("Viridis (matplotlib)", True)
         lut.RescaleTransferFunction(0.0, 12.0)
         gd.Opacity = 0.12
-        _bar(gd, view, lut, "contact count (f_n > 0)")
+        _bar(gd, view, lut, "contact count (loaded)")
 
     # contacts as tubes, radius proportional to the normal force (relative to the mean)
     c = servermanager.Fetch(cont) if cont is not None else None
     if c is not None and c.GetNumberOfCells() > 0:
         fn = c.GetCellData().GetArray("normal_force")
         vals = [fn.GetValue(k) for k in range(fn.GetNumberOfTuples())]
-        pos = [v for v in vals if v > 0]
+        pos = [v for v in vals if v > LOADED_MIN]
         mean = sum(pos) / len(pos) if pos else 1.0
         pd = CellDatatoPointData(Input=cont)
         pd.PassCellData = 1
         calc = Calculator(Input=pd)
         calc.ResultArrayName = "tube_radius"
-        calc.Function = "min(max(normal_force,0)/%r*0.06,0.22)" % mean  # radii: 0.06 at the mean force, capped
+        calc.Function = "(normal_force>%r)*min(normal_force/%r*0.06,0.22)" % (LOADED_MIN, mean)  # radii: 0.06 at the mean force, capped
         tube = Tube(Input=ExtractSurface(Input=calc))  # Tube wants polydata
         tube.Scalars = ["POINTS", "tube_radius"]
         tube.VaryRadius = "By Absolute Scalar"

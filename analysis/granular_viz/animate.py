@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import animation  # noqa: E402
 
-from . import layout, render  # noqa: E402
+from . import layout, network, render  # noqa: E402
 
 STRIP_CANDIDATES = ("stress_ratio", "deviatoric_stress_ratio", "pressure", "mean_pressure")
 
@@ -57,7 +57,8 @@ def animate(path, out, fps=6.0, every=1, max_frames=400, scale="frame", width=80
         run_scale = None
         if scale == "run":
             fn = sf.h5[layout.C_FN][()]
-            run_scale = fn[fn > 0].mean() if np.any(fn > 0) else 1.0
+            big = fn > network.LOADED_MIN
+            run_scale = fn[big].mean() if np.any(big) else 1.0
         yname, yobs = _observable_at(sf, STRIP_CANDIDATES)
         times = sf.times[idx]  # the accumulated control strain (README "File format")
         fig = plt.figure(figsize=((width + 0.25) / dpi, (height + 0.25) / dpi), dpi=dpi)  # exact pixels

@@ -44,9 +44,19 @@ def cell_polygon(edges: np.ndarray) -> np.ndarray:
     return np.array([np.zeros(2), a, a + b, b])
 
 
+# A contact is "loaded" when f_n exceeds this (forces are nondimensional, in units of k_n R):
+# an unjammed state's balanced forces are round-off (~1e-16) and must not be drawn as chains.
+LOADED_MIN = 1e-12
+
+
+def loaded(frame: Frame) -> np.ndarray:
+    """Contacts carrying a real normal force (f_n > LOADED_MIN)."""
+    return frame.normal_force > LOADED_MIN
+
+
 def contact_count(frame: Frame, loaded_only: bool = True) -> np.ndarray:
-    """Contacts per particle; with loaded_only only those carrying f_n > 0 count."""
-    keep = frame.normal_force > 0 if loaded_only else np.ones(frame.n_contacts, dtype=bool)
+    """Contacts per particle; with loaded_only only loaded ones (f_n > LOADED_MIN) count."""
+    keep = loaded(frame) if loaded_only else np.ones(frame.n_contacts, dtype=bool)
     n = len(frame.position)
     return (np.bincount(frame.i[keep], minlength=n) + np.bincount(frame.j[keep], minlength=n)).astype(float)
 

@@ -5,7 +5,7 @@ drawn together with its periodic images and clipped to the (possibly sheared) ce
 chain leaving through one side re-enters through the opposite side where it belongs.
 
 Views
-  packing   disks coloured by contact count (contacts with f_n > 0; 0 = rattler)
+  packing   disks coloured by contact count (contacts with f_n > 1e-12, network.LOADED_MIN; 0 = rattler)
   forces    force network: segment width proportional to f_n (relative to the frame's mean),
             black = sticking, red = sliding contact; disks in light grey
   current   current network from `conduct`: width proportional to |current|, disks coloured
@@ -39,7 +39,7 @@ def default_view(sf: layout.StateFile, frame: layout.Frame) -> str:
     """forces3d for 3D, forces when the frame has loaded contacts, else packing."""
     if sf.dim == 3:
         return "forces3d"
-    return "forces" if frame.n_contacts and np.any(frame.normal_force > 0) else "packing"
+    return "forces" if frame.n_contacts and np.any(network.loaded(frame)) else "packing"
 
 
 # ---------------------------------------------------------------- 2D periodic drawing helpers
@@ -152,7 +152,7 @@ def draw_packing(ax, sf, frame, cax=None):
 
 def draw_forces(ax, sf, frame, scale=None, cax=None):
     periodic_disks(ax, frame, np.full(len(frame.radius), "#e6e6e6", dtype=object), edgecolor="0.7", lw=0.3)
-    loaded = frame.normal_force > 0
+    loaded = network.loaded(frame)
     segs, which = periodic_segments(frame, loaded)
     fmean = frame.normal_force[loaded].mean() if loaded.any() else 0.0
     s = fmean if scale is None else scale
@@ -182,7 +182,7 @@ def draw_current(ax, sf, frame, cax=None):
             cb.ax.tick_params(labelsize=_fs(ax))
     else:
         periodic_disks(ax, frame, np.full(len(frame.radius), "#e6e6e6", dtype=object), edgecolor="0.7", lw=0.3)
-    keep = cur > 0
+    keep = cur > 1e-12 * max(cur.max(), 1e-300)  # relative: currents have no fixed scale
     segs, which = periodic_segments(frame, keep)
     cmean = cur[keep].mean() if keep.any() else 0.0
     lc = LineCollection(segs, linewidths=_widths(cur[which], cmean), colors=CURRENT_COLOR, capstyle="round",
@@ -200,7 +200,7 @@ def draw_forces3d(ax, sf, frame):
     x = frame.position
     z = network.contact_count(frame)
     ax.scatter(*x.T, s=18, c=np.where(z > 0, "0.35", "#e08000"), depthshade=True, linewidths=0)
-    loaded = frame.normal_force > 0
+    loaded = network.loaded(frame)
     P, S, R, part = network.spoke_segments(frame)
     keep = loaded[R] if len(R) else np.zeros(0, dtype=bool)
     segs = P[S[keep]] if len(S) else np.zeros((0, 2, 3))

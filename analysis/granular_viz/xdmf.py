@@ -5,7 +5,7 @@
 Every frame of the file is one step of a temporal collection holding three grids:
 
 particles  Polyvertex, N one-vertex cells at the centres.  Point data: radius, contact_count
-           (contacts carrying f_n > 0), net_force (vector sum of contact forces, 3 components;
+           (contacts carrying f_n > 1e-12 k_n R), net_force (vector sum of contact forces, 3 components;
            about zero in equilibrium), rotation (accumulated; angle in 2D, vector in 3D) when the
            file has it, and every per-particle field of the file (e.g. potential).
            Positions, radius and the per-particle fields are read straight from the state file

@@ -129,3 +129,23 @@ def test_cli_errors_are_one_line(synth, tmp_path):
     assert not (tmp_path / "x.png").exists() and not (tmp_path / "x.gif").exists()
     p = viz_cli("render", state, "--size", "12", "--out", tmp_path / "x.png", check=False)
     assert p.returncode == 2
+
+
+def test_roundoff_forces_are_not_chains(synth, tmp_path):
+    """An unjammed state (compact below jamming) has contacts whose balanced forces are round-off:
+    they count as no contacts, and the default picture is the packing, not a 'force network'."""
+    import shutil
+
+    import h5py
+
+    from granular_viz import layout
+
+    src = tmp_path / "unjammed.h5"
+    shutil.copyfile(synth["state2d"][0], src)
+    with h5py.File(src, "r+") as f:
+        fn = f["connectivity/contacts/normal_force"]
+        fn[...] = 1e-16 * np.random.default_rng(1).uniform(size=fn.shape)
+    with layout.StateFile(src) as sf:
+        fr = sf.frame(-1)
+        assert render.default_view(sf, fr) == "packing"
+        assert network.contact_count(fr).sum() == 0
