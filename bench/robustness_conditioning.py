@@ -63,7 +63,10 @@ def main():
             size = ["--radii", radii] if radii else ["--n", n]
             p, _ = sh(a.bin, "pack", "--dim", dim, *size, "--phi", phi0, "--seed", 11, "--out", loose)
             assert p.returncode == 0, p.stderr
-            p, _ = sh(a.bin, "compact", loose, "--phi", phi, "--pressure", 1e-3, "--log-level", "warn", "--out", dense)
+            if (a.bin / "compact").exists():
+                p, _ = sh(a.bin, "compact", loose, "--phi", phi, "--pressure", 1e-3, "--log-level", "warn", "--out", dense)
+            else:  # stand-in over the same library call (tests/robustness/make_dense.cpp)
+                p, _ = sh(a.bin, "make_dense", loose, dense, phi, 1e-3, "keep")
             if p.returncode != 0:
                 print(f"compact {dim}D failed: {p.stderr.strip()}", file=sys.stderr)
                 continue

@@ -117,6 +117,21 @@ def series(path, name):
         return g["step"][()], g["time"][()], g["value"][()]
 
 
+def compact(inp, out, phi, pressure=None, *extra, check=False, keep=False):
+    """Run `compact` (or, while the tool is not built, the make_dense stand-in over the same
+    library call; `keep`: a target beyond reach gives the densest jammed state). Returns the
+    CompletedProcess."""
+    if (BIN / "compact").exists():
+        args = [inp, "--phi", phi, "--log-level", "warn", *extra, "--out", out]
+        if pressure is not None:
+            args += ["--pressure", pressure]
+        return run("compact", *args, check=check)
+    if not (BIN / "make_dense").exists():
+        pytest.skip("neither compact nor make_dense is built")
+    args = [inp, out, phi, pressure if pressure is not None else 0] + (["keep"] if keep else [])
+    return run("make_dense", *args, check=check)
+
+
 # --- inputs made once per session by the real tools ---------------------------------------------
 
 class Inputs:
@@ -140,8 +155,7 @@ class Inputs:
     def dense(self, dim):
         def make(d):
             out = d / f"dense{dim}.h5"
-            r = run("compact", self.loose(dim), "--phi", 0.80 if dim == 2 else 0.60, "--out", out,
-                    "--log-level", "warn", check=False)
+            r = compact(self.loose(dim), out, 0.86 if dim == 2 else 0.66, keep=True)
             if r.returncode != 0:
                 pytest.skip(f"compact failed on the {dim}D fixture: {r.stderr.strip()}")
             return out

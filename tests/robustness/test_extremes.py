@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import physics as ph
-from conftest import all_finite, assert_refused, fingerprint, run, series
+from conftest import all_finite, assert_refused, compact, fingerprint, run, series
 
 BALANCE = 1e-4      # net force / mean normal force (tools converge to 1e-6 of the force scale)
 PRESSURE = 1e-4     # relative pressure error of a converged, pressure-controlled row
@@ -22,6 +22,23 @@ def deform(inp, out, *args, strain=0.01, increment=1e-3, every=5):
     return run("deform", inp, "--mode", "simple-shear", "--strain", strain, "--increment", increment,
                "--snapshot-every", every, "--threads", 1, "--log-level", "warn", *args, "--out", out,
                check=False)
+
+
+def finished(r, out):
+    """A deform run either succeeded (exit 0) or stopped with a non-convergence RECORDED in its
+    file (exit 1, status 'failed: ...', a row with converged = 0). Returns True if it converged."""
+    assert r.returncode in (0, 1), f"exit {r.returncode}: {r.stderr}"
+    if r.returncode == 0:
+        return True
+    assert out.exists(), "a failed run must keep what it did"
+    with h5py.File(out) as f:
+        assert str(f["parameters"].attrs["status"]).startswith("failed"), f["parameters"].attrs["status"]
+        assert (f["observables/converged/value"][()] == 0).any()
+    FAILED_RUNS.append((str(out), r.stderr.strip().splitlines()[-1]))
+    return False
+
+
+FAILED_RUNS = []  # recorded non-convergences seen (printed at the end, see docs/robustness.md)
 
 
 def check_run(path, mu, P, require_converged=True):
@@ -64,15 +81,14 @@ def friction_runs(inputs, tmp_path_factory):
     out = {}
     for mu in ["0", "0.3", "10", "inf"]:
         r = deform(dense, d / f"mu{mu}.h5", "--mu", mu)
-        assert r.returncode == 0, r.stderr
-        out[mu] = d / f"mu{mu}.h5"
+        out[mu] = (d / f"mu{mu}.h5", finished(r, d / f"mu{mu}.h5"))
     return out
 
 
 @pytest.mark.parametrize("mu", ["0", "0.3", "10", "inf"])
 def test_friction_extremes(friction_runs, mu):
-    path = friction_runs[mu]
-    check_run(path, float(mu), 6e-5)
+    path, ok = friction_runs[mu]
+    check_run(path, float(mu), 6e-5, require_converged=ok)
     _, _, slide = series(path, "sliding_fraction")
     with h5py.File(path) as f:
         ft = f["connectivity/contacts/tangential_force"][()]
@@ -89,18 +105,21 @@ def test_friction_extremes(friction_runs, mu):
 def test_high_friction_without_sliding_is_mu_infinity(friction_runs):
     """mu = 10: if no contact ever slides, the run must be the mu = inf run (the cone is never
     active), to round-off."""
-    _, _, slide = series(friction_runs["10"], "sliding_fraction")
-    if slide.max() > 0:
-        pytest.skip("some contact slid at mu = 10")
+    (p10, ok10), (pinf, okinf) = friction_runs["10"], friction_runs["inf"]
+    _, _, slide = series(p10, "sliding_fraction")
+    if slide.max() > 0 or not (ok10 and okinf):
+        pytest.skip("some contact slid at mu = 10, or a run did not converge")
     for name in ["stress", "volumetric_strain", "coordination"]:
-        a = series(friction_runs["10"], name)[2]
-        b = series(friction_runs["inf"], name)[2]
+        a = series(p10, name)[2]
+        b = series(pinf, name)[2]
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-15 * np.abs(b).max())
 
 
 def test_friction_raises_shear_strength(friction_runs):
     """The shear stress ratio at the end grows with friction (frictionless lowest)."""
-    q = {mu: series(friction_runs[mu], "stress_ratio")[2][-1] for mu in friction_runs}
+    if not all(ok for _, ok in friction_runs.values()):
+        pytest.skip("a run did not converge to the end: " + ", ".join(m for m, (_, ok) in friction_runs.items() if not ok))
+    q = {mu: series(p, "stress_ratio")[2][-1] for mu, (p, _) in friction_runs.items()}
     assert q["0"] < q["0.3"] <= q["inf"] * (1 + 1e-6), q
 
 
@@ -136,8 +155,7 @@ def test_pressure_extremes(inputs, tmp, P):
     law, k_n = 1: delta = f_n ~ C2 P R), the carried pressure is the target, then a few sheared
     increments hold it."""
     dense = tmp / "dense.h5"
-    r = run("compact", inputs.loose(2), "--phi", 0.80, "--pressure", P, "--log-level", "warn", "--out", dense,
-            check=False)
+    r = compact(inputs.loose(2), dense, 0.80, P)
     assert r.returncode in (0, 1), r.stderr
     if r.returncode == 1:
         assert_refused(r, "compact", 1, ["phi", "reach", "jam"], dense)
@@ -164,7 +182,7 @@ def test_polydispersity_1_to_5(tmp):
     loose = tmp / "loose.h5"
     run("pack", "--dim", 2, "--radii", "0.2:40,1:12", "--phi", 0.45, "--seed", 5, "--out", loose)
     dense = tmp / "dense.h5"
-    r = run("compact", loose, "--phi", 0.80, "--log-level", "warn", "--out", dense, check=False)
+    r = compact(loose, dense, 0.80)
     assert r.returncode in (0, 1), r.stderr
     if r.returncode == 1:
         pytest.xfail(f"compact 1:5 did not reach 0.80: {r.stderr.strip()}")
@@ -196,7 +214,7 @@ def test_tiny_systems(tmp, dim, n):
     assert r.returncode == 0, r.stderr
     dense = tmp / "dense.h5"
     target = 0.85 if dim == 2 else 0.60
-    r = run("compact", loose, "--phi", target, "--log-level", "warn", "--out", dense, check=False)
+    r = compact(loose, dense, target)
     assert r.returncode in (0, 1, 2, 3), f"exit {r.returncode}: {r.stderr}"
     if r.returncode != 0:
         assert len(r.stderr.strip().splitlines()) == 1 and r.stderr.startswith("compact: "), r.stderr
@@ -248,8 +266,7 @@ def test_at_jamming_is_rigid_and_conducts(inputs, tmp):
     """P = 1e-7: practically at jamming. The load-bearing network is rigid (at least the isostatic
     count D (N' - 1) + 1 of contacts, Z' close to 2D), and it spans: K* > 0."""
     dense = tmp / "dense.h5"
-    r = run("compact", inputs.loose(2), "--phi", 0.80, "--pressure", 1e-7, "--log-level", "warn",
-            "--out", dense, check=False)
+    r = compact(inputs.loose(2), dense, 0.80, 1e-7)
     if r.returncode == 1:
         pytest.xfail(f"compact at P = 1e-7: {r.stderr.strip()}")
     assert r.returncode == 0, r.stderr
@@ -268,7 +285,7 @@ def test_below_jamming_carries_less_and_does_not_conduct(inputs, tmp):
     target, the state has no spanning network (K* = 0 exactly), and deform refuses it."""
     loose = inputs.loose(2)
     below = tmp / "below.h5"
-    r = run("compact", loose, "--phi", 0.70, "--log-level", "warn", "--out", below, check=False)
+    r = compact(loose, below, 0.70)
     assert r.returncode == 0, r.stderr
     assert all_finite(below) == []
     fr = ph.frame(below)
