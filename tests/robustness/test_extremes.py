@@ -155,7 +155,7 @@ def test_pressure_extremes(inputs, tmp, P):
     law, k_n = 1: delta = f_n ~ C2 P R), the carried pressure is the target, then a few sheared
     increments hold it."""
     dense = tmp / "dense.h5"
-    r = compact(inputs.loose(2), dense, 0.80, P)
+    r = compact(inputs.loose(2), dense, 0.86, P, keep=True)  # beyond reach: jammed at P
     assert r.returncode in (0, 1), r.stderr
     if r.returncode == 1:
         assert_refused(r, "compact", 1, ["phi", "reach", "jam"], dense)
@@ -217,7 +217,7 @@ def test_tiny_systems(tmp, dim, n):
     r = compact(loose, dense, target)
     assert r.returncode in (0, 1, 2, 3), f"exit {r.returncode}: {r.stderr}"
     if r.returncode != 0:
-        assert len(r.stderr.strip().splitlines()) == 1 and r.stderr.startswith("compact: "), r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and r.stderr.startswith(("compact: ", "make_dense: ")), r.stderr
         assert not dense.exists()
         return
     assert all_finite(dense) == []
@@ -266,12 +266,13 @@ def test_at_jamming_is_rigid_and_conducts(inputs, tmp):
     """P = 1e-7: practically at jamming. The load-bearing network is rigid (at least the isostatic
     count D (N' - 1) + 1 of contacts, Z' close to 2D), and it spans: K* > 0."""
     dense = tmp / "dense.h5"
-    r = compact(inputs.loose(2), dense, 0.80, 1e-7)
+    r = compact(inputs.loose(2), dense, 0.86, 1e-7, keep=True)
     if r.returncode == 1:
         pytest.xfail(f"compact at P = 1e-7: {r.stderr.strip()}")
     assert r.returncode == 0, r.stderr
     fr = ph.frame(dense)
     nprime, nc = ph.non_rattler_contacts(fr, 2)
+    assert nprime > 0, "no load-bearing particle: not jammed"
     assert nc >= 2 * (nprime - 1) + 1, (nprime, nc)
     assert 2 * nc / nprime - 4 < 0.8, 2 * nc / nprime  # close to isostatic
     k = tmp / "k.h5"
