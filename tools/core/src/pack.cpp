@@ -186,7 +186,18 @@ State<D> pack_into(const Box<D>& box, const std::vector<double>& radii, std::mt1
        << " (use compact for denser states)";
     throw PackingFailed(os.str());
   }
-  return st;
+  // Number the particles in microcell order, so that neighbours in space are neighbours in
+  // memory for every tool downstream (the contact search is memory-bound at large N otherwise).
+  State<D> sorted = st;
+  int k = 0;
+  for (long long c = 0; c < ncell; ++c) {
+    const int q = occupant[c];
+    if (q < 0) continue;
+    sorted.position[k] = st.position[q];
+    sorted.radius[k] = st.radius[q];
+    ++k;
+  }
+  return sorted;
 }
 
 template <int D>
