@@ -192,12 +192,9 @@ STATE_EDITS = {
 }
 
 
-# Findings (docs/robustness.md): rdf reads positions without the state validation of the other
-# readers, so overlapping or coincident particles give a g(r) instead of exit 3.
-KNOWN = {
-    ("rdf", "deep-overlap"): "rdf does not check overlaps (io::state_from_model not used)",
-    ("rdf", "coincident"): "rdf does not check overlaps (io::state_from_model not used)",
-}
+# Known findings still open (docs/robustness.md), as strict xfails. (rdf skipping the overlap
+# check was one; fixed: it now validates its inputs like every reader.)
+KNOWN = {}
 
 
 def _known(name, edit):
@@ -337,8 +334,7 @@ OPTIONS = {
         (["--n", "10", "--phi", "0.3", "--log-level", "loud"], "--log-level"),
     ],
     "shuffle": [
-        pytest.param(["--shuffles", "-1"], "--shuffles",
-                     marks=pytest.mark.xfail(strict=True, reason="shuffle accepts --shuffles -1 (pack refuses it)")),
+        (["--shuffles", "-1"], "--shuffles"),
         (["--autocorrelation"], "--autocorrelation"),  # with an input: contradictory
     ],
     "compact": [

@@ -74,6 +74,7 @@ int main(int argc, char** argv) {
     }
 
     if (input.empty()) throw cli::UsageError("give an input packing, or --autocorrelation");
+    if (shuffles < 0) throw cli::UsageError("--shuffles " + std::to_string(shuffles) + ": must be >= 0");
     io::check_output_path(common.out, {common.force});
     io::FileModel in = io::read_file(input);
     AnyState any = io::state_from_model(in, input);

@@ -49,6 +49,10 @@ void add_common(CLI::App& app, CommonOptions& common, bool seed, bool threads) {
 }
 
 void parse(CLI::App& app, int argc, char** argv) {
+  // A repeated single-valued option takes its last value, as in most Unix tools (so a script can
+  // append an override to a default command line).
+  for (CLI::Option* o : app.get_options())
+    if (o->get_items_expected_max() == 1 && o->get_type_size() == 1) o->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

@@ -236,10 +236,11 @@ void RdfRun::add(const std::string& name, const io::FileModel& model) {
   for (int t : options_.snapshot.frames(static_cast<int>(model.frames.size()), name)) {
     try {
       if (dim_ == 2) {
-        const State<2> s = io::to_state<2>(model, t);
+        // Validated like every tool's input: finite positions, positive radii, no deep overlaps.
+        const State<2> s = std::get<State<2>>(io::state_from_model(model, name, t));
         ensemble_->add(pair_histogram<2>(s.box, s.position, s.radius, options_.rmax, options_.bins));
       } else {
-        const State<3> s = io::to_state<3>(model, t);
+        const State<3> s = std::get<State<3>>(io::state_from_model(model, name, t));
         ensemble_->add(pair_histogram<3>(s.box, s.position, s.radius, options_.rmax, options_.bins));
       }
     } catch (const RangeError& e) {
