@@ -82,6 +82,7 @@ def main():
     ap.add_argument("--bin", default=str(ROOT / "build" / "bin"))
     ap.add_argument("--quick", action="store_true", help="fewer grid points and realizations")
     ap.add_argument("--sizes", default="48,1000")
+    ap.add_argument("--mu", type=float, default=MU, help="friction (the issue's study: 0.5)")
     ap.add_argument("--work", default=os.environ.get("TMPDIR", "/tmp") + "/granular_deform_tradeoff")
     ap.add_argument("--out", default=str(RESULTS / "deform_tradeoff.csv"))
     a = ap.parse_args()
@@ -112,7 +113,7 @@ def main():
             q_all, ev_all, wall, incs, iters, nonconv = [], [], 0.0, 0, 0, 0
             for s in seeds:
                 out = work / f"run_{n}_{s}_{inc:g}_{tol:g}_{sol}.h5"
-                cmd = [bin_dir / "deform", inputs[s], "--mode", "triaxial", "--strain", STRAIN, "--mu", MU,
+                cmd = [bin_dir / "deform", inputs[s], "--mode", "triaxial", "--strain", STRAIN, "--mu", a.mu,
                        "--pressure", PRESSURE, "--increment", inc, "--tolerance", tol, "--solver", sol,
                        "--snapshot-every", 1000000, "--threads", 1, "--log-level", "warn", "--out", out, "--force"]
                 p, dt = sh(cmd, log)
@@ -149,7 +150,7 @@ def main():
         w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
         w.writeheader()
         w.writerows(rows)
-    plot(rows, pathlib.Path(a.out).with_suffix(".png"))
+    plot(rows, pathlib.Path(a.out).with_suffix(".png"), a.mu)
     print(f"wrote {a.out} and {pathlib.Path(a.out).with_suffix('.png')}")
 
 
@@ -164,7 +165,7 @@ def pareto(points):
     return front
 
 
-def plot(rows, path):
+def plot(rows, path, mu):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -192,7 +193,7 @@ def plot(rows, path):
             ax.set_yscale("log")
             ax.set_xlabel("wall time per realization [s]")
             ax.set_ylabel(f"RMS error of {label}")
-            ax.set_title(f"{n} spheres, triaxial μ = {MU}, to {STRAIN:.0%}")
+            ax.set_title(f"{n} spheres, triaxial μ = {mu:g}, to {STRAIN:.0%}")
             ax.grid(True, which="both", alpha=0.3)
         handles = [plt.Line2D([], [], marker=m, ls="", color="gray", label=s) for s, m in markers.items()
                    if any(r["solver"] == s for r in rs)]

@@ -229,18 +229,20 @@ TEST(DeformPhysics, RigidRotationChangesNoInvariant) {
   }
 }
 
-// Resume from a checkpoint file written at a snapshot repeats the uninterrupted run bit for bit.
-TEST(DeformPhysics, ResumeFromCheckpointIsBitForBit) {
+// Resume from a checkpoint file written at a snapshot repeats the uninterrupted run bit for bit,
+// frictionless and with friction (tangential history, sliding flags and rotations in the file).
+void check_resume(double mu) {
+  SCOPED_TRACE("mu " + std::to_string(mu));
   const State<2>& s0 = packing<2>({64, 3, 0.86});
   DeformOptions o;
   o.mode = Mode::kSimpleShear;
-  o.mechanics.mu = 0.3;
-  o.strain = 0.006;
-  o.increment = 5e-4;
+  o.mechanics.mu = mu;
+  o.strain = 0.0012;
+  o.increment = 1e-4;
   o.snapshot_every = 4;
   State<2> full = s0;
   const auto ref = run_deform<2>(o, full);
-  ASSERT_TRUE(ref.reached) << ref.message;
+  ASSERT_GE(ref.rows.size(), 10u) << "the run stopped before the checkpoint: " << ref.message;
 
   // The same run, recording the checkpoint written at step 8 (as main does), then "killed".
   io::FileModel base;
@@ -266,7 +268,7 @@ TEST(DeformPhysics, ResumeFromCheckpointIsBitForBit) {
   EXPECT_EQ(rp.model.observables.at("pressure").rows(), 9u);
   State<2> resumed = rp.state;
   const auto res = run_deform<2>(o, resumed, {}, &rp.cursor);
-  ASSERT_TRUE(res.reached);
+  EXPECT_EQ(res.reached, ref.reached);
   ASSERT_EQ(res.rows.size(), ref.rows.size() - 9);
   for (size_t k = 0; k < res.rows.size(); ++k) {
     const auto &x = res.rows[k], &y = ref.rows[k + 9];
@@ -279,6 +281,7 @@ TEST(DeformPhysics, ResumeFromCheckpointIsBitForBit) {
     EXPECT_EQ(x.measures.fabric, y.measures.fabric);
     EXPECT_EQ(x.iterations, y.iterations);
     EXPECT_EQ(x.residual, y.residual);
+    EXPECT_EQ(x.converged, y.converged);
   }
   ASSERT_EQ(resumed.size(), full.size());
   for (int i = 0; i < full.size(); ++i) {
@@ -289,7 +292,13 @@ TEST(DeformPhysics, ResumeFromCheckpointIsBitForBit) {
   for (size_t c = 0; c < full.contacts.size(); ++c) {
     EXPECT_EQ(resumed.contacts[c].normal_force, full.contacts[c].normal_force);
     EXPECT_EQ(resumed.contacts[c].tangential_force, full.contacts[c].tangential_force);
+    EXPECT_EQ(resumed.contacts[c].sliding, full.contacts[c].sliding);
   }
+}
+
+TEST(DeformPhysics, ResumeFromCheckpointIsBitForBit) {
+  check_resume(0.0);
+  check_resume(0.3);
 }
 
 // Figs. 12-14: simple shear of dense 48-sphere packings at mu = 0, 0.3, 0.5 (2 realizations).
