@@ -1,0 +1,11 @@
+# Physics tests of the quasi-static engine (issue 3): contact laws, stiffness, solvers, lattice
+# elasticity, equilibrium, rattlers, compaction. Every expected value is derived in a comment.
+granular_test(test_mechanics_physics
+  test_contact_laws.cpp
+  test_stiffness.cpp
+  test_solvers.cpp
+  test_lattice_elasticity.cpp
+  test_equilibrium.cpp
+  test_compaction_physics.cpp
+  helpers.cpp)
+target_link_libraries(test_mechanics_physics PRIVATE granular_mechanics granular_core)

@@ -1,0 +1,120 @@
+// Compaction physics (paper Sec. V, issue 3): small frictionless packings compressed to jamming at
+// P R / k_n = 4e-5 (3D) and 6e-5 (2D) by run_compact.
+//
+// Expectations, derived:
+//  - Overlap: the mean contact force of an isostatic packing at jamming carrying p is
+//    f = p v_p / (2 phi R) (p = N Z f 2R / (2 d V) with Z = 2d), i.e. f = c_3 P R^2 with
+//    c_3 = 2 pi / (3 phi) ~ 3.4 in 3D; linear law: delta = f / k_n ~ 1.4e-4 R at P = 4e-5, well
+//    below the 1e-3 R the issue asks for. We check 0.4 f_ref < <delta> k_n < 2.5 f_ref and
+//    <delta> < 1e-3 R.
+//  - Isostaticity: a frictionless packing jammed at P -> 0 is isostatic on its load-bearing
+//    particles. Counting for N' non-rattlers in a periodic cell under pressure control: d (N' - 1)
+//    fluctuation DOFs (one global translation removed) plus 1 volume DOF need N_c >= d (N' - 1) + 1
+//    contacts, so Z' = 2 N_c / N' >= 2d - (2d - 2) / N'; the excess over isostatic grows like
+//    sqrt(p) and is small at 4e-5: Z' <= 2d + 0.25.
+//  - A few percent rattlers (< 10 %).
+//  - The pressure equals P to the engine's stress tolerance (1e-6 relative), every particle
+//    balanced to its force tolerance.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <sstream>
+
+#include "helpers.hpp"
+
+namespace {
+using namespace mphys;
+
+template <int D>
+void expect_jammed_physics(const State<D>& s, double P, const char* what) {
+  MechanicsOptions o;
+  o.reference_pressure = P;
+  const auto m = measure(s, o);
+  const double f_ref = reference_force(o, D, 1.0);
+  // Pressure and balance.
+  EXPECT_NEAR(m.pressure, P, o.stress_tolerance * P * 1.0001) << what;
+  const auto b = balance(s);
+  const double fs = std::max(mean_fn(s), f_ref);
+  EXPECT_LE(max_norm(b.force), o.tolerance * fs * (1 + 1e-9)) << what;
+  // Rigid limit.
+  EXPECT_LT(m.mean_overlap, 1e-3) << what;
+  EXPECT_GT(m.mean_overlap, 0.4 * f_ref) << what;
+  EXPECT_LT(m.mean_overlap, 2.5 * f_ref) << what;
+  EXPECT_LT(m.max_overlap, 1e-2) << what;
+  // Isostatic without rattlers.
+  const int np = m.particles - m.rattlers;
+  EXPECT_GE(m.z_nonrattler, 2.0 * D - (2.0 * D - 2.0) / np - 1e-12) << what << ": hypostatic";
+  EXPECT_LE(m.z_nonrattler, 2.0 * D + 0.25) << what;
+  EXPECT_LT(m.z, m.z_nonrattler + 1e-12) << what;
+  EXPECT_LE(m.rattlers, 0.1 * m.particles) << what;
+  EXPECT_EQ(m.floating_clusters, 0) << what;
+}
+
+TEST(Compaction, JammedFixture3D) { expect_jammed_physics(jammed3(), 4e-5, "3D N=64 seed 3"); }
+TEST(Compaction, JammedFixture2D) { expect_jammed_physics(jammed2(), 6e-5, "2D N=60 bidisperse"); }
+
+// The compaction itself, on several seeds: approach to jamming, then the pressure-controlled
+// equilibrium at P (max_cycles = 0: run_compact stops right after it with CompactFailed naming the
+// density, the state left at P). The equilibrium must converge and carry P.
+class CompactSeeds : public ::testing::TestWithParam<int> {};
+
+TEST_P(CompactSeeds, ReachesPressureAndIsIsostatic3D) {
+  PackOptions po;
+  po.dim = 3;
+  po.n = 64;
+  po.phi = 0.3;
+  po.seed = static_cast<std::uint64_t>(GetParam());
+  std::mt19937_64 rng(po.seed);
+  State<3> s = pack<3>(po, rng);
+  CompactOptions co;
+  co.phi_target = 0.66;
+  co.pressure = 4e-5;
+  co.max_cycles = 0;
+  std::string log;
+  co.log = [&](const std::string& l) { log += l + "\n"; };
+  bool threw = false;
+  try {
+    run_compact(co, s);
+  } catch (const CompactFailed& e) {
+    threw = true;
+    EXPECT_NEAR(e.phi_reached, s.solid_fraction(), 1e-12);
+    std::ostringstream os;
+    os.precision(4);
+    os << e.phi_reached;
+    EXPECT_NE(std::string(e.what()).find(os.str()), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(threw) << "phi 0.66 cannot be reached";
+  std::ostringstream name;
+  name << "3D N=64 seed " << GetParam();
+  expect_jammed_physics(s, 4e-5, name.str().c_str());
+  if (HasFailure()) std::fprintf(stderr, "%s", log.c_str());
+}
+
+// Seeds 5 and 11 currently fail (engine: the pressure-controlled equilibrium after the approach
+// stalls, see the report); seed 3 is the fixture's.
+INSTANTIATE_TEST_SUITE_P(Seeds, CompactSeeds, ::testing::Values(5, 11));
+
+// A target below jamming: the state is balanced at the target volume, does not carry P, and the
+// result says so.
+TEST(Compaction, BelowJammingIsRecordedNotJammed) {
+  PackOptions po;
+  po.dim = 3;
+  po.n = 32;
+  po.phi = 0.3;
+  po.seed = 2;
+  std::mt19937_64 rng(po.seed);
+  State<3> s = pack<3>(po, rng);
+  CompactOptions co;
+  co.phi_target = 0.5;
+  const auto r = run_compact(co, s);
+  EXPECT_FALSE(r.jammed);
+  EXPECT_TRUE(r.converged);
+  EXPECT_NEAR(r.phi, 0.5, co.phi_tolerance);
+  EXPECT_LT(r.pressure, 0.25 * r.pressure_target);
+  EXPECT_NE(r.note.find("below jamming"), std::string::npos) << r.note;
+  EXPECT_NEAR(r.pressure_target, 4e-5, 0.0);
+  MechanicsOptions o;
+  EXPECT_LT(measure(s, o).mean_overlap, 1e-3);
+}
+
+}  // namespace
