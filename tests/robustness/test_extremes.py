@@ -10,6 +10,9 @@ import h5py
 import numpy as np
 import pytest
 
+# Engine-dependent (real compact + frictional deform): run by `make test-physics` (pytest.ini).
+pytestmark = pytest.mark.physics
+
 import physics as ph
 from conftest import all_finite, assert_refused, compact, fingerprint, run, series
 

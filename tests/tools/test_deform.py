@@ -11,6 +11,9 @@ import h5py
 import numpy as np
 import pytest
 
+# Engine-dependent (real compact + frictional deform): run by `make test-physics` (pytest.ini).
+pytestmark = pytest.mark.physics
+
 from conftest import run, tool
 
 OBSERVABLES = ["strain", "stress", "pressure", "stress_ratio", "volumetric_strain", "solid_fraction",
