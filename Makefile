@@ -29,12 +29,19 @@ build: deps
 test: build
 	@scripts/install-deps.sh test
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) -LE physics
-	GRANULAR_STAND_IN=compact,deform GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q -m "not physics" $(PYTEST_DIRS)
+	@# one pytest per suite: each has its own conftest.py helpers (same module name)
+	@fail=0; for d in $(PYTEST_DIRS); do \
+	  echo "== pytest $$d"; \
+	  GRANULAR_STAND_IN=compact,deform GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q -m "not physics" $$d || fail=1; \
+	done; exit $$fail
 
 test-physics: build
 	@scripts/install-deps.sh test
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) -L physics
-	GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q -m physics $(PYTEST_DIRS)
+	@fail=0; for d in $(PYTEST_DIRS); do \
+	  GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q -m physics $$d; rc=$$?; \
+	  [ $$rc -eq 0 ] || [ $$rc -eq 5 ] || fail=1; \
+	done; exit $$fail
 	GRANULAR_REQUIRE_ALL_TOOLS=1 GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q tests/python/test_workflow.py
 
 test-cpp: build
