@@ -1,6 +1,8 @@
 # Physics tests of the quasi-static engine (issue 3): contact laws, stiffness, solvers, lattice
 # elasticity, equilibrium, rattlers, compaction. Every expected value is derived in a comment.
-granular_test(test_mechanics_physics
+# Label `physics` (not `unit`): most need the frictional engine to converge (issue 3), so they run
+# with `make test-physics`, not in `make test`.
+add_executable(test_mechanics_physics
   test_contact_laws.cpp
   test_stiffness.cpp
   test_solvers.cpp
@@ -8,4 +10,5 @@ granular_test(test_mechanics_physics
   test_equilibrium.cpp
   test_compaction_physics.cpp
   helpers.cpp)
-target_link_libraries(test_mechanics_physics PRIVATE granular_mechanics granular_core)
+target_link_libraries(test_mechanics_physics PRIVATE granular_mechanics granular_core GTest::gtest_main)
+gtest_discover_tests(test_mechanics_physics DISCOVERY_TIMEOUT 60 PROPERTIES LABELS physics TIMEOUT 600)
