@@ -112,6 +112,7 @@ def test_real_pack_file(tmp_path, tool, dim, radii):
     assert not np.allclose(q["position"].values[-1], x)
 
 
+@pytest.mark.physics  # real compact + frictional deform (issue 3): make test-physics
 def test_real_run_file(tmp_path, tool):
     """deform output through the loader and the per-realization table (skips until deform exists)."""
     from granular_analysis import mechanics
