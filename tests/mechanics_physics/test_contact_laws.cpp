@@ -259,16 +259,22 @@ void check_tangent(const NormalLaw& law, std::mt19937_64& rng, const char* what)
     const auto cp = evaluate_contact<D>(law, mu, kt, Vec<D>(l + h * c.n), Ri, Rj, ft0, Delta);
     const auto cm = evaluate_contact<D>(law, mu, kt, Vec<D>(l - h * c.n), Ri, Rj, ft0, Delta);
     const Vec<D> dfn = (cp.force() - cm.force()) / (2.0 * h);
+    // k_t = kt_ratio k_n(delta) follows the normal force: opening by h lowers it by
+    // kt_ratio (dk_n/d delta) h, so the trial force f0 - k_t Delta_t grows by
+    // kt_ratio k_n' h Delta_t (zero for the linear law; outside the symmetric tangent by design).
+    const double hh = 1e-4 * delta;
+    const double dkn = (law.stiffness(delta + hh) - law.stiffness(delta - hh)) / (2.0 * hh);
+    const Vec<D> Dt = Delta - Delta.dot(c.n) * c.n;
+    const Vec<D> dtrial = kt * dkn * Dt;
     Vec<D> expect = -(c.k * c.n);
     if (c.sliding) {
-      expect -= mu * c.kn * c.ft.normalized();
+      // f_t = mu f_n t, t = trial / |trial|: -mu k_n t from f_n, plus the turn of t in 3D.
+      const Vec<D> trialf = ft0 - c.kt * Dt;  // ft0 is already in the tangent plane
+      const Vec<D> tt = trialf.normalized();
+      expect -= mu * c.kn * tt;
+      expect += mu * c.fn / trialf.norm() * (dtrial - tt.dot(dtrial) * tt);
     } else {
-      // k_t = kt_ratio k_n(delta) follows the normal force: opening by h lowers it by
-      // kt_ratio (dk_n/d delta) h, so f_t = f0 - k_t Delta_t grows by kt_ratio k_n' h Delta_t
-      // (zero for the linear law; also outside the symmetric tangent by design).
-      const double hh = 1e-4 * delta;
-      const double dkn = (law.stiffness(delta + hh) - law.stiffness(delta - hh)) / (2.0 * hh);
-      expect += kt * dkn * (Delta - Delta.dot(c.n) * c.n);
+      expect += dtrial;
     }
     EXPECT_LT((dfn - expect).norm(), 1e-5 * c.kn) << what << (c.sliding ? " sliding" : " sticking") << " normal";
     // Tangent directions.

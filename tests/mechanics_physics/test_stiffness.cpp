@@ -21,6 +21,10 @@ using namespace mphys;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kP = 4e-5;
+// Newton tolerance of the linear-response tests (x force scale). 1e-10 is below what a
+// frictionless packing with near-touching rattler contacts can settle to (contacts at overlaps
+// ~1e-14 flip on round-off); 1e-9 is enough for 1e-3 comparisons of responses to h = 1e-7.
+constexpr double kTight = 1e-9;
 
 MechanicsOptions frictional_options() {
   MechanicsOptions o;
@@ -31,12 +35,33 @@ MechanicsOptions frictional_options() {
 }
 
 // The jammed packing with contact forces refreshed for the given options (tangential forces zero:
-// a frictional equilibrium identical to the frictionless one).
+// a frictional equilibrium identical to the frictionless one), then re-equilibrated at the tight
+// tolerance used below (otherwise the strain responses would all contain the same correction of
+// the fixture's residual imbalance, 1e-6 of the force scale, through the soft modes).
 State<3> start_state(const MechanicsOptions& o) {
   State<3> s = jammed3();
   Workspace<3> ws;
   refresh_contacts(s, o, ws);
+  MechanicsOptions t = o;
+  t.tolerance = kTight;
+  const auto r = advance(s, StrainControl<3>::fixed(), t, ws);
+  EXPECT_TRUE(r.converged) << r.message;
   return s;
+}
+
+// Keep only the contacts that also exist in `ref` (a contact born or lost during a finite-difference
+// step is not part of the linearisation at `ref`: its force is O(h) but its share of the difference
+// quotient is O(1)). Applied both ways, the two states share one contact set.
+void keep_contacts_of(State<3>& s, const State<3>& ref) {
+  auto same = [](const Contact<3>& a, const Contact<3>& b) { return a.i == b.i && a.j == b.j && a.shift == b.shift; };
+  std::vector<Contact<3>> kept;
+  for (const auto& c : s.contacts)
+    for (const auto& r : ref.contacts)
+      if (same(c, r)) {
+        kept.push_back(c);
+        break;
+      }
+  s.contacts = kept;
 }
 
 Mat<3> unit(int a, int b) {
@@ -94,7 +119,6 @@ TEST(Stiffness, EngineResidualMatchesLinearisation) {
     if (!frictional) o.mu = 0.0;
     const State<3> s0 = start_state(o);
     const auto L = linearise(s0, o);
-    const Eigen::VectorXd g0 = generalised(s0, L.nd);
     for (const Mat<3>& mode : {unit(0, 0), unit(0, 1), unit(1, 2), Mat<3>(Mat<3>::Identity())}) {
       const double h = 1e-7;
       State<3> s = s0;
@@ -106,8 +130,12 @@ TEST(Stiffness, EngineResidualMatchesLinearisation) {
       const auto r = advance(s, c, z, ws);
       ASSERT_TRUE(r.converged) << r.message;
       ASSERT_EQ(r.iterations, 0);
-      const Eigen::VectorXd fd = (generalised(s, L.nd) - g0) / h;
-      const Eigen::VectorXd lin = affine_load(s0, L, sym(mode), frictional);
+      keep_contacts_of(s, s0);
+      State<3> s0c = s0;
+      keep_contacts_of(s0c, s);
+      const auto Lc = linearise(s0c, o);
+      const Eigen::VectorXd fd = (generalised(s, L.nd) - generalised(s0c, L.nd)) / h;
+      const Eigen::VectorXd lin = affine_load(s0c, Lc, sym(mode), frictional);
       EXPECT_LT((fd - lin).norm(), 1e-3 * lin.norm())
           << (frictional ? "frictional" : "frictionless") << " mode\n" << mode << "\n|lin| " << lin.norm();
     }
@@ -151,7 +179,7 @@ TEST(Stiffness, EngineLinearResponseMatchesAssembledSolve) {
     // Engine.
     State<3> s = s0;
     MechanicsOptions t = o;
-    t.tolerance = 1e-10;
+    t.tolerance = kTight;
     Workspace<3> ws;
     StrainControl<3> c;
     c.imposed = h * mode;
@@ -209,7 +237,7 @@ TEST(Stiffness, RelaxedModuliReciprocalAndBelowVoigt) {
   for (const auto& mode : modes) {
     State<3> s = s0;
     MechanicsOptions t = o;
-    t.tolerance = 1e-10;
+    t.tolerance = kTight;
     Workspace<3> ws;
     StrainControl<3> c;
     c.imposed = h * mode;
@@ -244,7 +272,7 @@ TEST(Stiffness, RelaxedModuliReciprocalAndBelowVoigt) {
 TEST(Stiffness, StressIsEnergyDerivative) {
   MechanicsOptions o = frictional_options();
   o.mu = 0.0;
-  o.tolerance = 1e-10;
+  o.tolerance = kTight;
   const State<3> s0 = start_state(o);
   const Mat<3> sig = measure(s0, o).stress;
   const double V = s0.box.volume();
@@ -278,7 +306,8 @@ TEST(Stiffness, RigidTranslationKeepsEquilibrium) {
   ASSERT_TRUE(r.converged) << r.message;
   EXPECT_EQ(r.iterations, 0) << "the fixture should already be converged";
   const Mat<3> sig = measure(s, o).stress;
-  for (auto& x : s.position) x = s.box.wrap(Vec<3>(x + Vec<3>(0.37, -1.21, 2.05)));
+  // Not re-wrapped: the stored contacts' image shifts stay valid (the engine wraps at the end).
+  for (auto& x : s.position) x += Vec<3>(0.37, -1.21, 2.05);
   Workspace<3> ws2;
   r = advance(s, StrainControl<3>::fixed(), o, ws2);
   ASSERT_TRUE(r.converged) << r.message;
