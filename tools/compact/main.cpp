@@ -114,8 +114,8 @@ int main(int argc, char** argv) {
     if (common.log_level == "debug") opt.log = [](const std::string& s) { cli::log(cli::LogLevel::kDebug, s); };
     std::visit(
         [&](auto& s) {
-          if (opt.phi_target <= s.solid_fraction() - 1e-12)
-            throw cli::UsageError("--phi " + num(opt.phi_target) + " is below the input's solid fraction " +
+          if (opt.phi_target <= s.solid_fraction() + 1e-12)
+            throw cli::UsageError("--phi " + num(opt.phi_target) + " is not above the input's current solid fraction " +
                                   num(s.solid_fraction()) + " (compaction only densifies)");
         },
         any);

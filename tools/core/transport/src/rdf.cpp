@@ -40,7 +40,7 @@ PairHistogram prepare(const Box<D>& box, std::size_t n, std::span<const double> 
   h.counts.assign(bins, 0.0);
   const double limit = max_rdf_range<D>(box, radius);
   if (!(rmax < limit))
-    throw RangeError("rdf: rmax " + num(rmax) + " mean diameters exceeds the minimum-image limit " + num(limit) +
+    throw RangeError("--rmax " + num(rmax) + " mean diameters exceeds the minimum-image limit " + num(limit) +
                      " of this cell (half its smallest nearest-plane distance)");
   return h;
 }
