@@ -94,7 +94,7 @@ struct Compactor {
       }
       record("approach", ir);
       log("approach: " + describe(m));
-      if (m.pressure >= 0.25 * P) return true;
+      if (m.pressure >= o.jam_fraction * P) return true;
       if (m.pressure < 1e-3 * P) step = std::min(o.approach_increment, 1.5 * step);
     }
   }
@@ -102,7 +102,7 @@ struct Compactor {
   bool at_pressure(const std::string& stage) {
     ws.substep_fraction = 1.0;
     MechanicsOptions mo = mech;
-    mo.max_iterations = std::max(mech.max_iterations, 200);
+    mo.max_iterations = std::max(mech.max_iterations, 400);
     const auto ir = advance(s, StrainControl<D>::isotropic_pressure(P), mo, ws);
     account(ir);
     const Measures<D> m = record(stage, ir);
@@ -116,17 +116,23 @@ struct Compactor {
     const double d = o.shear_amplitude / n;
     const int sign[3] = {1, -1, 1};
     const int count[3] = {n, 2 * n, n};
+    // An increment that cannot be equilibrated (a plastic event the Newton iteration does not
+    // find) ends its leg: the cycle turns round instead of retrying the same state.
+    MechanicsOptions mo = mech;
+    mo.max_cuts = std::min(mech.max_cuts, 3);
     for (int leg = 0; leg < 3; ++leg)
       for (int k = 0; k < count[leg]; ++k) {
         StrainControl<D> c = StrainControl<D>::isotropic_pressure(P);
         c.imposed(a, b) = sign[leg] * d;
-        const auto ir = advance(s, c, mech, ws);
+        ws.substep_fraction = 1.0;
+        const auto ir = advance(s, c, mo, ws);
         account(ir);
         const Measures<D> m = record("shear", ir);
         if (o.debug)
           log("  shear " + std::to_string(a) + std::to_string(b) + " " + std::to_string(sign[leg] * d) + ": it " +
               std::to_string(ir.iterations) + " cuts " + std::to_string(ir.cuts) + " conv " +
               std::to_string(ir.converged) + " " + describe(m) + " " + ir.message);
+        if (!ir.converged) break;
       }
   }
 
@@ -137,7 +143,7 @@ struct Compactor {
     if (!carries) {
       // Target reached before the packing carries P: balanced at the target volume.
       const Measures<D> m0 = measure(s, mech);
-      if (m0.pressure >= 0.25 * P) carries = true;
+      if (m0.pressure >= o.jam_fraction * P) carries = true;
     }
     if (!carries) {
       ws.substep_fraction = 1.0;

@@ -3,6 +3,9 @@
 // rebuilds, Newton iterations with a bordered (Schur complement) system for stress control, step
 // caps, line search, sub-stepping and cuts. See docs/engine.md.
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
 #include <chrono>
 #include <cmath>
 #include <numeric>
@@ -128,6 +131,8 @@ struct Workspace<D>::Impl {
   Mat<D> base_H;
   Mat<D> sigmaV = Mat<D>::Zero();  // V sigma
   double mean_fn = 0.0;
+  double mean_overlap = 0.0;
+  double energy = 0.0;  // elastic energy of the active contacts (frictionless only)
   int n_active = 0;
   int changes = 0;
 
@@ -304,7 +309,8 @@ struct Workspace<D>::Impl {
     const int n = s.size();
     g.setZero(static_cast<long>(n) * ND);
     sigmaV.setZero();
-    double sum_fn = 0.0;
+    double sum_fn = 0.0, sum_ov = 0.0;
+    energy = 0.0;
     n_active = 0;
     changes = 0;
     connected.assign(n, 0);
@@ -340,6 +346,8 @@ struct Workspace<D>::Impl {
       }
       ++n_active;
       sum_fn += e.c.fn;
+      sum_ov += e.c.overlap;
+      if (!frictional) energy += law.energy(e.c.overlap);
       connected[pr.i] = connected[pr.j] = 1;
       const Vec<D> f = e.c.force();
       bmats<ND>(e.c.n, Ri, Rj, Bi, Bj);
@@ -348,6 +356,12 @@ struct Workspace<D>::Impl {
       sigmaV += f * e.l.transpose();
     }
     mean_fn = n_active ? sum_fn / n_active : 0.0;
+    mean_overlap = n_active ? sum_ov / n_active : 0.0;
+  }
+  int n_connected() const {
+    int c = 0;
+    for (auto v : connected) c += v;
+    return c;
   }
 
   // Contacts made or broken since the last accepted configuration. A contact whose force stays
@@ -366,16 +380,49 @@ struct Workspace<D>::Impl {
     }
   }
 
+  // Rattlers of the current active set (recursive rule of `classify`): the geometric stiffness is
+  // left out of their contacts, where it is destabilising (a particle pushed by fewer than D+1
+  // contacts sits at a maximum of the energy sideways) and would make K indefinite.
+  std::vector<std::uint8_t> rattler;
+  std::vector<int> rcount;
+  void mark_rattlers(int n) {
+    const int need = frictional ? 2 : D + 1;
+    rattler.assign(n, 0);
+    rcount.assign(n, 0);
+    for (std::size_t p = 0; p < pairs.size(); ++p)
+      if (ev[p].active) {
+        ++rcount[pairs[p].i];
+        ++rcount[pairs[p].j];
+      }
+    bool again = true;
+    while (again) {
+      again = false;
+      for (int i = 0; i < n; ++i)
+        if (!rattler[i] && rcount[i] < need) {
+          rattler[i] = 1;
+          again = true;
+        }
+      if (!again) break;
+      std::fill(rcount.begin(), rcount.end(), 0);
+      for (std::size_t p = 0; p < pairs.size(); ++p)
+        if (ev[p].active && !rattler[pairs[p].i] && !rattler[pairs[p].j]) {
+          ++rcount[pairs[p].i];
+          ++rcount[pairs[p].j];
+        }
+    }
+  }
+
   // Stiffness values on the fixed pattern, plus the strain couplings of the controlled modes.
   template <int ND>
   void assemble(const State<D>& s, const StrainControl<D>& ctl, Eigen::MatrixXd& Kee, double shift_rel,
-                double& shift_abs) {
+                double& shift_abs, bool geometric) {
     const int n = s.size();
     const int m = static_cast<int>(ctl.controlled.size());
     std::fill(K.valuePtr(), K.valuePtr() + K.nonZeros(), 0.0);
     Kxe.setZero(static_cast<long>(n) * ND, m);
     Kex.setZero(static_cast<long>(n) * ND, m);
     Kee.setZero(m, m);
+    if (geometric) mark_rattlers(n);
     Eigen::Matrix<double, D, ND> Bi, Bj;
     std::vector<Vec<D>> a(m), kSl(m);
     std::vector<Rot<D>> spins(m);
@@ -392,10 +439,19 @@ struct Workspace<D>::Impl {
         const Eigen::Matrix<double, D, ND> B = Bi + Bj;
         add_to_block(diag_block[pr.i], (B.transpose() * k * B).eval());
       } else {
-        add_to_block(diag_block[pr.i], (BiTk * Bi).eval());
-        add_to_block(diag_block[pr.j], (BjTk * Bj).eval());
-        add_to_block(pair_block[p][0], (BiTk * Bj).eval());
-        add_to_block(pair_block[p][1], (BjTk * Bi).eval());
+        Eigen::Matrix<double, ND, ND> kii = BiTk * Bi, kjj = BjTk * Bj, kij = BiTk * Bj;
+        if (geometric && !rattler[pr.i] && !rattler[pr.j]) {
+          // Rotation of the normal force with the relative translation: -(f_n/r)(I - n n) acting on
+          // u_j - u_i (rotations do not turn the normal).
+          const Mat<D> G = -(e.c.fn / e.l.norm()) * (Mat<D>::Identity() - e.c.n * e.c.n.transpose());
+          kii.template topLeftCorner<D, D>() += G;
+          kjj.template topLeftCorner<D, D>() += G;
+          kij.template topLeftCorner<D, D>() -= G;
+        }
+        add_to_block(diag_block[pr.i], kii);
+        add_to_block(diag_block[pr.j], kjj);
+        add_to_block(pair_block[p][0], kij);
+        add_to_block(pair_block[p][1], kij.transpose().eval());
       }
       for (int c = 0; c < m; ++c) {
         const auto& st = ctl.controlled[c];
@@ -501,8 +557,44 @@ struct Engine {
     }
     return err;
   }
+  // Frictionless scenes whose controlled modes have weight = c mode (c > 0) and a volume change
+  // derive from a potential, Pi = U + sum_k (t_k / c_k) V / tr(mode_k) (the enthalpy U + P V for
+  // isotropic pressure). The Newton direction with the positive semi-definite K is a descent
+  // direction for it, so the line search on Pi cannot be fooled into an unstable equilibrium the
+  // way a residual-norm search can near jamming.
+  bool potential = false;
+  std::vector<double> work_coef;
+  void setup_potential() {
+    potential = !w.frictional;
+    work_coef.assign(m(), 0.0);
+    for (int k = 0; k < m() && potential; ++k) {
+      const auto& st = ctl.controlled[k];
+      const double tr = st.mode.trace();
+      const double nm = st.mode.squaredNorm();
+      if (!(std::abs(tr) > 1e-12) || nm == 0.0) {
+        potential = false;
+        break;
+      }
+      const double c = (st.weight.cwiseProduct(st.mode)).sum() / nm;
+      if (!(c > 0.0) || (st.weight - c * st.mode).norm() > 1e-12 * st.weight.norm()) {
+        potential = false;
+        break;
+      }
+      work_coef[k] = st.target / (c * tr);
+    }
+  }
+  double enthalpy() const {
+    double h = w.energy;
+    const double V = s.box.volume();
+    for (int k = 0; k < m(); ++k) h += work_coef[k] * V;
+    return h;
+  }
+
+  // Line-search merit: squared out-of-balance forces plus the squared stress residuals V(sigma:S-t)
+  // turned into forces by the particle diameter.
   template <int ND>
-  double merit(const Eigen::VectorXd& ge) const {
+  double merit(const Eigen::VectorXd& ge, double fs) const {
+    (void)fs;
     double mm = w.g.squaredNorm();
     const double L = 2.0 * w.mean_radius;
     for (int k = 0; k < m(); ++k) mm += (ge[k] / L) * (ge[k] / L);
@@ -537,11 +629,15 @@ struct Engine {
     // that could not reduce the residual (unjammed, floppy or chattering configurations), lowered
     // x10 after each successful one.
     double lm = o.shift;
+    double fs_step = 1.0;
+    setup_potential();
+    bool geo = o.geometric_stiffness;
     for (int it = 0;; ++it) {
       w.ensure_list(s);
       w.template evaluate<ND>(s);
       ge = stress_residual();
       const double fs = force_scale();
+      fs_step = fs;
       res.force_scale = fs;
       res.residual = residual_norm<ND>(fs);
       res.stress_error = stress_error(ge);
@@ -560,6 +656,22 @@ struct Engine {
         return res;
       }
       if (it >= o.max_iterations) {
+        if (std::getenv("GRANULAR_ENGINE_DEBUG")) {
+          int worst = 0;
+          double wr = -1;
+          for (int i = 0; i < n; ++i) {
+            const double r = w.g.template segment<D>(static_cast<long>(i) * ND).norm();
+            if (r > wr) { wr = r; worst = i; }
+          }
+          std::fprintf(stderr, "worst particle %d |g| %.3e fs %.3e\n", worst, wr, fs);
+          for (std::size_t p = 0; p < w.pairs.size(); ++p) {
+            const auto& pr = w.pairs[p];
+            if (pr.i != worst && pr.j != worst) continue;
+            const auto& e = w.ev[p];
+            std::fprintf(stderr, "  pair %d-%d active %d r %.8f ov %.3e fn %.3e n %.3f %.3f %.3f\n", pr.i, pr.j, e.active,
+                         e.l.norm(), s.radius[pr.i] + s.radius[pr.j] - e.l.norm(), e.c.fn, e.c.n[0], e.c.n[1], D == 3 ? e.c.n[D - 1] : 0.0);
+          }
+        }
         std::ostringstream msg;
         msg << "not converged after " << it << " iterations (residual " << res.residual << ", stress error "
             << res.stress_error << ", contact changes " << w.changes << ")";
@@ -569,35 +681,39 @@ struct Engine {
       }
       // Newton correction: K_xx [y0 Y] = [g Kxe]; Schur complement for the strain unknowns.
       double shift_abs = 0.0;
-      w.template assemble<ND>(s, ctl, Kee, lm, shift_abs);
-      const auto t0 = Clock::now();
-      if (!w.analyzed) {
-        w.solver->analyze(w.K);
-        w.analyzed = true;
-      }
-      SolveStats fst = w.solver->factorize(w.K);
-      if (!fst.ok) {  // lost definiteness to round-off: a larger shift
-        for (int i = 0; i < n * ND; ++i) w.K.coeffRef(i, i) += 1e3 * shift_abs;
-        fst = w.solver->factorize(w.K);
-        if (!fst.ok) {
-          res.message = "linear solver failed (factorisation)";
-          res.iterations = it;
-          return res;
+      bool solved = false;
+      for (int attempt = 0; attempt < 3 && !solved; ++attempt) {
+        // attempt 0: as configured; 1: elastic K only (indefinite K refused); 2: larger shift.
+        if (attempt == 1 && !geo) continue;
+        if (attempt >= 1) geo = false;
+        w.template assemble<ND>(s, ctl, Kee, attempt == 2 ? 1e3 * std::max(lm, 1e-9) : lm, shift_abs, geo);
+        const auto t0 = Clock::now();
+        if (!w.analyzed) {
+          w.solver->analyze(w.K);
+          w.analyzed = true;
         }
+        const SolveStats fst = w.solver->factorize(w.K);
+        bool ok = fst.ok;
+        if (ok) {
+          w.y0.setZero(static_cast<long>(n) * ND);
+          const SolveStats st = w.solver->solve(w.g, w.y0);
+          w.solver_iterations += st.iterations;
+          ok = st.ok;
+          w.Y.resize(static_cast<long>(n) * ND, mm);
+          for (int k = 0; k < mm && ok; ++k) {
+            w.tmp.setZero(static_cast<long>(n) * ND);
+            const SolveStats sk = w.solver->solve(w.Kxe.col(k), w.tmp);
+            w.solver_iterations += sk.iterations;
+            ok = sk.ok;
+            w.Y.col(k) = w.tmp;
+          }
+          ok = ok && w.y0.allFinite() && w.Y.allFinite();
+        }
+        w.solver_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+        solved = ok;
       }
-      w.y0.setZero(static_cast<long>(n) * ND);
-      SolveStats st = w.solver->solve(w.g, w.y0);
-      w.solver_iterations += st.iterations;
-      w.Y.resize(static_cast<long>(n) * ND, mm);
-      for (int k = 0; k < mm; ++k) {
-        w.tmp.setZero(static_cast<long>(n) * ND);
-        const SolveStats sk = w.solver->solve(w.Kxe.col(k), w.tmp);
-        w.solver_iterations += sk.iterations;
-        w.Y.col(k) = w.tmp;
-      }
-      w.solver_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
-      if (!w.y0.allFinite() || !w.Y.allFinite()) {
-        res.message = "linear solver failed (non-finite solution)";
+      if (!solved) {
+        res.message = "linear solver failed";
         res.iterations = it;
         return res;
       }
@@ -609,6 +725,10 @@ struct Engine {
         }
         de = S.fullPivLu().solve(ge - w.Kex.transpose() * w.y0);
         if (!de.allFinite()) de.setZero();
+        // Cap the strain first, then take the fluctuations that go with the capped strain: a floppy
+        // controlled mode must not shrink the equilibrating part of the step.
+        const double emax0 = de.cwiseAbs().maxCoeff();
+        if (emax0 > o.max_strain_step) de *= o.max_strain_step / emax0;
         w.dq = w.y0 - w.Y * de;
       } else {
         w.dq = w.y0;
@@ -635,7 +755,10 @@ struct Engine {
           umax = std::max(umax, s.radius[i] * w.dq.template segment<ND - D>(static_cast<long>(i) * ND + D).norm());
       }
       double alpha = 1.0;
-      const double cap = o.max_displacement * w.mean_radius;
+      // Trust region: no particle moves more than max_displacement (and, if overlap_cap > 0, more
+      // than overlap_cap mean overlaps) per iteration.
+      double cap = o.max_displacement * w.mean_radius;
+      if (o.overlap_cap > 0.0) cap = std::min(cap, std::max(o.overlap_cap * w.mean_overlap, 1e-6 * w.mean_radius));
       if (umax > cap) alpha = cap / umax;
       const double emax = mm ? de.cwiseAbs().maxCoeff() : 0.0;
       if (emax * alpha > o.max_strain_step) alpha = o.max_strain_step / emax;
@@ -644,17 +767,23 @@ struct Engine {
       if constexpr (ND > D)
         for (int i = 0; i < n; ++i) w.base_rot[i] = s.rotation[i];
       w.base_H = s.box.edges();
-      const double m0 = merit<ND>(ge);
+      // Energy differences below round-off of the enthalpy (close to convergence) cannot rank
+      // trial points: there the residual norm decides.
+      const double r0 = merit<ND>(ge, fs_step);
+      const double m0 = potential ? enthalpy() : r0;
+      const double band = potential ? 1e-13 * (std::abs(m0) + 1e-300) : 0.0;
       apply<ND>(alpha, w.dq, de);
       if (o.line_search) {
-        double best_alpha = alpha, best_m = -1.0;
-        for (int ls = 0; ls < 4; ++ls) {
+        double best_alpha = alpha, best_m = std::numeric_limits<double>::quiet_NaN();
+        for (int ls = 0; ls < (potential ? 8 : 4); ++ls) {
           // No list rebuild here: the step caps keep every move within the skin margin that
           // ensure_list leaves (it rebuilds at half the skin). A trial evaluation must not disturb
           // the "was_active" bookkeeping of the accepted state.
           w.template evaluate<ND>(s);
-          const double mt = merit<ND>(stress_residual());
-          if (best_m < 0.0 || mt < best_m) {
+          const double rt = merit<ND>(stress_residual(), fs_step);
+          double mt = potential ? enthalpy() : rt;
+          if (potential && std::abs(mt - m0) <= band) mt = rt < r0 ? m0 - band : m0 + band;
+          if (std::isnan(best_m) || mt < best_m) {
             best_m = mt;
             best_alpha = alpha;
           }
@@ -665,6 +794,9 @@ struct Engine {
         if (alpha != best_alpha) apply<ND>(best_alpha, w.dq, de);
         if (best_m < m0) lm = std::max(o.shift, 0.1 * lm);
         else lm = std::min(1e-1, 100.0 * lm);
+        if (std::getenv("GRANULAR_ENGINE_DEBUG"))
+          std::fprintf(stderr, "it %d res %.3e serr %.3e changes %d umax %.3e emax %.3e alpha %.3e best %.3e m0 %.3e m %.3e lm %.1e act %d\n", it,
+                       res.residual, res.stress_error, w.changes, umax, emax, alpha, best_alpha, m0, best_m, lm, w.n_active);
       }
     }
   }

@@ -53,12 +53,23 @@ class LdltSolver final : public LinearSolver {
 // CHOLMOD (SuiteSparse) LL^T, supernodal or simplicial as CHOLMOD decides.
 class CholmodSolver final : public LinearSolver {
  public:
-  CholmodSolver() { llt_.setMode(Eigen::CholmodAuto); }
+  CholmodSolver() {
+    llt_.setMode(Eigen::CholmodAuto);
+    llt_.cholmod().print = 0;  // failures are reported through info(), not on stderr
+  }
+  // Once a matrix proved indefinite the solver stays in LDL^T mode (the next ones will be too).
   void analyze(const SparseMatrix& K) override { llt_.analyzePattern(K); }
   SolveStats factorize(const SparseMatrix& K) override {
     const auto t0 = Clock::now();
     llt_.factorize(K);
     K_ = &K;
+    if (llt_.info() != Eigen::Success && !ldlt_mode_) {
+      // Not positive definite (geometric stiffness of rattlers): CHOLMOD's LDL^T takes it.
+      ldlt_mode_ = true;
+      llt_.setMode(Eigen::CholmodLDLt);
+      llt_.analyzePattern(K);
+      llt_.factorize(K);
+    }
     SolveStats s;
     s.ok = llt_.info() == Eigen::Success;
     s.seconds = since(t0);
@@ -79,6 +90,7 @@ class CholmodSolver final : public LinearSolver {
  private:
   Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower> llt_;
   const SparseMatrix* K_ = nullptr;
+  bool ldlt_mode_ = false;
 };
 
 // Conjugate gradient preconditioned by the inverse of each particle's diagonal block.

@@ -30,12 +30,13 @@ struct CompactOptions {
   double phi_target = 0.6;            // wanted solid fraction
   std::optional<double> pressure;     // P R / k_n; default 4e-5 (3D), 6e-5 (2D)
   MechanicsOptions mechanics;         // mu is the compaction friction (default 0)
-  double shear_amplitude = 0.01;      // cyclic shear amplitude a
-  double shear_increment = 0.0025;    // shear strain per increment during a cycle
+  double shear_amplitude = 0.005;     // cyclic shear amplitude a
+  double shear_increment = 2.5e-4;    // shear strain per increment during a cycle
   double approach_increment = 0.02;   // largest volumetric strain per approach increment
   double approach_tolerance = 1e-3;   // force balance of the approach increments (x force scale)
-  int max_cycles = 60;                // shear cycles (one plane each) before giving up
-  int stall_cycles = 12;              // cycles without densification (> stall_dphi) before giving up
+  double jam_fraction = 1e-3;         // approach ends once the balanced packing carries this x P
+  int max_cycles = 24;                // shear cycles (one plane each) before giving up
+  int stall_cycles = 6;               // cycles without densification (> stall_dphi) before giving up
   double stall_dphi = 2e-4;           // densification that counts as progress over stall_cycles
   double phi_tolerance = 2e-3;        // the final phi may fall short of the target by this much
   std::function<void(const std::string&)> log;  // progress lines (nullptr = silent)

@@ -119,6 +119,26 @@ struct NormalLaw {
     }
     k = C * std::pow(F, lambda);
   }
+  /// Elastic energy stored at overlap delta, the integral of F from 0 (0 for delta <= 0).
+  double energy(double delta) const {
+    if (!(delta > 0.0)) return 0.0;
+    if (kind == LawKind::kLinear) return 0.5 * kn * delta * delta;
+    if (delta <= delta0) return 0.5 * k_floor * delta * delta;
+    double e = 0.5 * k_floor * delta0 * delta0;
+    const double d = std::min(delta, delta_cap) - delta0;
+    if (exponential()) {
+      e += f_floor * std::expm1(C * d) / C;
+    } else {
+      const double a = 1.0 - lambda, q = (2.0 - lambda) / a;
+      const double base = std::pow(f_floor, a);
+      e += (std::pow(base + a * C * d, q) - std::pow(base, q)) / (a * C * q);
+    }
+    if (delta > delta_cap) {
+      const double x = delta - delta_cap;
+      e += f_cap * x + 0.5 * k_cap * x * x;
+    }
+    return e;
+  }
   /// Normal force at overlap delta.
   double force(double delta) const {
     double F, k;

@@ -73,9 +73,16 @@ struct MechanicsOptions {
   int max_cuts = 10;                // halvings of a failing increment before giving up
   double max_displacement = 0.05;   // cap on any particle's move per Newton iteration (x mean R)
   double max_strain_step = 0.02;    // cap on a controlled strain component per Newton iteration
+  double overlap_cap = 0.0;         // if > 0: also cap moves at this many mean overlaps per iteration
   double skin = 0.4;                // neighbour-list skin (x mean R); must exceed 2 x the per-iteration caps
   double shift = 1e-9;              // diagonal shift for floppy modes (x mean diagonal of K)
   bool line_search = true;          // backtrack on the residual norm when a step makes it worse
+  // Add the geometric (initial-stress) stiffness -(f_n / r)(I - n n) of the normal forces to K.
+  // It makes K indefinite for rattlers but restores fast Newton convergence near jamming, where
+  // the elastic stiffness alone leaves soft modes comparable to f_n / r; off by default because with
+  // the residual-norm line search it can stall unjammed configurations. A solver that cannot take
+  // the indefinite matrix (CG breakdown, CHOLMOD LL^T) falls back to the elastic K automatically.
+  bool geometric_stiffness = false;
   int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)
 };
 
