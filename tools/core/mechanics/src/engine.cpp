@@ -522,10 +522,12 @@ struct Engine {
 
   int m() const { return static_cast<int>(ctl.controlled.size()); }
 
+  // The mean contact force, floored by f_ref when a reference pressure is set (unjammed states at a
+  // pressure target) and by an absolute 1e-8 k_n R otherwise (a cluster relaxing to zero force must
+  // still converge).
   double force_scale() const {
     double fs = w.mean_fn;
-    if (o.reference_pressure > 0.0) fs = std::max(fs, w.f_ref);
-    if (!(fs > 0.0)) fs = w.f_ref;
+    fs = std::max(fs, o.reference_pressure > 0.0 ? w.f_ref : 1e-8 * w.mean_radius);
     return fs;
   }
   // Max particle residual (force, torque / R) relative to the force scale.
@@ -558,8 +560,8 @@ struct Engine {
     return err;
   }
   // Frictionless scenes whose controlled modes have weight = c mode (c > 0) and a volume change
-  // derive from a potential, Pi = U + sum_k (t_k / c_k) V / tr(mode_k) (the enthalpy U + P V for
-  // isotropic pressure). The Newton direction with the positive semi-definite K is a descent
+  // derive from a potential, Pi = U + P_eff V with P_eff = t_k / (c_k tr(mode_k)) (the enthalpy U + P V for
+  // isotropic pressure; it exists when all t_k / (c_k tr(mode_k)) are equal). The Newton direction with the positive semi-definite K is a descent
   // direction for it, so the line search on Pi cannot be fooled into an unstable equilibrium the
   // way a residual-norm search can near jamming.
   bool potential = false;
@@ -582,11 +584,13 @@ struct Engine {
       }
       work_coef[k] = st.target / (c * tr);
     }
+    // One work term P_eff V must give every mode its target: all t_k / (c_k tr B_k) equal.
+    for (int k = 1; k < m() && potential; ++k)
+      if (std::abs(work_coef[k] - work_coef[0]) > 1e-12 * (std::abs(work_coef[0]) + 1e-300)) potential = false;
   }
   double enthalpy() const {
     double h = w.energy;
-    const double V = s.box.volume();
-    for (int k = 0; k < m(); ++k) h += work_coef[k] * V;
+    if (m() > 0) h += work_coef[0] * s.box.volume();
     return h;
   }
 
@@ -973,6 +977,32 @@ void refresh_contacts(State<D>& state, const MechanicsOptions& options, Workspac
   w.x_last = state.position;
   w.H_last = state.box.edges();
 }
+
+template <int D>
+SparseMatrix stiffness_matrix(State<D>& state, const MechanicsOptions& options, Workspace<D>& workspace,
+                              Eigen::VectorXd* g) {
+  auto& w = *workspace.impl;
+  w.configure(state, options);
+  if (w.frictional && static_cast<int>(state.rotation.size()) != state.size())
+    state.rotation.assign(state.size(), Rot<D>::Zero());
+  w.ensure_list(state);
+  w.load_refs(state);
+  Eigen::MatrixXd Kee;
+  double shift = 0.0;
+  const StrainControl<D> none;
+  if (w.frictional) {
+    w.template evaluate<D + kRotDofs<D>>(state);
+    w.template assemble<D + kRotDofs<D>>(state, none, Kee, 0.0, shift, options.geometric_stiffness);
+  } else {
+    w.template evaluate<D>(state);
+    w.template assemble<D>(state, none, Kee, 0.0, shift, options.geometric_stiffness);
+  }
+  if (g) *g = w.g;
+  w.list_valid = false;  // the caller may change the state freely afterwards
+  return w.K;
+}
+template SparseMatrix stiffness_matrix(State<2>&, const MechanicsOptions&, Workspace<2>&, Eigen::VectorXd*);
+template SparseMatrix stiffness_matrix(State<3>&, const MechanicsOptions&, Workspace<3>&, Eigen::VectorXd*);
 
 template IncrementResult<2> advance(State<2>&, const StrainControl<2>&, const MechanicsOptions&, Workspace<2>&);
 template IncrementResult<3> advance(State<3>&, const StrainControl<3>&, const MechanicsOptions&, Workspace<3>&);

@@ -202,15 +202,18 @@ class RelaxationSolver final : public LinearSolver {
     const int n = static_cast<int>(K.cols());
     best_.assign(n, -1);
     best_val_.assign(n, 0.0);
+    diag_.assign(n, 0.0);
     // K is symmetric, so row i's largest coefficient is column i's largest entry.
     for (int c = 0; c < n; ++c) {
       double m = 0.0;
-      for (SparseMatrix::InnerIterator it(K, c); it; ++it)
+      for (SparseMatrix::InnerIterator it(K, c); it; ++it) {
+        if (it.row() == c) diag_[c] = it.value();
         if (std::abs(it.value()) > m) {
           m = std::abs(it.value());
           best_[c] = static_cast<int>(it.row());
           best_val_[c] = it.value();
         }
+      }
     }
     SolveStats s;
     s.seconds = since(t0);
@@ -255,9 +258,19 @@ class RelaxationSolver final : public LinearSolver {
       if ((it & 4095) == 0) r2 = r.squaredNorm();  // refresh against drift of the running sum
       if (r2 <= goal2) break;
       const int i = tree_[1];
-      const int j = best_[i];  // row i's largest coefficient K_ij (column j)
+      int j = best_[i];  // row i's largest coefficient K_ij (column j)
       if (j < 0 || best_val_[i] == 0.0) break;
-      const double d = r[i] / best_val_[i];
+      double d = r[i] / best_val_[i];
+      // Relaxing through an off-diagonal coefficient can raise the energy 1/2 x.Kx - b.x (then the
+      // paper's rule diverges on K with strong within-particle couplings): in that case relax
+      // through the diagonal, which always lowers it for a positive definite K.
+      if (j != i) {
+        const double Kjj = diag_[j];
+        if (-r[j] * d + 0.5 * Kjj * d * d >= 0.0 && diag_[i] > 0.0) {
+          j = i;
+          d = r[i] / diag_[i];
+        }
+      }
       x[j] += d;
       for (SparseMatrix::InnerIterator e(K, j); e; ++e) {
         const int k = static_cast<int>(e.row());
@@ -266,7 +279,7 @@ class RelaxationSolver final : public LinearSolver {
         r2 += r[k] * r[k] - old * old;
         update(k);
       }
-      if (j != i) {  // the row relaxed is i: make it exactly zero against round-off
+      if (j != i && best_[i] == j) {  // the row relaxed is i: make it exactly zero against round-off
         r2 -= r[i] * r[i];
         r[i] = 0.0;
         update(i);
@@ -285,6 +298,7 @@ class RelaxationSolver final : public LinearSolver {
   const SparseMatrix* K_ = nullptr;
   std::vector<int> best_;
   std::vector<double> best_val_;
+  std::vector<double> diag_;
   std::vector<int> tree_;
 };
 

@@ -46,4 +46,12 @@ struct SolverSettings {
 /// A solver of the given kind.
 std::unique_ptr<LinearSolver> make_solver(SolverKind kind, const SolverSettings& settings);
 
+/// The grand stiffness matrix K of a state as the engine assembles it (elastic part, plus the
+/// geometric part if options.geometric_stiffness, no diagonal shift), over D (frictionless) or
+/// D + rotations DOFs per particle, and the out-of-balance generalised forces g (K dq = g is the
+/// Newton correction). For tests and benchmarks.
+template <int D>
+SparseMatrix stiffness_matrix(State<D>& state, const MechanicsOptions& options, Workspace<D>& workspace,
+                              Eigen::VectorXd* out_of_balance = nullptr);
+
 }  // namespace granular::mechanics
