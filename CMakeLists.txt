@@ -25,9 +25,11 @@ find_package(nlohmann_json REQUIRED)
 # CHOLMOD (SuiteSparse) for the supernodal sparse Cholesky solver; Debian ships no CMake config.
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+# UMFPACK (same package) for the non-symmetric Newton matrix of sliding frictional contacts.
+find_library(UMFPACK_LIBRARY umfpack REQUIRED)
 add_library(cholmod INTERFACE)
 target_include_directories(cholmod INTERFACE ${CHOLMOD_INCLUDE_DIR})
-target_link_libraries(cholmod INTERFACE ${CHOLMOD_LIBRARY})
+target_link_libraries(cholmod INTERFACE ${UMFPACK_LIBRARY} ${CHOLMOD_LIBRARY})
 
 # Version string stamped into every output file (tool, version, git describe).
 execute_process(COMMAND git describe --always --dirty --tags

@@ -253,7 +253,7 @@ void check_tangent(const NormalLaw& law, std::mt19937_64& rng, const char* what)
     const auto c = evaluate_contact<D>(law, mu, kt, l, Ri, Rj, ft0, Delta);
     ASSERT_GT(c.fn, 0.0);
     (c.sliding ? sliding_seen : sticking_seen)++;
-    EXPECT_LT((c.k - c.k.transpose()).norm(), 1e-14 * c.k.norm()) << what << ": tangent not symmetric";
+    if (!c.sliding) EXPECT_LT((c.k - c.k.transpose()).norm(), 1e-14 * c.k.norm()) << what << ": tangent not symmetric";
     // Normal direction.
     const double h = 1e-5 * delta;
     const auto cp = evaluate_contact<D>(law, mu, kt, Vec<D>(l + h * c.n), Ri, Rj, ft0, Delta);
@@ -268,10 +268,11 @@ void check_tangent(const NormalLaw& law, std::mt19937_64& rng, const char* what)
     const Vec<D> dtrial = kt * dkn * Dt;
     Vec<D> expect = -(c.k * c.n);
     if (c.sliding) {
-      // f_t = mu f_n t, t = trial / |trial|: -mu k_n t from f_n, plus the turn of t in 3D.
+      // f_t = mu f_n t, t = trial / |trial|: -mu k_n t from f_n (in the consistent, non-symmetric
+      // k: the column k n holds it), plus the turn of t in 3D.
       const Vec<D> trialf = ft0 - c.kt * Dt;  // ft0 is already in the tangent plane
       const Vec<D> tt = trialf.normalized();
-      expect -= mu * c.kn * tt;
+      EXPECT_LT((c.k * c.n - c.kn * c.n - mu * c.kn * tt).norm(), 1e-12 * c.kn) << what << " sliding coupling";
       expect += mu * c.fn / trialf.norm() * (dtrial - tt.dot(dtrial) * tt);
     } else {
       expect += dtrial;

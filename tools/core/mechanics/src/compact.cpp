@@ -160,6 +160,12 @@ struct Compactor {
       log(r.note);
       return;
     }
+    if (o.stop_at_jamming) {  // compaction to the pressure P: the balanced state at P is the result
+      r.converged = at_pressure("final");
+      r.final = measure(s, mech);
+      r.jammed = r.final.pressure >= 0.5 * P;
+      return;
+    }
     at_pressure("equilibrate");
     // Cyclic shear until the target.
     std::vector<std::pair<int, int>> planes;

@@ -118,6 +118,10 @@ struct Workspace<D>::Impl {
   std::vector<std::array<int, 2>> pair_block;    // per pair: (i,j) and (j,i) blocks, -1 if i == j
   std::vector<int> block_off;                    // per block, ndof column offsets into K.valuePtr()
   std::unique_ptr<LinearSolver> solver;
+  // Sliding contacts make K non-symmetric (consistent tangent): LU takes those iterations.
+  bool nonsymmetric = false;
+  std::unique_ptr<LinearSolver> lu;
+  bool lu_analyzed = false;
   SolverKind solver_kind = SolverKind::kCholmod;
   bool analyzed = false;
 
@@ -210,6 +214,7 @@ struct Workspace<D>::Impl {
       }
     }
     build_pattern(n);
+    lu_analyzed = false;
   }
 
   void build_pattern(int n) {
@@ -268,7 +273,10 @@ struct Workspace<D>::Impl {
   }
 
   // (Re)create references for the contacts stored in the state.
-  void load_refs(const State<D>& s) {
+  // `before` (optional): the configuration the references belong to when `s` has already been
+  // strained affinely (the same pairs and images); the imposed motion is then part of Delta.
+  void load_refs(const State<D>& s, const State<D>* before = nullptr) {
+    const State<D>& b = before ? *before : s;
     for (auto& r : ref) r = Ref{};
     for (auto& e : ev) {
       e.was_active = false;
@@ -280,8 +288,8 @@ struct Workspace<D>::Impl {
       const int p = it->second;
       ref[p].has = true;
       ref[p].ft = frictional ? c.tangential_force : Vec<D>::Zero();
-      ref[p].l = branch(s, pairs[p]);
-      ref[p].rho = rho_of(s, c.i, c.j);
+      ref[p].l = branch(b, pairs[p]);
+      ref[p].rho = rho_of(b, c.i, c.j);
       ev[p].was_active = true;
       ev[p].fn_prev = c.normal_force;
     }
@@ -379,6 +387,60 @@ struct Workspace<D>::Impl {
       e.fn_prev = e.active ? e.c.fn : 0.0;
     }
   }
+  // Tangential history restarted from the current configuration (after each Newton iteration):
+  // the friction law then integrates along the iteration path, so a sliding contact whose contact
+  // points move back unloads elastically at once (a total-increment return map would first have
+  // to undo all the slip accumulated by earlier iterations, where the Newton matrix is wrong).
+  void restart_history(const State<D>& s) {
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const Eval& e = ev[p];
+      Ref& rf = ref[p];
+      if (!e.active) {
+        rf = Ref{};
+        continue;
+      }
+      rf.has = true;
+      rf.ft = e.c.ft;
+      rf.l = e.l;
+      rf.rho = rho_of(s, pairs[p].i, pairs[p].j);
+    }
+  }
+
+  // Active-set guess for sliding contacts. The consistent tangent gives a sliding contact no
+  // stiffness along its sliding direction, which is right only if the step keeps it sliding
+  // (loading). A step that moves its contact points back (t . dDelta > 0: the trial force shrinks)
+  // unloads it elastically, so that contact is re-assembled with its sticking stiffness and the
+  // step solved again. Without this, a particle whose contacts all slide has a zero-stiffness
+  // rotation and Newton throws it arbitrarily far along it.
+  std::vector<std::uint8_t> stick;
+  template <int ND>
+  int flag_unloading(const State<D>& s, const StrainControl<D>& ctl, const Eigen::VectorXd& dq,
+                     const Eigen::VectorXd& de) {
+    stick.resize(pairs.size(), 0);
+    int flagged = 0;
+    const int m = static_cast<int>(ctl.controlled.size());
+    Eigen::Matrix<double, D, ND> Bi, Bj;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const Eval& e = ev[p];
+      if (!e.active || !e.c.sliding || stick[p]) continue;
+      const Pair<D>& pr = pairs[p];
+      const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
+      bmats<ND>(e.c.n, Ri, Rj, Bi, Bj);
+      Vec<D> d = Bi * dq.template segment<ND>(static_cast<long>(pr.i) * ND) +
+                 Bj * dq.template segment<ND>(static_cast<long>(pr.j) * ND);
+      for (int c = 0; c < m; ++c) {
+        Vec<D> a = ctl.controlled[c].mode * e.l;
+        if constexpr (ND > D) a += (Ri + Rj) * (ncross<D>(e.c.n) * spin_of<D>(ctl.controlled[c].mode));
+        d += de[c] * a;
+      }
+      const double ftn = e.c.ft.norm();
+      if (ftn > 0.0 && e.c.ft.dot(d) > 0.0) {
+        stick[p] = 1;
+        ++flagged;
+      }
+    }
+    return flagged;
+  }
 
   // Rattlers of the current active set (recursive rule of `classify`): the geometric stiffness is
   // left out of their contacts, where it is destabilising (a particle pushed by fewer than D+1
@@ -415,10 +477,11 @@ struct Workspace<D>::Impl {
   // Stiffness values on the fixed pattern, plus the strain couplings of the controlled modes.
   template <int ND>
   void assemble(const State<D>& s, const StrainControl<D>& ctl, Eigen::MatrixXd& Kee, double shift_rel,
-                double& shift_abs, bool geometric) {
+                double& shift_abs, bool geometric, bool elastic_sliding = false) {
     const int n = s.size();
     const int m = static_cast<int>(ctl.controlled.size());
     std::fill(K.valuePtr(), K.valuePtr() + K.nonZeros(), 0.0);
+    nonsymmetric = false;
     Kxe.setZero(static_cast<long>(n) * ND, m);
     Kex.setZero(static_cast<long>(n) * ND, m);
     Kee.setZero(m, m);
@@ -433,7 +496,13 @@ struct Workspace<D>::Impl {
       const Pair<D>& pr = pairs[p];
       const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
       bmats<ND>(e.c.n, Ri, Rj, Bi, Bj);
-      const Mat<D>& k = e.c.k;
+      // elastic_sliding: sliding contacts enter with their sticking stiffness (stiffer than the
+      // consistent tangent, so the step is conservative; see Engine::run).
+      const bool sticky = e.c.sliding && (elastic_sliding || (p < stick.size() && stick[p]));
+      const bool slide = e.c.sliding && !sticky;
+      const Mat<D> k = sticky
+                           ? (e.c.kn * e.c.n * e.c.n.transpose() + e.c.kt * (Mat<D>::Identity() - e.c.n * e.c.n.transpose())).eval()
+                           : e.c.k;
       const Eigen::Matrix<double, ND, D> BiTk = Bi.transpose() * k, BjTk = Bj.transpose() * k;
       if (pr.i == pr.j) {
         const Eigen::Matrix<double, D, ND> B = Bi + Bj;
@@ -451,13 +520,21 @@ struct Workspace<D>::Impl {
         add_to_block(diag_block[pr.i], kii);
         add_to_block(diag_block[pr.j], kjj);
         add_to_block(pair_block[p][0], kij);
-        add_to_block(pair_block[p][1], kij.transpose().eval());
+        if (slide && (e.c.k - e.c.k.transpose()).norm() > 1e-14 * e.c.k.norm()) {
+          Eigen::Matrix<double, ND, ND> kji = BjTk * Bi;
+          if (geometric && !rattler[pr.i] && !rattler[pr.j])
+            kji.template topLeftCorner<D, D>() -= -(e.c.fn / e.l.norm()) * (Mat<D>::Identity() - e.c.n * e.c.n.transpose());
+          add_to_block(pair_block[p][1], kji);
+          nonsymmetric = true;
+        } else {
+          add_to_block(pair_block[p][1], kij.transpose().eval());
+        }
       }
       for (int c = 0; c < m; ++c) {
         const auto& st = ctl.controlled[c];
         a[c] = st.mode * e.l;
         if constexpr (ND > D) a[c] += (Ri + Rj) * (ncross<D>(e.c.n) * spins[c]);
-        kSl[c] = k * (st.weight * e.l);
+        kSl[c] = k.transpose() * (st.weight * e.l);  // d(sigma V : S)/dDelta = -k^T S l
       }
       for (int c = 0; c < m; ++c) {
         const Vec<D> ka = k * a[c];
@@ -636,6 +713,12 @@ struct Engine {
     double fs_step = 1.0;
     setup_potential();
     bool geo = o.geometric_stiffness;
+    // Newton with the consistent sliding tangent is fast but can cycle when contacts switch
+    // between sticking and sliding (the residual is only piecewise smooth). After a step the line
+    // search could not improve, the next iterations use the sticking stiffness for sliding
+    // contacts instead (the "initial stiffness" iteration of elasto-plasticity: slower, but it
+    // never overshoots a sliding contact), then Newton is tried again.
+    int elastic_left = 0;
     for (int it = 0;; ++it) {
       w.ensure_list(s);
       w.template evaluate<ND>(s);
@@ -650,6 +733,8 @@ struct Engine {
       w.changes = w.count_changes(o.tolerance * fs);
       const bool settled = w.changes == 0;
       w.accept();
+      static const bool incremental = !std::getenv("GRANULAR_TOTAL_HISTORY");
+      if (w.frictional && incremental) w.restart_history(s);
       if (!w.g.allFinite() || !w.sigmaV.allFinite()) {
         res.message = "non-finite forces";
         return res;
@@ -667,13 +752,27 @@ struct Engine {
             const double r = w.g.template segment<D>(static_cast<long>(i) * ND).norm();
             if (r > wr) { wr = r; worst = i; }
           }
+          {
+            int wt = 0;
+            double wtr = -1;
+            for (int i = 0; i < n; ++i) {
+              double r = w.g.template segment<D>(static_cast<long>(i) * ND).norm();
+              if constexpr (ND > D) r = std::max(r, w.g.template segment<ND - D>(static_cast<long>(i) * ND + D).norm() / s.radius[i]);
+              if (r > wtr) { wtr = r; wt = i; }
+            }
+            worst = wt;
+            std::fprintf(stderr, "worst particle %d g:", worst);
+            for (int c = 0; c < ND; ++c) std::fprintf(stderr, " %.3e", w.g[static_cast<long>(worst) * ND + c]);
+            std::fprintf(stderr, "\n");
+          }
           std::fprintf(stderr, "worst particle %d |g| %.3e fs %.3e\n", worst, wr, fs);
           for (std::size_t p = 0; p < w.pairs.size(); ++p) {
             const auto& pr = w.pairs[p];
             if (pr.i != worst && pr.j != worst) continue;
             const auto& e = w.ev[p];
-            std::fprintf(stderr, "  pair %d-%d active %d r %.8f ov %.3e fn %.3e n %.3f %.3f %.3f\n", pr.i, pr.j, e.active,
-                         e.l.norm(), s.radius[pr.i] + s.radius[pr.j] - e.l.norm(), e.c.fn, e.c.n[0], e.c.n[1], D == 3 ? e.c.n[D - 1] : 0.0);
+            std::fprintf(stderr, "  pair %d-%d active %d r %.8f ov %.3e fn %.3e n %.3f %.3f %.3f |ft| %.3e slide %d\n", pr.i, pr.j, e.active,
+                         e.l.norm(), s.radius[pr.i] + s.radius[pr.j] - e.l.norm(), e.c.fn, e.c.n[0], e.c.n[1], D == 3 ? e.c.n[D - 1] : 0.0,
+                         e.c.ft.norm(), int(e.c.sliding));
           }
         }
         std::ostringstream msg;
@@ -684,29 +783,41 @@ struct Engine {
         return res;
       }
       // Newton correction: K_xx [y0 Y] = [g Kxe]; Schur complement for the strain unknowns.
+      // Frictional: up to two re-solves with the active-set guess of flag_unloading.
+      w.stick.assign(w.pairs.size(), 0);
+      for (int pass = 0;; ++pass) {
       double shift_abs = 0.0;
       bool solved = false;
       for (int attempt = 0; attempt < 3 && !solved; ++attempt) {
         // attempt 0: as configured; 1: elastic K only (indefinite K refused); 2: larger shift.
         if (attempt == 1 && !geo) continue;
         if (attempt >= 1) geo = false;
-        w.template assemble<ND>(s, ctl, Kee, attempt == 2 ? 1e3 * std::max(lm, 1e-9) : lm, shift_abs, geo);
+        w.template assemble<ND>(s, ctl, Kee, attempt == 2 ? 1e3 * std::max(lm, 1e-9) : lm, shift_abs, geo,
+                                elastic_left > 0);
         const auto t0 = Clock::now();
-        if (!w.analyzed) {
+        LinearSolver* ls = w.solver.get();
+        if (w.nonsymmetric) {
+          if (!w.lu) w.lu = make_lu_solver();
+          ls = w.lu.get();
+          if (!w.lu_analyzed) {
+            ls->analyze(w.K);
+            w.lu_analyzed = true;
+          }
+        } else if (!w.analyzed) {
           w.solver->analyze(w.K);
           w.analyzed = true;
         }
-        const SolveStats fst = w.solver->factorize(w.K);
+        const SolveStats fst = ls->factorize(w.K);
         bool ok = fst.ok;
         if (ok) {
           w.y0.setZero(static_cast<long>(n) * ND);
-          const SolveStats st = w.solver->solve(w.g, w.y0);
+          const SolveStats st = ls->solve(w.g, w.y0);
           w.solver_iterations += st.iterations;
           ok = st.ok;
           w.Y.resize(static_cast<long>(n) * ND, mm);
           for (int k = 0; k < mm && ok; ++k) {
             w.tmp.setZero(static_cast<long>(n) * ND);
-            const SolveStats sk = w.solver->solve(w.Kxe.col(k), w.tmp);
+            const SolveStats sk = ls->solve(w.Kxe.col(k), w.tmp);
             w.solver_iterations += sk.iterations;
             ok = sk.ok;
             w.Y.col(k) = w.tmp;
@@ -736,6 +847,9 @@ struct Engine {
         w.dq = w.y0 - w.Y * de;
       } else {
         w.dq = w.y0;
+      }
+      if (!w.frictional || elastic_left > 0 || pass >= 2) break;
+      if (w.template flag_unloading<ND>(s, ctl, w.dq, de) == 0) break;
       }
       // Fix the mean fluctuation of the connected particles (rigid translation) to zero; particles
       // without contacts are carried affinely (exactly zero fluctuation).
@@ -796,7 +910,10 @@ struct Engine {
           apply<ND>(alpha, w.dq, de);
         }
         if (alpha != best_alpha) apply<ND>(best_alpha, w.dq, de);
-        if (best_m < m0) lm = std::max(o.shift, 0.1 * lm);
+        const bool improved = best_m < m0;
+        if (elastic_left > 0) --elastic_left;
+        if (w.frictional && !improved) elastic_left = std::min(elastic_left + 4, 16);
+        if (improved) lm = std::max(o.shift, 0.1 * lm);
         else lm = std::min(1e-1, 100.0 * lm);
         if (std::getenv("GRANULAR_ENGINE_DEBUG"))
           std::fprintf(stderr, "it %d res %.3e serr %.3e changes %d umax %.3e emax %.3e alpha %.3e best %.3e m0 %.3e m %.3e lm %.1e act %d\n", it,
@@ -903,6 +1020,7 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
     saved.position = state.position;
     saved.rotation = state.rotation;
     saved.contacts = state.contacts;
+    saved.radius = state.radius;
     // Impose the mean deformation on the cell and affinely on every particle (and the mean spin).
     const Mat<D> dE = f * control.imposed;
     if (!zero_imposed) {
@@ -913,8 +1031,10 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
         for (auto& t : state.rotation) t += spin;
       }
     }
+    // The tangential references are the contact geometry BEFORE the imposed strain: the affine
+    // motion is part of the relative displacement a frictional contact must feel.
     w.ensure_list(state);
-    w.load_refs(state);
+    w.load_refs(state, &saved);
     last = run_engine<D>(w, state, options, control);
     r.iterations += last.iterations;
     ++r.substeps;

@@ -3,6 +3,7 @@
 #include "granular/mechanics/solvers.hpp"
 
 #include <Eigen/CholmodSupport>
+#include <Eigen/UmfPackSupport>
 #include <Eigen/SparseCholesky>
 #include <chrono>
 #include <cmath>
@@ -302,7 +303,39 @@ class RelaxationSolver final : public LinearSolver {
   std::vector<int> tree_;
 };
 
+// UMFPACK (SuiteSparse) LU for the non-symmetric Newton matrix of sliding contacts.
+class LuSolver final : public LinearSolver {
+ public:
+  void analyze(const SparseMatrix& K) override { lu_.analyzePattern(K); }
+  SolveStats factorize(const SparseMatrix& K) override {
+    const auto t0 = Clock::now();
+    lu_.factorize(K);
+    K_ = &K;
+    SolveStats s;
+    s.ok = lu_.info() == Eigen::Success;
+    s.seconds = since(t0);
+    return s;
+  }
+  SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) override {
+    const auto t0 = Clock::now();
+    x = lu_.solve(b);
+    SolveStats s;
+    s.iterations = 1;
+    s.ok = lu_.info() == Eigen::Success && x.allFinite();
+    s.seconds = since(t0);
+    s.residual = rel_residual(*K_, b, x);
+    return s;
+  }
+  std::string name() const override { return "lu"; }
+
+ private:
+  Eigen::UmfPackLU<SparseMatrix> lu_;
+  const SparseMatrix* K_ = nullptr;
+};
+
 }  // namespace
+
+std::unique_ptr<LinearSolver> make_lu_solver() { return std::make_unique<LuSolver>(); }
 
 std::unique_ptr<LinearSolver> make_solver(SolverKind kind, const SolverSettings& settings) {
   switch (kind) {

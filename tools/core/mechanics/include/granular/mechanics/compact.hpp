@@ -15,6 +15,8 @@
 //     No progress over `stall_cycles` cycles, or `max_cycles` reached: CompactFailed naming the
 //     density reached.
 //  4. Final equilibrium at P.
+// With `stop_at_jamming`, stage 3 is skipped: the state balanced at P after stage 2 is the result
+// (the compaction "to a pressure", as YADE's PeriTriaxController does it), whatever its phi.
 #include <functional>
 #include <optional>
 #include <stdexcept>
@@ -39,6 +41,8 @@ struct CompactOptions {
   int stall_cycles = 6;               // cycles without densification (> stall_dphi) before giving up
   double stall_dphi = 2e-4;           // densification that counts as progress over stall_cycles
   double phi_tolerance = 2e-3;        // the final phi may fall short of the target by this much
+  bool stop_at_jamming = false;       // stop once balanced at P (no shear cycles): the jammed state
+                                      // at P, whatever its phi (phi_target then only caps the approach)
   std::function<void(const std::string&)> log;  // progress lines (nullptr = silent)
   bool debug = false;                 // also log every increment
 };

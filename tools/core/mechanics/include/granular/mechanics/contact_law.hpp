@@ -21,9 +21,11 @@
 //  -R_j n x f_t.
 //  Tangent stiffness with respect to Delta (f = f_trial - k Delta):
 //      k = k_n n n^T + k_t' (I - n n^T)                    sticking, k_t' = k_t
-//      k = k_n n n^T + k_t' (I - n n^T - t t^T)            sliding, k_t' = k_t mu f_n / |f_trial|,
-//  t the sliding direction: the symmetric part of the consistent tangent of the return mapping
-//  (the non-symmetric mu k_n t n^T term is dropped; the exact residual makes Newton still converge).
+//      k = k_n n n^T + k_t' (I - n n^T - t t^T)
+//          + mu k_n t n^T                                  sliding, k_t' = k_t mu f_n / |f_trial|,
+//  t the sliding direction: the consistent tangent of the return mapping. The mu k_n t n^T term
+//  (the tangential force follows the normal one) makes it non-symmetric; without it the frictional
+//  Newton iteration converged only linearly or cycled. The engine solves such matrices with LU.
 //
 //  Normal laws. Linear: F = k_n delta, k_n = 1. Power law (eq. 21): dF/d delta = C max(F, f_floor)^lambda,
 //  integrated in closed form from F(0) = 0:
@@ -168,7 +170,8 @@ struct ContactResponse {
   Vec<D> n = Vec<D>::Zero();       // unit normal i -> j
   Vec<D> ft = Vec<D>::Zero();      // tangential force on j
   bool sliding = false;
-  Mat<D> k = Mat<D>::Zero();       // tangent stiffness w.r.t. Delta (force on j = ... - k Delta)
+  Mat<D> k = Mat<D>::Zero();       // tangent stiffness w.r.t. Delta (force on j = ... - k Delta);
+                                   // non-symmetric when sliding
   /// Total force on j.
   Vec<D> force() const { return fn * n + ft; }
 };
@@ -222,7 +225,10 @@ inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, doub
     const Vec<D> t = trial / tn;
     c.ft = limit * t;
     c.sliding = true;
-    c.k += c.kt * (limit / tn) * (P - t * t.transpose());
+    // Consistent sliding tangent of f_t = mu f_n t: across the sliding direction k_t softened by
+    // limit/|trial|, nothing along it, and the normal coupling mu k_n t n^T (f_t follows f_n).
+    // The coupling makes k non-symmetric: the engine then solves with LU (UMFPACK).
+    c.k += c.kt * (limit / tn) * (P - t * t.transpose()) + mu * c.kn * t * c.n.transpose();
   } else {
     c.ft = trial;
     c.k += c.kt * P;

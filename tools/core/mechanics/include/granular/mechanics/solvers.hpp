@@ -45,6 +45,8 @@ struct SolverSettings {
 
 /// A solver of the given kind.
 std::unique_ptr<LinearSolver> make_solver(SolverKind kind, const SolverSettings& settings);
+/// Sparse LU (UMFPACK) for a non-symmetric K: the consistent tangent of sliding contacts.
+std::unique_ptr<LinearSolver> make_lu_solver();
 
 /// The grand stiffness matrix K of a state as the engine assembles it (elastic part, plus the
 /// geometric part if options.geometric_stiffness, no diagonal shift), over D (frictionless) or
