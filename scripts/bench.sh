@@ -22,7 +22,11 @@ end=$(date +%s%N)
 ms=$(( (end - start) / 1000000 ))
 printf 'n,phi,seconds\n1000000,0.30,%d.%03d\n' $((ms / 1000)) $((ms % 1000)) | tee "$out/pack.csv"
 rm -rf "$tmp"
-# Benchmarks of the other parts register themselves here (one script each, same conventions).
+# Benchmarks of the other parts register themselves here (one script each, same conventions):
+#   bench/deform_tradeoff.sh   deform increments: speed vs accuracy (issue 4)
+#   bench/scaling_compact.sh   compaction time / memory vs N and solver, fitted exponents (issue 7)
+#   bench/yade_compare.sh      compaction against YADE, speed ratio (issue 7; installs yade if missing)
+# The issue-7 sizes are set by GRANULAR_SCALING_N and GRANULAR_YADE_N (docs/performance.md).
 for b in "$root"/bench/*.sh; do
   [ "$(basename "$b")" = "bench.sh" ] && continue
   echo "== $(basename "$b")"

@@ -11,7 +11,7 @@ python=(python3-numpy python3-h5py python3-xarray python3-netcdf4 python3-matplo
 test_extra=(python3-mdanalysis python3-pil)
 # ParaView (legacy XDMF reader, pvpython) and a virtual X server for the headless render tests.
 viz=(paraview python3-paraview xvfb xauth)
-bench_extra=(libbenchmark-dev linux-perf)
+bench_extra=(libbenchmark-dev linux-perf time valgrind yade)  # yade: bench/yade_compare.sh
 
 want=("${core[@]}")
 case "${1:-core}" in

@@ -56,6 +56,10 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
   m.parameters["cycles"] = std::to_string(r.cycles);
   m.parameters["increments"] = std::to_string(r.increments);
   m.parameters["seconds"] = num(r.seconds);
+  m.parameters["iterations"] = std::to_string(r.iterations);
+  m.parameters["solver_iterations"] = std::to_string(r.solver_iterations);
+  m.parameters["solver_seconds"] = num(r.solver_seconds);
+  m.parameters["cuts"] = std::to_string(r.cuts);
   if (!r.note.empty()) m.parameters["note"] = r.note;
   std::ostringstream os;
   os << "phi = " << num(r.phi) << ", p = " << num(r.pressure) << " (target " << num(r.pressure_target) << ")"
@@ -88,6 +92,9 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     app.add_option("--shear-amplitude", opt.shear_amplitude, "cyclic shear amplitude")->capture_default_str();
     app.add_option("--cycles", opt.max_cycles, "largest number of shear cycles")->capture_default_str();
+    app.add_flag("--stop-at-jamming", opt.stop_at_jamming,
+                 "compress to the pressure and stop there, no shear cycles: writes the jammed state at P "
+                 "whatever its solid fraction (--phi then only caps the approach)");
     cli::add_common(app, common, /*seed=*/false, /*threads=*/true);
     cli::parse(app, argc, argv);
     cli::set_log_level(common.log_level);
@@ -123,7 +130,7 @@ int main(int argc, char** argv) {
     nlohmann::json j = {{"input", input},           {"phi", opt.phi_target},  {"pressure", *opt.pressure},
                         {"mu", opt.mechanics.mu},   {"solver", solver},       {"tolerance", opt.mechanics.tolerance},
                         {"shear_amplitude", opt.shear_amplitude}, {"cycles", opt.max_cycles},
-                        {"threads", opt.mechanics.threads}};
+                        {"stop_at_jamming", opt.stop_at_jamming}, {"threads", opt.mechanics.threads}};
     const io::Provenance prov =
         cli::make_provenance("compact", argc, argv, j.dump(), {input}, {cli::provenance_json(in.provenance)});
     io::FileModel out = std::visit([&](auto& s) { return compact_state(s, opt, prov); }, any);

@@ -1,0 +1,40 @@
+"""compact --stop-at-jamming: the compaction "to a pressure" (issue 7's YADE comparison job).
+
+Frictionless, so it does not need the frictional engine (not a `physics` test)."""
+import json
+
+import h5py
+import pytest
+
+from conftest import run
+
+
+def attrs(path):
+    with h5py.File(path, "r") as f:
+        p = {k: (v.decode() if isinstance(v, bytes) else str(v)) for k, v in f["parameters"].attrs.items()}
+        prov = {k: (v.decode() if isinstance(v, bytes) else str(v)) for k, v in f["parameters/provenance"].attrs.items()}
+    return p, prov
+
+
+def test_stop_at_jamming_writes_the_jammed_state_at_p(tmp):
+    run("pack", "--dim", "3", "--n", "50", "--phi", "0.30", "--seed", "3", "--out", tmp / "loose.h5")
+    # --phi above any jamming density only caps the approach: the result is the state balanced at P.
+    run("compact", tmp / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--pressure", "4e-5", "--threads", "1",
+        "--out", tmp / "dense.h5")
+    p, prov = attrs(tmp / "dense.h5")
+    assert p["jammed"] == "1" and p["converged"] == "1"
+    assert p["cycles"] == "0"
+    assert float(p["pressure_carried"]) == pytest.approx(4e-5, rel=1e-5)
+    assert 0.55 < float(p["solid_fraction"]) < 0.66
+    assert float(p["coordination_nonrattler"]) >= 5.5  # frictionless: isostatic Z = 6 (+ finite-size excess)
+    assert int(p["increments"]) > 0 and int(p["iterations"]) >= int(p["increments"])
+    assert 0 <= float(p["solver_seconds"]) <= float(p["seconds"])
+    assert json.loads(prov["options"])["stop_at_jamming"] is True
+
+
+def test_without_stop_at_jamming_a_target_above_jamming_fails(tmp):
+    run("pack", "--dim", "3", "--n", "50", "--phi", "0.30", "--seed", "3", "--out", tmp / "loose.h5")
+    r = run("compact", tmp / "loose.h5", "--phi", "0.70", "--cycles", "0", "--pressure", "4e-5", "--threads", "1",
+            "--out", tmp / "dense.h5", check=False)
+    assert r.returncode == 1 and "not reached" in r.stderr
+    assert not (tmp / "dense.h5").exists()
