@@ -47,7 +47,7 @@ const Row<D>& at(const std::vector<Row<D>>& rows, double t) {
 
 // The equilibrium checks of issue 4, on every converged row of a run.
 template <int D>
-void check_rows(const DeformOptions& o, const std::vector<Row<D>>& rows, int n_particles) {
+void check_rows(const DeformOptions& o, const std::vector<Row<D>>& rows, int n_particles, bool hydrostatic_start) {
   const double P = o.pressure_for(D);
   int converged = 0;
   for (const auto& r : rows) {
@@ -61,9 +61,13 @@ void check_rows(const DeformOptions& o, const std::vector<Row<D>>& rows, int n_p
     EXPECT_LE(m.max_torque_residual, o.mechanics.tolerance * r.force_scale * (1 + 1e-9));
     // Controlled stresses on target.
     const double st = std::max(10 * o.mechanics.stress_tolerance, 1e-9);
-    if (r.step == 0) {
+    if (r.step == 0 && hydrostatic_start) {
       for (int a = 0; a < D; ++a) EXPECT_NEAR(m.stress(a, a), P, st * P);  // hydrostatic start
       EXPECT_LT(m.stress_ratio, 10 * st);
+    } else if (r.step == 0) {
+      // Documented fallback (docs/deform.md): consolidation to P I failed, the input's cell shape
+      // is kept and only p = P is held.
+      EXPECT_NEAR(m.pressure, P, st * P);
     } else if (o.mode != Mode::kTriaxial) {
       EXPECT_NEAR(m.pressure, P, st * P);
     } else {
@@ -141,7 +145,7 @@ TEST(DeformPhysics, EveryConvergedIncrementIsInEquilibrium3DTriaxial) {
   State<3> st = s;
   const auto res = run_deform<3>(o, st);
   ASSERT_TRUE(res.reached) << res.message;
-  check_rows<3>(o, res.rows, st.size());
+  check_rows<3>(o, res.rows, st.size(), res.consolidated);
   // Axial strain accumulates exactly the imposed compression.
   EXPECT_NEAR(res.rows.back().strain(2, 2), -o.strain, 1e-12);
   EXPECT_NEAR(res.rows.back().time, o.strain, 1e-15);
@@ -157,7 +161,7 @@ TEST(DeformPhysics, EveryConvergedIncrementIsInEquilibrium2DShear) {
   State<2> st = s;
   const auto res = run_deform<2>(o, st);
   ASSERT_TRUE(res.reached) << res.message;
-  check_rows<2>(o, res.rows, st.size());
+  check_rows<2>(o, res.rows, st.size(), res.consolidated);
   EXPECT_NEAR(res.rows.back().strain(0, 1), o.strain, 1e-3 * o.strain);  // shear strain is what was imposed
 }
 
@@ -173,7 +177,7 @@ TEST(DeformPhysics, PowerLawContactsAndMeanPressureTriaxial) {
   State<3> st = s;
   const auto res = run_deform<3>(o, st);
   ASSERT_TRUE(res.reached) << res.message;
-  check_rows<3>(o, res.rows, st.size());
+  check_rows<3>(o, res.rows, st.size(), res.consolidated);
 }
 
 // A rigid rotation of the whole assembly changes no stress invariant, at every increment.

@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 
@@ -55,9 +56,24 @@ mechanics::IncrementResult<D> consolidate(State<D>& s, double P, const DeformOpt
   const Mat<D> sig0 = 0.5 * (meas.stress + meas.stress.transpose());
   const Mat<D> goal = P * Mat<D>::Identity();
   const double dev = (sig0 - goal).cwiseAbs().maxCoeff() / P;
-  const int n = std::max(1, static_cast<int>(std::ceil(dev / o.consolidation_step)));
   mechanics::IncrementResult<D> total;
   total.converged = false;
+  // Straight to P I first: frictionless with every normal stress P and free shears at zero, the
+  // engine minimises the enthalpy U + P V, which converges reliably. The stepped path below is
+  // the fallback.
+  {
+    const State<D> before = s;
+    ws.substep_fraction = 1.0;
+    auto ir = mechanics::advance(s, hydrostatic_control<D>(P), m0, ws);
+    if (ir.converged) {
+      ir.substeps = 1;
+      return ir;
+    }
+    s = before;
+    ws = mechanics::Workspace<D>();
+    total.iterations += ir.iterations;
+  }
+  const int n = std::max(1, static_cast<int>(std::ceil(dev / o.consolidation_step)));
   double t = 0.0, dt = 1.0 / n;
   State<D> saved;
   while (t < 1.0 - 1e-12) {
@@ -112,6 +128,9 @@ DeformOptions::DeformOptions() {
   // The engine's numerics as deform uses them by default (docs/deform.md, "Defaults").
   mechanics.tolerance = 1e-6;
   mechanics.solver = mechanics::SolverKind::kCholmod;
+  // Jammed inputs: the soft modes of a near-isostatic packing are as stiff as f_n / r, so without
+  // the geometric stiffness Newton converges only linearly (measured: ~0.93 per iteration).
+  if (!std::getenv("GRANULAR_NO_GEOMETRIC")) mechanics.geometric_stiffness = true;
 }
 
 void DeformOptions::validate() const {

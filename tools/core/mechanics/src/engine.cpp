@@ -650,6 +650,12 @@ struct Engine {
       const auto& st = ctl.controlled[k];
       const double tr = st.mode.trace();
       const double nm = st.mode.squaredNorm();
+      // A volume-preserving mode held at zero stress (the free shears of a hydrostatic state) does
+      // no work: it needs no term in Pi.
+      if (!(std::abs(tr) > 1e-12) && st.target == 0.0 && nm > 0.0) {
+        work_coef[k] = std::numeric_limits<double>::quiet_NaN();
+        continue;
+      }
       if (!(std::abs(tr) > 1e-12) || nm == 0.0) {
         potential = false;
         break;
@@ -662,14 +668,16 @@ struct Engine {
       work_coef[k] = st.target / (c * tr);
     }
     // One work term P_eff V must give every mode its target: all t_k / (c_k tr B_k) equal.
-    for (int k = 1; k < m() && potential; ++k)
-      if (std::abs(work_coef[k] - work_coef[0]) > 1e-12 * (std::abs(work_coef[0]) + 1e-300)) potential = false;
+    p_eff = 0.0;
+    bool first = true;
+    for (int k = 0; k < m() && potential; ++k) {
+      if (std::isnan(work_coef[k])) continue;
+      if (first) p_eff = work_coef[k], first = false;
+      else if (std::abs(work_coef[k] - p_eff) > 1e-12 * (std::abs(p_eff) + 1e-300)) potential = false;
+    }
   }
-  double enthalpy() const {
-    double h = w.energy;
-    if (m() > 0) h += work_coef[0] * s.box.volume();
-    return h;
-  }
+  double p_eff = 0.0;
+  double enthalpy() const { return w.energy + p_eff * s.box.volume(); }
 
   // Line-search merit: squared out-of-balance forces plus the squared stress residuals V(sigma:S-t)
   // turned into forces by the particle diameter.
