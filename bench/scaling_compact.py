@@ -42,6 +42,18 @@ COLUMNS = ["n", "solver", "status", "timeout_s", "phi_reached", "increments_done
            "z", "z_nonrattler", "rattlers", "blas_threads", "git"]
 
 
+def child_hwm_kib(pid):
+    """Peak resident memory (VmHWM, KiB) of the process under /usr/bin/time, or nan."""
+    try:
+        kids = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+        for line in Path(f"/proc/{kids[0]}/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return float(line.split()[1])
+    except (OSError, IndexError, ValueError):
+        pass
+    return float("nan")
+
+
 def child_cpu(pid):
     """CPU seconds (user + sys) of the process under /usr/bin/time (its only child), or nan."""
     try:
@@ -86,10 +98,10 @@ def timed(cmd, log, timeout, env=None):
             if m:
                 progress.append((m.group(1), float(m.group(2)), time.time() - t0, child_cpu(p.pid)))
         if timed_out:
-            cpu = child_cpu(p.pid)
+            cpu, hwm = child_cpu(p.pid), child_hwm_kib(p.pid)
             os.killpg(p.pid, signal.SIGTERM)  # our own process group only
             p.wait()
-            return "timeout", time.time() - t0, cpu, float("nan"), progress
+            return "timeout", time.time() - t0, cpu, hwm, progress
         rc = p.wait()
     t = tfile.read_text()
 
@@ -136,7 +148,8 @@ def main():
     ap.add_argument("--relaxation-max-n", type=int, default=100)
     ap.add_argument("--pressure", type=float, default=4e-5)
     ap.add_argument("--timeout", type=float, default=float(os.environ.get("GRANULAR_SCALING_TIMEOUT", 1500)))
-    ap.add_argument("--timeout-relaxation", type=float, default=900.0)
+    ap.add_argument("--timeout-relaxation", type=float, default=600.0,
+                    help="wall limit of a relaxation run (it does not finish a compaction, see docs/performance.md)")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "scaling_compact.csv"))
     ap.add_argument("--append", action="store_true", help="add rows to an existing CSV (replacing same n/solver)")
@@ -169,6 +182,8 @@ def main():
                     continue
                 if a.only and f"{n}:{solver}" not in a.only.split(","):
                     continue
+                if a.quick and solver == "relaxation":
+                    continue
                 dense = work / f"dense-{n}-{solver}.h5"
                 print(f"scaling_compact: N = {n}, {solver} ...", flush=True)
                 timeout = a.timeout_relaxation if solver == "relaxation" else a.timeout
@@ -183,6 +198,20 @@ def main():
                      "increments_done": len(progress)}
                 for ph in PHI_MARKS:
                     r[f"cpu_to_phi_{ph}"], r[f"increments_to_phi_{ph}"] = at_phi(progress, ph)
+                # Every logged increment (stage, phi, wall, CPU) of every run: the per-increment
+                # cost at equal phi across N, also for runs stopped at the timeout.
+                prog = out.with_name(out.stem + "_progress.csv")
+                old = []
+                if prog.exists():
+                    with open(prog) as fh:
+                        old = [x for x in csv.DictReader(fh)
+                               if not (int(float(x["n"])) == n and x["solver"] == solver)]
+                with open(prog, "w", newline="") as fh:
+                    w = csv.DictWriter(fh, fieldnames=["n", "solver", "k", "stage", "phi", "wall_s", "cpu_s"])
+                    w.writeheader()
+                    w.writerows(old)
+                    w.writerows({"n": n, "solver": solver, "k": k + 1, "stage": st, "phi": ph, "wall_s": round(wt, 3),
+                                 "cpu_s": c} for k, (st, ph, wt, c) in enumerate(progress))
                 if status == "ok":
                     p = params(dense)
                     inc = int(p["increments"])
@@ -225,44 +254,73 @@ def main():
               f"{num(r['rss_kib_per_particle']):8.2f} {num(r.get('phi')):7.4f} {num(r.get('z_nonrattler')):6.3f}")
     markers = {"cholmod": "o", "cg": "s", "ldlt": "^", "relaxation": "x"}
     colors = {"cholmod": "C0", "cg": "C1", "ldlt": "C2", "relaxation": "C3"}
+    prog_rows = []
+    prog = out.with_name(out.stem + "_progress.csv")
+    if prog.exists():
+        with open(prog) as fh:
+            prog_rows = list(csv.DictReader(fh))
+    # The phi range every run covered, also those stopped at the timeout: the first K increments.
+    done = [int(float(r["increments_done"])) for r in rows if num(r.get("increments_done")) > 0]
+    K = min(done) if done else 0
     for solver in sorted({r["solver"] for r in rows}):
         allr = sorted([r for r in rows if r["solver"] == solver], key=lambda x: int(float(x["n"])))
-        sel = [r for r in allr if r["status"] == "ok"]
         mk, col = markers.get(solver, "o"), colors.get(solver, "k")
+        sel = [r for r in allr if r["status"] == "ok"]
         if sel:
-            n_ = np.array([int(float(r["n"])) for r in sel])
-            cpu = np.array([num(r["cpu_s"]) for r in sel])
-            spi = np.array([num(r["cpu_s"]) / max(1.0, num(r["increments"])) for r in sel])
+            n_ = [int(float(r["n"])) for r in sel]
+            cpu = [num(r["cpu_s"]) for r in sel]
             b, _ = fit(n_, cpu)
-            bi, _ = fit(n_, spi)
-            print(f"fit {solver}: CPU time ~ N^{b:.2f}, CPU time per increment ~ N^{bi:.2f} over N = {list(n_)}")
+            print(f"fit {solver}: CPU time ~ N^{b:.2f} over N = {n_} (finished runs)")
             axes[0].loglog(n_, cpu, marker=mk, color=col, label=solver + (f" (N^{b:.2f})" if np.isfinite(b) else ""))
-            axes[1].loglog(n_, spi, marker=mk, color=col, label=solver + (f" (N^{bi:.2f})" if np.isfinite(bi) else ""))
-            axes[3].semilogx(n_, [num(r["rss_kib_per_particle"]) for r in sel], marker=mk, color=col, label=solver)
-        # Runs stopped at the timeout: lower bounds (open triangles) at the CPU time they had used.
+            axes[3].loglog(n_, [num(r["peak_rss_mib"]) for r in sel], marker=mk, color=col, label=solver)
         to = [r for r in allr if r["status"] == "timeout"]
         if to:
             axes[0].loglog([int(float(r["n"])) for r in to], [num(r["cpu_s"]) for r in to], "^", mfc="none",
-                           color=col, ms=9, label=f"{solver}: timeout (lower bound)")
-        # CPU time to reach phi = 0.55 in the approach (also from runs stopped at the timeout).
-        ph = [(int(float(r["n"])), num(r.get("cpu_to_phi_0.55"))) for r in allr]
+                           color=col, ms=9, label=f"{solver}: stopped at timeout (lower bound)")
+            rs = [(int(float(r["n"])), num(r["peak_rss_mib"])) for r in to]
+            rs = [(x, y) for x, y in rs if np.isfinite(y)]
+            if rs:
+                axes[3].loglog(*zip(*rs), "^", mfc="none", color=col, ms=9, label=f"{solver}: at timeout")
+        # CPU time to reach phi = 0.45 (21 increments from 0.30), also from runs stopped at the timeout.
+        ph = [(int(float(r["n"])), num(r.get("cpu_to_phi_0.45"))) for r in allr]
         ph = [(x, y) for x, y in ph if np.isfinite(y) and y > 0]
         if ph:
-            bp, _ = fit([x for x, _ in ph], [y for _, y in ph])
-            print(f"fit {solver}: CPU time to phi 0.55 ~ N^{bp:.2f} over N = {[x for x, _ in ph]}")
-            axes[2].loglog([x for x, _ in ph], [y for _, y in ph], marker=mk, color=col,
-                           label=solver + (f" (N^{bp:.2f})" if np.isfinite(bp) else ""))
+            bp, _ = fit(*zip(*ph))
+            print(f"fit {solver}: CPU time to phi 0.45 ~ N^{bp:.2f} over N = {[x for x, _ in ph]}")
+            axes[1].loglog(*zip(*ph), marker=mk, color=col, label=solver + (f" (N^{bp:.2f})" if np.isfinite(bp) else ""))
+        # CPU time per increment over the first K increments (the phi range all runs covered):
+        # from the progress file where it has the run, else CPU used / increments done for a run
+        # stopped at the timeout (an upper bound: it includes the unfinished increment).
+        pts, ub = [], []
+        for r in allr:
+            n = int(float(r["n"]))
+            pr = [x for x in prog_rows if int(float(x["n"])) == n and x["solver"] == solver and int(x["k"]) == K]
+            if pr:
+                pts.append((n, num(pr[0]["cpu_s"]) / K))
+            elif r["status"] == "timeout" and 0 < num(r.get("increments_done")) <= K + 1:
+                ub.append((n, num(r["cpu_s"]) / num(r["increments_done"])))
+        if pts or ub:
+            allp = sorted(pts + ub)
+            bk, _ = fit(*zip(*allp)) if len(allp) > 1 else (float("nan"), 0)
+            print(f"fit {solver}: CPU per increment (first {K} increments) ~ N^{bk:.2f} over N = {[x for x, _ in allp]}"
+                  f" ({len(ub)} of them upper bounds)")
+            axes[2].loglog(*zip(*allp), "-", color=col, lw=0.8)
+            if pts:
+                axes[2].loglog(*zip(*pts), mk, color=col, label=solver + (f" (N^{bk:.2f})" if np.isfinite(bk) else ""))
+            if ub:
+                axes[2].loglog(*zip(*ub), "v", mfc="none", color=col, ms=9, label=f"{solver}: upper bound")
     nref = np.array([100, 1e4])
     for ax in axes[:3]:
         lo, hi = ax.get_ylim()
         ax.loglog(nref, lo * 2 * (nref / 100) ** 1.0, "k:", lw=0.8, label="N^1")
-        ax.loglog(nref, lo * 2 * (nref / 100) ** 1.3, "k--", lw=0.8, label="N^1.3")
+        ax.loglog(nref, lo * 2 * (nref / 100) ** 1.3, "k--", lw=0.8, label="N^1.3 (goal)")
         ax.loglog(nref, lo * 2 * (nref / 100) ** 2.0, "k-.", lw=0.8, label="N^2")
         ax.set_ylim(lo, hi)
-    axes[0].set(xlabel="N spheres", ylabel="CPU time of compact [s]", title="compaction to P = 4e-5 (1 thread)")
-    axes[1].set(xlabel="N spheres", ylabel="CPU time per increment [s]", title="time per increment")
-    axes[2].set(xlabel="N spheres", ylabel="CPU time to phi = 0.55 [s]", title="approach: loose -> phi 0.55")
-    axes[3].set(xlabel="N spheres", ylabel="peak RSS per particle [KiB]", title="memory")
+    axes[0].set(xlabel="N spheres", ylabel="CPU time of compact [s]", title="whole compaction to P = 4e-5")
+    axes[1].set(xlabel="N spheres", ylabel="CPU time [s]", title="approach phi 0.30 -> 0.45 (21 increments)")
+    axes[2].set(xlabel="N spheres", ylabel="CPU time per increment [s]",
+                title=f"per increment, first {K} increments (phi 0.30 -> ~0.39)")
+    axes[3].set(xlabel="N spheres", ylabel="peak RSS [MiB] (~20 MiB: binary + libraries)", title="memory")
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)

@@ -24,6 +24,10 @@ I <= --inertial (default 1e-3) at the target pressure, and the strain rate is sa
 during the run: the JSON reports the largest I seen (I_max, with the target P) and the largest I
 once the packing carries p >= P / 2 (with the actual p).
 
+Cell control: dynCell = True (the cell has the total particle mass as inertia, growDamping 0.25,
+strain rate capped as above). dynCell = False, the stiffness-based control, was tried first: it is
+bang-bang at the rate cap and left p/P at 0.94 with unbalanced force 0.09 for > 150 000 steps.
+
 Stop: PeriTriaxController's doneHook, i.e. every stress component within relStressTol (1e-3) of P and
 unbalancedForce() < --unbalanced (YADE's mean resultant / mean contact force, default 1e-4).
 
