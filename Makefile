@@ -55,10 +55,17 @@ bench: build
 	@scripts/install-deps.sh bench
 	@scripts/bench.sh $(BUILD)
 
+# Debug (assertions on, Eigen's bounds checks on) at -O1, as the ASan manual recommends: at -O0
+# Eigen-heavy unit tests run 10-50x slower than Release and the run would not fit into CI.
+# halt_on_error/abort_on_error: a finding fails the test that hit it (UBSan does not recover
+# either: -fno-sanitize-recover in CMakeLists.txt). Which tests are left out, and why: tests/*/CMakeLists.txt
+# (label `unit` only; none excluded today).
+SANITIZE_ENV = ASAN_OPTIONS=detect_leaks=1:halt_on_error=1:abort_on_error=1:detect_stack_use_after_return=1 \
+  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 sanitize: deps
-	@cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DGRANULAR_SANITIZE=ON -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
+	@cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-g -O1" -DGRANULAR_SANITIZE=ON -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
 	@cmake --build build-asan -j $(JOBS)
-	cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j $(JOBS) -L unit
+	cd build-asan && $(SANITIZE_ENV) ctest --output-on-failure -j $(JOBS) -L unit
 
 clean:
 	rm -rf $(BUILD) build-asan

@@ -1,6 +1,18 @@
 # Benchmarks (make bench): not tests. Each writes a table; scripts/bench.sh collects them.
-find_package(benchmark REQUIRED)
-add_executable(bench_search bench_search.cpp)
-target_link_libraries(bench_search PRIVATE granular_core benchmark::benchmark)
-add_executable(bench_shuffle bench_shuffle.cpp)
-target_link_libraries(bench_shuffle PRIVATE granular_core benchmark::benchmark)
+# The google-benchmark programs need libbenchmark-dev, which scripts/install-deps.sh installs only
+# for `make bench`: without it they are left out, so `make` / `make test` configure on a machine
+# that has only the core packages.
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(bench_search bench_search.cpp)
+  target_link_libraries(bench_search PRIVATE granular_core benchmark::benchmark)
+  add_executable(bench_shuffle bench_shuffle.cpp)
+  target_link_libraries(bench_shuffle PRIVATE granular_core benchmark::benchmark)
+else()
+  message(STATUS "libbenchmark-dev not found: bench_search and bench_shuffle are not built (make bench installs it)")
+endif()
+# Conditioning of K near jamming, solver iterations against Z' - 2D (issue 8; plain program, CSV).
+if(NOT "mechanics" IN_LIST GRANULAR_SKIP)
+  add_executable(bench_conditioning conditioning/main.cpp)
+  target_link_libraries(bench_conditioning PRIVATE granular_mechanics granular_core)
+endif()

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Conditioning of K near jamming and solver iterations against Z' - 2D (issue 8):
+# bench/results/conditioning.{csv,png} and conditioning-fit.txt (fitted exponents).
+# Usage: bench/conditioning.sh BIN_DIR [--quick]
+#   default: 200 frictionless spheres, 2 seeds, P = 1e-7 ... 1e-2 (half decades): ~25 min CPU
+#   --quick: 96 spheres, 1 seed, P = 1e-6 ... 1e-2 (decades): ~2 min CPU
+# GRANULAR_CONDITIONING_ARGS overrides the bench_conditioning options (see bench/conditioning/main.cpp).
+set -euo pipefail
+bin=${1:-build/bin}
+here=$(cd "$(dirname "$0")" && pwd)
+out=$here/results
+mkdir -p "$out"
+if [ "${2:-}" = "--quick" ]; then
+  args=(--n 96 --seeds 1 --pressures 1e-6,1e-5,1e-4,1e-3,1e-2)
+else
+  args=(--n 200 --seeds 2)
+fi
+if [ -n "${GRANULAR_CONDITIONING_ARGS:-}" ]; then
+  read -r -a args <<<"$GRANULAR_CONDITIONING_ARGS"
+fi
+"$bin/bench_conditioning" "${args[@]}" --out "$out/conditioning.csv.tmp"
+mv "$out/conditioning.csv.tmp" "$out/conditioning.csv"
+/usr/bin/python3 "$here/conditioning.py" "$out/conditioning.csv" "$out/conditioning.png"
