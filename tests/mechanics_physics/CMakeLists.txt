@@ -5,6 +5,7 @@
 add_executable(test_mechanics_physics
   test_contact_laws.cpp
   test_stiffness.cpp
+  test_jacobian.cpp
   test_solvers.cpp
   test_lattice_elasticity.cpp
   test_equilibrium.cpp

@@ -87,6 +87,8 @@ struct Workspace<D>::Impl {
     bool was_active = false;  // at the previous accepted configuration
     double fn_prev = 0.0;     // normal force there
     Vec<D> l = Vec<D>::Zero();
+    Vec<D> Delta = Vec<D>::Zero();  // relative contact-point displacement since the reference
+    Rot<D> drho = Rot<D>::Zero();   // rho - rho_ref
     ContactResponse<D> c;
   };
 
@@ -328,7 +330,7 @@ struct Workspace<D>::Impl {
       Eval& e = ev[p];
       e.l = branch(s, pr);
       const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
-      const double sum = Ri + Rj;
+      const double sum = Ri + Rj + law.eps;
       e.active = e.l.squaredNorm() < sum * sum;
       if (!e.active) {
         e.c = ContactResponse<D>{};
@@ -347,6 +349,8 @@ struct Workspace<D>::Impl {
         const Vec<D> nn = e.l.normalized();
         Delta = (e.l - rf.l) - rot_cross<D>(rho - rf.rho, nn);
       }
+      e.Delta = Delta;
+      e.drho = rho - rf.rho;
       e.c = evaluate_contact<D>(law, mu, kt_ratio, e.l, Ri, Rj, rf.ft, Delta);
       if (e.c.fn <= 0.0) {
         e.active = false;
@@ -474,6 +478,45 @@ struct Workspace<D>::Impl {
     }
   }
 
+  // Geometric (initial-stress) part of a contact's Newton matrix: how its generalised forces change
+  // when the relative translation dl = du_j - du_i turns the contact (the normal force, the
+  // tangent plane the tangential force is kept in, the lever arms of the torques, and the
+  // rotation term of Delta): dg_i = Ci dl, dg_j = Cj dl, and the force on j changes by Gf dl.
+  // Derived in docs/engine.md ("Geometric stiffness"); checked against finite differences of the
+  // residual (tests/mechanics_physics/test_stiffness.cpp). Non-symmetric when f_t != 0.
+  template <int ND>
+  void geometric_blocks(const Eval& e, double Ri, double Rj, bool sticky,
+                        const Eigen::Matrix<double, D, ND>& Bi, const Eigen::Matrix<double, D, ND>& Bj, Mat<D>& Gf,
+                        Eigen::Matrix<double, ND, D>& Ci, Eigen::Matrix<double, ND, D>& Cj) const {
+    const Vec<D>& n = e.c.n;
+    const Mat<D> Pr = (Mat<D>::Identity() - n * n.transpose()) / e.l.norm();  // dn = Pr dl
+    Gf = e.c.fn * Pr;
+    if constexpr (ND > D) {
+      // f_t stays in the turning tangent plane: its normal component -n (f_t . dn).
+      Gf -= n * (e.c.ft.transpose() * Pr);
+      // -k_t P(n) Delta turns with P: k_t (n . Delta) dn, through the return map when sliding.
+      Mat<D> M = Mat<D>::Identity();
+      if (e.c.sliding && !sticky) {
+        const Vec<D> t = e.c.ft.normalized();
+        M = e.c.ratio * (Mat<D>::Identity() - t * t.transpose());
+      }
+      Gf += (e.c.kt * n.dot(e.Delta)) * M * Pr;
+      // Delta's rotation term (rho - rho_ref) x n turns with n; only the tangential spring sees
+      // Delta (the normal force is a function of the overlap alone).
+      Mat<D> X;
+      for (int a = 0; a < D; ++a) X.col(a) = rot_cross<D>(e.drho, Vec<D>::Unit(a));
+      Gf += e.c.kt * M * (Mat<D>::Identity() - n * n.transpose()) * X * Pr;
+    }
+    Ci = Bi.transpose() * Gf;
+    Cj = Bj.transpose() * Gf;
+    if constexpr (ND > D) {
+      // Lever arms: the torque R (f x n) turns with n, R f x dn = -R ncross(f)^T dn.
+      const Eigen::Matrix<double, R, D> Tq = -ncross<D>(e.c.force()).transpose() * Pr;
+      Ci.template bottomRows<R>() += Ri * Tq;
+      Cj.template bottomRows<R>() += Rj * Tq;
+    }
+  }
+
   // Stiffness values on the fixed pattern, plus the strain couplings of the controlled modes.
   template <int ND>
   void assemble(const State<D>& s, const StrainControl<D>& ctl, Eigen::MatrixXd& Kee, double shift_rel,
@@ -499,31 +542,32 @@ struct Workspace<D>::Impl {
       // elastic_sliding: sliding contacts enter with their sticking stiffness (stiffer than the
       // consistent tangent, so the step is conservative; see Engine::run).
       const bool sticky = e.c.sliding && (elastic_sliding || (p < stick.size() && stick[p]));
-      const bool slide = e.c.sliding && !sticky;
       const Mat<D> k = sticky
                            ? (e.c.kn * e.c.n * e.c.n.transpose() + e.c.kt * (Mat<D>::Identity() - e.c.n * e.c.n.transpose())).eval()
                            : e.c.k;
       const Eigen::Matrix<double, ND, D> BiTk = Bi.transpose() * k, BjTk = Bj.transpose() * k;
+      // Geometric (initial-stress) part: left out on rattlers, where it is destabilising, and for
+      // a particle's contact with its own image (its l does not change with its own motion).
+      const bool geo_c = geometric && pr.i != pr.j && !rattler[pr.i] && !rattler[pr.j];
+      Eigen::Matrix<double, ND, D> Ci = Eigen::Matrix<double, ND, D>::Zero(), Cj = Ci;
+      Mat<D> Gf = Mat<D>::Zero();
+      if (geo_c) geometric_blocks<ND>(e, Ri, Rj, sticky, Bi, Bj, Gf, Ci, Cj);
       if (pr.i == pr.j) {
         const Eigen::Matrix<double, D, ND> B = Bi + Bj;
         add_to_block(diag_block[pr.i], (B.transpose() * k * B).eval());
       } else {
-        Eigen::Matrix<double, ND, ND> kii = BiTk * Bi, kjj = BjTk * Bj, kij = BiTk * Bj;
-        if (geometric && !rattler[pr.i] && !rattler[pr.j]) {
-          // Rotation of the normal force with the relative translation: -(f_n/r)(I - n n) acting on
-          // u_j - u_i (rotations do not turn the normal).
-          const Mat<D> G = -(e.c.fn / e.l.norm()) * (Mat<D>::Identity() - e.c.n * e.c.n.transpose());
-          kii.template topLeftCorner<D, D>() += G;
-          kjj.template topLeftCorner<D, D>() += G;
-          kij.template topLeftCorner<D, D>() -= G;
+        Eigen::Matrix<double, ND, ND> kii = BiTk * Bi, kjj = BjTk * Bj, kij = BiTk * Bj, kji = BjTk * Bi;
+        if (geo_c) {
+          kii.template leftCols<D>() += Ci;
+          kij.template leftCols<D>() -= Ci;
+          kjj.template leftCols<D>() -= Cj;
+          kji.template leftCols<D>() += Cj;
         }
         add_to_block(diag_block[pr.i], kii);
         add_to_block(diag_block[pr.j], kjj);
         add_to_block(pair_block[p][0], kij);
-        if (slide && (e.c.k - e.c.k.transpose()).norm() > 1e-14 * e.c.k.norm()) {
-          Eigen::Matrix<double, ND, ND> kji = BjTk * Bi;
-          if (geometric && !rattler[pr.i] && !rattler[pr.j])
-            kji.template topLeftCorner<D, D>() -= -(e.c.fn / e.l.norm()) * (Mat<D>::Identity() - e.c.n * e.c.n.transpose());
+        const double scale = kij.cwiseAbs().maxCoeff() + kii.cwiseAbs().maxCoeff();
+        if ((kji - kij.transpose()).cwiseAbs().maxCoeff() > 1e-14 * scale) {
           add_to_block(pair_block[p][1], kji);
           nonsymmetric = true;
         } else {
@@ -544,7 +588,31 @@ struct Workspace<D>::Impl {
         Kex.col(c).template segment<ND>(static_cast<long>(pr.j) * ND) += Bj.transpose() * kSl[c];
         for (int r = 0; r < m; ++r) Kee(r, c) += (ctl.controlled[r].weight * e.l).dot(ka);
       }
+      if (geo_c) {
+        // The strain turns the contact too (dl = mode l), and sigma V = sum f l^T changes with l
+        // itself, not only with f.
+        const Vec<D> f = e.c.force();
+        for (int c = 0; c < m; ++c) {
+          const auto& st = ctl.controlled[c];
+          const Vec<D> dl = st.mode * e.l;
+          Kxe.col(c).template segment<ND>(static_cast<long>(pr.i) * ND) -= Ci * dl;
+          Kxe.col(c).template segment<ND>(static_cast<long>(pr.j) * ND) -= Cj * dl;
+          const Vec<D> Sl = st.weight * e.l;
+          const Vec<D> h = Gf.transpose() * Sl + st.weight.transpose() * f;  // d(f . S l)/d(dl)
+          Kex.col(c).template segment<D>(static_cast<long>(pr.i) * ND) += h;
+          Kex.col(c).template segment<D>(static_cast<long>(pr.j) * ND) -= h;
+          for (int r = 0; r < m; ++r) {
+            const Vec<D> Srl = ctl.controlled[r].weight * e.l;
+            Kee(r, c) -= Srl.dot(Gf * dl) + f.dot(ctl.controlled[r].weight * dl);
+          }
+        }
+      }
     }
+    // The target's own work term: V t changes with the volume the mode makes.
+    if (geometric)
+      for (int c = 0; c < m; ++c)
+        for (int r = 0; r < m; ++r)
+          Kee(r, c) += ctl.controlled[r].target * s.box.volume() * ctl.controlled[c].mode.trace();
     // Diagonal shift for floppy modes (rattlers, clusters, the rigid translations).
     double dsum = 0.0;
     int dcount = 0;
@@ -1108,13 +1176,23 @@ void refresh_contacts(State<D>& state, const MechanicsOptions& options, Workspac
 
 template <int D>
 SparseMatrix stiffness_matrix(State<D>& state, const MechanicsOptions& options, Workspace<D>& workspace,
-                              Eigen::VectorXd* g) {
+                              Eigen::VectorXd* g, const State<D>* reference) {
   auto& w = *workspace.impl;
   w.configure(state, options);
   if (w.frictional && static_cast<int>(state.rotation.size()) != state.size())
     state.rotation.assign(state.size(), Rot<D>::Zero());
   w.ensure_list(state);
-  w.load_refs(state);
+  if (reference) {
+    if (reference->size() != state.size()) throw std::invalid_argument("stiffness_matrix: reference has other particles");
+    State<D> r = *reference;
+    if (w.frictional && static_cast<int>(r.rotation.size()) != r.size()) r.rotation.assign(r.size(), Rot<D>::Zero());
+    const auto contacts = state.contacts;
+    state.contacts = r.contacts;  // the pairs whose history is loaded
+    w.load_refs(state, &r);
+    state.contacts = contacts;
+  } else {
+    w.load_refs(state);
+  }
   Eigen::MatrixXd Kee;
   double shift = 0.0;
   const StrainControl<D> none;
@@ -1129,8 +1207,10 @@ SparseMatrix stiffness_matrix(State<D>& state, const MechanicsOptions& options, 
   w.list_valid = false;  // the caller may change the state freely afterwards
   return w.K;
 }
-template SparseMatrix stiffness_matrix(State<2>&, const MechanicsOptions&, Workspace<2>&, Eigen::VectorXd*);
-template SparseMatrix stiffness_matrix(State<3>&, const MechanicsOptions&, Workspace<3>&, Eigen::VectorXd*);
+template SparseMatrix stiffness_matrix(State<2>&, const MechanicsOptions&, Workspace<2>&, Eigen::VectorXd*,
+                                       const State<2>*);
+template SparseMatrix stiffness_matrix(State<3>&, const MechanicsOptions&, Workspace<3>&, Eigen::VectorXd*,
+                                       const State<3>*);
 
 template IncrementResult<2> advance(State<2>&, const StrainControl<2>&, const MechanicsOptions&, Workspace<2>&);
 template IncrementResult<3> advance(State<3>&, const StrainControl<3>&, const MechanicsOptions&, Workspace<3>&);

@@ -38,11 +38,22 @@ double reference_force(const MechanicsOptions& o, int dim, double R) {
 }
 
 NormalLaw make_normal_law(const MechanicsOptions& o, int dim, double R) {
-  if (o.law == LawKind::kLinear) return NormalLaw::linear(1.0);
-  if (!(o.lambda >= 0.0 && o.lambda <= 1.0)) throw std::invalid_argument("power-law lambda must be in [0, 1]");
-  if (!(o.floor_fraction > 0.0 && o.floor_fraction <= 1.0))
-    throw std::invalid_argument("floor_fraction must be in (0, 1]");
-  return NormalLaw::power(o.lambda, reference_force(o, dim, R), o.floor_fraction);
+  if (!(o.touch_smoothing >= 0.0 && o.touch_smoothing <= 1e-2))
+    throw std::invalid_argument("touch_smoothing must be in [0, 1e-2]");
+  NormalLaw L;
+  if (o.law == LawKind::kLinear) {
+    L = NormalLaw::linear(1.0);
+  } else {
+    if (!(o.lambda >= 0.0 && o.lambda <= 1.0)) throw std::invalid_argument("power-law lambda must be in [0, 1]");
+    if (!(o.floor_fraction > 0.0 && o.floor_fraction <= 1.0))
+      throw std::invalid_argument("floor_fraction must be in (0, 1]");
+    L = NormalLaw::power(o.lambda, reference_force(o, dim, R), o.floor_fraction);
+  }
+  // The zone ends where the force reaches touch_smoothing f_ref; for the power law it stays inside
+  // the floor's linear part (f_floor >= 1e-2 f_ref would need touch_smoothing <= f_floor / f_ref).
+  L.eps = o.touch_smoothing * reference_force(o, dim, R) / L.k0();
+  if (o.law != LawKind::kLinear) L.eps = std::min(L.eps, 0.5 * L.delta0);
+  return L;
 }
 
 template <int D>

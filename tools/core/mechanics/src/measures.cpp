@@ -9,6 +9,18 @@
 #include "granular/mechanics/quasistatic.hpp"
 
 namespace granular::mechanics {
+namespace {
+// A stored contact counts as one (for Z, rattlers, clusters, fabric) only while the particles
+// overlap: the smoothed first touch (MechanicsOptions::touch_smoothing) lets a pair at a gap below
+// eps carry a vanishing force, which is kept in every balance and stress but is not a contact.
+template <int D>
+bool touching(const State<D>& s, const Contact<D>& c) {
+  if (!(c.normal_force > 0.0)) return false;
+  const Vec<D> l = s.position[c.j] + s.box.shift_vector(c.shift) - s.position[c.i];
+  const double sum = s.radius[c.i] + s.radius[c.j];
+  return l.squaredNorm() < sum * sum;
+}
+}  // namespace
 
 template <int D>
 Classification classify(const State<D>& s, const MechanicsOptions& o) {
@@ -24,7 +36,7 @@ Classification classify(const State<D>& s, const MechanicsOptions& o) {
   std::vector<int> count(n, 0);
   for (std::size_t k = 0; k < s.contacts.size(); ++k) {
     const auto& ct = s.contacts[k];
-    if (!(ct.normal_force > 0.0)) continue;
+    if (!touching(s, ct)) continue;
     adj[ct.i].push_back(static_cast<int>(k));
     if (ct.j != ct.i) adj[ct.j].push_back(static_cast<int>(k));
     ++count[ct.i];
@@ -120,7 +132,6 @@ Measures<D> measure(const State<D>& s, const MechanicsOptions& o) {
     const double r = l.norm();
     const Vec<D> nrm = l / r;
     const Vec<D> f = c.normal_force * nrm + c.tangential_force;
-    ++m.contacts;
     sV += f * l.transpose();
     F[c.j] += f;
     F[c.i] -= f;
@@ -131,6 +142,8 @@ Measures<D> measure(const State<D>& s, const MechanicsOptions& o) {
       if (o.mu < INFINITY && c.normal_force > 0.0)
         m.max_cone_ratio = std::max(m.max_cone_ratio, c.tangential_force.norm() / (o.mu * c.normal_force));
     }
+    if (!touching(s, c)) continue;
+    ++m.contacts;
     sum_fn += c.normal_force;
     m.fabric += nrm * nrm.transpose();
     const double ov = s.radius[c.i] + s.radius[c.j] - r;
@@ -161,7 +174,7 @@ Measures<D> measure(const State<D>& s, const MechanicsOptions& o) {
   m.floating_clusters = cl.floating_clusters;
   m.floating_particles = cl.floating_particles;
   for (const auto& c : s.contacts)
-    if (c.normal_force > 0.0 && !cl.rattler[c.i] && !cl.rattler[c.j]) ++m.contacts_nonrattler;
+    if (touching(s, c) && !cl.rattler[c.i] && !cl.rattler[c.j]) ++m.contacts_nonrattler;
   const int nb = n - cl.rattlers;
   m.z_nonrattler = nb > 0 ? 2.0 * m.contacts_nonrattler / nb : 0.0;
   return m;

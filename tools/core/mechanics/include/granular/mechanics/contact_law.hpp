@@ -59,6 +59,12 @@ struct NormalLaw {
   double f_cap = std::numeric_limits<double>::infinity();  // linear continuation beyond this force
   double delta_cap = std::numeric_limits<double>::infinity();
   double k_cap = 0.0;
+  // Smoothed touch (0 = off): for |delta| < eps the force is k0 (delta + eps)^2 / (4 eps) (k0 the
+  // stiffness at first touch), C^1 with 0 at delta = -eps and with the law at delta = eps. A contact
+  // at the edge of opening then has a continuous stiffness, so Newton does not chatter it open and
+  // shut; forces below k0 eps are the only ones changed (see MechanicsOptions::touch_smoothing).
+  double eps = 0.0;
+  double k0() const { return kind == LawKind::kLinear ? kn : k_floor; }
 
   /// The reference linear law, F = kn delta.
   static NormalLaw linear(double kn = 1.0) {
@@ -91,11 +97,17 @@ struct NormalLaw {
     return delta0 + (std::pow(F, a) - std::pow(f_floor, a)) / (a * C);
   }
 
-  /// Force and tangent stiffness dF/d delta at overlap delta (0, 0 for delta <= 0).
+  /// Force and tangent stiffness dF/d delta at overlap delta (0, 0 for delta <= -eps).
   void evaluate(double delta, double& F, double& k) const {
-    if (!(delta > 0.0)) {
+    if (!(delta > -eps)) {
       F = 0.0;
       k = 0.0;
+      return;
+    }
+    if (delta < eps) {
+      const double d = delta + eps;
+      F = k0() * d * d / (4.0 * eps);
+      k = k0() * d / (2.0 * eps);
       return;
     }
     if (kind == LawKind::kLinear) {
@@ -123,6 +135,15 @@ struct NormalLaw {
   }
   /// Elastic energy stored at overlap delta, the integral of F from 0 (0 for delta <= 0).
   double energy(double delta) const {
+    if (!(delta > -eps)) return 0.0;
+    if (delta < eps) {
+      const double d = delta + eps;
+      return k0() * d * d * d / (12.0 * eps);
+    }
+    // Beyond the smoothed zone: the law's energy plus what the zone stores over the plain law.
+    return energy_unsmoothed(delta) + k0() * eps * eps / 6.0;
+  }
+  double energy_unsmoothed(double delta) const {
     if (!(delta > 0.0)) return 0.0;
     if (kind == LawKind::kLinear) return 0.5 * kn * delta * delta;
     if (delta <= delta0) return 0.5 * k_floor * delta * delta;
@@ -170,6 +191,7 @@ struct ContactResponse {
   Vec<D> n = Vec<D>::Zero();       // unit normal i -> j
   Vec<D> ft = Vec<D>::Zero();      // tangential force on j
   bool sliding = false;
+  double ratio = 1.0;              // mu f_n / |f_trial| when sliding (the return map's shrink), else 1
   Mat<D> k = Mat<D>::Zero();       // tangent stiffness w.r.t. Delta (force on j = ... - k Delta);
                                    // non-symmetric when sliding
   /// Total force on j.
@@ -225,6 +247,7 @@ inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, doub
     const Vec<D> t = trial / tn;
     c.ft = limit * t;
     c.sliding = true;
+    c.ratio = limit / tn;
     // Consistent sliding tangent of f_t = mu f_n t: across the sliding direction k_t softened by
     // limit/|trial|, nothing along it, and the normal coupling mu k_n t n^T (f_t follows f_n).
     // The coupling makes k non-symmetric: the engine then solves with LU (UMFPACK).

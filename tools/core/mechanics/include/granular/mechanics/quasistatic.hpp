@@ -62,6 +62,11 @@ struct MechanicsOptions {
   // then f_ref = 1e-4 and the force scale is the mean contact force alone.
   double reference_pressure = 0.0;
   std::optional<double> reference_force;  // overrides f_ref when given
+  // Smoothed first touch (NormalLaw::eps): contacts carrying less than touch_smoothing f_ref get a
+  // C^1 force that fades to 0 at an opening eps = touch_smoothing f_ref / k_0. Without it a contact
+  // at the edge of opening chatters open/shut between Newton iterates and frictional increments
+  // stall at a residual set by its force. 0 = the plain law (contacts exist for overlap > 0 only).
+  double touch_smoothing = 1e-3;
   double floor_fraction = 1e-2;           // power-law stiffness floor at f_floor = floor_fraction f_ref
 
   double tolerance = 1e-6;         // force/torque residual relative to the force scale

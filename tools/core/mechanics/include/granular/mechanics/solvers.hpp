@@ -52,8 +52,12 @@ std::unique_ptr<LinearSolver> make_lu_solver();
 /// geometric part if options.geometric_stiffness, no diagonal shift), over D (frictionless) or
 /// D + rotations DOFs per particle, and the out-of-balance generalised forces g (K dq = g is the
 /// Newton correction). For tests and benchmarks.
+/// `reference` (optional): the state the tangential history belongs to (its contacts, branch
+/// vectors and rotations; same particles), as at the start of an increment; by default the history
+/// starts at `state` itself (Delta = 0). Finite differences of g over `state` with a fixed
+/// `reference` are the Jacobian the engine's K must equal.
 template <int D>
 SparseMatrix stiffness_matrix(State<D>& state, const MechanicsOptions& options, Workspace<D>& workspace,
-                              Eigen::VectorXd* out_of_balance = nullptr);
+                              Eigen::VectorXd* out_of_balance = nullptr, const State<D>* reference = nullptr);
 
 }  // namespace granular::mechanics
