@@ -11,13 +11,14 @@
 namespace granular::mechanics {
 namespace {
 // A stored contact counts as one (for Z, rattlers, clusters, fabric) only while the particles
-// overlap: the smoothed first touch (MechanicsOptions::touch_smoothing) lets a pair at a gap below
+// overlap (conduct, reading any state file, takes the contact list as it is): the smoothed first touch (MechanicsOptions::touch_smoothing) lets a pair at a gap below
 // eps carry a vanishing force, which is kept in every balance and stress but is not a contact.
 template <int D>
 bool touching(const State<D>& s, const Contact<D>& c) {
   if (!(c.normal_force > 0.0)) return false;
   const Vec<D> l = s.position[c.j] + s.box.shift_vector(c.shift) - s.position[c.i];
-  const double sum = s.radius[c.i] + s.radius[c.j];
+  // A gap up to 1e-9 of the radii is touching: hand-made states list exactly touching pairs.
+  const double sum = (s.radius[c.i] + s.radius[c.j]) * (1.0 + 1e-9);
   return l.squaredNorm() < sum * sum;
 }
 }  // namespace

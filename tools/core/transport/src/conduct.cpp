@@ -1,7 +1,6 @@
 #include "granular/transport/conduct.hpp"
 
 #include <cmath>
-#include <limits>
 #include <stdexcept>
 
 namespace granular::transport {
@@ -11,12 +10,7 @@ std::vector<double> contact_resistances(const State<D>& s, const ResistanceModel
   std::vector<double> r(s.contacts.size());
   for (std::size_t c = 0; c < s.contacts.size(); ++c) {
     const auto& k = s.contacts[c];
-    // A pair at a gap (the engine's smoothed first touch lets it carry a vanishing force) does not
-    // conduct.
-    const Vec<D> l = s.position[k.j] + s.box.shift_vector(k.shift) - s.position[k.i];
-    const double sum = s.radius[k.i] + s.radius[k.j];
-    r[c] = l.squaredNorm() < sum * sum ? model.resistance(k.normal_force, s.radius[k.i], s.radius[k.j])
-                                       : std::numeric_limits<double>::infinity();
+    r[c] = model.resistance(k.normal_force, s.radius[k.i], s.radius[k.j]);
   }
   return r;
 }
