@@ -23,9 +23,11 @@ build: deps
 	@cmake -S . -B $(BUILD) $(CMAKE_FLAGS) >/dev/null
 	@cmake --build $(BUILD) -j $(JOBS)
 
-# `make test` leaves out the tests that need the frictional engine to converge (ctest label and
-# pytest marker `physics`, issue 3 still open); `make test-physics` runs them. The workflow test
-# then uses labelled stand-ins for compact and deform (GRANULAR_STAND_IN) to check its plumbing.
+# `make test` runs every ctest not labelled `physics` (unit tests and the engine's physics suite,
+# label `engine`) and every pytest not marked `physics`. What is still left out needs long
+# frictional deform runs (tests/deform, tests/tools/test_deform.py, the frictional extremes):
+# `make test-physics` runs those. The workflow test then uses labelled stand-ins for compact and
+# deform (GRANULAR_STAND_IN) to check its plumbing.
 test: build
 	@scripts/install-deps.sh test
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) -LE physics

@@ -1,7 +1,7 @@
 # Physics tests of the quasi-static engine (issue 3): contact laws, stiffness, solvers, lattice
 # elasticity, equilibrium, rattlers, compaction. Every expected value is derived in a comment.
-# Label `physics` (not `unit`): most need the frictional engine to converge (issue 3), so they run
-# with `make test-physics`, not in `make test`.
+# Label `engine`: run by `make test` (everything not labelled `physics`), ~2 min; not by
+# `make sanitize` (label `unit`), where the relaxation-solver and compaction tests would take long.
 add_executable(test_mechanics_physics
   test_contact_laws.cpp
   test_stiffness.cpp
@@ -12,4 +12,4 @@ add_executable(test_mechanics_physics
   test_compaction_physics.cpp
   helpers.cpp)
 target_link_libraries(test_mechanics_physics PRIVATE granular_mechanics granular_core GTest::gtest_main)
-gtest_discover_tests(test_mechanics_physics DISCOVERY_TIMEOUT 60 PROPERTIES LABELS physics TIMEOUT 600)
+gtest_discover_tests(test_mechanics_physics DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine TIMEOUT 600)

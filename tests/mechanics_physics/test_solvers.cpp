@@ -23,9 +23,8 @@ void check_all_solvers(const Eigen::MatrixXd& Kd, int block, const char* what) {
   const int n = static_cast<int>(Kd.rows());
   const double dmean = Kd.diagonal().sum() / n;
   Eigen::MatrixXd Ks = Kd;
-  // Shift: definite, with a moderate condition number. (With the engine's own shift, 1e-9 x the
-  // mean diagonal, or even 1e-6, Southwell relaxation does not reach 1e-6 within its default
-  // 2000 n relaxations on a jammed packing: st.ok = false. See the report.)
+  // Shift: definite, with a moderate condition number (with the engine's own shift, 1e-9 x the
+  // mean diagonal, the condition number is ~1e9 and relaxation would need ~1e13 relaxations).
   Ks.diagonal().array() += 1e-3 * dmean;
   const SparseMatrix K = Ks.sparseView();
   std::mt19937_64 rng(1);
@@ -42,6 +41,9 @@ void check_all_solvers(const Eigen::MatrixXd& Kd, int block, const char* what) {
     set.block = block;
     const double tol = kind == SolverKind::kRelaxation ? 1e-6 : 1e-10;
     set.tolerance = tol;
+    // Southwell relaxation needs O(n cond(K) ln(1/tol)) relaxations (~1e7 here, ~10 s): its default
+    // budget of 2000 n stops it at ~1e-3 (measured), so the test gives it what it needs.
+    if (kind == SolverKind::kRelaxation) set.max_iterations = 50000000LL;
     auto solver = make_solver(kind, set);
     EXPECT_EQ(solver->name(), name);
     solver->analyze(K);

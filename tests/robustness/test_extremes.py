@@ -185,10 +185,9 @@ def test_polydispersity_1_to_5(tmp):
     loose = tmp / "loose.h5"
     run("pack", "--dim", 2, "--radii", "0.2:40,1:12", "--phi", 0.45, "--seed", 5, "--out", loose)
     dense = tmp / "dense.h5"
-    r = compact(loose, dense, 0.80)
-    assert r.returncode in (0, 1), r.stderr
-    if r.returncode == 1:
-        pytest.xfail(f"compact 1:5 did not reach 0.80: {r.stderr.strip()}")
+    # 1:5 disks jam near phi 0.86 (measured 0.863): compact to the pressure, phi only caps it.
+    r = compact(loose, dense, 0.90, 6e-5, "--stop-at-jamming")
+    assert r.returncode == 0, r.stderr
     assert all_finite(dense) == []
     fr = ph.frame(dense)
     assert ph.balance(fr)[0] < BALANCE

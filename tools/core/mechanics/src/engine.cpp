@@ -885,17 +885,24 @@ struct Engine {
         }
         const SolveStats fst = ls->factorize(w.K);
         bool ok = fst.ok;
+        // Inexact Newton: an iterative solve that ran out of budget short of its tolerance but cut
+        // the residual by half still gives a descent direction (relaxation and CG lower the
+        // quadratic model from x = 0); the line search takes care of the rest. (Southwell
+        // relaxation needs O(n cond K) relaxations: near jamming, with the 1e-9 shift, it never
+        // reaches a tight tolerance.)
+        const bool iterative = ls == w.solver.get() && (w.solver_kind == SolverKind::kRelaxation || w.solver_kind == SolverKind::kCg);
+        auto usable = [&](const SolveStats& st) { return st.ok || (iterative && st.residual < 0.5); };
         if (ok) {
           w.y0.setZero(static_cast<long>(n) * ND);
           const SolveStats st = ls->solve(w.g, w.y0);
           w.solver_iterations += st.iterations;
-          ok = st.ok;
+          ok = usable(st);
           w.Y.resize(static_cast<long>(n) * ND, mm);
           for (int k = 0; k < mm && ok; ++k) {
             w.tmp.setZero(static_cast<long>(n) * ND);
             const SolveStats sk = ls->solve(w.Kxe.col(k), w.tmp);
             w.solver_iterations += sk.iterations;
-            ok = sk.ok;
+            ok = usable(sk);
             w.Y.col(k) = w.tmp;
           }
           ok = ok && w.y0.allFinite() && w.Y.allFinite();
@@ -991,9 +998,15 @@ struct Engine {
         if (w.frictional && !improved) elastic_left = std::min(elastic_left + 4, 16);
         if (improved) lm = std::max(o.shift, 0.1 * lm);
         else lm = std::min(1e-1, 100.0 * lm);
-        if (std::getenv("GRANULAR_ENGINE_DEBUG"))
-          std::fprintf(stderr, "it %d res %.3e serr %.3e changes %d umax %.3e emax %.3e alpha %.3e best %.3e m0 %.3e m %.3e lm %.1e act %d\n", it,
-                       res.residual, res.stress_error, w.changes, umax, emax, alpha, best_alpha, m0, best_m, lm, w.n_active);
+        if (std::getenv("GRANULAR_ENGINE_DEBUG")) {
+          int sl = 0, stk = 0;
+          for (std::size_t p = 0; p < w.ev.size(); ++p) {
+            sl += w.ev[p].active && w.ev[p].c.sliding;
+            stk += p < w.stick.size() && w.stick[p];
+          }
+          std::fprintf(stderr, "it %d res %.3e serr %.3e changes %d umax %.3e emax %.3e alpha %.3e best %.3e m0 %.3e m %.3e lm %.1e act %d slide %d stick %d el %d\n", it,
+                       res.residual, res.stress_error, w.changes, umax, emax, alpha, best_alpha, m0, best_m, lm, w.n_active, sl, stk, elastic_left);
+        }
       }
     }
   }
