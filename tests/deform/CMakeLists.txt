@@ -6,4 +6,12 @@ target_link_libraries(test_deform PRIVATE granular_deform)
 
 add_executable(test_deform_physics test_deform_physics.cpp)
 target_link_libraries(test_deform_physics PRIVATE granular_deform GTest::gtest_main)
-gtest_discover_tests(test_deform_physics DISCOVERY_TIMEOUT 60 PROPERTIES LABELS physics TIMEOUT 900)
+# The ones that pass run in `make test` (label engine, ~2 min); the rest wait for the frictional
+# engine (label physics, `make test-physics`): 2D simple shear still leaves > 10 % of increments
+# unconverged, and the trend tests need long runs that converge.
+set(GRANULAR_DEFORM_PASSING
+    "DeformPhysics.EveryConvergedIncrementIsInEquilibrium3DTriaxial:DeformPhysics.PowerLawContactsAndMeanPressureTriaxial:DeformPhysics.ResumeFromCheckpointIsBitForBit")
+gtest_discover_tests(test_deform_physics DISCOVERY_TIMEOUT 60 TEST_FILTER "${GRANULAR_DEFORM_PASSING}"
+                     PROPERTIES LABELS engine TIMEOUT 900)
+gtest_discover_tests(test_deform_physics DISCOVERY_TIMEOUT 60 TEST_FILTER "-${GRANULAR_DEFORM_PASSING}"
+                     PROPERTIES LABELS physics TIMEOUT 900)

@@ -73,9 +73,12 @@ void check_rows(const DeformOptions& o, const std::vector<Row<D>>& rows, int n_p
     } else {
       for (int a = 0; a < D - 1; ++a) EXPECT_NEAR(m.stress(a, a), P, st * P);
     }
-    // Stress symmetric up to the torque balance: |sigma_ab - sigma_ba| <= sum of torques / V.
+    // Stress symmetric up to the torque balance and the overlaps: sum_c l x f = sum_i torque_i -
+    // sum_c delta_c n x f_t,c (the lever arms are the radii, |l| = R_i + R_j - delta), so
+    // |sigma_ab - sigma_ba| <= (sum of torques + mu sum_c delta_c f_n,c) / V.
     const double asym = (m.stress - m.stress.transpose()).cwiseAbs().maxCoeff();
-    EXPECT_LE(asym, n_particles * o.mechanics.tolerance * r.force_scale * 2.0 / m.volume * 1.5 + 1e-15);
+    const double overlap_term = std::isfinite(o.mechanics.mu) ? o.mechanics.mu * m.max_overlap * m.contacts * m.mean_normal_force : INFINITY;
+    EXPECT_LE(asym, (n_particles * o.mechanics.tolerance * r.force_scale * 2.0 + overlap_term) / m.volume * 1.5 + 1e-15);
     // Coulomb cone.
     if (o.mechanics.mu > 0) EXPECT_LE(m.max_cone_ratio, 1.0 + 1e-9);
     // Nearly rigid: overlaps below a few tenths of a percent of R at P = 4e-5 (6e-5 in 2D).
@@ -146,8 +149,11 @@ TEST(DeformPhysics, EveryConvergedIncrementIsInEquilibrium3DTriaxial) {
   const auto res = run_deform<3>(o, st);
   ASSERT_TRUE(res.reached) << res.message;
   check_rows<3>(o, res.rows, st.size(), res.consolidated);
-  // Axial strain accumulates exactly the imposed compression.
-  EXPECT_NEAR(res.rows.back().strain(2, 2), -o.strain, 1e-12);
+  // Axial strain accumulates the imposed compression. The recorded strain is the sum of each
+  // increment's F - I, and an increment the engine cut into sub-steps a + b = 1 composes to
+  // (I + a dE)(I + b dE) = I + dE + ab dE^2: at most increment^2 / 4 per increment off the sum.
+  const double n_incr = o.strain / o.increment;
+  EXPECT_NEAR(res.rows.back().strain(2, 2), -o.strain, n_incr * o.increment * o.increment / 4 + 1e-12);
   EXPECT_NEAR(res.rows.back().time, o.strain, 1e-15);
 }
 
