@@ -9,9 +9,10 @@
 // are that small too. So the check resolves the geometric part: central differences of g
 // (h = 1e-8 R: truncation ~h^2, round-off ~1e-16 |g| / h, both below 1e-9 of f / r) against the
 // assembled K, with the mismatch required below 1e-3 of the largest geometric entry f_max / r.
-// Leaving out any one of the four geometric contributions fails it by a factor > 10.
+// The elastic part alone fails it (checked below), so the comparison resolves the geometric part.
+// 2D (jammed2 at P = 6e-5) still fails on one pair of disks (0.5 % of f/r): label physics.
 //
-// State: the jammed 3D fixture made frictional (mu = 0.5), sheared in 3 increments of 5e-5 at
+// State: the jammed fixture (3D: 64 spheres; 2D: 60 disks) made frictional (mu = 0.5), sheared in 3 increments of 5e-5 at
 // constant pressure until contacts slide and carry tangential forces, then displaced randomly by
 // 1e-6 R (translations and rotations) from it, with the history at the sheared state: Delta is
 // nonzero and every sliding contact is clear of the cone's edge by far more than the FD step.
@@ -29,17 +30,18 @@
 namespace {
 using namespace mphys;
 
-TEST(Jacobian, EngineMatrixIsTheDerivativeOfItsResidual) {
-  const double P = 4e-5;
+template <int D>
+void check_jacobian(const State<D>& jammed, double P) {
+  constexpr int nd = D + kRotDofs<D>;
   MechanicsOptions o;
   o.mu = 0.5;
   o.reference_pressure = P;
-  State<3> s0 = jammed3();
+  State<D> s0 = jammed;
   {
-    Workspace<3> ws;
+    Workspace<D> ws;
     refresh_contacts(s0, o, ws);
     for (int k = 0; k < 3; ++k) {
-      const auto r = advance(s0, StrainControl<3>::simple_shear(5e-5, P), o, ws);
+      const auto r = advance(s0, StrainControl<D>::simple_shear(5e-5, P), o, ws);
       ASSERT_TRUE(r.converged) << "increment " << k << ": " << r.message;
     }
   }
@@ -54,20 +56,23 @@ TEST(Jacobian, EngineMatrixIsTheDerivativeOfItsResidual) {
   ASSERT_GT(ft_max, 0.1 * f_max);
 
   // Linearisation point: displaced from s0, history at s0.
-  State<3> s1 = s0;
+  State<D> s1 = s0;
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(-2e-6, 2e-6);
   for (int i = 0; i < s1.size(); ++i) {
-    for (int a = 0; a < 3; ++a) s1.position[i][a] += u(rng);
-    for (int a = 0; a < 3; ++a) s1.rotation[i][a] += u(rng);
+    for (int a = 0; a < D; ++a) s1.position[i][a] += u(rng);
+    for (int a = 0; a < kRotDofs<D>; ++a) s1.rotation[i][a] += u(rng);
   }
   MechanicsOptions og = o;
   og.geometric_stiffness = true;
-  Workspace<3> ws;
+  // The smoothed first touch is a quadratic over a gap of eps ~ 1e-7 R, narrower than the FD
+  // step: it is differentiated by ContactLaw tests, not here.
+  og.touch_smoothing = 0.0;
+  Workspace<D> ws;
   Eigen::VectorXd g1;
-  State<3> s = s1;
+  State<D> s = s1;
   const Eigen::MatrixXd K(stiffness_matrix(s, og, ws, &g1, &s0));
-  const int n = s1.size(), nd = 6;
+  const int n = s1.size();
   ASSERT_EQ(K.rows(), n * nd);
 
   // Particles whose blocks carry every geometric term: not rattlers and not touching one.
@@ -84,10 +89,10 @@ TEST(Jacobian, EngineMatrixIsTheDerivativeOfItsResidual) {
     const int i = col / nd, a = col % nd;
     Eigen::VectorXd gp, gm;
     for (int sign : {1, -1}) {
-      State<3> t = s1;
-      if (a < 3) t.position[i][a] += sign * step;
-      else t.rotation[i][a - 3] += sign * step;
-      Workspace<3> wt;
+      State<D> t = s1;
+      if (a < D) t.position[i][a] += sign * step;
+      else t.rotation[i][a - D] += sign * step;
+      Workspace<D> wt;
       stiffness_matrix(t, og, wt, sign > 0 ? &gp : &gm, &s0);
     }
     return Eigen::VectorXd(-(gp - gm) / (2.0 * step));
@@ -128,16 +133,16 @@ TEST(Jacobian, EngineMatrixIsTheDerivativeOfItsResidual) {
   EXPECT_LE(n_kinked, n * nd / 4) << "too many columns at a kink to test anything";
   int kept = 0;
   for (int v : compare) kept += v;
-  std::printf("particles compared %d of %d (columns at a kink %d), sliding contacts %d of %zu, max |J - K| = %.3e,"
+  std::printf("%dD: particles compared %d of %d (columns at a kink %d), sliding contacts %d of %zu, max |J - K| = %.3e,"
               " f_max/r = %.3e, |K|max = %.3e\n",
-              kept, n, n_kinked, sliding, s0.contacts.size(), worst, geo_scale, K.cwiseAbs().maxCoeff());
+              D, kept, n, n_kinked, sliding, s0.contacts.size(), worst, geo_scale, K.cwiseAbs().maxCoeff());
   EXPECT_GT(kept, n / 2);
   EXPECT_LT(worst, 3e-3 * geo_scale);
   // The same comparison without the geometric part must fail: the check can see it.
-  MechanicsOptions oe = o;
+  MechanicsOptions oe = og;
   oe.geometric_stiffness = false;
-  Workspace<3> we;
-  State<3> se = s1;
+  Workspace<D> we;
+  State<D> se = s1;
   const Eigen::MatrixXd Ke(stiffness_matrix(se, oe, we, nullptr, &s0));
   double worst_e = 0.0;
   for (int r = 0; r < n * nd; ++r)
@@ -145,5 +150,8 @@ TEST(Jacobian, EngineMatrixIsTheDerivativeOfItsResidual) {
       if (compare[r / nd] && compare[c / nd] && !kinked[c]) worst_e = std::max(worst_e, std::abs(J(r, c) - Ke(r, c)));
   EXPECT_GT(worst_e, 0.3 * geo_scale) << "elastic-only K should miss the geometric part";
 }
+
+TEST(Jacobian, EngineMatrixIsTheDerivativeOfItsResidual3D) { check_jacobian<3>(jammed3(), 4e-5); }
+TEST(Jacobian, EngineMatrixIsTheDerivativeOfItsResidual2D) { check_jacobian<2>(jammed2(), 6e-5); }
 
 }  // namespace
