@@ -45,6 +45,7 @@
 
 #include "granular/mechanics/compact.hpp"
 #include "granular/mechanics/quasistatic.hpp"
+#include "granular/mechanics/rigid_part.hpp"
 #include "granular/mechanics/solvers.hpp"
 #include "granular/pack.hpp"
 
@@ -106,30 +107,6 @@ Args parse(int argc, char** argv) {
   return a;
 }
 
-// The non-rattler sub-packing: same cell, rattlers dropped (their contacts go with them).
-State<D> without_rattlers(const State<D>& s, const Classification& c) {
-  State<D> r;
-  r.box = s.box;
-  for (int i = 0; i < s.size(); ++i) {
-    if (c.rattler[i]) continue;
-    r.position.push_back(s.position[i]);
-    r.radius.push_back(s.radius[i]);
-  }
-  r.rotation.assign(r.size(), Rot<D>::Zero());
-  return r;
-}
-
-// Remove the mean of each Cartesian component (the rigid-translation part) of a DOF vector.
-void remove_translations(Eigen::VectorXd& v) {
-  const long m = v.size() / D;
-  for (int a = 0; a < D; ++a) {
-    double mean = 0.0;
-    for (long i = 0; i < m; ++i) mean += v[i * D + a];
-    mean /= static_cast<double>(m);
-    for (long i = 0; i < m; ++i) v[i * D + a] -= mean;
-  }
-}
-
 struct Solve {
   long long iterations = 0;
   double residual = 0.0;
@@ -154,7 +131,7 @@ Solve run_solver(SolverKind kind, const SparseMatrix& K, const Eigen::VectorXd& 
   s.iterations = st.iterations;
   s.residual = (K * s.x - b).norm() / b.norm();
   s.ok = f.ok && st.ok && s.residual <= tol * 1.0000001;
-  remove_translations(s.x);
+  remove_translations(s.x, D, D);
   return s;
 }
 
@@ -245,7 +222,7 @@ int main(int argc, char** argv) {
       std::normal_distribution<double> g;
       Eigen::VectorXd b(n);
       for (int i = 0; i < n; ++i) b[i] = g(brng);
-      remove_translations(b);
+      remove_translations(b, D, D);
       const Solve ref = run_solver(SolverKind::kLdlt, Ks, b, 1e-10, 0);
       const Solve cg = run_solver(SolverKind::kCg, Ks, b, a.tol, 100LL * n + 10000);
       const Solve rx = run_solver(SolverKind::kRelaxation, Ks, b, a.tol, a.max_relax);

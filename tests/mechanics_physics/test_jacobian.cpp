@@ -21,7 +21,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <random>
 
 #include "granular/mechanics/solvers.hpp"
@@ -115,19 +114,13 @@ void check_jacobian(const State<D>& jammed, double P) {
     for (int r = 0; r < n * nd; ++r)
       if (compare[r / nd] && std::abs(r1[r] - r2[r]) > 1e-3 * geo_scale) kinked[col] = 1;
     n_kinked += kinked[col];
-    if (kinked[col] && std::getenv("JAC_DEBUG"))
-      std::printf("  kink col %d.%d: |r1 - r2| %.3e, |c1 - c2| %.3e\n", col / nd, col % nd, (r1 - r2).cwiseAbs().maxCoeff(),
-                  (c1 - c2).cwiseAbs().maxCoeff());
   }
   double worst = 0.0;
   long compared = 0;
   for (int r = 0; r < n * nd; ++r)
     for (int c = 0; c < n * nd; ++c)
       if (compare[r / nd] && compare[c / nd] && !kinked[c]) {
-        const double d = std::abs(J(r, c) - K(r, c));
-        if (d > 3e-3 * geo_scale && std::getenv("JAC_DEBUG"))
-          std::printf("  row %d.%d col %d.%d J %.6e K %.6e\n", r / nd, r % nd, c / nd, c % nd, J(r, c), K(r, c));
-        worst = std::max(worst, d);
+        worst = std::max(worst, std::abs(J(r, c) - K(r, c)));
         ++compared;
       }
   EXPECT_LE(n_kinked, n * nd / 4) << "too many columns at a kink to test anything";

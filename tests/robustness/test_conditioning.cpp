@@ -34,6 +34,7 @@
 
 #include "granular/mechanics/compact.hpp"
 #include "granular/mechanics/quasistatic.hpp"
+#include "granular/mechanics/rigid_part.hpp"
 #include "granular/mechanics/solvers.hpp"
 #include "granular/pack.hpp"
 
@@ -88,27 +89,6 @@ int nullity(const Eigen::VectorXd& ev, double scale) {
   return k;
 }
 
-State<D> without_rattlers(const State<D>& s, const Classification& c) {
-  State<D> r;
-  r.box = s.box;
-  for (int i = 0; i < s.size(); ++i)
-    if (!c.rattler[i]) {
-      r.position.push_back(s.position[i]);
-      r.radius.push_back(s.radius[i]);
-    }
-  r.rotation.assign(r.size(), Rot<D>::Zero());
-  return r;
-}
-
-void remove_translations(Eigen::VectorXd& v) {
-  const long m = v.size() / D;
-  for (int a = 0; a < D; ++a) {
-    double mean = 0.0;
-    for (long i = 0; i < m; ++i) mean += v[i * D + a];
-    mean /= static_cast<double>(m);
-    for (long i = 0; i < m; ++i) v[i * D + a] -= mean;
-  }
-}
 
 // The packing is balanced at P and barely rigid: its load-bearing network has at most a few
 // contacts above the isostatic count D (N' - 1) + 1 (Z' - 2D is then slightly NEGATIVE in a small
@@ -206,7 +186,7 @@ TEST(Conditioning, IterativeSolversReachTheResidualAndAgreeWithLdlt) {
   std::normal_distribution<double> g;
   Eigen::VectorXd b(n);
   for (int i = 0; i < n; ++i) b[i] = g(rng);
-  remove_translations(b);
+  remove_translations(b, D, D);
 
   auto solve = [&](SolverKind kind, double tol, SolveStats& st) {
     SolverSettings set;
@@ -224,7 +204,7 @@ TEST(Conditioning, IterativeSolversReachTheResidualAndAgreeWithLdlt) {
   Eigen::VectorXd xref = solve(SolverKind::kLdlt, 0.0, sref);
   ASSERT_TRUE(sref.ok);
   EXPECT_LE((K * xref - b).norm(), 1e-9 * b.norm());
-  remove_translations(xref);
+  remove_translations(xref, D, D);
   const double tol = 1e-6;
   const double bound = 1.01 * 1.01 * tol * b.norm() / lmin;
   ASSERT_LT(bound, 1e-2 * xref.norm()) << "the residual-implied bound is too loose to test anything";
@@ -236,7 +216,7 @@ TEST(Conditioning, IterativeSolversReachTheResidualAndAgreeWithLdlt) {
     // Relaxation tracks ||r||^2 as a running sum (refreshed every 4096 relaxations) and stops on
     // it: allow that sum 1 % of drift against the true residual.
     EXPECT_LE(res, 1.01 * tol) << to_string(kind);
-    remove_translations(x);
+    remove_translations(x, D, D);
     EXPECT_LE((x - xref).norm(), 1.01 * res * b.norm() / lmin) << to_string(kind);
     std::printf("%s: %lld iterations, residual %.2e, |x - x_ldlt| / |x_ldlt| = %.2e (bound %.2e), cond(K') = %.3e\n",
                 std::string(to_string(kind)).c_str(), st.iterations, res, (x - xref).norm() / xref.norm(),

@@ -131,7 +131,6 @@ DeformOptions::DeformOptions() {
   // Jammed inputs: the soft modes of a near-isostatic packing are as stiff as f_n / r, so without
   // the geometric stiffness Newton converges only linearly (measured: ~0.93 per iteration).
   if (!std::getenv("GRANULAR_NO_GEOMETRIC")) mechanics.geometric_stiffness = true;
-  if (const char* t = std::getenv("GRANULAR_TOUCH")) mechanics.touch_smoothing = std::atof(t);
 }
 
 void DeformOptions::validate() const {
