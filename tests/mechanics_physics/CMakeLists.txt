@@ -12,9 +12,4 @@ add_executable(test_mechanics_physics
   test_compaction_physics.cpp
   helpers.cpp)
 target_link_libraries(test_mechanics_physics PRIVATE granular_mechanics granular_core GTest::gtest_main)
-# Jacobian.*2D still fails (one pair of disks, K off the finite-difference Jacobian by 0.5 % of
-# f/r, not understood yet): label physics (`make test-physics`) until it passes.
-gtest_discover_tests(test_mechanics_physics DISCOVERY_TIMEOUT 60 TEST_FILTER "-Jacobian.*2D"
-                     PROPERTIES LABELS engine TIMEOUT 600)
-gtest_discover_tests(test_mechanics_physics DISCOVERY_TIMEOUT 60 TEST_FILTER "Jacobian.*2D"
-                     PROPERTIES LABELS physics TIMEOUT 600)
+gtest_discover_tests(test_mechanics_physics DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine TIMEOUT 600)

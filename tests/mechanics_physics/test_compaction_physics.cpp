@@ -118,3 +118,55 @@ TEST(Compaction, BelowJammingIsRecordedNotJammed) {
 }
 
 }  // namespace
+
+// Frictional compaction (compact --mu): Coulomb friction stabilises looser networks, so the
+// jamming density falls with mu from random close packing (mu = 0, Z' ~ 2d) towards random loose
+// packing, and the coordination of the load-bearing network towards the frictional isostatic
+// bound d + 1 (mu -> inf: each contact carries d force components against d + d(d-1)/2 balance
+// equations per particle -> Z' >= d + 1). The same 48-sphere packing at mu = 0 and mu = 1. One
+// realization of 48 spheres scatters by ~0.02 in phi_J (measured on two packings: 0.620 / 0.553
+// and 0.620 / 0.508 at mu = 0 / 1; mu = 0.3 fell at 0.538 on both, so single-realization
+// monotonicity in between is not tested); Z' 5.96 / 4.18.
+TEST(Compaction, FrictionJamsLooserTowardsIsostaticDPlusOne3D) {
+  PackOptions po;
+  po.dim = 3;
+  po.n = 48;
+  po.phi = 0.3;
+  po.seed = 1;
+  std::vector<double> phi;
+  std::vector<double> zp;
+  for (double mu : {0.0, 1.0}) {
+    std::mt19937_64 rng(po.seed);
+    State<3> s = pack<3>(po, rng);
+    CompactOptions co;
+    co.phi_target = 0.75;
+    co.pressure = 4e-5;
+    co.stop_at_jamming = true;
+    co.mechanics.mu = mu;
+    const auto r = run_compact(co, s);
+    ASSERT_TRUE(r.jammed && r.converged) << "mu " << mu << ": " << r.note;
+    MechanicsOptions o;
+    o.mu = mu;
+    o.reference_pressure = 4e-5;
+    const auto m = measure(s, o);
+    EXPECT_NEAR(m.pressure, 4e-5, 1e-6 * 4e-5 * 1.0001) << "mu " << mu;
+    const auto b = balance(s);
+    const double fs = std::max(mean_fn(s), reference_force(o, 3, 1.0));
+    EXPECT_LE(max_norm(b.force), o.tolerance * fs * (1 + 1e-9)) << "mu " << mu;
+    if (mu > 0) {
+      EXPECT_LE(max_norm(b.torque), o.tolerance * fs * (1 + 1e-9)) << "mu " << mu;
+      EXPECT_LE(m.max_cone_ratio, 1.0 + 1e-12) << "mu " << mu;
+    }
+    EXPECT_LT(m.mean_overlap, 1e-3) << "mu " << mu;
+    EXPECT_EQ(m.floating_clusters, 0) << "mu " << mu;
+    phi.push_back(m.solid_fraction);
+    zp.push_back(m.z_nonrattler);
+  }
+  std::printf("phi_J %.4f / %.4f, Z' %.3f / %.3f at mu 0 / 1\n", phi[0], phi[1], zp[0], zp[1]);
+  EXPECT_GT(phi[0], 0.60);
+  EXPECT_GT(phi[0], phi[1] + 0.04);
+  EXPECT_LT(phi[1], 0.57);
+  EXPECT_GT(zp[0], 5.7);
+  EXPECT_GE(zp[1], 3.9);  // d + 1, less a finite-N allowance (one global translation)
+  EXPECT_LT(zp[1], 4.6);
+}

@@ -10,14 +10,14 @@
 // (h = 1e-8 R: truncation ~h^2, round-off ~1e-16 |g| / h, both below 1e-9 of f / r) against the
 // assembled K, with the mismatch required below 1e-3 of the largest geometric entry f_max / r.
 // The elastic part alone fails it (checked below), so the comparison resolves the geometric part.
-// 2D (jammed2 at P = 6e-5) still fails on one pair of disks (0.5 % of f/r): label physics.
 //
 // State: the jammed fixture (3D: 64 spheres; 2D: 60 disks) made frictional (mu = 0.5), sheared in 3 increments of 5e-5 at
 // constant pressure until contacts slide and carry tangential forces, then displaced randomly by
 // 1e-6 R (translations and rotations) from it, with the history at the sheared state: Delta is
 // nonzero and every sliding contact is clear of the cone's edge by far more than the FD step.
 // The geometric terms are left out for rattlers (< 2 contacts: they would make K indefinite),
-// so the blocks of rattlers and of particles touching them are not compared.
+// so the blocks of rattlers and of particles touching them are not compared; rattlers are those of
+// the contacts at the displaced point (a contact of s0 may open there and make a new rattler).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -74,14 +74,28 @@ void check_jacobian(const State<D>& jammed, double P) {
   const int n = s1.size();
   ASSERT_EQ(K.rows(), n * nd);
 
-  // Particles whose blocks carry every geometric term: not rattlers and not touching one.
-  std::vector<int> count(n, 0);
-  for (const auto& c : s0.contacts) ++count[c.i], ++count[c.j];
+  // Particles whose blocks carry every geometric term: not rattlers and not touching one. The
+  // engine's rule, applied to the contacts at the linearisation point (s_at): a
+  // frictional particle with fewer than 2 contacts among non-rattlers is a rattler, recursively.
+  State<D> s_at = s1;
+  {
+    Workspace<D> wr;
+    refresh_contacts(s_at, og, wr);
+  }
+  std::vector<int> rattler(n, 0);
+  for (bool again = true; again;) {
+    again = false;
+    std::vector<int> count(n, 0);
+    for (const auto& c : s_at.contacts)
+      if (!rattler[c.i] && !rattler[c.j]) ++count[c.i], ++count[c.j];
+    for (int i = 0; i < n; ++i)
+      if (!rattler[i] && count[i] < 2) rattler[i] = 1, again = true;
+  }
   std::vector<int> compare(n, 1);
-  for (const auto& c : s0.contacts)
-    if (count[c.i] < 2 || count[c.j] < 2) compare[c.i] = compare[c.j] = 0;
+  for (const auto& c : s_at.contacts)
+    if (rattler[c.i] || rattler[c.j]) compare[c.i] = compare[c.j] = 0;
   for (int i = 0; i < n; ++i)
-    if (count[i] < 2) compare[i] = 0;
+    if (rattler[i]) compare[i] = 0;
 
   const double h = 4e-7;
   auto column = [&](int col, double step) {

@@ -64,6 +64,13 @@ struct Compactor {
     MechanicsOptions loose = mech;
     loose.tolerance = std::max(mech.tolerance, o.approach_tolerance);
     loose.max_iterations = std::max(mech.max_iterations, 100);
+    // Frictionless, the pressure-controlled Newton step takes a barely carrying packing to P in
+    // one go. With friction the contacts' history makes that one big load step path-dependent
+    // and its Newton iteration stalls (sliding contacts flip between iterates): the approach
+    // then compresses under strain control, the quasi-static path, until the packing carries
+    // most of P, and the final pressure-controlled step is a small one.
+    const double carry = mech.mu > 0 ? o.frictional_jam_fraction : o.jam_fraction;
+    const double overshoot = mech.mu > 0 ? 1.5 : 4.0;
     State<D> saved;
     int attempts = 0;
     while (true) {
@@ -87,24 +94,57 @@ struct Compactor {
         continue;
       }
       const Measures<D> m = measure(s, mech);
-      if (m.pressure > 4.0 * P && ev > 1e-7) {  // overshoot: undo and compress less
+      if (m.pressure > overshoot * P && ev > 1e-7) {  // overshoot: undo and compress less
         s = saved;
         step = ev * 0.25;
         continue;
       }
       record("approach", ir);
       log("approach: " + describe(m));
-      if (m.pressure >= o.jam_fraction * P) return true;
+      if (m.pressure >= carry * P) return true;
       if (m.pressure < 1e-3 * P) step = std::min(o.approach_increment, 1.5 * step);
     }
   }
 
   bool at_pressure(const std::string& stage) {
+    if (mech.mu > 0) return ramp_to_pressure(stage);
     ws.substep_fraction = 1.0;
     MechanicsOptions mo = mech;
     mo.max_iterations = std::max(mech.max_iterations, 400);
     const auto ir = advance(s, StrainControl<D>::isotropic_pressure(P), mo, ws);
     account(ir);
+    const Measures<D> m = record(stage, ir);
+    log(stage + ": " + describe(m) + (ir.converged ? "" : " (not converged: " + ir.message + ")"));
+    return ir.converged;
+  }
+
+  // With friction the pressure target moves to P in load steps (a factor `ratio` at a time, halved
+  // on failure): one Newton solve of the whole change makes many contacts slide at once and does
+  // not settle, while the load path in small steps is also the quasi-static one.
+  bool ramp_to_pressure(const std::string& stage) {
+    MechanicsOptions mo = mech;
+    mo.max_iterations = std::max(mech.max_iterations, 100);
+    double p = measure(s, mech).pressure;
+    if (!(p > 0.0)) p = o.jam_fraction * P;
+    double ratio = 1.5;
+    State<D> saved;
+    IncrementResult<D> ir;
+    while (true) {
+      const double next = p < P ? std::min(P, p * ratio) : std::max(P, p / ratio);
+      saved = s;
+      ws.substep_fraction = 1.0;
+      ir = advance(s, StrainControl<D>::isotropic_pressure(next), mo, ws);
+      account(ir);
+      if (ir.converged) {
+        p = next;
+        if (next == P) break;
+        ratio = std::min(2.0, 1.0 + 1.5 * (ratio - 1.0));
+        continue;
+      }
+      s = saved;
+      ratio = 1.0 + 0.5 * (ratio - 1.0);
+      if (ratio < 1.0 + 1e-3) break;
+    }
     const Measures<D> m = record(stage, ir);
     log(stage + ": " + describe(m) + (ir.converged ? "" : " (not converged: " + ir.message + ")"));
     return ir.converged;

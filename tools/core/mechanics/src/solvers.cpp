@@ -4,6 +4,7 @@
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/UmfPackSupport>
+#include <Eigen/SparseLU>
 #include <Eigen/SparseCholesky>
 #include <chrono>
 #include <cmath>
@@ -329,7 +330,7 @@ class LuSolver final : public LinearSolver {
   std::string name() const override { return "lu"; }
 
  private:
-  Eigen::UmfPackLU<SparseMatrix> lu_;
+  Eigen::SparseLU<SparseMatrix, Eigen::COLAMDOrdering<int>> lu_;
   const SparseMatrix* K_ = nullptr;
 };
 

@@ -37,6 +37,7 @@ struct CompactOptions {
   double approach_increment = 0.02;   // largest volumetric strain per approach increment
   double approach_tolerance = 1e-3;   // force balance of the approach increments (x force scale)
   double jam_fraction = 1e-3;         // approach ends once the balanced packing carries this x P
+  double frictional_jam_fraction = 0.5;  // the same with friction (compact.cpp approach() says why)
   int max_cycles = 24;                // shear cycles (one plane each) before giving up
   int stall_cycles = 6;               // cycles without densification (> stall_dphi) before giving up
   double stall_dphi = 2e-4;           // densification that counts as progress over stall_cycles
