@@ -10,7 +10,7 @@ target_link_libraries(test_deform_physics PRIVATE granular_deform GTest::gtest_m
 # engine (label physics, `make test-physics`): 2D simple shear still leaves > 10 % of increments
 # unconverged, and the trend tests need long runs that converge.
 set(GRANULAR_DEFORM_PASSING
-    "DeformPhysics.EveryConvergedIncrementIsInEquilibrium3DTriaxial:DeformPhysics.PowerLawContactsAndMeanPressureTriaxial:DeformPhysics.ResumeFromCheckpointIsBitForBit")
+    "DeformPhysics.EveryConvergedIncrementIsInEquilibrium3DTriaxial:DeformPhysics.PowerLawContactsAndMeanPressureTriaxial:DeformPhysics.ResumeFromCheckpointIsBitForBit:DeformPhysics.EveryConvergedIncrementIsInEquilibrium2DShear")
 gtest_discover_tests(test_deform_physics DISCOVERY_TIMEOUT 60 TEST_FILTER "${GRANULAR_DEFORM_PASSING}"
                      PROPERTIES LABELS engine TIMEOUT 900)
 gtest_discover_tests(test_deform_physics DISCOVERY_TIMEOUT 60 TEST_FILTER "-${GRANULAR_DEFORM_PASSING}"

@@ -150,10 +150,11 @@ TEST(DeformPhysics, EveryConvergedIncrementIsInEquilibrium3DTriaxial) {
   ASSERT_TRUE(res.reached) << res.message;
   check_rows<3>(o, res.rows, st.size(), res.consolidated);
   // Axial strain accumulates the imposed compression. The recorded strain is the sum of each
-  // increment's F - I, and an increment the engine cut into sub-steps a + b = 1 composes to
-  // (I + a dE)(I + b dE) = I + dE + ab dE^2: at most increment^2 / 4 per increment off the sum.
+  // increment's F - I, and an increment the engine cut into sub-steps a_1 + ... + a_k = 1
+  // composes to prod (I + a_i dE) = I + dE + sum_{i<j} a_i a_j dE^2 + ..., where
+  // sum_{i<j} a_i a_j = (1 - sum a_i^2) / 2 < 1/2: at most increment^2 / 2 per increment off the sum.
   const double n_incr = o.strain / o.increment;
-  EXPECT_NEAR(res.rows.back().strain(2, 2), -o.strain, n_incr * o.increment * o.increment / 4 + 1e-12);
+  EXPECT_NEAR(res.rows.back().strain(2, 2), -o.strain, n_incr * o.increment * o.increment / 2 + 1e-12);
   EXPECT_NEAR(res.rows.back().time, o.strain, 1e-15);
 }
 
@@ -188,7 +189,11 @@ TEST(DeformPhysics, PowerLawContactsAndMeanPressureTriaxial) {
 
 // A rigid rotation of the whole assembly changes no stress invariant, at every increment.
 // 2D: 180 degrees (simple shear dE(0,1) is invariant under x -> -x); 3D: 90 degrees about z (the
-// triaxial loading is invariant). Measured differences ~1e-9 relative; asserted 1e-5.
+// triaxial loading is invariant). Asserted 1e-5. Still FAILS (label physics): a frictional
+// increment's equilibrium depends on the Newton path (the tangential history restarts at every
+// iterate), so round-off of the rotated copy ends elsewhere: measured q/p differences 1.5e-4 at
+// the first 2D increment, up to 4 % by the 8th (also with the relaxation fallback off; a polish
+// with the total-increment history from the converged point did not remove it).
 TEST(DeformPhysics, RigidRotationChangesNoInvariant) {
   {
     const State<2> a = refreshed(squared(packing<2>({64, 3, 0.86})));

@@ -35,6 +35,7 @@ Row<D> make_row(const State<D>& s, const Cursor<D>& c, const mechanics::Incremen
   r.converged = ir.converged;
   r.cuts = ir.cuts;
   r.substeps = ir.substeps;
+  r.relaxation_steps = ir.relaxation_steps;
   r.seconds = ir.seconds;
   r.solver_seconds = ir.solver_seconds;
   r.message = ir.message;

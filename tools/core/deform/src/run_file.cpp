@@ -47,7 +47,7 @@ const std::vector<std::string>& observable_names() {
       "strain",       "stress",       "pressure",         "stress_ratio",  "volumetric_strain", "solid_fraction",
       "coordination", "coordination_nonrattler", "rattlers", "sliding_fraction", "fabric",      "iterations",
       "solver_iterations", "residual", "converged",        "cuts",          "contacts",          "max_overlap",
-      "stress_error", "substeps"};
+      "stress_error", "substeps",     "relaxation_steps"};
   return names;
 }
 
@@ -127,6 +127,7 @@ void RunRecorder<D>::add_row(const Row<D>& r) {
   put("max_overlap", {m.max_overlap});
   put("stress_error", {r.stress_error});
   put("substeps", {double(r.substeps)});
+  put("relaxation_steps", {double(r.relaxation_steps)});
 }
 
 template <int D>

@@ -124,6 +124,7 @@ struct Workspace<D>::Impl {
   bool nonsymmetric = false;
   std::unique_ptr<LinearSolver> lu;
   bool lu_analyzed = false;
+  bool allow_relax = false;  // this sub-step may use the relaxation fallback (Engine::relax)
   SolverKind solver_kind = SolverKind::kCholmod;
   bool analyzed = false;
 
@@ -651,6 +652,7 @@ namespace {
 struct SubResult {
   bool converged = false;
   int iterations = 0;
+  long long relaxation_steps = 0;  // FIRE steps of the relaxation fallback
   double residual = 0.0;
   double stress_error = 0.0;
   double force_scale = 0.0;
@@ -773,6 +775,95 @@ struct Engine {
     }
   }
 
+  // Relaxation fallback (FIRE: Bitzek et al., PRL 97, 170201, 2006). When Newton finds no
+  // equilibrium near the current configuration (a plastic instability: the packing must
+  // rearrange, and the equilibrium it reaches lies far along a path Newton's local model cannot
+  // follow), the configuration is relaxed by damped pseudo-dynamics driven by the residual itself:
+  // the controlled strains move with their stress residuals, the tangential history is restarted
+  // after every step (the friction law integrates along the relaxation path, as in DEM), and the
+  // masses are the diagonal of the stiffness (Jacobi scaling: every mode has omega <= ~2, so one
+  // time step fits all). It stops once the residual is below `handoff` of the force scale, and
+  // Newton then converges the last digits. Returns the FIRE steps taken.
+  template <int ND>
+  long long relax(long long max_steps, double handoff) {
+    const int n = s.size();
+    const int mm = m();
+    Eigen::MatrixXd Kee;
+    double shift_abs = 0.0;
+    w.ensure_list(s);
+    w.template evaluate<ND>(s);
+    w.template assemble<ND>(s, ctl, Kee, 0.0, shift_abs, false, true);
+    Eigen::VectorXd mass(static_cast<long>(n) * ND), me(mm);
+    double dsum = 0.0;
+    int dc = 0;
+    for (long d = 0; d < mass.size(); ++d) {
+      mass[d] = w.K.coeff(d, d);
+      if (mass[d] > 0.0) dsum += mass[d], ++dc;
+    }
+    const double floor = 1e-2 * (dc ? dsum / dc : 1.0);
+    for (long d = 0; d < mass.size(); ++d) mass[d] = std::max(mass[d], floor);
+    for (int k = 0; k < mm; ++k) me[k] = std::max(Kee(k, k), 1e-12);
+    Eigen::VectorXd v = Eigen::VectorXd::Zero(mass.size()), ve = Eigen::VectorXd::Zero(mm);
+    const double dt_max = 0.5, alpha0 = 0.1;
+    double dt = 0.1, alpha = alpha0;
+    int npos = 0;
+    long long step = 0;
+    const double cap = 0.01 * w.mean_radius;  // largest move per step
+    for (; step < max_steps; ++step) {
+      const Eigen::VectorXd ge = stress_residual();
+      const double fs = force_scale();
+      if (residual_norm<ND>(fs) <= handoff && stress_error(ge) <= handoff) break;
+      const double P = w.g.dot(v) + ge.dot(ve);
+      if (P > 0.0) {
+        if (++npos > 5) {
+          dt = std::min(1.1 * dt, dt_max);
+          alpha *= 0.99;
+        }
+      } else {
+        npos = 0;
+        dt *= 0.5;
+        alpha = alpha0;
+        v.setZero();
+        ve.setZero();
+      }
+      v += dt * w.g.cwiseQuotient(mass);
+      ve += dt * ge.cwiseQuotient(me);
+      const double vn = std::sqrt(v.cwiseProduct(v).dot(mass) + ve.cwiseProduct(ve).dot(me));
+      const double fn = std::sqrt(w.g.cwiseProduct(w.g).cwiseQuotient(mass).sum() + ge.cwiseProduct(ge).cwiseQuotient(me).sum());
+      if (fn > 0.0) {
+        v = (1.0 - alpha) * v + (alpha * vn / fn) * w.g.cwiseQuotient(mass);
+        ve = (1.0 - alpha) * ve + (alpha * vn / fn) * ge.cwiseQuotient(me);
+      }
+      Eigen::VectorXd dq = dt * v, de = dt * ve;
+      double umax = 0.0;
+      for (int i = 0; i < n; ++i) umax = std::max(umax, dq.template segment<D>(static_cast<long>(i) * ND).norm());
+      const double emax = mm ? de.cwiseAbs().maxCoeff() : 0.0;
+      double scale = 1.0;
+      if (umax > cap) scale = cap / umax;
+      if (emax * scale > 1e-3 * o.max_strain_step) scale = 1e-3 * o.max_strain_step / emax;
+      if (scale < 1.0) {
+        dq *= scale;
+        de *= scale;
+        v *= scale;
+        ve *= scale;
+      }
+      Mat<D> dE = Mat<D>::Zero();
+      for (int k = 0; k < mm; ++k) dE += de[k] * ctl.controlled[k].mode;
+      s.box.deform(dE);
+      const Rot<D> spin = spin_of<D>(dE);
+      for (int i = 0; i < n; ++i) {
+        s.position[i] = Box<D>::affine(dE, s.position[i]) + dq.template segment<D>(static_cast<long>(i) * ND);
+        if constexpr (ND > D) s.rotation[i] += spin + dq.template segment<ND - D>(static_cast<long>(i) * ND + D);
+      }
+      w.ensure_list(s);
+      w.template evaluate<ND>(s);
+      w.accept();
+      if (w.frictional) w.restart_history(s);
+      if (!w.g.allFinite()) break;
+    }
+    return step;
+  }
+
   template <int ND>
   SubResult run() {
     SubResult res;
@@ -795,6 +886,8 @@ struct Engine {
     // contacts instead (the "initial stiffness" iteration of elasto-plasticity: slower, but it
     // never overshoots a sliding contact), then Newton is tried again.
     int elastic_left = 0;
+    int it_limit = o.max_iterations, relax_rounds = 0;
+    static const bool incremental = !std::getenv("GRANULAR_TOTAL_HISTORY");
     for (int it = 0;; ++it) {
       w.ensure_list(s);
       w.template evaluate<ND>(s);
@@ -809,7 +902,6 @@ struct Engine {
       w.changes = w.count_changes(o.tolerance * fs);
       const bool settled = w.changes == 0;
       w.accept();
-      static const bool incremental = !std::getenv("GRANULAR_TOTAL_HISTORY");
       if (w.frictional && incremental) w.restart_history(s);
       if (!w.g.allFinite() || !w.sigmaV.allFinite()) {
         res.message = "non-finite forces";
@@ -820,7 +912,14 @@ struct Engine {
         res.iterations = it;
         return res;
       }
-      if (it >= o.max_iterations) {
+      if (it >= it_limit && w.allow_relax && relax_rounds < 2 && o.relaxation_steps > 0) {
+        ++relax_rounds;
+        res.relaxation_steps += relax<ND>(o.relaxation_steps, o.relaxation_handoff);
+        it_limit = it + o.max_iterations;
+        lm = o.shift;
+        continue;
+      }
+      if (it >= it_limit) {
         if (std::getenv("GRANULAR_ENGINE_DEBUG")) {
           int worst = 0;
           double wr = -1;
@@ -852,8 +951,10 @@ struct Engine {
           }
         }
         std::ostringstream msg;
-        msg << "not converged after " << it << " iterations (residual " << res.residual << ", stress error "
-            << res.stress_error << ", contact changes " << w.changes << ")";
+        msg << "not converged after " << it << " iterations";
+        if (res.relaxation_steps) msg << " and " << res.relaxation_steps << " relaxation steps";
+        msg << " (residual " << res.residual << ", stress error " << res.stress_error << ", contact changes "
+            << w.changes << ")";
         res.message = msg.str();
         res.iterations = it;
         return res;
@@ -1131,8 +1232,13 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
     // motion is part of the relative displacement a frictional contact must feel.
     w.ensure_list(state);
     w.load_refs(state, &saved);
+    // The relaxation fallback only once halving has not helped: a step that is merely too large
+    // is better cut (it stays on the quasi-static path), an instability is not cured by cutting.
+    // A step that imposes no strain (pure stress control) cannot be cut: it may relax at once.
+    w.allow_relax = zero_imposed || (w.frictional && cuts >= options.relaxation_after_cuts);
     last = run_engine<D>(w, state, options, control);
     r.iterations += last.iterations;
+    r.relaxation_steps += last.relaxation_steps;
     ++r.substeps;
     if (last.converged) {
       store_contacts(state, w);

@@ -95,6 +95,7 @@ struct Row {
   bool converged = false;
   int cuts = 0;                       // halvings of a failing sub-step
   int substeps = 0;
+  long long relaxation_steps = 0;     // FIRE steps of the engine's relaxation fallback
   double seconds = 0.0;               // wall time of the increment (not written: not reproducible)
   double solver_seconds = 0.0;
   std::string message;                // engine's reason when not converged

@@ -88,6 +88,14 @@ struct MechanicsOptions {
   // the residual-norm line search it can stall unjammed configurations. A solver that cannot take
   // the indefinite matrix (CG breakdown, CHOLMOD LL^T) falls back to the elastic K automatically.
   bool geometric_stiffness = false;
+  // Relaxation fallback for increments Newton cannot equilibrate (plastic instabilities):
+  // frictional ones after `relaxation_after_cuts` halvings, and any pure stress-controlled step
+  // (nothing to halve) at once: FIRE damped pseudo-dynamics (at most
+  // `relaxation_steps` steps, twice per sub-step) until the residual is below relaxation_handoff
+  // x the force scale, then Newton again (engine.cpp Engine::relax). 0 steps: off.
+  long long relaxation_steps = 200000;
+  int relaxation_after_cuts = 2;
+  double relaxation_handoff = 1e-3;
   int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)
 };
 
@@ -133,6 +141,7 @@ struct IncrementResult {
   double force_scale = 0.0;       // the force scale the residual is relative to
   int substeps = 0;               // sub-steps the increment was done in
   int cuts = 0;                   // times a failing sub-step was halved
+  long long relaxation_steps = 0;  // FIRE steps of the relaxation fallback (0: Newton alone)
   int contacts = 0;               // contacts at the end
   int contacts_made = 0;          // contacts that exist at the end but not at the start
   int contacts_broken = 0;        // contacts that existed at the start but not at the end
