@@ -32,6 +32,7 @@ wildcard_constraints:
     seed=r"[0-9]{1,9}",
     scene=r"d[23]_n[0-9]{1,9}_[A-Za-z0-9]{1,32}_phi[0-9.]{1,12}",
     phi0=r"[0-9.]{1,12}",
+    prep_mu=r"[0-9.]{1,12}",
     study="|".join(planlib.MECHANICS_STUDIES),
     case=r"[A-Za-z0-9._]{1,200}",
     rdfset=r"[A-Za-z0-9_]{1,64}",

@@ -22,12 +22,30 @@ dispersity:
   poly: "0.8:27,1:14,1.25:7"               # Sec. VII A (48 particles)
 
 deform:                      # numerical controls of every deform run (per-study overrides allowed)
-  increment: 1.0e-3
+  increment: 2.0e-3          # 48 spheres: every increment converges to 1e-6 until a run stalls (below)
   tolerance: 1.0e-6
   solver: null               # null: the tool's default
-  snapshot_every: 10         # frames kept for conduct (every K increments)
+  snapshot_every: 5          # frames kept for conduct (every K increments)
+# Initial states of the mechanics studies (the paper, Sec. V/VII, does not say how its loose states
+# were held at P). Two protocols, chosen per nominal phi0 by the study's `prep_mu` map:
+#  - phi0 NOT in the map: frictionless compaction with cyclic shear to phi0 (`compact --phi phi0
+#    --mu 0`), the paper's route. Only for phi0 at or above frictionless jamming (~0.62 for 48-200
+#    spheres, ~0.84-0.88 for 132 disks): below it the state written is not jammed at P and deform
+#    refuses it.
+#  - phi0 in the map: compaction to the pressure with a preparation friction mu_prep (`compact
+#    --phi jamming_cap --stop-at-jamming --mu mu_prep`), the standard DEM protocol: the packing jams
+#    at P at a density that falls with mu_prep. phi0 stays the label (wildcard, legend) and every
+#    figure shows the MEASURED ensemble-mean phi0 next to it. mu_prep = 0 is frictionless jamming.
+#  Measured (48 monodisperse spheres, P = 4e-5, single realizations scatter ~0.01):
+#    mu_prep 0: phi_J 0.609-0.619 (< 1 s); 0.05: 0.588-0.596 (13 s); 0.15: 0.580-0.590 (20-25 s);
+#    0.3: 0.549-0.564; 1.0: 0.532-0.553.  100 spheres: 0.623 at mu_prep 0 (7 s), > 15 min at 0.05.
+#  A state prepared with mu_prep ABOVE the test friction mu is not stable at mu: deform stops at
+#  strain 0 (measured: mu_prep 0.2, 0.3 and 1.0 with mu = 0.15; mu_prep 0.05 with mu = 0). So
+#  mu_prep <= mu of every case of the study, which bounds the loosest phi0 reachable: ~0.58 at
+#  mu = 0.15, and frictionless jamming (~0.61) for the friction study (its mu = 0 case).
 compact:
   extra: {}                  # extra compact options, e.g. {cycles: 20}; passed as --key value
+  jamming_cap: {"2": 0.90, "3": 0.75}   # --phi of a --stop-at-jamming compaction (only caps the approach)
 
 studies:
   autocorrelation:           # Fig. 3
@@ -39,22 +57,29 @@ studies:
     dim: 2
     n: 132
     phi_loose: 0.43
-    phi_dense: 0.80
+    phi_dense: 0.80          # nominal; the dense picture is jammed at P with prep_mu (132 disks:
+    prep_mu: 0.1             # 0.81, 50 s), null: frictionless compaction to phi_dense (not jammed: no forces)
     seed: 1
-  rdf:                       # Figs. 6-9: g(r) over an ensemble
-    rmax: 3.0
-    bins: 120
+  rdf:                       # Figs. 6-9: g(r) over an ensemble. compacted sets: frictionless
+    rmax: 3.0                # compaction to exactly phi (the references' density); below jamming
+    bins: 120                # these states carry no pressure, which g(r) does not need
     sets:
       fig06: {dim: 2, n: 132, phi: 0.43, compacted: false, realizations: 4, reference: percus_yevick}
       fig07: {dim: 2, n: 132, phi: 0.80, compacted: true, realizations: 3, reference: monte_carlo}
       fig08: {dim: 3, n: 132, phi: 0.27, compacted: false, realizations: 4, reference: percus_yevick}
       fig09: {dim: 3, n: 90, phi: 0.58, compacted: true, realizations: 2, reference: percus_yevick, rmax: 2.0}
+  # Mechanics studies. Deform runs stop early where the engine makes no progress in 3 increments
+  # (exit 1, an engine limitation; measured: frictionless shear at 0.3-0.5 % strain, triaxial
+  # mu = 0.15 at 1.2-3.5 %): the workflow keeps those runs and the figures show where they end.
+  # Cost per increment (one core, 48 spheres): simple shear 0.4-0.8 s, triaxial 1-2.5 s (more in
+  # increments that do not converge); triaxial 100 spheres 16 s, 200 spheres 65 s.
   friction:                  # Figs. 12-14: simple shear at constant mean pressure
     dim: 3
     n: 48
     phi0: 0.60
+    prep_mu: {"0.60": 0.0}   # mu = 0 needs a state stable without friction: frictionless jamming (~0.61)
     mode: simple-shear
-    strain: 0.20
+    strain: 0.05
     mu: [0.0, 0.3, 0.5]
     lambda: 0.0
     dispersity: [mono, poly]
@@ -63,33 +88,36 @@ studies:
     dim: 3
     n: 48
     phi0: 0.60
+    prep_mu: {"0.60": 0.05}  # ~0.59
     mode: triaxial-mean-pressure
-    strain: 0.20
+    strain: 0.05
     mu: 0.15
     lambda: [0.0, 0.333, 0.5, 1.0]
     dispersity: [mono]
     realizations: 2
   density:                   # Figs. 17-24 and the anisotropy figure: triaxial, sigma2 = sigma3
-    dim: 3
-    n: 100
-    phi0: [0.52, 0.56, 0.60]
-    mode: triaxial
-    strain: 0.20
-    mu: 0.15
-    lambda: 0.0
-    dispersity: [mono]
-    realizations: 2
-    conduct: {law: hertz}
-  sample_size:               # beyond the paper: N per cell, triaxial as in Fig. 19 at phi0 = 0.60
-    dim: 3
-    n: [48, 100, 500, 2000]
-    phi0: 0.60
+    dim: 3                   # the paper's 0.52 and 0.56 cannot be held at P with mu = 0.15 (see
+    n: 48                    # prep_mu above): the loosest states reachable at mu_prep <= 0.15
+    phi0: [0.58, 0.60, 0.62]
+    prep_mu: {"0.58": 0.15, "0.60": 0.05, "0.62": 0.0}
     mode: triaxial
     strain: 0.05
     mu: 0.15
     lambda: 0.0
     dispersity: [mono]
-    realizations: 1
+    realizations: 2
+    conduct: {law: hertz}
+  sample_size:               # beyond the paper: N per cell, triaxial as in Fig. 19
+    dim: 3
+    n: [48, 100]             # 200 spheres: 65 s per increment (paper/large profiles go further)
+    phi0: 0.60
+    prep_mu: {"0.60": 0.0}   # frictionless jamming (0.61-0.63): frictional preparation of N >= 100 takes > 15 min
+    mode: triaxial
+    strain: 0.02
+    mu: 0.15
+    lambda: 0.0
+    dispersity: [mono]
+    realizations: 2
 
 monte_carlo:                 # hard-disk Metropolis reference for Fig. 7 (analysis/, cached)
   n: 132
@@ -121,7 +149,7 @@ measured:
 render:
   from_plan: true            # picture the Figs. 4/5/10 packings (packing, forces, current)
   xdmf: true
-  shear2d: {enabled: true, n: 132, strain: 0.05, increment: 1.0e-3, mu: 0.3, snapshot_every: 2}
+  shear2d: {enabled: true, n: 132, strain: 0.03, increment: 2.0e-3, mu: 0.3, snapshot_every: 1, prep_mu: 0.1}
 
 # Per-rule cluster resources (used by the SLURM profile; harmless locally).
 resources:

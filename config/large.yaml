@@ -21,7 +21,7 @@ studies:
     {dim: 3, n: 480, phi0: 0.60, mode: triaxial-mean-pressure, strain: 0.20, mu: 0.15,
      lambda: [0.0, 0.333, 0.5, 1.0], dispersity: [mono], realizations: 5}
   density:
-    {dim: 3, n: 1000, phi0: [0.52, 0.56, 0.60], mode: triaxial, strain: 0.20, mu: 0.15, lambda: 0.0,
+    {dim: 3, n: 1000, phi0: [0.58, 0.60, 0.62], mode: triaxial, strain: 0.20, mu: 0.15, lambda: 0.0,
      dispersity: [mono], realizations: 5, conduct: {law: hertz}}
   sample_size:
     {dim: 3, n: [48, 200, 1000, 5000, 20000], phi0: 0.60, mode: triaxial, strain: 0.20, mu: 0.15,

@@ -1,6 +1,10 @@
 # `paper`: the paper's N and ensemble sizes (FIGURES.md). Hours to a day on a workstation; meant for
 # a cluster: snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml
 profile: paper
+deform: {increment: 1.0e-3, tolerance: 1.0e-6, solver: null, snapshot_every: 10}
+# Initial states as in config/config.yaml (prep_mu maps): the density study's phi0 are the loosest
+# states that hold P at mu = 0.15 (the paper's 0.52 and 0.56 do not, see config.yaml), the friction
+# study starts from frictionless jamming. Frictional preparation of 100 spheres takes > 15 min each.
 studies:
   autocorrelation: {length: 50, max_shuffles: 20, trials: 10000, seed: 1}
   pictures: {dim: 2, n: 132, phi_loose: 0.43, phi_dense: 0.80, seed: 1}
@@ -19,7 +23,7 @@ studies:
     {dim: 3, n: 48, phi0: 0.60, mode: triaxial-mean-pressure, strain: 0.20, mu: 0.15,
      lambda: [0.0, 0.333, 0.5, 1.0], dispersity: [mono], realizations: 5}
   density:
-    {dim: 3, n: 100, phi0: [0.52, 0.56, 0.60], mode: triaxial, strain: 0.20, mu: 0.15, lambda: 0.0,
+    {dim: 3, n: 100, phi0: [0.58, 0.60, 0.62], mode: triaxial, strain: 0.20, mu: 0.15, lambda: 0.0,
      dispersity: [mono], realizations: 5, conduct: {law: hertz}}
   sample_size:
     {dim: 3, n: [48, 100, 200, 500, 1000, 2000], phi0: 0.60, mode: triaxial, strain: 0.20, mu: 0.15,

@@ -24,6 +24,14 @@ definitions:
       dim: {enum: [2, 3]}
       n: {$ref: "#/definitions/int_or_list"}
       phi0: {$ref: "#/definitions/num_or_list"}
+      prep_mu:
+        description: >
+          nominal phi0 (as text, e.g. "0.60") -> preparation friction: that phi0's states are
+          compacted to the pressure with this friction (compact --stop-at-jamming --mu), 0 =
+          frictionless jamming; a phi0 not listed is compacted frictionlessly to phi0
+        type: ["object", "null"]
+        propertyNames: {pattern: "^[0-9]*[.]?[0-9]+$"}
+        additionalProperties: {type: number, minimum: 0}
       mode: {enum: [simple-shear, triaxial, triaxial-mean-pressure]}
       strain: {type: number, exclusiveMinimum: 0, maximum: 1}
       mu: {$ref: "#/definitions/num_or_list"}
@@ -84,6 +92,12 @@ properties:
     type: object
     properties:
       extra: {type: object}
+      jamming_cap:
+        description: --phi of a --stop-at-jamming compaction, per dimension (caps the approach)
+        type: object
+        required: ["2", "3"]
+        additionalProperties: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+    required: [jamming_cap]
     additionalProperties: false
   studies:
     type: object
@@ -107,6 +121,7 @@ properties:
           n: {type: integer, minimum: 2}
           phi_loose: {type: number}
           phi_dense: {type: number}
+          prep_mu: {type: ["number", "null"], minimum: 0}
           seed: {type: integer}
         additionalProperties: false
       rdf:

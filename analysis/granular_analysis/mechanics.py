@@ -28,7 +28,15 @@ def run_table(path: str) -> xr.Dataset:
     deviator (sigma1 - sigma3), stress_zz, stress_xx (lateral), fabric_zz, fabric_xx, fabric_anisotropy."""
     ds = io.load(path)
     out: dict[str, tuple] = {}
-    strain = io.observable(ds, "strain").values if io.has_observable(ds, "strain") else ds["time"].values
+    # the control strain: a scalar `strain` observable if a file has one, else the series' time
+    # (deform writes `strain` as the accumulated [D][D] strain tensor and time = control strain)
+    strain = None
+    if io.has_observable(ds, "strain"):
+        s = io.observable(ds, "strain")
+        if s.dims == ("row",):
+            strain = s.values
+    if strain is None:
+        strain = ds["time"].values
     out["strain"] = (("row",), np.abs(np.asarray(strain, dtype=float)))
     out["step"] = (("row",), ds["step"].values)
     for name in SCALARS:

@@ -70,13 +70,29 @@ def finish(fig, snakemake, caption: str, finding: str, title: str | None = None)
 
 
 def case_iter(ds: xr.Dataset, dims: list[str]):
-    """(label, selection dict) over the product of the given dims' values."""
+    """(label, selection dict) over the product of the given dims' values. A phi0 label carries
+    the measured ensemble-mean phi0 of that case when the data has it (phi0_measured)."""
     dims = [d for d in dims if d in ds.dims]
     for combo in itertools.product(*(ds[d].values for d in dims)):
         sel = dict(zip(dims, combo))
-        label = ", ".join(f"{PARAM_LABELS.get(d, d)} = {fmt_value(v)}".replace(" = ", " = ", 1)
-                          if PARAM_LABELS.get(d, d) else str(v) for d, v in sel.items())
-        yield label, sel
+        parts = []
+        for d, v in sel.items():
+            lab = PARAM_LABELS.get(d, d)
+            text = f"{lab} = {fmt_value(v)}" if lab else str(v)
+            if d == "phi0" and "phi0_measured_mean" in ds:
+                m = measured_phi0(ds, sel)
+                if np.isfinite(m):
+                    text += f" (measured {m:.3f})"
+            parts.append(text)
+        yield ", ".join(parts), sel
+
+
+def measured_phi0(ds: xr.Dataset, sel: dict) -> float:
+    """Ensemble-mean measured phi0 of the cases matching sel (NaN when not recorded)."""
+    if "phi0_measured_mean" not in ds:
+        return float("nan")
+    v = ds["phi0_measured_mean"].sel({k: x for k, x in sel.items() if k in ds["phi0_measured_mean"].dims}).values
+    return float(np.nanmean(v)) if np.any(np.isfinite(v)) else float("nan")
 
 
 def fmt_value(v) -> str:
@@ -85,24 +101,51 @@ def fmt_value(v) -> str:
     return str(v)
 
 
-def band(ax, x, mean, std, label=None, color=None, ls="-", marker=None):
-    line, = ax.plot(x, mean, ls=ls, color=color, label=label, marker=marker, ms=3)
+def band(ax, x, mean, std, label=None, color=None, ls="-", marker=None, n=None):
+    """Mean with a +-1 s.d. band. With counts n: the mean solid where every realization is still
+    running, dotted where some stopped early; the band only where n >= 2."""
+    mean = np.asarray(mean, dtype=float)
+    if n is None:
+        line, = ax.plot(x, mean, ls=ls, color=color, label=label, marker=marker, ms=3)
+        full = np.isfinite(mean)
+    else:
+        n = np.asarray(n)
+        nmax = int(np.nanmax(n)) if n.size else 0
+        full = n >= nmax
+        line, = ax.plot(x, np.where(full, mean, np.nan), ls=ls, color=color, label=label, marker=marker, ms=3)
+        if np.any(~full & (n > 0)):
+            part = ~full & (n > 0)
+            part = part | np.concatenate([part[1:], [False]])  # join to the solid part
+            ax.plot(x, np.where(part, mean, np.nan), ls=":", color=line.get_color(), lw=1.2)
     if std is not None and np.any(np.isfinite(std)):
-        ax.fill_between(x, mean - std, mean + std, color=line.get_color(), alpha=0.2, lw=0)
+        std = np.asarray(std, dtype=float)
+        ok = np.isfinite(std) if n is None else (np.asarray(n) >= 2) & np.isfinite(std)
+        ax.fill_between(x, mean - std, mean + std, where=ok, color=line.get_color(), alpha=0.2, lw=0)
     return line
 
 
 def plot_vs_strain(ax, ds: xr.Dataset, var: str, dims: list[str], xdim: str = "strain", scale: float = 1.0,
-                   styles: dict | None = None, label_prefix: str = ""):
-    """Ensemble mean of `var` per case with a +-1 s.d. band; returns realization counts per case."""
+                   styles: dict | None = None, label_prefix: str = "", realizations: bool = True):
+    """Ensemble mean of `var` per case with a +-1 s.d. band (thin lines: the realizations; x: where
+    a realization stopped early); returns realization counts per case."""
     counts = {}
+    x = ds[xdim].values
     for k, (label, sel) in enumerate(case_iter(ds, dims)):
         mean = ds[f"{var}_mean"].sel(sel).values * scale
         std = ds[f"{var}_std"].sel(sel).values * scale
-        n = int(np.nanmax(ds[f"{var}_n"].sel(sel).values)) if f"{var}_n" in ds else 0
+        nvar = ds[f"{var}_n"].sel(sel).values if f"{var}_n" in ds else None
+        n = int(np.nanmax(nvar)) if nvar is not None and nvar.size else 0
         counts[label] = n
         st = (styles or {}).get(k, {})
-        band(ax, ds[xdim].values, mean, std, label=f"{label_prefix}{label}", **st)
+        line = band(ax, x, mean, std, label=f"{label_prefix}{label}", n=nvar, **st)
+        if realizations and var in ds and "realization" in ds[var].dims:
+            per = ds[var].sel(sel).transpose("realization", ...).values * scale
+            for r, y in enumerate(per):
+                ax.plot(x, y, lw=0.5, alpha=0.45, color=line.get_color())
+                ok = np.nonzero(np.isfinite(y))[0]
+                early = ("stopped_early" in ds and float(np.nan_to_num(ds["stopped_early"].sel(sel).values[r])) > 0)
+                if early and ok.size:
+                    ax.plot(x[ok[-1]], y[ok[-1]], "x", ms=5, mew=1.2, color=line.get_color())
     return counts
 
 
@@ -221,6 +264,49 @@ XLABEL = {"simple-shear": r"shear strain $\gamma$", "triaxial": r"axial strain $
           "triaxial-mean-pressure": r"axial strain $\varepsilon_{zz}$"}
 
 
+def run_notes(ds: xr.Dataset, dims: list[str]) -> str:
+    """Measured phi0 per case, the start state and where realizations stopped, for captions."""
+    a = ds.attrs
+    params = json.loads(a["parameters"])
+    out = []
+    if "phi0_measured" in ds:
+        preps = sorted({("frictionless to phi0" if p.get("prep_mu") is None else f"jammed at P with mu_prep {p['prep_mu']:g}")
+                        + f" (nominal {fmt_value(p['phi0'])})" for p in params.values()})
+        pm = ds["phi0_measured"]
+        per = []
+        for phi in sorted({p["phi0"] for p in params.values()}):
+            sel = {"phi0": phi} if "phi0" in pm.dims else {}
+            v = pm.sel(sel).values
+            v = v[np.isfinite(v)]
+            if v.size:
+                per.append(f"{fmt_value(phi)}: {v.mean():.3f} (range {v.min():.3f}-{v.max():.3f})")
+        out.append("Initial states: " + "; ".join(preps) + ". Measured phi0 (nominal: mean) " + ", ".join(per) + ".")
+    if "stress_ratio_initial" in ds:
+        q = ds["stress_ratio_initial"].values
+        q = q[np.isfinite(q)]
+        hs = ds["hydrostatic_start"].values if "hydrostatic_start" in ds else np.array([])
+        hs = hs[np.isfinite(hs)]
+        if q.size:
+            out.append(f"Start q/p {q.min():.2f}-{q.max():.2f}"
+                       + (f" ({int((hs < 0.5).sum())} of {hs.size} runs could not be brought to P I by deform and start "
+                          "at p = P with the packing's own deviator)" if hs.size and (hs < 0.5).any() else "") + ".")
+    if "stopped_early" in ds:
+        se = ds["stopped_early"].values
+        sr = ds["strain_reached"].values
+        m = np.isfinite(se) & (se > 0)
+        tot = int(np.isfinite(se).sum())
+        if m.any():
+            out.append(f"{int(m.sum())} of {tot} runs stopped early (deform: no progress in 3 increments, an engine "
+                       f"limitation; x marks the end) at strain {np.nanmin(sr[m]):.3g}-{np.nanmax(sr[m]):.3g}; "
+                       "dotted: mean of the realizations still running.")
+    if "increments_failed" in ds:
+        f = ds["increments_failed"].values
+        nf = int(np.nansum(f))
+        if nf:
+            out.append(f"{nf} non-converged increments left out.")
+    return " ".join(out)
+
+
 def scene_caption(ds: xr.Dataset, dims: list[str]) -> str:
     """'48 spheres, phi0 = 0.6, simple shear ..., p = 4e-05, mu = 0/0.3/0.5; 2 realizations per curve'."""
     a = ds.attrs
@@ -231,7 +317,7 @@ def scene_caption(ds: xr.Dataset, dims: list[str]) -> str:
     varied = {k: sorted({str(fmt_value(p[k])) for p in params.values()}) for k in ("n", "phi0", "mu", "lambda", "dispersity")}
     parts = []
     parts.append(f"N = {'/'.join(varied['n'])} {kind}")
-    for k, lab in (("phi0", "phi0"), ("mu", "mu"), ("lambda", "lambda"), ("dispersity", "")):
+    for k, lab in (("phi0", "phi0 (nominal)"), ("mu", "mu"), ("lambda", "lambda"), ("dispersity", "")):
         vals = varied[k]
         if k == "dispersity":
             if "poly" in vals:
@@ -242,7 +328,8 @@ def scene_caption(ds: xr.Dataset, dims: list[str]) -> str:
     ens = f"{'/'.join(map(str, rs))} realization{'s' if max(rs) > 1 else ''} per curve"
     return (f"{MODE_TEXT.get(first['mode'], first['mode'])}, p R/k_n = {first['pressure']:g}, "
             + ", ".join(parts) + f", strain increment {first['increment']:g}; {ens} ({a.get('profile')} profile); "
-            "line = ensemble mean, band = +-1 s.d. over realizations." + synthetic_note(a))
+            "line = ensemble mean, band = +-1 s.d. over realizations, thin lines = realizations. "
+            + run_notes(ds, dims) + synthetic_note(a))
 
 
 def mechanics_figure(snakemake, number, var: str, dims: list[str], title: str, finding_fn,

@@ -7,6 +7,7 @@ one of these tables, every output path comes from `Paths`, and the target list i
 from __future__ import annotations
 
 import itertools
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -95,6 +96,7 @@ class Run:
     seeds: list[int]
     swept: dict[str, Any]
     conduct_law: str | None = None
+    prep_mu: float | None = None   # None: frictionless compaction to phi0; else jammed at P with this mu
 
 
 @dataclass
@@ -130,7 +132,20 @@ class Plan:
         return f"{self.root}/packings/{scene}/loose_s{seed}.h5"
 
     def dense(self, scene: str, phi0: float | str, seed: int | str) -> str:
+        """Frictionless compaction with cyclic shear to solid fraction phi0 (phi0 at or above
+        frictionless jamming, else the state is not jammed at P)."""
         return f"{self.root}/packings/{scene}/dense{fmt(phi0)}_s{seed}.h5"
+
+    def jammed(self, scene: str, prep_mu: float | str, seed: int | str) -> str:
+        """Compaction to the confining pressure with preparation friction prep_mu
+        (`compact --stop-at-jamming --mu prep_mu`): jammed at P at whatever density that gives."""
+        return f"{self.root}/packings/{scene}/jammed_mu{fmt(prep_mu)}_s{seed}.h5"
+
+    def start_of_run(self, run: "Run", seed: int | str) -> str:
+        """The packing a deform run starts from."""
+        if run.prep_mu is None:
+            return self.dense(run.scene.key, run.phi0, seed)
+        return self.jammed(run.scene.key, run.prep_mu, seed)
 
     def run_file(self, study: str, case: str, seed: int | str) -> str:
         return f"{self.root}/runs/{study}/{case}/s{seed}.h5"
@@ -167,6 +182,8 @@ class Plan:
 
     def picture_dense(self) -> str:
         p = self.config["studies"]["pictures"]
+        if p.get("prep_mu") is not None:
+            return self.jammed(self.picture_scene().key, float(p["prep_mu"]), p["seed"])
         return self.dense(self.picture_scene().key, p["phi_dense"], p["seed"])
 
     def picture_network(self) -> str:
@@ -197,6 +214,15 @@ class Plan:
         return out
 
 
+def prep_mu_of(mapping: dict | None, phi0: float) -> float | None:
+    """The preparation friction of nominal phi0 in a study's prep_mu map {"0.60": 0.03, ...}
+    (keys compared as numbers); None when phi0 is not in it (frictionless compaction to phi0)."""
+    for k, v in (mapping or {}).items():
+        if abs(float(k) - float(phi0)) < 1e-9:
+            return float(v)
+    return None
+
+
 def build(config: dict) -> Plan:
     plan = Plan(config)
     studies = config["studies"]
@@ -206,6 +232,15 @@ def build(config: dict) -> Plan:
         st = studies[study]
         values = {k: as_list(st[k] if k != "dispersity" else st.get("dispersity", ["mono"])) for k in SWEEPABLE}
         swept_keys = [k for k in SWEEPABLE if len(values[k]) > 1 or k in PRIMARY[study]]
+        # the map may list phi0 the study does not use (profiles are deep-merged onto config.yaml,
+        # so an overlay cannot remove keys); only the phi0 in use are checked
+        prep = {k: v for k, v in (st.get("prep_mu") or {}).items()
+                if any(abs(float(k) - float(x)) < 1e-9 for x in values["phi0"])}
+        for k, v in prep.items():
+            if float(v) > min(float(m) for m in values["mu"]) + 1e-12:
+                warnings.warn(f"studies.{study}.prep_mu[{k}] = {v} exceeds the study's smallest mu "
+                              f"{min(values['mu'])}: such states are not stable at that mu (deform stops at "
+                              "strain 0, measured)")
         for combo in itertools.product(*(values[k] for k in SWEEPABLE)):
             p = dict(zip(SWEEPABLE, combo))
             dim = int(st["dim"])
@@ -221,7 +256,8 @@ def build(config: dict) -> Plan:
                       snapshot_every=int(st.get("snapshot_every", dcfg["snapshot_every"])),
                       seeds=plan.seeds(st["realizations"]),
                       swept={k: p[k] for k in swept_keys},
-                      conduct_law=(conduct or {}).get("law"))
+                      conduct_law=(conduct or {}).get("law"),
+                      prep_mu=prep_mu_of(st.get("prep_mu"), p["phi0"]))
             plan.runs[(study, case)] = run
     rd = studies["rdf"]
     for name, s in rd["sets"].items():

@@ -41,8 +41,7 @@ def deform_flags(run):
 
 
 def dense_input_of_run(wildcards):
-    run = run_of(wildcards)
-    return PLAN.dense(run.scene.key, run.phi0, wildcards.seed)
+    return PLAN.start_of_run(run_of(wildcards), wildcards.seed)
 
 
 def rdf_inputs(wildcards):
@@ -75,7 +74,8 @@ def study_table(study):
                            "radii": run.scene.radii, "phi0": run.phi0, "mode": run.mode,
                            "strain": run.strain, "mu": run.mu, "lambda": run.lam,
                            "pressure": run.pressure, "increment": run.increment,
-                           "tolerance": run.tolerance, "conduct_law": run.conduct_law or ""},
+                           "tolerance": run.tolerance, "conduct_law": run.conduct_law or "",
+                           "prep_mu": run.prep_mu},
         })
     return cases
 
@@ -113,9 +113,6 @@ def fig_out(name):
         "pdf": f"{R}/figures/{name}.pdf",
         "caption": f"{R}/figures/{name}.caption.md",
     }
-
-
-COMMON = {"profile": config["profile"], "steel": config["steel_balls"], "measured": config["measured"]}
 
 
 COMMON = {"profile": config["profile"], "steel": config["steel_balls"], "measured": config["measured"]}

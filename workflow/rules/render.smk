@@ -23,7 +23,9 @@
 #   anim_size    animation size "WIDTHxHEIGHT"
 #   shear2d      a 2D simple-shear run made here for the animation (pack -> compact -> deform):
 #                {enabled, n, phi_loose, phi_dense, pressure, strain, increment, mu,
-#                 snapshot_every, seed}; with enabled: true it is animated as "shear2d".
+#                 snapshot_every, seed, prep_mu}; with enabled: true it is animated as "shear2d".
+#                prep_mu null: frictionless compaction to phi_dense (jammed only above ~0.84);
+#                a number: compaction to the pressure with that friction (--stop-at-jamming).
 # The project's config/schema.yaml must allow the `render` key (top level is closed); a schema:
 #   render: {type: object}   (the keys above are checked here, at parse time)
 include: "render_common.smk"
@@ -123,10 +125,11 @@ rule render_shear2d_compact:
         f"{RENDER_DIR}/logs/shear2d.compact.log",
     params:
         bin=RENDER_BIN,
-        phi=RENDER["shear2d"]["phi_dense"],
         pressure=RENDER["shear2d"]["pressure"],
+        how=(f"--phi {RENDER['shear2d']['phi_dense']} --mu 0" if RENDER["shear2d"]["prep_mu"] is None
+             else f"--phi 0.90 --stop-at-jamming --mu {RENDER['shear2d']['prep_mu']}"),
     shell:
-        "{params.bin}/compact {input} --phi {params.phi} --pressure {params.pressure} --out {output} > {log} 2>&1"
+        "{params.bin}/compact {input} {params.how} --pressure {params.pressure} --threads 1 --out {output} > {log} 2>&1"
 
 
 rule render_shear2d_deform:
@@ -144,5 +147,8 @@ rule render_shear2d_deform:
         pressure=RENDER["shear2d"]["pressure"],
         every=RENDER["shear2d"]["snapshot_every"],
     shell:
-        "{params.bin}/deform {input} --mode simple-shear --strain {params.strain} --increment {params.increment}"
-        " --mu {params.mu} --pressure {params.pressure} --snapshot-every {params.every} --out {output} > {log} 2>&1"
+        # exit 1 with a complete file: the run stopped early (engine limitation); animate what it reached
+        "rc=0; {params.bin}/deform {input} --mode simple-shear --strain {params.strain} --increment {params.increment}"
+        " --mu {params.mu} --pressure {params.pressure} --snapshot-every {params.every} --threads 1 --out {output} > {log} 2>&1 || rc=$?;"
+        " if [ $rc -eq 1 ] && [ -s {output} ]; then echo 'workflow: deform exit 1 (stopped early), run file kept' >> {log};"
+        " elif [ $rc -ne 0 ]; then exit $rc; fi"

@@ -17,7 +17,8 @@ RENDER_DEFAULTS = {
     "every": 1,
     "anim_size": "800x900",
     "shear2d": {"enabled": False, "n": 132, "phi_loose": 0.43, "phi_dense": 0.80, "pressure": 6.0e-5,
-                "strain": 0.05, "increment": 1.0e-3, "mu": 0.3, "snapshot_every": 2, "seed": 1},
+                "strain": 0.05, "increment": 1.0e-3, "mu": 0.3, "snapshot_every": 2, "seed": 1,
+                "prep_mu": None},
 }
 RENDER = {**RENDER_DEFAULTS, **(config.get("render") or {})}
 RENDER["shear2d"] = {**RENDER_DEFAULTS["shear2d"], **(RENDER["shear2d"] or {})}

@@ -77,7 +77,8 @@ rule autocorrelation:
 
 
 rule compact:
-    """Frictionless compaction under isotropic pressure with cyclic shear to solid fraction phi0 (Sec. V)."""
+    """Frictionless compaction under isotropic pressure with cyclic shear to solid fraction phi0 (Sec. V).
+    Only for phi0 at or above frictionless jamming: below it the state written is not jammed at P."""
     input:
         PLAN.loose("{scene}", "{seed}"),
     output:
@@ -97,6 +98,29 @@ rule compact:
         " {params.extra} --threads {threads} --log-level {params.log_level} --out {output} > {log} 2>&1"
 
 
+rule compact_jammed:
+    """A state jammed at the confining pressure, compacted with preparation friction prep_mu
+    (`--stop-at-jamming`): the loose states of a nominal phi0 below frictionless jamming (the
+    study's prep_mu map; the measured phi0 is what the figures report)."""
+    input:
+        PLAN.loose("{scene}", "{seed}"),
+    output:
+        PLAN.jammed("{scene}", "{prep_mu}", "{seed}"),
+    log:
+        PLAN.log("compact/{scene}_jammed_mu{prep_mu}_s{seed}"),
+    params:
+        bin=BIN,
+        pressure=lambda w: config["pressure"][str(scene_of(w).dim)],
+        cap=lambda w: config["compact"]["jamming_cap"][str(scene_of(w).dim)],
+        log_level=config["log_level"],
+    threads: config["tool_threads"]
+    resources:
+        runtime=lambda w: 10 + scene_of(w).n // 5,
+    shell:
+        "{params.bin}/compact {input} --phi {params.cap} --stop-at-jamming --pressure {params.pressure}"
+        " --mu {wildcards.prep_mu} --threads {threads} --log-level {params.log_level} --out {output} > {log} 2>&1"
+
+
 rule deform:
     """Quasi-static deformation of a dense packing (simple shear or triaxial), one realization."""
     input:
@@ -113,8 +137,13 @@ rule deform:
     resources:
         runtime=deform_runtime,
     shell:
-        "{params.bin}/deform {input} {params.flags} --threads {threads} --log-level {params.log_level}"
-        " --out {output} > {log} 2>&1"
+        # exit 1 = the run stopped early (no progress in 3 increments, an engine limitation): deform
+        # still writes a complete file (status "failed: ...") whose rows are the strain reached;
+        # keep it, the figures say where each realization ended. Any other failure fails the job.
+        "rc=0; {params.bin}/deform {input} {params.flags} --threads {threads} --log-level {params.log_level}"
+        " --out {output} > {log} 2>&1 || rc=$?;"
+        " if [ $rc -eq 1 ] && [ -s {output} ]; then echo 'workflow: deform exit 1 (stopped early), run file kept' >> {log};"
+        " elif [ $rc -ne 0 ]; then exit $rc; fi"
 
 
 rule conduct_run:
@@ -140,11 +169,13 @@ rule conduct_run:
 rule conduct_packing:
     """Fig. 10: the dense 2D picture packing as a resistor network (Hertz law, steel balls)."""
     input:
-        PLAN.dense("{scene}", "{phi0}", "{seed}"),
+        f"{R}/packings/{{scene}}/{{packing}}.h5",
     output:
-        PLAN.dense("{scene}", "{phi0}", "{seed}").replace(".h5", ".cond.h5"),
+        f"{R}/packings/{{scene}}/{{packing}}.cond.h5",
     log:
-        PLAN.log("conduct/{scene}_phi{phi0}_s{seed}"),
+        PLAN.log("conduct/{scene}_{packing}"),
+    wildcard_constraints:
+        packing=r"(dense[0-9.]{1,12}|jammed_mu[0-9.]{1,12})_s[0-9]{1,9}",
     params:
         bin=BIN,
         material=steel_flags(),

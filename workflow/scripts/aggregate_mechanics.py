@@ -3,6 +3,12 @@
 Dims: the study's parameters (e.g. dispersity, mu / lambda / phi0 / n), realization, strain (the
 deform increments on a common grid) and strain_k (the conductivity snapshots). Each variable v
 comes with v_mean, v_std, v_sem, v_min, v_max, v_n over realizations (granular_analysis.ensemble).
+
+Increments that did not converge (converged = 0: the engine's state is the last converged
+sub-step) are left out before interpolation; a run that stopped early (deform exit 1) is NaN
+beyond the strain it reached. Per realization (no strain dim): phi0_measured (solid fraction of
+row 0, after deform's consolidation), stress_ratio_initial (q/p of row 0), strain_reached,
+increments_failed, stopped_early, hydrostatic_start (1: row 0 is at P I; 0: only p = P held).
 """
 import json
 
@@ -20,24 +26,44 @@ names = list(cases[0]["swept"])
 max_strain = max(c["parameters"]["strain"] for c in cases)
 grid = np.linspace(0.0, max_strain, n_grid)
 
-mech, cond, loaded = {}, {}, []
+def run_facts(r):
+    """Per-realization facts of one run table (all rows, before dropping failed ones)."""
+    ok = r["converged"].values > 0.5 if "converged" in r else np.ones(r.sizes["row"], bool)
+    status = str(r.attrs.get("param_status", "done"))
+    return {
+        "phi0_measured": float(r["solid_fraction"].values[0]) if "solid_fraction" in r else np.nan,
+        "stress_ratio_initial": float(r["stress_ratio"].values[0]) if "stress_ratio" in r else np.nan,
+        "strain_reached": float(np.max(r["strain"].values[ok])) if ok.any() else 0.0,
+        "increments_failed": int((~ok).sum()),
+        "stopped_early": int(status.startswith("failed")),
+        "hydrostatic_start": int(str(r.attrs.get("param_initial_state", "hydrostatic")) == "hydrostatic"),
+    }, status
+
+
+mech, cond, loaded, statuses = {}, {}, [], {}
 for c in cases:
     key = tuple(c["swept"][k] for k in names)
-    runs = [mechanics.run_table(p) for p in c["runs"]]
-    loaded += runs
+    raw = [mechanics.run_table(p) for p in c["runs"]]
+    loaded += raw
+    facts = [run_facts(r) for r in raw]
+    statuses[c["case"]] = [f[1] for f in facts]
+    # only converged rows: a failed increment's row holds the last converged sub-step
+    runs = [r.isel(row=np.nonzero(r["converged"].values > 0.5)[0]) if "converged" in r else r for r in raw]
     st = ensemble.stack_runs(runs, x="strain", grid=grid)
     st = st.assign_coords(realization=("realization", np.arange(len(runs))), seed=("realization", c["seeds"]))
+    for name in facts[0][0]:
+        st[name] = ("realization", np.array([f[0][name] for f in facts], dtype=float))
     mech[key] = st.drop_vars("seed")
-    log.info("case %s: %d realizations, final strains %s", c["case"], len(runs),
-             [float(r.strain.values.max()) for r in runs])
+    log.info("case %s: %d realizations, strain reached %s, failed increments %s, status %s", c["case"], len(runs),
+             [f[0]["strain_reached"] for f in facts], [f[0]["increments_failed"] for f in facts],
+             statuses[c["case"]])
     if c["conductivity"]:
-        tabs = [mechanics.conductivity_table(p, r) for p, r in zip(c["conductivity"], runs)]
+        tabs = [mechanics.conductivity_table(p, r) for p, r in zip(c["conductivity"], raw)]
         loaded += tabs
-        xs = [t["strain"].values for t in tabs]
-        if all(x.shape == xs[0].shape and np.allclose(x, xs[0]) for x in xs):
-            grid_k = xs[0]  # the snapshot strains (the same in every realization)
-        else:  # adaptive increments moved the snapshots: a uniform grid over the common range
-            grid_k = np.linspace(0.0, min(x.max() for x in xs), max(t.sizes["row"] for t in tabs))
+        # the snapshot strains of every realization (runs that stopped early, or whose sub-steps
+        # moved a snapshot, have their own; a stalled run repeats its last strain)
+        xs = np.concatenate([t["strain"].values for t in tabs])
+        grid_k = np.unique(np.round(xs[np.isfinite(xs)], 12))
         ck = ensemble.stack_runs(tabs, x="strain", grid=grid_k).rename(strain="strain_k")
         cond[key] = ck
 
@@ -52,6 +78,7 @@ ds.attrs.update({
     "profile": snakemake.params.profile,  # noqa: F821
     "parameters": json.dumps({c["case"]: c["parameters"] for c in cases}),
     "realizations": json.dumps({c["case"]: len(c["runs"]) for c in cases}),
+    "run_status": json.dumps(statuses),
     "tool_versions": tool_versions(loaded),
     "dim": p0["dim"], "mode": p0["mode"], "n": json.dumps(sorted({c["parameters"]["n"] for c in cases})),
     "spread": "v_std: standard deviation over realizations (ddof 1); v_sem: standard error of the mean",
