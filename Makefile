@@ -26,15 +26,15 @@ build: deps
 # `make test` runs every ctest not labelled `physics` (unit tests and the engine's physics suite,
 # label `engine`) and every pytest not marked `physics`. What is still left out needs long
 # frictional deform runs (tests/deform, tests/tools/test_deform.py, the frictional extremes):
-# `make test-physics` runs those. The workflow test then uses labelled stand-ins for compact and
-# deform (GRANULAR_STAND_IN) to check its plumbing.
+# `make test-physics` runs those. The workflow test runs the whole DAG of the tiny `test` profile
+# with the real tools (about 2 min on 2 cores).
 test: build
 	@scripts/install-deps.sh test
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) -LE physics
 	@# one pytest per suite: each has its own conftest.py helpers (same module name)
 	@fail=0; for d in $(PYTEST_DIRS); do \
 	  echo "== pytest $$d"; \
-	  GRANULAR_STAND_IN=compact,deform GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q -m "not physics" $$d || fail=1; \
+	  GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q -m "not physics" $$d || fail=1; \
 	done; exit $$fail
 
 test-physics: build
@@ -44,7 +44,6 @@ test-physics: build
 	  GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q -m physics $$d; rc=$$?; \
 	  [ $$rc -eq 0 ] || [ $$rc -eq 5 ] || fail=1; \
 	done; exit $$fail
-	GRANULAR_REQUIRE_ALL_TOOLS=1 GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q tests/python/test_workflow.py
 
 test-cpp: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)

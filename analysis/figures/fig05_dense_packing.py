@@ -1,4 +1,6 @@
 """Fig. 5: a random dense packing of 132 disks (compacted to phi = 0.80), to scale, periodic cell."""
+import json
+
 import _figure  # noqa: F401
 import matplotlib.pyplot as plt
 import numpy as np
@@ -15,8 +17,21 @@ gp.draw_packing(ax, x, r, h)
 ax.plot([], [], color="crimson", label="periodic cell")
 ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2)
 z = 2 * nc / len(r)
-caption = (f"{len(r)} disks compacted (frictionless, isotropic pressure 6e-5 with cyclic shear) to phi = {phi:.3f}; "
-           f"{nc} contacts, Z = {z:.2f}; one realization. Made by {gp.provenance_short(ds.attrs)}.")
-finding = (f"Compaction with static jiggling brings the loose packing to phi = {phi:.3f} (paper: 0.80), "
-           "a random dense state with no crystalline order visible.")
+try:
+    opts = json.loads(ds.attrs.get("provenance_options", "{}"))
+except ValueError:
+    opts = {}
+mu = float(opts.get("mu", 0.0))
+p = opts.get("pressure", "?")
+if opts.get("stop_at_jamming"):
+    how = (f"compacted to the pressure p R/k_n = {p:g} with preparation friction mu_prep = {mu:g} "
+           "(compact --stop-at-jamming): jammed at P")
+    route = f"Compaction to P with mu_prep = {mu:g} jams the loose packing at phi = {phi:.3f} (paper: 0.80)"
+else:
+    how = (f"compacted {'frictionless' if mu == 0 else f'with mu = {mu:g}'} under isotropic pressure "
+           f"{p:g} with cyclic shear to the target")
+    route = f"Compaction with static jiggling brings the loose packing to phi = {phi:.3f} (paper: 0.80)"
+caption = (f"{len(r)} disks {how}, phi = {phi:.3f}; {nc} contacts, Z = {z:.2f}; one realization. "
+           f"Made by {gp.provenance_short(ds.attrs)}.")
+finding = f"{route}: a random dense state, locally hexagonal patches but no long-range crystalline order."
 gp.finish(fig, snakemake, caption, finding, f"Fig. 5  Random dense packing, {len(r)} disks")  # noqa: F821

@@ -36,7 +36,7 @@ ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2)
 cond = (g > 0).sum()
 caption = (f"{len(r)} disks at phi = {np.sum(np.pi * r ** 2) / abs(np.linalg.det(h)):.3f}, {len(g)} contacts "
            f"({cond} conducting); conductance from {source}; conductances span "
-           f"{g[g > 0].min() / g.max():.2f}..1 of the largest. One realization. Made by {gp.provenance_short(ds.attrs)}.")
+           f"{g[g > 0].min() / g.max():.2g}..1 of the largest. One realization. Made by {gp.provenance_short(ds.attrs)}.")
 finding = ("The contact network as the random resistor network of Sec. VI: the widest resistors follow the "
            "heavily loaded force chains, since Hertz conductance grows as f^(1/3).")
 gp.finish(fig, snakemake, caption, finding, "Fig. 10  Packing as a resistor network")  # noqa: F821

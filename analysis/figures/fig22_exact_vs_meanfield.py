@@ -31,4 +31,8 @@ caption = (f"phi0 = {float(d.phi0):g} of the density study; " + gp.scene_caption
            + ("; and eq. 17 with the number-averaged resistance Rbar_c, as in the paper." if uniform else "."))
 finding = (f"Exact/mean-field K_zz = {r:.2f} on average; mean field >= exact everywhere: {above}; the two curves "
            f"correlate with r = {corr:.2f}. Paper: mean field follows the exact solution's pattern, useful qualitatively.")
+if uniform:
+    ru = float((d["K_zz_meanfield_uniform"] / d["K_zz_exact"]).median(skipna=True))
+    finding += (f" Eq. 17 with the number-averaged resistance gives {ru:.2g} of the exact value (median): Rbar_c is "
+                "dominated by the few contacts that carry almost no force (Hertz R_c ~ f^(-1/3)).")
 gp.finish(fig, snakemake, caption, finding, "Fig. 22  Exact vs mean-field conductivity")  # noqa: F821

@@ -1,6 +1,7 @@
 """Beyond the paper: effect of the number of particles per cell N on the triaxial curves."""
 import _figure  # noqa: F401
 import matplotlib.pyplot as plt
+from matplotlib.ticker import MaxNLocator
 import numpy as np
 import xarray as xr
 
@@ -13,6 +14,7 @@ for ax, var in zip(axes, ("stress_ratio", "volumetric_strain")):
     gp.plot_vs_strain(ax, ds, var, ["n"])
     ax.set_xlabel(r"axial strain $\varepsilon_{zz}$")
     ax.set_ylabel(gp.LABELS[var])
+    ax.xaxis.set_major_locator(MaxNLocator(5))
 axes[0].legend()
 late = {int(n): gp.final_value(ds, "stress_ratio", {"n": n}, 0.3) for n in ds["n"].values}
 ref = late[max(late)]

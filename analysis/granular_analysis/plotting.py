@@ -102,25 +102,24 @@ def fmt_value(v) -> str:
 
 
 def band(ax, x, mean, std, label=None, color=None, ls="-", marker=None, n=None):
-    """Mean with a +-1 s.d. band. With counts n: the mean solid where every realization is still
-    running, dotted where some stopped early; the band only where n >= 2."""
+    """Mean with a +-1 s.d. band. With counts n (realizations per point): mean and band only where
+    every realization of the case is still running (a mean over the survivors would jump where
+    one stops); a case with a single point left is drawn as a marker."""
     mean = np.asarray(mean, dtype=float)
-    if n is None:
-        line, = ax.plot(x, mean, ls=ls, color=color, label=label, marker=marker, ms=3)
-        full = np.isfinite(mean)
-    else:
+    ok = np.isfinite(mean)
+    if n is not None:
         n = np.asarray(n)
         nmax = int(np.nanmax(n)) if n.size else 0
-        full = n >= nmax
-        line, = ax.plot(x, np.where(full, mean, np.nan), ls=ls, color=color, label=label, marker=marker, ms=3)
-        if np.any(~full & (n > 0)):
-            part = ~full & (n > 0)
-            part = part | np.concatenate([part[1:], [False]])  # join to the solid part
-            ax.plot(x, np.where(part, mean, np.nan), ls=":", color=line.get_color(), lw=1.2)
+        ok &= n >= max(nmax, 1)
+    y = np.where(ok, mean, np.nan)
+    isolated = ok & ~np.concatenate([[False], ok[:-1]]) & ~np.concatenate([ok[1:], [False]])
+    line, = ax.plot(x, y, ls=ls, color=color, label=label, marker=marker, ms=3)
+    if isolated.any() and marker is None:
+        ax.plot(np.asarray(x)[isolated], y[isolated], "o", ms=3, color=line.get_color())
     if std is not None and np.any(np.isfinite(std)):
         std = np.asarray(std, dtype=float)
-        ok = np.isfinite(std) if n is None else (np.asarray(n) >= 2) & np.isfinite(std)
-        ax.fill_between(x, mean - std, mean + std, where=ok, color=line.get_color(), alpha=0.2, lw=0)
+        okb = ok & np.isfinite(std)
+        ax.fill_between(x, mean - std, mean + std, where=okb, color=line.get_color(), alpha=0.2, lw=0)
     return line
 
 
@@ -239,7 +238,7 @@ def rdf_figure(snakemake, number: int, what: str, paper_says: str) -> None:
     ax.set_xlabel(r"$r$ / mean diameter")
     ax.set_ylabel(r"$g(r)$")
     ax.set_xlim(0, ds["r"].values.max())
-    ax.legend(loc="upper right")
+    ax.legend(loc="best")
     dim = int(a["dim"])
     kind = "disks" if dim == 2 else "spheres"
     stage = "compacted" if int(a["compacted"]) else "loose"
@@ -270,17 +269,29 @@ def run_notes(ds: xr.Dataset, dims: list[str]) -> str:
     params = json.loads(a["parameters"])
     out = []
     if "phi0_measured" in ds:
-        preps = sorted({("frictionless to phi0" if p.get("prep_mu") is None else f"jammed at P with mu_prep {p['prep_mu']:g}")
-                        + f" (nominal {fmt_value(p['phi0'])})" for p in params.values()})
+        preps = sorted({f"nominal {fmt_value(p['phi0'])}: "
+                        + ("frictionless compaction to phi0" if p.get("prep_mu") is None
+                           else f"jammed at P with mu_prep {p['prep_mu']:g}") for p in params.values()})
+        out.append("Initial states: " + "; ".join(preps) + ".")
         pm = ds["phi0_measured"]
+        pp = ds["phi_prepared"] if "phi_prepared" in ds else None
+        keys = [d for d in ("phi0", "dispersity", "n") if d in pm.dims]
         per = []
-        for phi in sorted({p["phi0"] for p in params.values()}):
-            sel = {"phi0": phi} if "phi0" in pm.dims else {}
-            v = pm.sel(sel).values
+        for combo in itertools.product(*(pm[d].values for d in keys)):
+            sel = dict(zip(keys, combo))
+            v = pm.sel(sel).values.ravel()
             v = v[np.isfinite(v)]
-            if v.size:
-                per.append(f"{fmt_value(phi)}: {v.mean():.3f} (range {v.min():.3f}-{v.max():.3f})")
-        out.append("Initial states: " + "; ".join(preps) + ". Measured phi0 (nominal: mean) " + ", ".join(per) + ".")
+            if not v.size:
+                continue
+            name = ", ".join(f"{'N' if d == 'n' else d} {fmt_value(x)}" for d, x in sel.items()) or "all"
+            txt = f"{name}: {v.mean():.3f} ({v.min():.3f}-{v.max():.3f})"
+            if pp is not None:
+                w = pp.sel(sel).values.ravel()
+                w = w[np.isfinite(w)]
+                if w.size and abs(w.mean() - v.mean()) > 0.002:
+                    txt += f", as prepared {w.mean():.3f}"
+            per.append(txt)
+        out.append("Measured phi0 at the start of deform (mean, range): " + "; ".join(per) + ".")
     if "stress_ratio_initial" in ds:
         q = ds["stress_ratio_initial"].values
         q = q[np.isfinite(q)]
@@ -298,7 +309,7 @@ def run_notes(ds: xr.Dataset, dims: list[str]) -> str:
         if m.any():
             out.append(f"{int(m.sum())} of {tot} runs stopped early (deform: no progress in 3 increments, an engine "
                        f"limitation; x marks the end) at strain {np.nanmin(sr[m]):.3g}-{np.nanmax(sr[m]):.3g}; "
-                       "dotted: mean of the realizations still running.")
+                       "mean and band are drawn while every realization of a case runs.")
     if "increments_failed" in ds:
         f = ds["increments_failed"].values
         nf = int(np.nansum(f))
@@ -314,7 +325,8 @@ def scene_caption(ds: xr.Dataset, dims: list[str]) -> str:
     reals = json.loads(a["realizations"])
     first = next(iter(params.values()))
     kind = "disks" if int(first["dim"]) == 2 else "spheres"
-    varied = {k: sorted({str(fmt_value(p[k])) for p in params.values()}) for k in ("n", "phi0", "mu", "lambda", "dispersity")}
+    varied = {k: [fmt_value(v) for v in sorted({p[k] for p in params.values()})]
+              for k in ("n", "phi0", "mu", "lambda", "dispersity")}
     parts = []
     parts.append(f"N = {'/'.join(varied['n'])} {kind}")
     for k, lab in (("phi0", "phi0 (nominal)"), ("mu", "mu"), ("lambda", "lambda"), ("dispersity", "")):

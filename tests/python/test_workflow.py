@@ -1,10 +1,10 @@
-"""The Snakemake workflow: lint, dry runs of every profile (and the SLURM profile), a real tiny run.
+"""The Snakefile: lint, dry runs of every profile (and the SLURM profile), a real tiny run.
 
-The real run uses the `test` profile with the built tools. Tools not built yet are replaced by
-SYNTHETIC stand-ins (tests/python/fake_tools), so every rule still runs; the test names them in
-its output, their files carry provenance tool "synthetic-<name>", and figures made from them say
-SYNTHETIC DATA. Set GRANULAR_REQUIRE_ALL_TOOLS=1 to make a missing tool a failure instead
-(the lead switches this on once all six tools exist).
+The real run uses the `test` profile with the six built tools (no stand-ins: a tool missing from
+$GRANULAR_BIN fails the test). It checks that every figure is drawn from tool output, that deform
+runs and compactions are real (provenance), and that the mechanics data carry the measured phi0.
+tests/python/fake_tools keeps the SYNTHETIC stand-ins for a by-hand demo without a build
+(docs/workflow.md); GRANULAR_STAND_IN is ignored here.
 """
 import glob
 import os
@@ -87,21 +87,24 @@ def _finite_nc(path):
 def test_run(tmp_path_factory):
     """One real run of the test profile (module-scoped: the checks below share it)."""
     missing = [t for t in TOOLS if not have_tool(t)]
-    if os.environ.get("GRANULAR_REQUIRE_ALL_TOOLS") == "1" and missing:
-        pytest.fail(f"tools not built: {missing}")
-    if not have_tool("pack") or not have_tool("shuffle"):
-        pytest.skip(f"pack/shuffle not built in {real_bin()}: nothing real to run")
+    if missing:
+        pytest.fail(f"tools not built in {real_bin()}: {missing} (the workflow test runs the real tools)")
     root = tmp_path_factory.mktemp("wf")
     sys.path.insert(0, os.path.join(REPO, "tests", "python", "fake_tools"))
     import mkbin
-    fakes = mkbin.make(real_bin(), str(root / "bin"))
+    saved = os.environ.pop("GRANULAR_STAND_IN", None)  # never stand-ins here
+    try:
+        fakes = mkbin.make(real_bin(), str(root / "bin"))  # links the real tools into one directory
+    finally:
+        if saved is not None:
+            os.environ["GRANULAR_STAND_IN"] = saved
+    assert fakes == [], fakes
     # --nolock: outputs go to a temporary directory, so a concurrent `make figures` is unaffected
     out = smk("--cores", "2", "--nolock", "--configfile", "config/test.yaml", "--config", f"results_dir={root}/results",
-              env={"GRANULAR_BIN": str(root / "bin")})
+              env={"GRANULAR_BIN": str(root / "bin"), "GRANULAR_STAND_IN": ""})
     logs = "\n".join(f"--- {p}\n" + open(p).read()[-1500:] for p in glob.glob(f"{root}/results/logs/**/*.log", recursive=True)
                      if out.returncode != 0)
     assert out.returncode == 0, out.stderr[-4000:] + logs
-    print(f"\nworkflow test run: synthetic stand-ins for {fakes or 'none'}")
     return root / "results", fakes
 
 
@@ -125,14 +128,36 @@ def test_real_run_outputs(test_run):
 
 
 def test_real_run_provenance(test_run):
-    """Files from real tools say so; stand-in files are marked synthetic; every rule left a log."""
+    """Every file was written by the real tool of its rule; every rule left a log."""
     res, fakes = test_run
     from granular_analysis import io
     for p in glob.glob(f"{res}/packings/**/loose_s*.h5", recursive=True):
         assert io.load(p).attrs["provenance_tool"] == "shuffle"
-    for p in glob.glob(f"{res}/runs/**/s*.h5", recursive=True):
+    dense = glob.glob(f"{res}/packings/**/dense*_s*.h5", recursive=True) + \
+        glob.glob(f"{res}/packings/**/jammed_mu*_s*.h5", recursive=True)
+    dense = [p for p in dense if not p.endswith(".cond.h5")]
+    assert any("jammed_mu0.05_" in p for p in dense), dense  # the frictional preparation ran
+    for p in dense:
+        assert io.load(p).attrs["provenance_tool"] == "compact", p
+    runs = glob.glob(f"{res}/runs/**/s*.h5", recursive=True)
+    assert runs
+    for p in runs:
         tool = io.load(p).attrs["provenance_tool"]
-        name = "conduct" if p.endswith(".cond.h5") else "deform"
-        assert tool == (f"synthetic-{name}" if name in fakes else name), p
+        assert tool == ("conduct" if p.endswith(".cond.h5") else "deform"), p
     logs = glob.glob(f"{res}/logs/**/*.log", recursive=True)
     assert len(logs) >= 40
+    for p in glob.glob(f"{res}/figures/*.caption.md", recursive=True):
+        assert "SYNTHETIC" not in open(p).read(), p
+
+
+def test_real_run_mechanics_data(test_run):
+    """The study data carry the measured initial state per realization, and deform's strain."""
+    res, _ = test_run
+    ds = xr.open_dataset(res / "data" / "density.nc")
+    for v in ("phi0_measured", "phi_prepared", "strain_reached", "stopped_early", "stress_ratio_initial"):
+        assert v in ds, v
+    phi = ds["phi0_measured"].values
+    assert np.all((phi > 0.5) & (phi < 0.7405 + 1e-3)), phi  # 30 spheres may order in consolidation
+    assert float(ds["strain"].max()) > 0 and np.isfinite(ds["stress_ratio_mean"].values).any()
+    assert "measured phi0" in (res / "figures" / "fig17_dilatancy_density.caption.md").read_text().lower()
+    ds.close()

@@ -69,6 +69,7 @@ def study_table(study):
         cases.append({
             "case": run.case, "swept": run.swept, "seeds": run.seeds,
             "runs": [PLAN.run_file(study, run.case, s) for s in run.seeds],
+            "starts": [PLAN.start_of_run(run, s) for s in run.seeds],
             "conductivity": [PLAN.cond_file(study, run.case, s) for s in run.seeds] if run.conduct_law else [],
             "parameters": {"dim": run.scene.dim, "n": run.scene.n, "dispersity": run.scene.dispersity,
                            "radii": run.scene.radii, "phi0": run.phi0, "mode": run.mode,

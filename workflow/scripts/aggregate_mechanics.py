@@ -8,7 +8,8 @@ Increments that did not converge (converged = 0: the engine's state is the last 
 sub-step) are left out before interpolation; a run that stopped early (deform exit 1) is NaN
 beyond the strain it reached. Per realization (no strain dim): phi0_measured (solid fraction of
 row 0, after deform's consolidation), stress_ratio_initial (q/p of row 0), strain_reached,
-increments_failed, stopped_early, hydrostatic_start (1: row 0 is at P I; 0: only p = P held).
+increments_failed, stopped_early, hydrostatic_start (1: row 0 is at P I; 0: only p = P held),
+phi_prepared (solid fraction of the compacted packing the run started from).
 """
 import json
 
@@ -18,13 +19,26 @@ import xarray as xr
 from _common import start, tool_versions
 
 log = start(snakemake)  # noqa: F821
-from granular_analysis import ensemble, mechanics  # noqa: E402
+from granular_analysis import ensemble, io, mechanics  # noqa: E402
 
 cases = snakemake.params.cases  # noqa: F821
 n_grid = int(snakemake.params.grid_points)  # noqa: F821
 names = list(cases[0]["swept"])
 max_strain = max(c["parameters"]["strain"] for c in cases)
 grid = np.linspace(0.0, max_strain, n_grid)
+
+def solid_fraction(path):
+    """phi of the last frame of a state file (the packing deform started from)."""
+    try:
+        st = io.load(path)
+    except (OSError, ValueError):
+        return np.nan
+    r = st["radius"].values.astype(float)
+    h = st["edges"].values[-1]
+    d = h.shape[-1]
+    vol = np.sum(np.pi * r ** 2) if d == 2 else np.sum(4.0 / 3.0 * np.pi * r ** 3)
+    return float(vol / abs(np.linalg.det(h)))
+
 
 def run_facts(r):
     """Per-realization facts of one run table (all rows, before dropping failed ones)."""
@@ -53,6 +67,9 @@ for c in cases:
     st = st.assign_coords(realization=("realization", np.arange(len(runs))), seed=("realization", c["seeds"]))
     for name in facts[0][0]:
         st[name] = ("realization", np.array([f[0][name] for f in facts], dtype=float))
+    # phi of the packing as compacted (deform's consolidation at P I may change it: phi0_measured)
+    st["phi_prepared"] = ("realization", np.array([solid_fraction(p) for p in c.get("starts", [])]
+                                                  or [np.nan] * len(runs), dtype=float))
     mech[key] = st.drop_vars("seed")
     log.info("case %s: %d realizations, strain reached %s, failed increments %s, status %s", c["case"], len(runs),
              [f[0]["strain_reached"] for f in facts], [f[0]["increments_failed"] for f in facts],
@@ -60,12 +77,16 @@ for c in cases:
     if c["conductivity"]:
         tabs = [mechanics.conductivity_table(p, r) for p, r in zip(c["conductivity"], raw)]
         loaded += tabs
-        # the snapshot strains of every realization (runs that stopped early, or whose sub-steps
-        # moved a snapshot, have their own; a stalled run repeats its last strain)
-        xs = np.concatenate([t["strain"].values for t in tabs])
-        grid_k = np.unique(np.round(xs[np.isfinite(xs)], 12))
-        ck = ensemble.stack_runs(tabs, x="strain", grid=grid_k).rename(strain="strain_k")
-        cond[key] = ck
+        cond[key] = tabs
+
+if cond:
+    # one strain_k grid for every case: the snapshot strains of every realization (runs that
+    # stopped early, or whose sub-steps moved a snapshot, have their own; a stalled run repeats
+    # its last strain), so no case has holes at another case's snapshots
+    xs = np.concatenate([t["strain"].values for tabs in cond.values() for t in tabs])
+    grid_k = np.unique(np.round(xs[np.isfinite(xs)], 12))
+    cond = {key: ensemble.stack_runs(tabs, x="strain", grid=grid_k).rename(strain="strain_k")
+            for key, tabs in cond.items()}
 
 ds = ensemble.combine_cases(mech, names)
 if cond:
