@@ -269,10 +269,9 @@ def run_notes(ds: xr.Dataset, dims: list[str]) -> str:
     params = json.loads(a["parameters"])
     out = []
     if "phi0_measured" in ds:
-        preps = sorted({f"nominal {fmt_value(p['phi0'])}: "
-                        + ("frictionless compaction to phi0" if p.get("prep_mu") is None
-                           else f"jammed at P with mu_prep {p['prep_mu']:g}") for p in params.values()})
-        out.append("Initial states: " + "; ".join(preps) + ".")
+        preps = {p["phi0"]: ("frictionless compaction to phi0" if p.get("prep_mu") is None
+                             else f"jammed at P with mu_prep {p['prep_mu']:g}") for p in params.values()}
+        out.append("Initial states: " + "; ".join(f"nominal {fmt_value(k)}: {v}" for k, v in sorted(preps.items())) + ".")
         pm = ds["phi0_measured"]
         pp = ds["phi_prepared"] if "phi_prepared" in ds else None
         keys = [d for d in ("phi0", "dispersity", "n") if d in pm.dims]
@@ -292,6 +291,11 @@ def run_notes(ds: xr.Dataset, dims: list[str]) -> str:
                     txt += f", as prepared {w.mean():.3f}"
             per.append(txt)
         out.append("Measured phi0 at the start of deform (mean, range): " + "; ".join(per) + ".")
+        if pp is not None:
+            moved = np.abs(pm.values - pp.values)
+            if np.nanmax(np.nan_to_num(moved)) > 0.01:
+                out.append(f"WARNING: deform's (frictionless) consolidation to P I moved phi0 away from the prepared "
+                           f"state by up to {np.nanmax(moved):.3f}: these runs do not start from the prepared packings.")
     if "stress_ratio_initial" in ds:
         q = ds["stress_ratio_initial"].values
         q = q[np.isfinite(q)]
