@@ -154,4 +154,7 @@ render:
 # Per-rule cluster resources (used by the SLURM profile; harmless locally).
 resources:
   default: {mem_mb: 1000, runtime: 30}
-  deform_per_particle_minutes: 0.05   # runtime estimate = 10 + this * N * strain / 0.2
+  # deform runtime estimate (minutes) = 10 + 3 * (strain / increment) * s48 * (N / 48)^2 / 60, with
+  # s48 the seconds per triaxial increment of 48 spheres on one core (measured 1-2.5 s; 100 spheres
+  # 16 s, 200 spheres 65 s: ~N^2)
+  deform_increment_seconds_n48: 2.5

@@ -182,12 +182,12 @@ properties:
     additionalProperties: false
   resources:
     type: object
-    required: [default, deform_per_particle_minutes]
+    required: [default, deform_increment_seconds_n48]
     properties:
       default:
         type: object
         properties:
           mem_mb: {type: integer}
           runtime: {type: integer}
-      deform_per_particle_minutes: {type: number, minimum: 0}
+      deform_increment_seconds_n48: {type: number, minimum: 0}
     additionalProperties: false

@@ -275,5 +275,7 @@ def build(config: dict) -> Plan:
 
 
 def deform_runtime_minutes(config: dict, run: Run) -> int:
-    per = float(config["resources"]["deform_per_particle_minutes"])
-    return int(10 + per * run.scene.n * run.strain / 0.2)
+    """Walltime estimate of one deform run: 3x the measured cost per increment, ~N^2 from 48 spheres."""
+    s48 = float(config["resources"]["deform_increment_seconds_n48"])
+    increments = run.strain / run.increment
+    return int(10 + 3.0 * increments * s48 * (run.scene.n / 48.0) ** 2 / 60.0)

@@ -6,8 +6,9 @@
 #
 # Resources per job, as sbatch sees them:
 #   --cpus-per-task = the rule's threads (compact/deform: config `tool_threads`, default 1)
-#   -t (minutes)    = the rule's `runtime` (deform: 10 + resources.deform_per_particle_minutes
-#                     * N * strain/0.2 from the config; compact: 10 + N/20; others fixed), else 30
+#   -t (minutes)    = the rule's `runtime` (deform: 10 + 3 * increments * resources.
+#                     deform_increment_seconds_n48 * (N/48)^2 / 60 from the config; compact:
+#                     10 + N/20, compact_jammed 10 + N/5; others fixed), else 30
 #   --mem (MB)      = `mem_mb` below (set-resources per rule, else default-resources)
 #   -p / -A         = `slurm_partition` / `slurm_account` if given, else the cluster's default
 #                     partition (sinfo's `*`) and the account sacct guesses (or none)
