@@ -39,9 +39,14 @@ void check_jacobian(const State<D>& jammed, double P) {
   {
     Workspace<D> ws;
     refresh_contacts(s0, o, ws);
-    for (int k = 0; k < 3; ++k) {
+    // Shear until some contact slides (at least 3 increments; how soon one does depends on the
+    // packing the compaction made).
+    for (int k = 0; k < 20; ++k) {
       const auto r = advance(s0, StrainControl<D>::simple_shear(5e-5, P), o, ws);
       ASSERT_TRUE(r.converged) << "increment " << k << ": " << r.message;
+      int sl = 0;
+      for (const auto& c : s0.contacts) sl += c.sliding;
+      if (k >= 2 && sl > 0) break;
     }
   }
   int sliding = 0;

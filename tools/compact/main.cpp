@@ -118,7 +118,10 @@ int main(int argc, char** argv) {
     const int dim = std::visit([](auto& s) { return std::decay_t<decltype(s.box)>::kDim; }, any);
     opt.pressure = pressure.value_or(mech::default_compact_pressure(dim));
     opt.mechanics.reference_pressure = *opt.pressure;
-    if (common.log_level == "debug") opt.log = [](const std::string& s) { cli::log(cli::LogLevel::kDebug, s); };
+    if (common.log_level == "debug") {
+      opt.log = [](const std::string& s) { cli::log(cli::LogLevel::kDebug, s); };
+      opt.debug = true;
+    }
     std::visit(
         [&](auto& s) {
           if (opt.phi_target <= s.solid_fraction() + 1e-12)

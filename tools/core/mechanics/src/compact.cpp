@@ -2,6 +2,7 @@
 // pressure control at P, cyclic shear ("static jiggling") at constant P until the target density.
 #include "granular/mechanics/compact.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -100,9 +101,57 @@ struct Compactor {
         continue;
       }
       record("approach", ir);
-      log("approach: " + describe(m));
+      log("approach: " + describe(m) +
+          (o.debug ? " (" + std::to_string(ir.iterations) + " Newton iterations, " + std::to_string(ir.relaxation_steps) +
+                         " relaxation steps)"
+                   : std::string()));
       if (m.pressure >= carry * P) return true;
       if (m.pressure < 1e-3 * P) step = std::min(o.approach_increment, 1.5 * step);
+    }
+  }
+
+  // Frictionless approach by relaxation (FIRE at fixed cell, O(N) per step), the jamming protocol
+  // of O'Hern et al. (PRE 68, 011306, 2003): compress affinely, relax; while the relaxed packing
+  // carries less than fire_jam_fraction x P compress again, when it carries more than
+  // fire_overshoot x P undo and compress less. A relaxation whose pressure falls below half that
+  // fraction stops at once (it will not carry it: no need to relax an unjammed packing to zero
+  // load). The relaxation's residual (1e-3 of the force scale) leaves p ~ 1e-3 P of unbalanced
+  // overlaps in an unjammed state, which is why the fraction is not tiny as in the Newton approach.
+  // Newton then takes the jammed packing to P: the tighter the bracket, the fewer contacts it must
+  // make and break (1000 spheres: 60 Newton iterations from [0.5, 2] P, 240 from [0.25, 4] P).
+  // Returns true if the packing carries about P.
+  bool approach_relaxed() {
+    double step = o.approach_increment;
+    const double carry = o.fire_jam_fraction * P;
+    State<D> saved;
+    for (int attempts = 0;; ++attempts) {
+      const double phi = s.solid_fraction();
+      const double room = std::log(o.phi_target / phi);
+      if (room <= 1e-12) return false;
+      if (attempts > 2000) throw CompactFailed("approach did not settle (too many increments)", phi);
+      const double ev = std::min(step, room);
+      saved = s;
+      const Mat<D> dE = (std::exp(-ev / D) - 1.0) * Mat<D>::Identity();
+      s.box.deform(dE);
+      for (auto& x : s.position) x = Box<D>::affine(dE, x);
+      const RelaxResult rr = relax_fixed_cell(s, mech, ws, o.approach_tolerance, mech.relaxation_steps, 0.5 * carry);
+      IncrementResult<D> ir;
+      ir.converged = rr.balanced;
+      ir.relaxation_steps = rr.steps;
+      account(ir);
+      r.relaxation_steps += rr.steps;
+      if (rr.pressure > o.fire_overshoot * P && ev > 1e-7) {  // overshoot: undo and compress less
+        s = saved;
+        step = ev * 0.25;
+        continue;
+      }
+      const Measures<D> m = record("approach", ir);
+      log("approach: " + describe(m) +
+          (o.debug ? " (" + std::to_string(rr.steps) + " relaxation steps" + (rr.unloaded ? ", unloaded" : "") +
+                         (rr.balanced ? "" : ", not balanced") + ")"
+                   : std::string()));
+      if (!rr.unloaded && rr.pressure >= carry) return true;
+      if (rr.pressure < 1e-3 * P) step = std::min(o.approach_increment, 1.5 * step);
     }
   }
 
@@ -114,7 +163,10 @@ struct Compactor {
     const auto ir = advance(s, StrainControl<D>::isotropic_pressure(P), mo, ws);
     account(ir);
     const Measures<D> m = record(stage, ir);
-    log(stage + ": " + describe(m) + (ir.converged ? "" : " (not converged: " + ir.message + ")"));
+    log(stage + ": " + describe(m) + (ir.converged ? "" : " (not converged: " + ir.message + ")") +
+        (o.debug ? " (" + std::to_string(ir.iterations) + " Newton iterations, " + std::to_string(ir.relaxation_steps) +
+                       " relaxation steps)"
+                 : std::string()));
     return ir.converged;
   }
 
@@ -179,11 +231,19 @@ struct Compactor {
   void run() {
     const double phi0 = s.solid_fraction();
     log("start: phi " + std::to_string(phi0) + ", " + std::to_string(s.contacts.size()) + " contacts");
-    bool carries = phi0 < o.phi_target ? approach() : false;
+    const bool relaxed = !(mech.mu > 0) && !o.newton_approach;
+    bool carries = phi0 < o.phi_target && (relaxed ? approach_relaxed() : approach());
     if (!carries) {
-      // Target reached before the packing carries P: balanced at the target volume.
+      // Target reached before the packing carries P: balanced at the target volume (relaxed to the
+      // full tolerance first on the relaxation path, whose last state may have stopped early).
+      double threshold = o.jam_fraction;
+      if (relaxed) {
+        const RelaxResult rr = relax_fixed_cell(s, mech, ws, mech.tolerance, mech.relaxation_steps);
+        r.relaxation_steps += rr.steps;
+        threshold = o.fire_jam_fraction;
+      }
       const Measures<D> m0 = measure(s, mech);
-      if (m0.pressure >= o.jam_fraction * P) carries = true;
+      if (m0.pressure >= threshold * P) carries = true;
     }
     if (!carries) {
       ws.substep_fraction = 1.0;

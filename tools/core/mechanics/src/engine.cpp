@@ -784,8 +784,9 @@ struct Engine {
   // masses are the diagonal of the stiffness (Jacobi scaling: every mode has omega <= ~2, so one
   // time step fits all). It stops once the residual is below `handoff` of the force scale, and
   // Newton then converges the last digits. Returns the FIRE steps taken.
+  bool unloaded = false;  // relax stopped because p fell below `unloaded_below`
   template <int ND>
-  long long relax(long long max_steps, double handoff) {
+  long long relax(long long max_steps, double handoff, double unloaded_below = 0.0, double mass_floor = 1e-2) {
     const int n = s.size();
     const int mm = m();
     Eigen::MatrixXd Kee;
@@ -800,19 +801,26 @@ struct Engine {
       mass[d] = w.K.coeff(d, d);
       if (mass[d] > 0.0) dsum += mass[d], ++dc;
     }
-    const double floor = 1e-2 * (dc ? dsum / dc : 1.0);
+    // The masses are fixed for the whole relaxation. `mass_floor` (x mean diagonal) is the mass of
+    // a particle without contacts at the start: where contacts keep forming (compaction), one that
+    // touches another later must still be stable at dt_max (omega^2 = k / m < (2 / dt)^2 = 16).
+    const double floor = mass_floor * (dc ? dsum / dc : 1.0);
     for (long d = 0; d < mass.size(); ++d) mass[d] = std::max(mass[d], floor);
     for (int k = 0; k < mm; ++k) me[k] = std::max(Kee(k, k), 1e-12);
     Eigen::VectorXd v = Eigen::VectorXd::Zero(mass.size()), ve = Eigen::VectorXd::Zero(mm);
     const double dt_max = 0.5, alpha0 = 0.1;
     double dt = 0.1, alpha = alpha0;
     int npos = 0;
-    long long step = 0;
+    long long step = 0, resets = 0, capped = 0;
     const double cap = 0.01 * w.mean_radius;  // largest move per step
     for (; step < max_steps; ++step) {
       const Eigen::VectorXd ge = stress_residual();
       const double fs = force_scale();
       if (residual_norm<ND>(fs) <= handoff && stress_error(ge) <= handoff) break;
+      if (unloaded_below > 0.0 && w.sigmaV.trace() / (D * s.box.volume()) < unloaded_below) {
+        unloaded = true;
+        break;
+      }
       const double P = w.g.dot(v) + ge.dot(ve);
       if (P > 0.0) {
         if (++npos > 5) {
@@ -820,6 +828,7 @@ struct Engine {
           alpha *= 0.99;
         }
       } else {
+        ++resets;
         npos = 0;
         dt *= 0.5;
         alpha = alpha0;
@@ -842,6 +851,7 @@ struct Engine {
       if (umax > cap) scale = cap / umax;
       if (emax * scale > 1e-3 * o.max_strain_step) scale = 1e-3 * o.max_strain_step / emax;
       if (scale < 1.0) {
+        ++capped;
         dq *= scale;
         de *= scale;
         v *= scale;
@@ -861,6 +871,10 @@ struct Engine {
       if (w.frictional) w.restart_history(s);
       if (!w.g.allFinite()) break;
     }
+    static const bool debug = std::getenv("GRANULAR_FIRE_DEBUG") != nullptr;
+    if (debug)
+      std::fprintf(stderr, "fire: %lld steps, %lld resets, %lld capped, dt %.3g, residual %.3e\n", step, resets, capped, dt,
+                   residual_norm<ND>(force_scale()));
     return step;
   }
 
@@ -1285,6 +1299,34 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
 }
 
 template <int D>
+RelaxResult relax_fixed_cell(State<D>& state, const MechanicsOptions& options, Workspace<D>& workspace,
+                             double tolerance, long long max_steps, double unloaded_below) {
+  if (options.mu != 0.0) throw std::invalid_argument("relax_fixed_cell is frictionless (mu = 0)");
+  auto& w = *workspace.impl;
+  w.configure(state, options);
+  w.ensure_list(state);
+  w.load_refs(state);
+  const StrainControl<D> fixed = StrainControl<D>::fixed();
+  Engine<D> e{w, state, options, fixed};
+  RelaxResult r;
+  // Mass floor 0.25 (x mean diagonal): k / m < ~8 for a particle that gains its first contact. It
+  // cut the FIRE steps of a 100-sphere compaction 16x (165 466 -> 9 873); with the fallback's 1e-2
+  // the velocities were reset every 11 steps and FIRE never gathered speed.
+  r.steps = e.template relax<D>(max_steps, tolerance, unloaded_below, 0.25);
+  w.template evaluate<D>(state);
+  w.accept();
+  r.unloaded = e.unloaded;
+  r.residual = e.template residual_norm<D>(e.force_scale());
+  r.balanced = r.residual <= tolerance;
+  r.pressure = w.sigmaV.trace() / (D * state.box.volume());
+  store_contacts(state, w);
+  wrap_state(state, w);
+  w.x_last = state.position;
+  w.H_last = state.box.edges();
+  return r;
+}
+
+template <int D>
 void refresh_contacts(State<D>& state, const MechanicsOptions& options, Workspace<D>& workspace) {
   auto& w = *workspace.impl;
   w.configure(state, options);
@@ -1340,6 +1382,8 @@ template SparseMatrix stiffness_matrix(State<3>&, const MechanicsOptions&, Works
 
 template IncrementResult<2> advance(State<2>&, const StrainControl<2>&, const MechanicsOptions&, Workspace<2>&);
 template IncrementResult<3> advance(State<3>&, const StrainControl<3>&, const MechanicsOptions&, Workspace<3>&);
+template RelaxResult relax_fixed_cell(State<2>&, const MechanicsOptions&, Workspace<2>&, double, long long, double);
+template RelaxResult relax_fixed_cell(State<3>&, const MechanicsOptions&, Workspace<3>&, double, long long, double);
 template void refresh_contacts(State<2>&, const MechanicsOptions&, Workspace<2>&);
 template void refresh_contacts(State<3>&, const MechanicsOptions&, Workspace<3>&);
 

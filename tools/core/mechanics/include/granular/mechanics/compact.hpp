@@ -44,6 +44,9 @@ struct CompactOptions {
   double phi_tolerance = 2e-3;        // the final phi may fall short of the target by this much
   bool stop_at_jamming = false;       // stop once balanced at P (no shear cycles): the jammed state
                                       // at P, whatever its phi (phi_target then only caps the approach)
+  double fire_jam_fraction = 0.5;     // the same, frictionless approach by FIRE (compact.cpp approach_relaxed())
+  double fire_overshoot = 2.0;        // FIRE approach: a relaxed packing above this x P is undone
+  bool newton_approach = false;       // frictionless approach by Newton (as before FIRE; benchmarks)
   std::function<void(const std::string&)> log;  // progress lines (nullptr = silent)
   bool debug = false;                 // also log every increment
 };
@@ -77,6 +80,7 @@ struct CompactResult {
   long long solver_iterations = 0;
   double solver_seconds = 0.0;
   int cuts = 0;
+  long long relaxation_steps = 0;  // FIRE steps (frictionless approach)
   int cycles = 0;
   double seconds = 0.0;
   std::string note;               // e.g. "target below jamming at P: carries p = ..."

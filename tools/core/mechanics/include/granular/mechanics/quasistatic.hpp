@@ -200,6 +200,27 @@ template <int D>
 IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, const MechanicsOptions& options,
                            Workspace<D>& workspace);
 
+/// Outcome of relax_fixed_cell.
+struct RelaxResult {
+  bool balanced = false;  // max residual <= tolerance x force scale
+  bool unloaded = false;  // stopped early: the pressure fell below `unloaded_below`
+  long long steps = 0;    // FIRE steps
+  double residual = 0.0;  // max residual / force scale at the end
+  double pressure = 0.0;  // p at the end
+};
+
+/// Relax `state` at fixed cell by FIRE (damped pseudo-dynamics on the out-of-balance forces, the
+/// engine's relaxation, engine.cpp Engine::relax) until the residual is below `tolerance` x the
+/// force scale, at most `max_steps` steps, or, if `unloaded_below` > 0, until p < unloaded_below
+/// (an unjammed packing on its way to zero load: relaxing it to the end is not needed to know it
+/// does not carry that pressure). For unjammed frictionless packings, where equilibrium is an
+/// energy minimisation with contacts made and broken all the time: a step costs one force
+/// evaluation, where Newton needs a factorisation per iterate and hundreds of iterates. Stores the
+/// contacts of the end state. Frictionless only (throws std::invalid_argument for mu > 0).
+template <int D>
+RelaxResult relax_fixed_cell(State<D>& state, const MechanicsOptions& options, Workspace<D>& workspace,
+                             double tolerance, long long max_steps, double unloaded_below = 0.0);
+
 /// Make the stored contacts consistent with the geometry: detect contacts, set normal forces from
 /// the overlaps, keep stored tangential forces (rotated, on the cone). No motion.
 template <int D>
