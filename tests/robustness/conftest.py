@@ -155,7 +155,9 @@ class Inputs:
     def dense(self, dim):
         def make(d):
             out = d / f"dense{dim}.h5"
-            r = compact(self.loose(dim), out, 0.86 if dim == 2 else 0.66, keep=True)
+            # compaction to the default pressure (phi only caps the approach): a target density
+            # beyond reach would fail after the shear cycles (40 monodisperse disks jam at 0.832)
+            r = compact(self.loose(dim), out, 0.95 if dim == 2 else 0.75, None, "--stop-at-jamming", keep=True)
             if r.returncode != 0:
                 pytest.skip(f"compact failed on the {dim}D fixture: {r.stderr.strip()}")
             return out

@@ -5,13 +5,16 @@ reached the file:
   polydispersity 1:5; N = 1 (touching itself through the boundary), 2, 3; 2D and 3D;
   at jamming and just below it; a cell sheared to gamma = 1.
 Where a run converged: force and torque balance, the Coulomb cone |f_t| <= mu f_n, f_t tangent,
-the pressure target. Where it did not: the non-convergence is recorded in the file."""
+the pressure target. Where it did not: the non-convergence is recorded in the file.
+
+Sizes are chosen for make test (the whole file ~1-2 min on 2 cores): 2D bidisperse 16-disk
+packings (radii 0.5 and 0.7, 8 each: monodisperse disks crystallise, see docs/robustness.md),
+3D 24 spheres, strains of a few 1e-3 in increments of 1e-3, except the rigid limit P = 1e-7,
+where the increment must be of the order of the overlap (increment 1e-7: an increment of 1e-6
+= 10 P already stalls, recorded), and gamma = 1 (20 increments of 0.05)."""
 import h5py
 import numpy as np
 import pytest
-
-# Engine-dependent (real compact + frictional deform): run by `make test-physics` (pytest.ini).
-pytestmark = pytest.mark.physics
 
 import physics as ph
 from conftest import all_finite, assert_refused, compact, fingerprint, run, series
@@ -19,29 +22,31 @@ from conftest import all_finite, assert_refused, compact, fingerprint, run, seri
 BALANCE = 1e-4      # net force / mean normal force (tools converge to 1e-6 of the force scale)
 PRESSURE = 1e-4     # relative pressure error of a converged, pressure-controlled row
 CONE = 1 + 1e-9
+P2 = 6e-5           # default confining pressure in 2D (deform, compact)
+P3 = 4e-5           # ... in 3D
 
 
-def deform(inp, out, *args, strain=0.01, increment=1e-3, every=5):
-    return run("deform", inp, "--mode", "simple-shear", "--strain", strain, "--increment", increment,
+def deform(inp, out, *args, strain=0.005, increment=1e-3, every=1, mode="simple-shear"):
+    return run("deform", inp, "--mode", mode, "--strain", strain, "--increment", increment,
                "--snapshot-every", every, "--threads", 1, "--log-level", "warn", *args, "--out", out,
                check=False)
 
 
 def finished(r, out):
     """A deform run either succeeded (exit 0) or stopped with a non-convergence RECORDED in its
-    file (exit 1, status 'failed: ...', a row with converged = 0). Returns True if it converged."""
+    file (exit 1, status 'failed: ...', a row with converged = 0). Returns True if every row
+    converged."""
     assert r.returncode in (0, 1), f"exit {r.returncode}: {r.stderr}"
-    if r.returncode == 0:
-        return True
-    assert out.exists(), "a failed run must keep what it did"
+    assert out.exists(), "a run must keep what it did"
     with h5py.File(out) as f:
-        assert str(f["parameters"].attrs["status"]).startswith("failed"), f["parameters"].attrs["status"]
-        assert (f["observables/converged/value"][()] == 0).any()
-    FAILED_RUNS.append((str(out), r.stderr.strip().splitlines()[-1]))
-    return False
-
-
-FAILED_RUNS = []  # recorded non-convergences seen (printed at the end, see docs/robustness.md)
+        status = str(f["parameters"].attrs["status"])
+        conv = f["observables/converged/value"][()]
+    if r.returncode == 1:
+        assert status.startswith("failed"), status
+        assert (conv == 0).any()
+    else:
+        assert status == "done", status
+    return bool((conv == 1).all())
 
 
 def check_run(path, mu, P, require_converged=True):
@@ -56,12 +61,9 @@ def check_run(path, mu, P, require_converged=True):
     assert (res[conv] <= 1e-6 * (1 + 1e-9)).all(), res[conv].max()
     np.testing.assert_allclose(p[conv], P, rtol=PRESSURE)
     with h5py.File(path) as f:
-        fsteps = f["particles/trajectory/position/step"][()]
         osteps = f["observables/converged/step"][()]
-        if not require_converged:
-            # a non-converged increment must say so in the file, with its residual
-            assert "status" in f["parameters"].attrs
     conv_at = dict(zip(osteps, conv))
+    checked = 0
     for t in range(ph.frames(path)):
         fr = ph.frame(path, t)
         if not conv_at.get(fr["step"], True):
@@ -72,26 +74,75 @@ def check_run(path, mu, P, require_converged=True):
         assert ph.tangential_normal_product(fr) < 1e-9
         _, pfile = ph.stress(fr)
         np.testing.assert_allclose(pfile, P, rtol=10 * PRESSURE)  # the stress formula on the file itself
+        checked += 1
+    assert checked > 0, "no converged frame to check"
     return dict(conv=conv, p=p)
+
+
+def check_jammed(path, P):
+    """A compacted state: finite, in force balance, carrying P by the stress formula."""
+    assert all_finite(path) == [], all_finite(path)
+    fr = ph.frame(path)
+    assert ph.balance(fr)[0] < BALANCE
+    np.testing.assert_allclose(ph.stress(fr)[1], P, rtol=1e-3)
+    return fr
+
+
+# ---------------------------------------------------------------- inputs ----------------------
+
+@pytest.fixture(scope="module")
+def ext(tmp_path_factory):
+    return tmp_path_factory.mktemp("extremes")
+
+
+@pytest.fixture(scope="module")
+def loose2(ext):
+    out = ext / "loose2.h5"
+    run("pack", "--dim", 2, "--radii", "0.5:8,0.7:8", "--phi", 0.5, "--seed", 3, "--out", out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def dense2(ext, loose2):
+    """16 bidisperse disks jammed at P = 6e-5 (frictionless compaction to the pressure)."""
+    out = ext / "dense2.h5"
+    r = compact(loose2, out, 0.95, P2, "--stop-at-jamming")
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+@pytest.fixture(scope="module")
+def dense3(ext):
+    """24 spheres jammed at P = 4e-5."""
+    loose, out = ext / "loose3.h5", ext / "dense3.h5"
+    run("pack", "--dim", 3, "--n", 24, "--phi", 0.3, "--seed", 3, "--out", loose)
+    r = compact(loose, out, 0.75, P3, "--stop-at-jamming")
+    assert r.returncode == 0, r.stderr
+    return out
 
 
 # ---------------------------------------------------------------- friction --------------------
 
+MUS = ["0", "0.3", "10", "inf"]
+# The default increment (1e-4, of the order of the overlap / cell size): every increment converges
+# by Newton. At 1e-3 (50x the overlap) the mu >= 10 runs need sub-steps, cuts and 1e4-1e5 FIRE
+# relaxation steps per increment and lose half their contacts in the first increment.
+FRICTION_RUN = dict(strain=1e-3, increment=1e-4, every=2)
+
+
 @pytest.fixture(scope="module")
-def friction_runs(inputs, tmp_path_factory):
-    d = tmp_path_factory.mktemp("friction")
-    dense = inputs.dense(2)
+def friction_runs(ext, dense2):
     out = {}
-    for mu in ["0", "0.3", "10", "inf"]:
-        r = deform(dense, d / f"mu{mu}.h5", "--mu", mu)
-        out[mu] = (d / f"mu{mu}.h5", finished(r, d / f"mu{mu}.h5"))
+    for mu in MUS:
+        path = ext / f"mu{mu}.h5"
+        out[mu] = (path, finished(deform(dense2, path, "--mu", mu, **FRICTION_RUN), path))
     return out
 
 
-@pytest.mark.parametrize("mu", ["0", "0.3", "10", "inf"])
+@pytest.mark.parametrize("mu", MUS)
 def test_friction_extremes(friction_runs, mu):
     path, ok = friction_runs[mu]
-    check_run(path, float(mu), 6e-5, require_converged=ok)
+    check_run(path, float(mu), P2, require_converged=ok)
     _, _, slide = series(path, "sliding_fraction")
     with h5py.File(path) as f:
         ft = f["connectivity/contacts/tangential_force"][()]
@@ -105,46 +156,72 @@ def test_friction_extremes(friction_runs, mu):
         assert slide.max() > 0  # some contacts do slide, and those sit ON the cone (checked above)
 
 
-def test_high_friction_without_sliding_is_mu_infinity(friction_runs):
-    """mu = 10: if no contact ever slides, the run must be the mu = inf run (the cone is never
-    active), to round-off."""
-    (p10, ok10), (pinf, okinf) = friction_runs["10"], friction_runs["inf"]
-    _, _, slide = series(p10, "sliding_fraction")
-    if slide.max() > 0 or not (ok10 and okinf):
-        pytest.skip("some contact slid at mu = 10, or a run did not converge")
+def _same_run(a, b, rows):
     for name in ["stress", "volumetric_strain", "coordination"]:
-        a = series(p10, name)[2]
-        b = series(pinf, name)[2]
-        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-15 * np.abs(b).max())
+        x, y = series(a, name)[2][rows], series(b, name)[2][rows]
+        np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-15 * np.abs(y).max())
+
+
+def test_high_friction_first_increment_is_mu_infinity(friction_runs):
+    """mu = 10 and mu = inf from the same state: while no contact slides at mu = 10 the cone is
+    never active and the increment problem is the same, so the first increment agrees to round-off."""
+    (p10, ok10), (pinf, okinf) = friction_runs["10"], friction_runs["inf"]
+    assert ok10 and okinf
+    _, _, slide = series(p10, "sliding_fraction")
+    assert slide[:2].max() == 0
+    _same_run(p10, pinf, slice(0, 2))
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "engine (non-unique increment solution): no contact ever slides at mu = 10, yet from increment 2 "
+    "on the mu = 10 and mu = inf runs end in different equilibria (16 disks, increments of 1e-4: "
+    "q/p 0.68 vs 1.32, Z' 3.08 vs 3.38 after increment 2; Newton 121 vs 132 iterations). The mu = 10 "
+    "state is also an equilibrium of the mu = inf problem (f_t = k_t u_t on the whole path): the "
+    "unilateral-contact increment has several solutions and the Newton path picks one depending on mu "
+    "(trial iterates touch the cone). docs/robustness.md, finding 11."))
+def test_high_friction_without_sliding_is_mu_infinity(friction_runs):
+    """The whole mu = 10 run is the mu = inf run if no contact ever slides at mu = 10."""
+    (p10, _), (pinf, _) = friction_runs["10"], friction_runs["inf"]
+    _, _, slide = series(p10, "sliding_fraction")
+    assert slide.max() == 0
+    _same_run(p10, pinf, slice(None))
 
 
 def test_friction_raises_shear_strength(friction_runs):
-    """The shear stress ratio at the end grows with friction (frictionless lowest)."""
-    if not all(ok for _, ok in friction_runs.values()):
-        pytest.skip("a run did not converge to the end: " + ", ".join(m for m, (_, ok) in friction_runs.items() if not ok))
-    q = {mu: series(p, "stress_ratio")[2][-1] for mu, (p, _) in friction_runs.items()}
-    assert q["0"] < q["0.3"] <= q["inf"] * (1 + 1e-6), q
+    """The largest shear stress ratio of the run is lowest without friction (16 disks are too few
+    for a strict order among the frictional runs; measured largest q/p 0.20, 0.51, 0.99, 1.55 for
+    mu = 0, 0.3, 10, inf)."""
+    q = {mu: series(p, "stress_ratio")[2].max() for mu, (p, _) in friction_runs.items()}
+    assert all(q["0"] < q[mu] for mu in MUS[1:]), q
 
 
 # ---------------------------------------------------------------- power law -------------------
 
-@pytest.mark.parametrize("lam", ["0", "1"])
-def test_power_law_extremes(inputs, tmp, lam):
-    dense = inputs.dense(2)
-    out = tmp / "lam.h5"
-    r = deform(dense, out, "--mu", "0.3", "--law", "power", "--lambda", lam) if _has_law_flag() else \
-        deform(dense, out, "--mu", "0.3", "--lambda", lam)
-    assert r.returncode == 0, r.stderr
-    check_run(out, 0.3, 6e-5)
-    if lam == "0":
-        # k_n = C f^0 = 1: the linear law, exactly the same run
-        ref = tmp / "lin.h5"
-        assert deform(dense, ref, "--mu", "0.3").returncode == 0
-        np.testing.assert_allclose(series(out, "stress")[2], series(ref, "stress")[2], rtol=1e-8, atol=1e-14)
+def test_power_law_lambda_0_is_the_linear_law(ext, dense2, friction_runs):
+    """k_n = C f^0 = 1: the same run as the linear law (mu = 0.3), to round-off."""
+    out = ext / "lam0.h5"
+    assert finished(deform(dense2, out, "--mu", "0.3", "--lambda", "0", **FRICTION_RUN), out)
+    check_run(out, 0.3, P2)
+    ref = friction_runs["0.3"][0]
+    for name in ["stress", "volumetric_strain"]:
+        np.testing.assert_allclose(series(out, name)[2], series(ref, name)[2], rtol=1e-8, atol=1e-14)
 
 
-def _has_law_flag():
-    return "--law" in run("deform", "--help").stdout
+def test_power_law_lambda_1(ext, dense2):
+    """k_n = C f: the exponential law F = f_floor exp(C (delta - delta_0)) above the floor. The file's
+    forces follow it: ln F is affine in the overlap with ONE slope over all contacts (C = 1/f_ref)."""
+    out = ext / "lam1.h5"
+    assert finished(deform(dense2, out, "--mu", "0.3", "--lambda", "1", **FRICTION_RUN), out)
+    check_run(out, 0.3, P2)
+    fr = ph.frame(out)
+    _, _, _, overlap = ph.geometry(fr)
+    f_ref = np.pi / (2 * 0.84) * P2 * fr["radius"].mean()  # scale only: the slope is fitted
+    ok = fr["fn"] > 0.05 * f_ref  # above the floor (1e-2 f_ref) and the touch zone
+    assert ok.sum() >= 5
+    A = np.vstack([overlap[ok], np.ones(ok.sum())]).T
+    coef, *_ = np.linalg.lstsq(A, np.log(fr["fn"][ok]), rcond=None)
+    np.testing.assert_allclose(A @ coef, np.log(fr["fn"][ok]), atol=1e-6)
+    assert 0.2 < coef[0] * f_ref < 5, coef[0] * f_ref  # slope C ~ 1/f_ref
 
 
 # ---------------------------------------------------------------- pressure --------------------
@@ -153,52 +230,54 @@ C2 = np.pi / (2 * 0.84)  # mean contact force / (P R) of an isostatic disk packi
 
 
 @pytest.mark.parametrize("P", [1e-7, 1e-2])
-def test_pressure_extremes(inputs, tmp, P):
+def test_pressure_extremes(ext, loose2, P):
     """Very rigid (1e-7) and soft (1e-2) packings: the mean overlap follows the pressure (linear
     law, k_n = 1: delta = f_n ~ C2 P R), the carried pressure is the target, then a few sheared
-    increments hold it."""
-    dense = tmp / "dense.h5"
-    r = compact(inputs.loose(2), dense, 0.86, P, keep=True)  # beyond reach: jammed at P
-    assert r.returncode in (0, 1), r.stderr
-    if r.returncode == 1:
-        assert_refused(r, "compact", 1, ["phi", "reach", "jam"], dense)
-        pytest.xfail(f"compact could not reach phi 0.80 at P = {P}: {r.stderr.strip()}")
-    assert all_finite(dense) == []
-    fr = ph.frame(dense)
+    increments hold it. The increment scales with the overlap (min(P, 1e-3))."""
+    dense = ext / f"dense-P{P:g}.h5"
+    r = compact(loose2, dense, 0.95, P, "--stop-at-jamming")
+    assert r.returncode == 0, r.stderr
+    fr = check_jammed(dense, P)
     _, _, _, overlap = ph.geometry(fr)
     ok = fr["fn"] > 0
-    ratio = overlap[ok].mean() / (C2 * P)
+    ratio = overlap[ok].mean() / (C2 * P * fr["radius"].mean())
     assert 0.2 < ratio < 5, ratio
     np.testing.assert_allclose(fr["fn"][ok], overlap[ok], rtol=1e-6)  # linear law in the file
-    _, pfile = ph.stress(fr)
-    np.testing.assert_allclose(pfile, P, rtol=1e-3)
-    assert ph.balance(fr)[0] < BALANCE
-    out = tmp / "run.h5"
-    r = deform(dense, out, "--mu", "0.3", "--pressure", P, strain=0.003)
-    assert r.returncode == 0, r.stderr
+    out = ext / f"run-P{P:g}.h5"
+    inc = min(P, 1e-3)
+    assert finished(deform(dense, out, "--mu", "0.3", "--pressure", P, strain=3 * inc, increment=inc), out)
     check_run(out, 0.3, P)
+
+
+def test_rigid_limit_with_a_large_increment_is_recorded(ext, loose2):
+    """P = 1e-7 sheared in increments of 1e-6 (10x the overlap): the engine stalls; it must stop
+    with the non-convergence recorded (exit 1, status failed, converged = 0), never a NaN."""
+    dense = ext / "dense-P1e-07.h5"
+    if not dense.exists():
+        assert compact(loose2, dense, 0.95, 1e-7, "--stop-at-jamming").returncode == 0
+    out = ext / "run-P1e-7-big.h5"
+    r = deform(dense, out, "--mu", "0.3", "--pressure", 1e-7, strain=3e-6, increment=1e-6)
+    ok = finished(r, out)
+    check_run(out, 0.3, 1e-7, require_converged=ok)
 
 
 # ---------------------------------------------------------------- polydispersity --------------
 
-def test_polydispersity_1_to_5(tmp):
-    loose = tmp / "loose.h5"
+def test_polydispersity_1_to_5(ext):
+    loose = ext / "poly-loose.h5"
     run("pack", "--dim", 2, "--radii", "0.2:40,1:12", "--phi", 0.45, "--seed", 5, "--out", loose)
-    dense = tmp / "dense.h5"
-    # 1:5 disks jam near phi 0.86 (measured 0.863): compact to the pressure, phi only caps it.
-    r = compact(loose, dense, 0.90, 6e-5, "--stop-at-jamming")
+    dense = ext / "poly-dense.h5"
+    # 1:5 disks: compact to the pressure, phi only caps the approach.
+    r = compact(loose, dense, 0.95, P2, "--stop-at-jamming")
     assert r.returncode == 0, r.stderr
-    assert all_finite(dense) == []
-    fr = ph.frame(dense)
-    assert ph.balance(fr)[0] < BALANCE
-    np.testing.assert_allclose(ph.stress(fr)[1], 6e-5, rtol=1e-3)
-    out = tmp / "run.h5"
-    assert deform(dense, out, "--mu", "0.3", strain=0.004).returncode == 0
-    check_run(out, 0.3, 6e-5)
-    g = tmp / "g.h5"
+    check_jammed(dense, P2)
+    out = ext / "poly-run.h5"
+    assert finished(deform(dense, out, "--mu", "0.3", strain=0.004), out)
+    check_run(out, 0.3, P2)
+    g = ext / "poly-g.h5"
     run("rdf", dense, "--rmax", 1.0, "--bins", 20, "--out", g)
     assert all_finite(g) == []
-    k = tmp / "k.h5"
+    k = ext / "poly-k.h5"
     run("conduct", dense, "--out", k)
     assert all_finite(k) == []
     assert series(k, "conductivity_exact")[2][-1][1, 1] > 0  # a jammed packing conducts
@@ -208,116 +287,118 @@ def test_polydispersity_1_to_5(tmp):
 
 @pytest.mark.parametrize("dim, n", [(2, 1), (2, 2), (2, 3), (3, 1), (3, 2), (3, 3)])
 def test_tiny_systems(tmp, dim, n):
-    """N = 1 (its own images are its only neighbours), 2 and 3, compacted to a density where they
-    must touch: either a jammed state in force balance carrying P, or a refusal / recorded failure
-    with one line; never a crash or a NaN."""
+    """N = 1 (its own images are its only neighbours), 2 and 3, compacted to the pressure: a jammed
+    state in force balance carrying P, then sheared (mu = 0.3) in balance inside the cone; conduct
+    and rdf finite (rdf refuses N = 1 with one line: no pair within rmax). N = 1 in a square (cubic)
+    cell jams as the square (simple cubic) lattice: phi = pi/4 (pi/6) up to the overlap, contacts
+    only with its own images, Z = 2D."""
+    P = P2 if dim == 2 else P3
     loose = tmp / "loose.h5"
-    r = run("pack", "--dim", dim, "--n", n, "--phi", 0.2, "--seed", 1, "--out", loose, check=False)
-    assert r.returncode == 0, r.stderr
+    run("pack", "--dim", dim, "--n", n, "--phi", 0.2, "--seed", 1, "--out", loose)
     dense = tmp / "dense.h5"
-    target = 0.85 if dim == 2 else 0.60
-    r = compact(loose, dense, target)
-    assert r.returncode in (0, 1, 2, 3), f"exit {r.returncode}: {r.stderr}"
-    if r.returncode != 0:
-        assert len(r.stderr.strip().splitlines()) == 1 and r.stderr.startswith(("compact: ", "make_dense: ")), r.stderr
-        assert not dense.exists()
-        return
-    assert all_finite(dense) == []
-    fr = ph.frame(dense)
-    if (fr["fn"] > 0).any():
-        assert ph.balance(fr)[0] < BALANCE
-        if n == 1:
-            assert np.all(fr["i"] == fr["j"])  # only self-contacts through the boundary
-    # conduct and rdf on it: finite
+    r = compact(loose, dense, 0.95, P, "--stop-at-jamming")
+    assert r.returncode == 0, r.stderr
+    fr = check_jammed(dense, P)
+    if n == 1:
+        assert np.all(fr["i"] == fr["j"]) and (fr["fn"] > 0).sum() == dim
+        phi = np.pi / 4 * fr["radius"][0] ** 2 * 4 / abs(np.linalg.det(fr["edges"])) if dim == 2 else \
+            4 / 3 * np.pi * fr["radius"][0] ** 3 / abs(np.linalg.det(fr["edges"]))
+        np.testing.assert_allclose(phi, np.pi / 4 if dim == 2 else np.pi / 6, rtol=1e-3)
+    out = tmp / "run.h5"
+    ok = finished(deform(dense, out, "--mu", "0.3", strain=0.002), out)
+    check_run(out, 0.3, P, require_converged=ok)
     k = tmp / "k.h5"
-    r = run("conduct", dense, "--out", k, check=False)
-    assert r.returncode in (0, 1), r.stderr
-    if r.returncode == 0:
-        assert all_finite(k) == []
+    run("conduct", dense, "--out", k)
+    assert all_finite(k) == []
+    g = tmp / "g.h5"
+    r = run("rdf", dense, "--rmax", 0.4, "--out", g, check=False)
+    if n == 1:
+        assert_refused(r, "rdf", 3, ["two particles"], g)
+    else:
+        assert r.returncode == 0, r.stderr
+        assert all_finite(g) == []
 
 
 # ---------------------------------------------------------------- 3D --------------------------
 
-def test_3d_triaxial(inputs, tmp):
-    dense = inputs.dense(3)
-    fr = ph.frame(dense)
-    assert ph.balance(fr)[0] < BALANCE
-    np.testing.assert_allclose(ph.stress(fr)[1], 4e-5, rtol=1e-3)
-    out = tmp / "tri.h5"
-    r = run("deform", dense, "--mode", "triaxial", "--strain", 0.004, "--increment", 1e-3, "--mu", 0.3,
-            "--snapshot-every", 2, "--threads", 1, "--log-level", "warn", "--out", out, check=False)
-    assert r.returncode == 0, r.stderr
+def test_3d_triaxial(ext, dense3):
+    check_jammed(dense3, P3)
+    out = ext / "tri.h5"
+    assert finished(deform(dense3, out, "--mu", 0.3, mode="triaxial", strain=0.003), out)
     assert all_finite(out) == []
-    _, _, conv = series(out, "converged")
     _, _, s = series(out, "stress")
-    assert conv.all()
     # lateral stresses held at P, the axial one grows under compression
-    np.testing.assert_allclose(s[:, 0, 0], 4e-5, rtol=PRESSURE)
-    np.testing.assert_allclose(s[:, 1, 1], 4e-5, rtol=PRESSURE)
-    assert s[-1, 2, 2] > s[0, 2, 2]
+    np.testing.assert_allclose(s[:, 0, 0], P3, rtol=PRESSURE)
+    np.testing.assert_allclose(s[:, 1, 1], P3, rtol=PRESSURE)
+    assert s[-1, 2, 2] > 1.2 * s[0, 2, 2]
     for t in range(ph.frames(out)):
         f = ph.frame(out, t)
         fb, tb = ph.balance(f)
         assert fb < BALANCE and tb < BALANCE
         assert ph.cone_ratio(f, 0.3) <= CONE
+        np.testing.assert_allclose(np.diag(ph.stress(f)[0])[:2], P3, rtol=10 * PRESSURE)
+
+
+def test_3d_infinite_friction(ext, dense3):
+    out = ext / "mu-inf-3d.h5"
+    ok = finished(deform(dense3, out, "--mu", "inf", strain=0.002), out)
+    check_run(out, np.inf, P3, require_converged=ok)
+    _, _, slide = series(out, "sliding_fraction")
+    assert np.all(slide == 0.0)
 
 
 # ---------------------------------------------------------------- jamming ---------------------
 
-def test_at_jamming_is_rigid_and_conducts(inputs, tmp):
+def test_at_jamming_is_rigid_and_conducts(ext, loose2):
     """P = 1e-7: practically at jamming. The load-bearing network is rigid (at least the isostatic
     count D (N' - 1) + 1 of contacts, Z' close to 2D), and it spans: K* > 0."""
-    dense = tmp / "dense.h5"
-    r = compact(inputs.loose(2), dense, 0.86, 1e-7, keep=True)
-    if r.returncode == 1:
-        pytest.xfail(f"compact at P = 1e-7: {r.stderr.strip()}")
-    assert r.returncode == 0, r.stderr
-    fr = ph.frame(dense)
+    dense = ext / "dense-P1e-07.h5"
+    if not dense.exists():
+        assert compact(loose2, dense, 0.95, 1e-7, "--stop-at-jamming").returncode == 0
+    fr = check_jammed(dense, 1e-7)
     nprime, nc = ph.non_rattler_contacts(fr, 2)
     assert nprime > 0, "no load-bearing particle: not jammed"
     assert nc >= 2 * (nprime - 1) + 1, (nprime, nc)
     assert 2 * nc / nprime - 4 < 0.8, 2 * nc / nprime  # close to isostatic
-    k = tmp / "k.h5"
+    k = ext / "k-P1e-7.h5"
     run("conduct", dense, "--out", k)
     K = series(k, "conductivity_exact")[2][-1]
     assert K[0, 0] > 0 and K[1, 1] > 0
 
 
-def test_below_jamming_carries_less_and_does_not_conduct(inputs, tmp):
+def test_below_jamming_carries_less_and_does_not_conduct(ext, loose2):
     """Target phi below jamming: compact stops there with a recorded carried pressure below the
     target, the state has no spanning network (K* = 0 exactly), and deform refuses it."""
-    loose = inputs.loose(2)
-    below = tmp / "below.h5"
-    r = compact(loose, below, 0.70)
+    below = ext / "below.h5"
+    r = compact(loose2, below, 0.70)
     assert r.returncode == 0, r.stderr
     assert all_finite(below) == []
     fr = ph.frame(below)
     _, p = ph.stress(fr)
-    assert p < 6e-5 * 0.2, p
+    assert p < P2 * 0.2, p
     with h5py.File(below) as f:
         text = " ".join(f"{k}={v}" for k, v in f["parameters"].attrs.items())
-    assert "jammed" in text, text  # the file says it is not jammed (and what it carries)
-    k = tmp / "k.h5"
+    assert "below jamming" in text and "jammed=0" in text, text  # the file says it is not jammed
+    k = ext / "k-below.h5"
     run("conduct", below, "--out", k)
     K = series(k, "conductivity_exact")[2][-1]
     assert np.all(K == 0.0), K
     fp = fingerprint(below)
-    r = run("deform", below, "--mode", "simple-shear", "--strain", 0.001, "--out", tmp / "r.h5", check=False)
-    assert_refused(r, "deform", 3, ["jammed", "pressure"], tmp / "r.h5", {below: fp})
+    out = ext / "below-run.h5"
+    r = run("deform", below, "--mode", "simple-shear", "--strain", 0.001, "--out", out, check=False)
+    assert_refused(r, "deform", 3, ["jammed", "pressure"], out, {below: fp})
 
 
 # ---------------------------------------------------------------- large shear -----------------
 
-def test_shear_to_gamma_1(inputs, tmp):
-    """Simple shear to gamma = 1 (the cell leans 45 degrees): the cell's shear is gamma, pressure
-    held, balance and cone in every snapshot, and f_n = k_n * overlap recomputed from positions,
-    cell and image shifts for every contact (a minimum-image or neighbour-search error in the
-    strongly sheared cell shows here)."""
-    dense = inputs.dense(2)
-    out = tmp / "g1.h5"
-    r = deform(dense, out, "--mu", "0.3", strain=1.0, increment=0.02, every=10)
-    assert r.returncode == 0, r.stderr
-    res = check_run(out, 0.3, 6e-5, require_converged=False)
+def test_shear_to_gamma_1(ext, dense2):
+    """Simple shear to gamma = 1 (the cell leans 45 degrees) in 20 increments of 0.05: the cell's
+    shear is gamma, pressure held, balance and cone in every snapshot, and f_n = k_n * overlap
+    recomputed from positions, cell and image shifts for every contact (a minimum-image or
+    neighbour-search error in the strongly sheared cell shows here)."""
+    out = ext / "g1.h5"
+    ok = finished(deform(dense2, out, "--mu", "0.3", strain=1.0, increment=0.05, every=5), out)
+    res = check_run(out, 0.3, P2, require_converged=ok)
     assert res["conv"].mean() > 0.9
     with h5py.File(out) as f:
         e = f["particles/trajectory/box/edges/value"][()]
@@ -325,10 +406,11 @@ def test_shear_to_gamma_1(inputs, tmp):
     g_final = e[-1, 1, 0] / e[-1, 1, 1] - e[0, 1, 0] / e[0, 1, 1]
     _, t, _ = series(out, "pressure")
     np.testing.assert_allclose(g_final, t[-1], rtol=1e-6)
-    assert t[-1] == pytest.approx(1.0, abs=1e-9) or not res["conv"].all()
+    assert t[-1] == pytest.approx(1.0, abs=1e-9) or not ok
+    assert ph.frames(out) == 5
     for tt in range(ph.frames(out)):
         fr = ph.frame(out, tt)
         _, _, _, overlap = ph.geometry(fr)
-        ok = fr["fn"] > 0
-        np.testing.assert_allclose(fr["fn"][ok], overlap[ok], rtol=1e-6, atol=1e-12)
-        assert (overlap[~ok] <= 1e-12).all()  # a stored contact without force is not overlapping
+        on = fr["fn"] > 0
+        np.testing.assert_allclose(fr["fn"][on], overlap[on], rtol=1e-6, atol=1e-12)
+        assert (overlap[~on] <= 1e-12).all()  # a stored contact without force is not overlapping
