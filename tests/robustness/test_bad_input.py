@@ -310,7 +310,9 @@ def test_compact_of_a_run_file_uses_or_refuses_clearly(tmp, inputs):
     rf = inputs.run_file(2)
     fp = fingerprint(rf)
     p = run("compact", rf, "--phi", 0.82, "--log-level", "warn", "--out", tmp / "o.h5", check=False)
-    assert p.returncode in (0, 1, 3), p.stderr
+    # 2: the run's last frame is already denser than the target (the 40 monodisperse disks
+    # crystallise in deform's hydrostatic consolidation: phi 0.832 -> 0.905, docs/robustness.md)
+    assert p.returncode in (0, 1, 2, 3), p.stderr
     assert fingerprint(rf) == fp
     if p.returncode:
         assert_refused(p, "compact", p.returncode, ["compact:"], tmp / "o.h5")
@@ -355,8 +357,8 @@ OPTIONS = {
         (["--pressure", "0"], "--pressure"),
         (["--mu", "-0.1"], "--mu"),
         (["--mu", "nan"], "--mu"),
-        (["--law", "power", "--lambda", "-0.1"], "--lambda"),
-        (["--law", "power", "--lambda", "1.5"], "--lambda"),
+        (["--lambda", "-0.1"], "--lambda"),
+        (["--lambda", "1.5"], "--lambda"),
         (["--increment", "0"], "--increment"),
         (["--increment", "-1e-3"], "--increment"),
         (["--increment", "nan"], "--increment"),

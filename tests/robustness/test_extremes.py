@@ -313,7 +313,8 @@ def test_tiny_systems(tmp, dim, n):
     g = tmp / "g.h5"
     r = run("rdf", dense, "--rmax", 0.4, "--out", g, check=False)
     if n == 1:
-        assert_refused(r, "rdf", 3, ["two particles"], g)
+        line = assert_refused(r, "rdf", 3, ["two particles"], g)
+        assert line.startswith(f"rdf: {dense}: "), line  # names the file, one prefix
     else:
         assert r.returncode == 0, r.stderr
         assert all_finite(g) == []
@@ -414,3 +415,28 @@ def test_shear_to_gamma_1(ext, dense2):
         on = fr["fn"] > 0
         np.testing.assert_allclose(fr["fn"][on], overlap[on], rtol=1e-6, atol=1e-12)
         assert (overlap[~on] <= 1e-12).all()  # a stored contact without force is not overlapping
+
+
+# ---------------------------------------------------------------- a hair above jamming --------
+
+def test_target_a_hair_above_jamming_is_reached_within_phi_tolerance(inputs, tmp):
+    """40 monodisperse disks (seed 3) jam at phi 0.8322 at P = 6e-5 and shear cycles do not densify
+    them further. A target 0.833 (8e-4 above) is within CompactOptions::phi_tolerance (2e-3): the
+    result is the jammed state at P (it used to fail with 'not reached: densest 0.8322')."""
+    out = tmp / "d.h5"
+    r = compact(inputs.loose(2), out, 0.833)
+    assert r.returncode == 0, r.stderr
+    fr = check_jammed(out, P2)
+    phi = np.pi * (fr["radius"] ** 2).sum() / abs(np.linalg.det(fr["edges"]))
+    assert 0.833 - 2e-3 <= phi < 0.833, phi
+    with h5py.File(out) as f:
+        assert str(f["parameters"].attrs["jammed"]) == "1"
+
+
+def test_target_beyond_reach_names_the_disk_jamming_density(inputs, tmp):
+    """A target well beyond reach (0.86) fails with one line naming the density reached and the
+    random close packing of DISKS (~0.84), not that of spheres (0.64)."""
+    out = tmp / "d.h5"
+    r = compact(inputs.loose(2), out, 0.86)
+    line = assert_refused(r, "compact", 1, ["not reached"], out)
+    assert "0.84" in line and "disks" in line and "0.64" not in line, line

@@ -215,11 +215,14 @@ struct Compactor {
     int since_best = 0;
     while (s.solid_fraction() < o.phi_target) {
       if (r.cycles >= o.max_cycles || since_best >= o.stall_cycles) {
+        // Short of the target by no more than phi_tolerance: reached (the jammed state at P).
+        if (s.solid_fraction() >= o.phi_target - o.phi_tolerance) break;
         std::ostringstream os;
         os.precision(4);
         os << "target phi " << o.phi_target << " not reached: densest " << best << " after " << r.cycles
            << " shear cycles at P = " << P << " (" << (since_best >= o.stall_cycles ? "no progress" : "cycle limit")
-           << "; random close packing is ~0.64 for frictionless monodisperse spheres)";
+           << "; random close packing is ~" << (D == 2 ? "0.84 for frictionless disks" : "0.64 for frictionless spheres")
+           << ")";
         throw CompactFailed(os.str(), best);
       }
       const auto [a, b] = planes[r.cycles % planes.size()];

@@ -245,6 +245,11 @@ void RdfRun::add(const std::string& name, const io::FileModel& model) {
       }
     } catch (const RangeError& e) {
       throw RangeError(name + ": frame " + std::to_string(t) + ": " + e.what());
+    } catch (const std::invalid_argument& e) {
+      // pair_histogram's messages start with "rdf: " (the tool adds its own prefix): name the file
+      std::string what = e.what();
+      if (what.rfind("rdf: ", 0) == 0) what.erase(0, 5);
+      throw std::invalid_argument(name + ": " + what);
     }
   }
   inputs_.push_back(name);

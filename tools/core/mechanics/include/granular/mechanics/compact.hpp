@@ -12,8 +12,8 @@
 //  2. Jammed at P: pressure-controlled equilibrium at P.
 //  3. While phi < target: shear cycles at constant P (+a, -a, back to 0 in the xy, yz, zx planes in
 //     turn through the upper-triangular strain components), each cycle densifies a little.
-//     No progress over `stall_cycles` cycles, or `max_cycles` reached: CompactFailed naming the
-//     density reached.
+//     No progress over `stall_cycles` cycles, or `max_cycles` reached: done if phi is within
+//     `phi_tolerance` of the target, otherwise CompactFailed naming the density reached.
 //  4. Final equilibrium at P.
 // With `stop_at_jamming`, stage 3 is skipped: the state balanced at P after stage 2 is the result
 // (the compaction "to a pressure", as YADE's PeriTriaxController does it), whatever its phi.
@@ -41,7 +41,8 @@ struct CompactOptions {
   int max_cycles = 24;                // shear cycles (one plane each) before giving up
   int stall_cycles = 6;               // cycles without densification (> stall_dphi) before giving up
   double stall_dphi = 2e-4;           // densification that counts as progress over stall_cycles
-  double phi_tolerance = 2e-3;        // the final phi may fall short of the target by this much
+  double phi_tolerance = 2e-3;        // shear cycles that stop progressing (stall_cycles, max_cycles)
+                                      // within this of the target count as reaching it
   bool stop_at_jamming = false;       // stop once balanced at P (no shear cycles): the jammed state
                                       // at P, whatever its phi (phi_target then only caps the approach)
   std::function<void(const std::string&)> log;  // progress lines (nullptr = silent)
