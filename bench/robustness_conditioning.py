@@ -1,18 +1,22 @@
 #!/usr/bin/python3
 """Conditioning of the stiffness matrix near jamming, and the linear solvers' cost against Z - 2D
-(issue 8). Writes bench/results/conditioning.csv and conditioning.png.
+(issue 8), measured through the real tools. Writes bench/results/conditioning-tools.csv and
+conditioning-tools.png (bench/conditioning.sh's bench_conditioning writes conditioning.csv/.png from
+the library, 3D; this script is its 2D, tool-level companion, run by conditioning.sh with --quick).
 
-Method. One dense packing per dimension is made by the real tools (pack, compact at P0 = 1e-3);
-`deform --pressure P` then re-equilibrates it at each confining pressure P (its row 0 is an
-isotropic equilibrium at P, frame 0 the state) and does two small simple-shear increments, once
-per solver (relaxation = the paper's Southwell relaxation, cg, ldlt, cholmod). From frame 0 the
+Method. For each confining pressure P a dense packing is made by the real tools (pack, then
+`compact --stop-at-jamming --pressure P`: compacted at P itself, since re-equilibrating one packing
+made at a higher pressure at a much lower one does not converge, docs/robustness.md finding 6);
+`deform --pressure P` (its row 0 is the consolidation at P, frame 0 the state) then does two small
+simple-shear increments of min(1e-4, P), once per solver (relaxation = the paper's Southwell relaxation, cg, ldlt, cholmod). From frame 0 the
 frictionless K is assembled independently (tests/robustness/stiffness.py: rattlers removed, the D
 rigid translations projected out) and its spectrum computed densely: lambda_min, lambda_max,
 condition number; Z' and the excess contacts over the isostatic count D(N'-1)+1. From the run
 rows: Newton iterations and linear-solver iterations per increment, and whether the relaxation
 run ends in the same state as the direct solver (stress difference).
 
-Usage: bench/robustness_conditioning.py [--bin build/bin] [--quick] [--out bench/results]"""
+Usage: bench/robustness_conditioning.py [--bin build/bin] [--quick] [--out bench/results]
+  --quick: 2D only, P = 1e-6, 1e-4, 1e-2, solvers cholmod, cg, relaxation (~1 min)"""
 import argparse
 import csv
 import os
@@ -52,6 +56,7 @@ def main():
     a = ap.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
     pressures = [1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2] if not a.quick else [1e-6, 1e-4, 1e-2]
+    solvers = SOLVERS if not a.quick else ["cholmod", "cg", "relaxation"]
     dims = [(2, 64, "0.5:32,0.7:32", 0.5, 0.84), (3, 64, None, 0.3, 0.64)]
     if a.quick:
         dims = dims[:1]
@@ -59,23 +64,23 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
         for dim, n, radii, phi0, phi in dims:
-            loose, dense = tmp / f"loose{dim}.h5", tmp / f"dense{dim}.h5"
+            loose = tmp / f"loose{dim}.h5"
             size = ["--radii", radii] if radii else ["--n", n]
             p, _ = sh(a.bin, "pack", "--dim", dim, *size, "--phi", phi0, "--seed", 11, "--out", loose)
             assert p.returncode == 0, p.stderr
-            if (a.bin / "compact").exists():
-                p, _ = sh(a.bin, "compact", loose, "--phi", phi, "--pressure", 1e-3, "--log-level", "warn", "--out", dense)
-            else:  # stand-in over the same library call (tests/robustness/make_dense.cpp)
-                p, _ = sh(a.bin, "make_dense", loose, dense, phi, 1e-3, "keep")
-            if p.returncode != 0:
-                print(f"compact {dim}D failed: {p.stderr.strip()}", file=sys.stderr)
-                continue
             for P in pressures:
+                dense = tmp / f"dense{dim}-{P:g}.h5"
+                p, _ = sh(a.bin, "compact", loose, "--phi", 0.95, "--stop-at-jamming", "--pressure", P,
+                          "--log-level", "warn", "--out", dense)
+                if p.returncode != 0:
+                    print(f"compact {dim}D at P = {P:g} failed: {p.stderr.strip()}", file=sys.stderr)
+                    continue
                 ref_stress = None
-                for solver in SOLVERS:
+                for solver in solvers:
                     run = tmp / f"run{dim}-{P:g}-{solver}.h5"
-                    p, wall = sh(a.bin, "deform", dense, "--mode", "simple-shear", "--pressure", P, "--strain", 2e-4,
-                                 "--increment", 1e-4, "--snapshot-every", 1, "--solver", solver, "--threads", 1,
+                    inc = min(1e-4, P)  # of the order of the overlap: larger increments stall at low P
+                    p, wall = sh(a.bin, "deform", dense, "--mode", "simple-shear", "--pressure", P, "--strain", 2 * inc,
+                                 "--increment", inc, "--snapshot-every", 1, "--solver", solver, "--threads", 1,
                                  "--log-level", "warn", "--out", run)
                     row = dict(dim=dim, pressure=P, solver=solver, exit=p.returncode, wall_s=round(wall, 3))
                     if run.exists():
@@ -100,12 +105,12 @@ def main():
     keys = []
     for r in rows:
         keys += [k for k in r if k not in keys]
-    with open(a.out / "conditioning.csv", "w", newline="") as f:
+    with open(a.out / "conditioning-tools.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
-    plot(rows, a.out / "conditioning.png")
-    print(f"-> {a.out / 'conditioning.csv'}, {a.out / 'conditioning.png'}")
+    plot(rows, a.out / "conditioning-tools.png")
+    print(f"-> {a.out / 'conditioning-tools.csv'}, {a.out / 'conditioning-tools.png'}")
 
 
 def plot(rows, path):

@@ -218,6 +218,9 @@ TEST(Conditioning, IterativeSolversReachTheResidualAndAgreeWithLdlt) {
     EXPECT_LE(res, 1.01 * tol) << to_string(kind);
     remove_translations(x, D, D);
     EXPECT_LE((x - xref).norm(), 1.01 * res * b.norm() / lmin) << to_string(kind);
+    // In the ctest/JUnit record too (make test prints only failures): cond(K') and the iterations.
+    RecordProperty("cond_K", std::to_string(es.eigenvalues().maxCoeff() / lmin));
+    RecordProperty(std::string(to_string(kind)) + "_iterations", std::to_string(st.iterations));
     std::printf("%s: %lld iterations, residual %.2e, |x - x_ldlt| / |x_ldlt| = %.2e (bound %.2e), cond(K') = %.3e\n",
                 std::string(to_string(kind)).c_str(), st.iterations, res, (x - xref).norm() / xref.norm(),
                 bound / xref.norm(), es.eigenvalues().maxCoeff() / lmin);
