@@ -22,7 +22,12 @@ HERE = pathlib.Path(__file__).resolve().parent
 def load(path):
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
-    out = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    out = {}
+    for k in rows[0]:
+        try:
+            out[k] = np.array([float(r[k]) for r in rows])
+        except ValueError:  # text columns (compact_note): kept as strings
+            out[k] = np.array([r[k] for r in rows])
     return out
 
 

@@ -440,3 +440,18 @@ def test_target_beyond_reach_names_the_disk_jamming_density(inputs, tmp):
     r = compact(inputs.loose(2), out, 0.86)
     line = assert_refused(r, "compact", 1, ["not reached"], out)
     assert "0.84" in line and "disks" in line and "0.64" not in line, line
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "finding 7: compact accepts --pressure 1e-2 and writes a state that every reader refuses "
+    "(64 bidisperse disks: 'particles 13 and 17 overlap by 0.0596 of the smaller radius (more than "
+    "0.05)', deform exit 3); the readers' fixed 0.05 overlap limit and the allowed pressures disagree"))
+def test_soft_packing_from_compact_is_readable(tmp):
+    """P R/k_n = 1e-2 on the bench's 2D packing (bench/robustness_conditioning.py): what compact
+    writes, deform must read."""
+    loose, dense, out = tmp / "loose.h5", tmp / "dense.h5", tmp / "run.h5"
+    run("pack", "--dim", 2, "--radii", "0.5:32,0.7:32", "--phi", 0.5, "--seed", 11, "--out", loose)
+    assert compact(loose, dense, 0.95, 1e-2, "--stop-at-jamming").returncode == 0
+    check_jammed(dense, 1e-2)
+    r = deform(dense, out, "--pressure", 1e-2, strain=2e-4, increment=1e-4)
+    assert r.returncode == 0, r.stderr
