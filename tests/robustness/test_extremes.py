@@ -9,9 +9,10 @@ the pressure target. Where it did not: the non-convergence is recorded in the fi
 
 Sizes are chosen for make test (the whole file ~1-2 min on 2 cores): 2D bidisperse 16-disk
 packings (radii 0.5 and 0.7, 8 each: monodisperse disks crystallise, see docs/robustness.md),
-3D 24 spheres, strains of a few 1e-3 in increments of 1e-3, except the rigid limit P = 1e-7,
-where the increment must be of the order of the overlap (increment 1e-7: an increment of 1e-6
-= 10 P already stalls, recorded), and gamma = 1 (20 increments of 0.05)."""
+3D 24 spheres; friction and lambda runs 10 increments of 1e-4 (the default increment), the others
+a few increments of 1e-3, except the rigid limit P = 1e-7, where the increment must be of the
+order of the overlap (increment 1e-7: an increment of 1e-6 = 10 P already stalls, recorded), and
+gamma = 1 (20 increments of 0.05). Measured results: docs/robustness.md."""
 import h5py
 import numpy as np
 import pytest
