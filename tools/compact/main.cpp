@@ -95,6 +95,11 @@ int main(int argc, char** argv) {
     app.add_flag("--stop-at-jamming", opt.stop_at_jamming,
                  "compress to the pressure and stop there, no shear cycles: writes the jammed state at P "
                  "whatever its solid fraction (--phi then only caps the approach)");
+    std::string approach = "relaxation";
+    app.add_option("--approach", approach,
+                   "frictionless approach to jamming: relaxation (FIRE at fixed cell, fast) or newton (the "
+                   "paper's equilibrated compression, one Newton solve per increment)")
+        ->capture_default_str();
     cli::add_common(app, common, /*seed=*/false, /*threads=*/true);
     cli::parse(app, argc, argv);
     cli::set_log_level(common.log_level);
@@ -102,6 +107,9 @@ int main(int argc, char** argv) {
     const auto sk = mech::solver_from_string(solver);
     if (!sk) throw cli::UsageError("--solver " + solver + ": expected relaxation|cg|ldlt|cholmod");
     opt.mechanics.solver = *sk;
+    if (approach != "relaxation" && approach != "newton")
+      throw cli::UsageError("--approach " + approach + ": expected relaxation|newton");
+    opt.newton_approach = approach == "newton";
     if (!(opt.phi_target > 0 && opt.phi_target < 1))
       throw cli::UsageError("--phi " + num(opt.phi_target) + ": must be in (0, 1)");
     if (pressure && !(*pressure > 0 && std::isfinite(*pressure)))
@@ -133,7 +141,8 @@ int main(int argc, char** argv) {
     nlohmann::json j = {{"input", input},           {"phi", opt.phi_target},  {"pressure", *opt.pressure},
                         {"mu", opt.mechanics.mu},   {"solver", solver},       {"tolerance", opt.mechanics.tolerance},
                         {"shear_amplitude", opt.shear_amplitude}, {"cycles", opt.max_cycles},
-                        {"stop_at_jamming", opt.stop_at_jamming}, {"threads", opt.mechanics.threads}};
+                        {"stop_at_jamming", opt.stop_at_jamming}, {"approach", approach},
+                        {"threads", opt.mechanics.threads}};
     const io::Provenance prov =
         cli::make_provenance("compact", argc, argv, j.dump(), {input}, {cli::provenance_json(in.provenance)});
     io::FileModel out = std::visit([&](auto& s) { return compact_state(s, opt, prov); }, any);
