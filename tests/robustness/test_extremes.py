@@ -414,7 +414,9 @@ def test_shear_to_gamma_1(ext, dense2):
         fr = ph.frame(out, tt)
         _, _, _, overlap = ph.geometry(fr)
         on = fr["fn"] > 0
-        np.testing.assert_allclose(fr["fn"][on], overlap[on], rtol=1e-6, atol=1e-12)
+        # atol: contacts below touch_smoothing x f_ref (1e-3 x ~6e-5) carry the smoothed first-touch
+        # force, which stays positive a hair past zero overlap (MechanicsOptions::touch_smoothing)
+        np.testing.assert_allclose(fr["fn"][on], overlap[on], rtol=1e-6, atol=1e-7)
         assert (overlap[~on] <= 1e-12).all()  # a stored contact without force is not overlapping
 
 
@@ -422,10 +424,11 @@ def test_shear_to_gamma_1(ext, dense2):
 
 def test_target_a_hair_above_jamming_is_reached_within_phi_tolerance(inputs, tmp):
     """40 monodisperse disks (seed 3) jam at phi 0.8322 at P = 6e-5 and shear cycles do not densify
-    them further. A target 0.833 (8e-4 above) is within CompactOptions::phi_tolerance (2e-3): the
-    result is the jammed state at P (it used to fail with 'not reached: densest 0.8322')."""
+    them further (with the paper's Newton approach; the FIRE approach jams this packing elsewhere).
+    A target 0.833 (8e-4 above) is within CompactOptions::phi_tolerance (2e-3): the result is the
+    jammed state at P (it used to fail with 'not reached: densest 0.8322')."""
     out = tmp / "d.h5"
-    r = compact(inputs.loose(2), out, 0.833)
+    r = compact(inputs.loose(2), out, 0.833, None, "--approach", "newton")
     assert r.returncode == 0, r.stderr
     fr = check_jammed(out, P2)
     phi = np.pi * (fr["radius"] ** 2).sum() / abs(np.linalg.det(fr["edges"]))
@@ -443,10 +446,6 @@ def test_target_beyond_reach_names_the_disk_jamming_density(inputs, tmp):
     assert "0.84" in line and "disks" in line and "0.64" not in line, line
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "finding 7: compact accepts --pressure 1e-2 and writes a state that every reader refuses "
-    "(64 bidisperse disks: 'particles 13 and 17 overlap by 0.0596 of the smaller radius (more than "
-    "0.05)', deform exit 3); the readers' fixed 0.05 overlap limit and the allowed pressures disagree"))
 def test_soft_packing_from_compact_is_readable(tmp):
     """P R/k_n = 1e-2 on the bench's 2D packing (bench/robustness_conditioning.py): what compact
     writes, deform must read."""

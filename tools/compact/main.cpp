@@ -57,6 +57,7 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
   m.parameters["increments"] = std::to_string(r.increments);
   m.parameters["seconds"] = num(r.seconds);
   m.parameters["iterations"] = std::to_string(r.iterations);
+  m.parameters["relaxation_steps"] = std::to_string(r.relaxation_steps);
   m.parameters["solver_iterations"] = std::to_string(r.solver_iterations);
   m.parameters["solver_seconds"] = num(r.solver_seconds);
   m.parameters["cuts"] = std::to_string(r.cuts);

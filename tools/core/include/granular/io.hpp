@@ -109,10 +109,15 @@ State<D> to_state(const FileModel& m, int frame_index);
 /// The state in frame `frame_index` (negative counts from the end: -1 is the last frame),
 /// validated: finite positions, positive radii, a non-singular cell, no overlap deeper than
 /// `max_overlap` times the smaller radius. Throws InputError.
-AnyState read_state(const std::filesystem::path& path, int frame_index = -1, double max_overlap = 0.05);
+/// The default limit (kMaxOverlap) must pass every state the tools write at the pressures they
+/// accept: at the softest tested P R / k_n = 1e-2 the mean overlap is ~0.02 R and the largest
+/// 3-7x that (0.0596 R was measured), so 0.05 refused compact's own output. 0.25 still refuses
+/// hand-edited files with particles inside each other.
+inline constexpr double kMaxOverlap = 0.25;
+AnyState read_state(const std::filesystem::path& path, int frame_index = -1, double max_overlap = kMaxOverlap);
 /// The same checks on an in-memory model (used by read_state and the tests).
 AnyState state_from_model(const FileModel& m, const std::string& name, int frame_index = -1,
-                          double max_overlap = 0.05);
+                          double max_overlap = kMaxOverlap);
 
 /// A FileModel holding one state as its only frame.
 template <int D>
