@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """Scaling of the frictionless compaction (issue 7, benchmark 1, compaction stage; benchmark 2 for
-the solvers): `pack` N spheres at phi 0.30, then `compact --stop-at-jamming --pressure 4e-5`
-(approach by equilibrated isotropic increments, then pressure control at P; no shear cycles) with the
-solvers cholmod and cg (and relaxation, the paper's Southwell method, for small N only), single thread
+the solvers): `pack` N spheres at phi 0.30, then `compact --stop-at-jamming --pressure 4e-5` (no
+shear cycles), with the default approach (row "fire": FIRE relaxation at fixed cell, O(N) per step,
+then Newton with CHOLMOD to P) side by side with the paper's equilibrated Newton approach
+(`--approach newton`, rows named by the solver: cholmod and cg, and relaxation, the paper's
+Southwell method, for small N only; `--newton-max-n`, default 1000), single thread
 (--threads 1 and OPENBLAS_NUM_THREADS = OMP_NUM_THREADS = 1: CHOLMOD's BLAS otherwise spins one thread
 per core, which on this shared 2-core machine costs 5-6x; see docs/performance.md).
 
@@ -14,9 +16,9 @@ run and per increment, and plots both against N.
 
 Usage: scaling_compact.py --bin BUILD/bin [--n 100,1000] [--quick] [--timeout 1500]
 Environment: GRANULAR_SCALING_N (comma list) overrides --n; GRANULAR_SCALING_TIMEOUT (s).
-The `make bench` default is N = 100, 1000 (--quick: 100): N = 10000 does not finish in 20 minutes today
-(docs/performance.md); GRANULAR_SCALING_N=100,1000,10000 runs it (each run stops at the timeout and
-records how far it got: phi reached, CPU time to phi 0.45 / 0.55 / 0.6).
+The `make bench` default is N = 100, 1000, 10000 (--quick: 100); the Newton approach only up to
+--newton-max-n (at N = 1000 it does not finish in an hour: docs/performance.md). A run past the
+timeout is recorded with how far it got: phi reached, CPU time to phi 0.45 / 0.55 / 0.6.
 Writes bench/results/scaling_compact.{csv,png}.
 """
 import argparse
@@ -142,8 +144,10 @@ def fit(ns, ts):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", default=str(ROOT / "build" / "bin"))
-    ap.add_argument("--n", default="100,1000")
-    ap.add_argument("--solvers", default="cholmod,cg,relaxation")
+    ap.add_argument("--n", default="100,1000,10000")
+    ap.add_argument("--solvers", default="fire,cholmod,cg,relaxation",
+                    help="fire = the default FIRE approach; the others: --approach newton with that solver")
+    ap.add_argument("--newton-max-n", type=int, default=1000)
     ap.add_argument("--only", default=None, help="run only these N:solver pairs, e.g. 100:relaxation,1000:cg")
     ap.add_argument("--relaxation-max-n", type=int, default=100)
     ap.add_argument("--pressure", type=float, default=4e-5)
@@ -180,6 +184,8 @@ def main():
             for solver in a.solvers.split(","):
                 if solver == "relaxation" and n > a.relaxation_max_n:
                     continue
+                if solver != "fire" and n > a.newton_max_n:
+                    continue
                 if a.only and f"{n}:{solver}" not in a.only.split(","):
                     continue
                 if a.quick and solver == "relaxation":
@@ -189,7 +195,9 @@ def main():
                 timeout = a.timeout_relaxation if solver == "relaxation" else a.timeout
                 status, wall, cpu, rss, progress = timed(
                     [bin_dir / "compact", loose, "--phi", "0.70", "--stop-at-jamming", "--pressure", a.pressure,
-                     "--solver", solver, "--threads", "1", "--out", dense, "--force", "--log-level", "debug"],
+                     *(["--approach", "relaxation", "--solver", "cholmod"] if solver == "fire"
+                       else ["--approach", "newton", "--solver", solver]),
+                     "--threads", "1", "--out", dense, "--force", "--log-level", "debug"],
                     work / f"compact-{n}-{solver}.log", timeout, env)
                 r = {"n": n, "solver": solver, "status": status, "wall_s": wall, "cpu_s": cpu,
                      "peak_rss_mib": rss / 1024.0, "rss_kib_per_particle": rss / n, "git": git,
@@ -252,8 +260,8 @@ def main():
               f"{num(r.get('increments')):5.0f} {num(r['cpu_s']) / max(1.0, num(r.get('increments'))):8.3f} "
               f"{100 * num(r.get('solver_share')):8.1f} {num(r['peak_rss_mib']):8.1f} "
               f"{num(r['rss_kib_per_particle']):8.2f} {num(r.get('phi')):7.4f} {num(r.get('z_nonrattler')):6.3f}")
-    markers = {"cholmod": "o", "cg": "s", "ldlt": "^", "relaxation": "x"}
-    colors = {"cholmod": "C0", "cg": "C1", "ldlt": "C2", "relaxation": "C3"}
+    markers = {"fire": "D", "cholmod": "o", "cg": "s", "ldlt": "^", "relaxation": "x"}
+    colors = {"fire": "C4", "cholmod": "C0", "cg": "C1", "ldlt": "C2", "relaxation": "C3"}
     prog_rows = []
     prog = out.with_name(out.stem + "_progress.csv")
     if prog.exists():
