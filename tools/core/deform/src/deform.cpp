@@ -132,6 +132,9 @@ DeformOptions::DeformOptions() {
   // Jammed inputs: the soft modes of a near-isostatic packing are as stiff as f_n / r, so without
   // the geometric stiffness Newton converges only linearly (measured: ~0.93 per iteration).
   if (!std::getenv("GRANULAR_NO_GEOMETRIC")) mechanics.geometric_stiffness = true;
+  // Frictionless shear meets plastic instabilities as the frictional one does: relax across them
+  // (Engine::relax) once halving has not helped.
+  mechanics.relax_frictionless = true;
 }
 
 void DeformOptions::validate() const {

@@ -140,6 +140,9 @@ struct Workspace<D>::Impl {
   double mean_fn = 0.0;
   double mean_overlap = 0.0;
   double energy = 0.0;  // elastic energy of the active contacts (frictionless only)
+  // Round-off scale of `energy`: sqrt(sum_c (f_c |l_c|)^2). Each contact's overlap is known to
+  // about eps_mach |l_c| from the positions, so its energy to f_c eps_mach |l_c|.
+  double energy_noise = 0.0;
   int n_active = 0;
   int changes = 0;
 
@@ -322,6 +325,7 @@ struct Workspace<D>::Impl {
     sigmaV.setZero();
     double sum_fn = 0.0, sum_ov = 0.0;
     energy = 0.0;
+    double noise2 = 0.0;
     n_active = 0;
     changes = 0;
     connected.assign(n, 0);
@@ -360,7 +364,10 @@ struct Workspace<D>::Impl {
       ++n_active;
       sum_fn += e.c.fn;
       sum_ov += e.c.overlap;
-      if (!frictional) energy += law.energy(e.c.overlap);
+      if (!frictional) {
+        energy += law.energy(e.c.overlap);
+        noise2 += e.c.fn * e.c.fn * e.l.squaredNorm();
+      }
       connected[pr.i] = connected[pr.j] = 1;
       const Vec<D> f = e.c.force();
       bmats<ND>(e.c.n, Ri, Rj, Bi, Bj);
@@ -368,6 +375,7 @@ struct Workspace<D>::Impl {
       g.template segment<ND>(static_cast<long>(pr.j) * ND) += Bj.transpose() * f;
       sigmaV += f * e.l.transpose();
     }
+    energy_noise = std::sqrt(noise2);
     mean_fn = n_active ? sum_fn / n_active : 0.0;
     mean_overlap = n_active ? sum_ov / n_active : 0.0;
   }
@@ -440,6 +448,35 @@ struct Workspace<D>::Impl {
       }
       const double ftn = e.c.ft.norm();
       if (ftn > 0.0 && e.c.ft.dot(d) > 0.0) {
+        stick[p] = 1;
+        ++flagged;
+      }
+    }
+    return flagged;
+  }
+
+  // Frictionless contacts in the smoothed-touch zone that the step releases. There the force is
+  // c (delta + eps)^2 and a contact whose equilibrium is at zero force (every contact of a
+  // rattler, a contact about to open) is a double root: Newton with the tangent 2 c (delta + eps)
+  // only halves delta + eps per iteration, the force drops by 4 per iteration, and so does the
+  // residual (measured: the last 3-5 iterations of every increment of the 48-sphere shear went
+  // 1e-6, 2.5e-7, 6e-8, 1.5e-8, 3.7e-9). If the solved step brings such a contact's linearised
+  // force below a quarter of its force, it is re-assembled with the secant stiffness c (delta + eps)
+  // (half the tangent), which lands a zero-force target in one step, and the step solved again.
+  template <int ND>
+  int flag_touch_release(const State<D>& s, const StrainControl<D>& ctl, const Eigen::VectorXd& dq,
+                         const Eigen::VectorXd& de) {
+    stick.assign(pairs.size(), 0);
+    int flagged = 0;
+    const int m = static_cast<int>(ctl.controlled.size());
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const Eval& e = ev[p];
+      if (!e.active || !(e.c.overlap < law.eps) || !(e.c.kn > 0.0)) continue;
+      const Pair<D>& pr = pairs[p];
+      Vec<D> d = dq.template segment<D>(static_cast<long>(pr.j) * ND) - dq.template segment<D>(static_cast<long>(pr.i) * ND);
+      for (int c = 0; c < m; ++c) d += de[c] * (ctl.controlled[c].mode * e.l);
+      const double f_lin = e.c.fn - e.c.kn * e.c.n.dot(d);  // overlap shrinks by n . d
+      if (f_lin < 0.05 * e.c.fn) {
         stick[p] = 1;
         ++flagged;
       }
@@ -543,9 +580,11 @@ struct Workspace<D>::Impl {
       // elastic_sliding: sliding contacts enter with their sticking stiffness (stiffer than the
       // consistent tangent, so the step is conservative; see Engine::run).
       const bool sticky = e.c.sliding && (elastic_sliding || (p < stick.size() && stick[p]));
+      // A smoothed-touch contact the step releases (flag_touch_release): its secant stiffness.
+      const bool release = !frictional && p < stick.size() && stick[p];
       const Mat<D> k = sticky
                            ? (e.c.kn * e.c.n * e.c.n.transpose() + e.c.kt * (Mat<D>::Identity() - e.c.n * e.c.n.transpose())).eval()
-                           : e.c.k;
+                           : release ? (0.5 * e.c.k).eval() : e.c.k;
       const Eigen::Matrix<double, ND, D> BiTk = Bi.transpose() * k, BjTk = Bj.transpose() * k;
       // Geometric (initial-stress) part: left out on rattlers, where it is destabilising, and for
       // a particle's contact with its own image (its l does not change with its own motion).
@@ -747,7 +786,16 @@ struct Engine {
     }
   }
   double p_eff = 0.0;
-  double enthalpy() const { return w.energy + p_eff * s.box.volume(); }
+  // Enthalpy relative to the line search's base cell: U + P_eff (V - V_base), with V - V_base =
+  // V_base (det(I + dE) - 1) evaluated without cancellation (dE the trial's controlled strain).
+  // Evaluating P_eff V itself loses eps_mach P V ~ 1e-18 (48 spheres at P = 4e-5), as much as the
+  // enthalpy changes of the last Newton steps.
+  Mat<D> trial_dE = Mat<D>::Zero();
+  static double det_minus_one(const Mat<D>& A) {
+    if constexpr (D == 2) return A.trace() + A.determinant();
+    else return A.trace() + 0.5 * (A.trace() * A.trace() - (A * A).trace()) + A.determinant();
+  }
+  double enthalpy() const { return w.energy + p_eff * std::abs(w.base_H.determinant()) * det_minus_one(trial_dE); }
 
   // Line-search merit: squared out-of-balance forces plus the squared stress residuals V(sigma:S-t)
   // turned into forces by the particle diameter.
@@ -760,11 +808,26 @@ struct Engine {
     return mm;
   }
 
+  // dPi/dalpha at alpha = 0 along the step (dq, de): -g . dq + sum_k (P_eff V tr B_k - V sigma : B_k) de_k
+  // (g is the out-of-balance generalised force, -dU/dq; a free shear held at zero has tr B_k = 0).
+  int reversed = 0;
+  template <int ND>
+  double descent_slope(const Eigen::VectorXd& dq, const Eigen::VectorXd& de) const {
+    double d = -w.g.dot(dq);
+    const double V = s.box.volume();
+    for (int k = 0; k < m(); ++k) {
+      const Mat<D>& B = ctl.controlled[k].mode;
+      d += (p_eff * V * B.trace() - (w.sigmaV.cwiseProduct(B)).sum()) * de[k];
+    }
+    return d;
+  }
+
   // Move from the saved base by alpha times the step (fluctuations dq, strain de).
   template <int ND>
   void apply(double alpha, const Eigen::VectorXd& dq, const Eigen::VectorXd& de) {
     Mat<D> dE = Mat<D>::Zero();
     for (int k = 0; k < m(); ++k) dE += alpha * de[k] * ctl.controlled[k].mode;
+    trial_dE = dE;
     s.box.set_edges(w.base_H * (Mat<D>::Identity() + dE).transpose());
     const int n = s.size();
     const Rot<D> spin = spin_of<D>(dE);
@@ -1032,7 +1095,11 @@ struct Engine {
       } else {
         w.dq = w.y0;
       }
-      if (!w.frictional || elastic_left > 0 || pass >= 2) break;
+      if (!w.frictional) {
+        if (pass >= 1 || w.law.eps <= 0.0 || w.template flag_touch_release<ND>(s, ctl, w.dq, de) == 0) break;
+        continue;
+      }
+      if (elastic_left > 0 || pass >= 2) break;
       if (w.template flag_unloading<ND>(s, ctl, w.dq, de) == 0) break;
       }
       // Fix the mean fluctuation of the connected particles (rigid translation) to zero; particles
@@ -1048,6 +1115,19 @@ struct Engine {
       for (int i = 0; i < n; ++i) {
         if (w.connected[i]) w.dq.template segment<D>(static_cast<long>(i) * ND) -= mean;
         else w.dq.template segment<ND>(static_cast<long>(i) * ND).setZero();
+      }
+      // With a potential, the step must go down the enthalpy. With the geometric stiffness K is
+      // indefinite at a saddle (a particle pushed by nearly coplanar contacts is unstable out of
+      // their plane, stiffness -sum f_n / r), and the Newton step then heads for the saddle or the
+      // maximum: an ascent direction the line search can only shrink. Measured on the 48-sphere
+      // simple shear at 1.15 %: steps of 3e-5 R towards the saddle rejected, the shift raised to
+      // 1e-2 for gradient-sized steps, lowered again, rejected again, for 60 iterations x 11 cuts.
+      // Reversed, the step follows the negative curvature down to the next equilibrium (a real
+      // rearrangement); near a stable minimum K is positive and nothing changes.
+      if (potential && descent_slope<ND>(w.dq, de) > 0.0) {
+        w.dq = -w.dq;
+        de = -de;
+        ++reversed;
       }
       // Step caps.
       double umax = 0.0;
@@ -1070,13 +1150,22 @@ struct Engine {
         for (int i = 0; i < n; ++i) w.base_rot[i] = s.rotation[i];
       w.base_H = s.box.edges();
       // Energy differences below round-off of the enthalpy (close to convergence) cannot rank
-      // trial points: there the residual norm decides.
+      // trial points: there the residual norm decides. The band is the enthalpy's actual
+      // round-off (16 eps_mach sqrt(sum_c (f_c |l_c|)^2), see energy_noise). It used to be
+      // 1e-13 |U + P V|, ~1000x wider: at a frictionless saddle (a particle whose contacts are
+      // nearly coplanar, held only by a contact at the edge of opening) the enthalpy drop of the
+      // step that leaves the saddle (~4e-17 at a residual of 1e-6, 48 spheres) was inside the band,
+      // the residual norm, which the saddle attracts, decided, and Newton cycled at 1.0-1.1x the
+      // tolerance for ever (simple shear of a dense 48-sphere packing stopped at 1.15 %).
+      trial_dE.setZero();
       const double r0 = merit<ND>(ge, fs_step);
       const double m0 = potential ? enthalpy() : r0;
-      const double band = potential ? 1e-13 * (std::abs(m0) + 1e-300) : 0.0;
+      const double band = potential ? 16.0 * std::numeric_limits<double>::epsilon() * w.energy_noise + 1e-300 : 0.0;
       apply<ND>(alpha, w.dq, de);
       if (o.line_search) {
         double best_alpha = alpha, best_m = std::numeric_limits<double>::quiet_NaN();
+        static const bool dbg_ls = std::getenv("GRANULAR_ENGINE_DEBUG_LS") != nullptr;
+        double dbg_rt = 0.0;
         for (int ls = 0; ls < (potential ? 8 : 4); ++ls) {
           // No list rebuild here: the step caps keep every move within the skin margin that
           // ensure_list leaves (it rebuilds at half the skin). A trial evaluation must not disturb
@@ -1084,7 +1173,11 @@ struct Engine {
           w.template evaluate<ND>(s);
           const double rt = merit<ND>(stress_residual(), fs_step);
           double mt = potential ? enthalpy() : rt;
-          if (potential && std::abs(mt - m0) <= band) mt = rt < r0 ? m0 - band : m0 + band;
+          if (dbg_ls) std::fprintf(stderr, "  ls %d alpha %.3e rt/r0 %.4e dm %.3e band %.1e\n", ls, alpha, rt / r0, mt - m0, band);
+          if (ls == 0) dbg_rt = rt;
+          // Within the band the residual ranks the trials (so the least bad trial is the one with
+          // the smallest residual, not the first, when none improves).
+          if (potential && std::abs(mt - m0) <= band) mt = m0 + band * std::tanh(std::log((rt + 1e-300) / (r0 + 1e-300)));
           if (std::isnan(best_m) || mt < best_m) {
             best_m = mt;
             best_alpha = alpha;
@@ -1110,8 +1203,8 @@ struct Engine {
             sl += w.ev[p].active && w.ev[p].c.sliding;
             stk += p < w.stick.size() && w.stick[p];
           }
-          std::fprintf(stderr, "it %d res %.3e serr %.3e changes %d umax %.3e emax %.3e alpha %.3e best %.3e m0 %.3e m %.3e lm %.1e act %d slide %d stick %d el %d\n", it,
-                       res.residual, res.stress_error, w.changes, umax, emax, alpha, best_alpha, m0, best_m, lm, w.n_active, sl, stk, elastic_left);
+          std::fprintf(stderr, "it %d res %.3e serr %.3e changes %d umax %.3e emax %.3e alpha %.3e best %.3e m0 %.3e m %.3e lm %.1e act %d slide %d stick %d el %d geo %d rt %.3e r0 %.3e\n", it,
+                       res.residual, res.stress_error, w.changes, umax, emax, alpha, best_alpha, m0, best_m, lm, w.n_active, sl, stk, elastic_left, int(geo), dbg_rt, r0);
         }
       }
     }
@@ -1235,7 +1328,11 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
     // The relaxation fallback only once halving has not helped: a step that is merely too large
     // is better cut (it stays on the quasi-static path), an instability is not cured by cutting.
     // A step that imposes no strain (pure stress control) cannot be cut: it may relax at once.
-    w.allow_relax = zero_imposed || (w.frictional && cuts >= options.relaxation_after_cuts);
+    // Frictionless sub-steps only with `relax_frictionless` (deform sets it): frictionless shear has
+    // plastic instabilities too (48-sphere simple shear: seeds 1 and 2 stopped at 3.0 % and 1.1 %
+    // without it, after the line-search fixes below; both reach 4 % with it). Off by default so
+    // that the compaction, which halves its way through, keeps its packings.
+    w.allow_relax = zero_imposed || ((w.frictional || options.relax_frictionless) && cuts >= options.relaxation_after_cuts);
     last = run_engine<D>(w, state, options, control);
     r.iterations += last.iterations;
     r.relaxation_steps += last.relaxation_steps;

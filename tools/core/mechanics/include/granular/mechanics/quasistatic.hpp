@@ -95,6 +95,7 @@ struct MechanicsOptions {
   // x the force scale, then Newton again (engine.cpp Engine::relax). 0 steps: off.
   long long relaxation_steps = 200000;
   int relaxation_after_cuts = 2;
+  bool relax_frictionless = false;  // frictionless sub-steps may relax too (deform turns it on)
   double relaxation_handoff = 1e-3;
   int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)
 };
