@@ -187,6 +187,32 @@ TEST(DeformPhysics, PowerLawContactsAndMeanPressureTriaxial) {
   check_rows<3>(o, res.rows, st.size(), res.consolidated);
 }
 
+// Row 0 (consolidation to P I) runs with the test's friction and the input's contact history, so
+// a frictionally prepared loose packing keeps its density. 48 spheres jammed at mu_prep = 0.3
+// (compaction approach only): measured phi 0.5396 as prepared, 0.5423 after consolidation at
+// mu = 0.3 (q/p 0.61 -> 0); the old frictionless consolidation (GRANULAR_FRICTIONLESS_CONSOLIDATION=1)
+// took it to 0.7405 with Z = 12.
+TEST(DeformPhysics, FrictionalConsolidationKeepsThePreparedDensity) {
+  const State<3>& s = packing<3>({48, 1, 0.66, 0.3, 0});
+  mechanics::MechanicsOptions mo;
+  mo.mu = 0.3;
+  mo.reference_pressure = default_pressure(3);
+  const double phi_prep = mechanics::measure(s, mo).solid_fraction;
+  DeformOptions o;
+  o.mode = Mode::kTriaxial;
+  o.mechanics.mu = 0.3;
+  o.strain = 5e-4;
+  o.increment = 5e-4;
+  State<3> st = s;
+  const auto res = run_deform<3>(o, st);
+  ASSERT_TRUE(res.consolidated) << res.consolidation_message;
+  ASSERT_FALSE(res.rows.empty());
+  const double phi0 = res.rows.front().measures.solid_fraction;
+  std::printf("phi as prepared %.4f, after consolidation at mu 0.3 %.4f\n", phi_prep, phi0);
+  EXPECT_NEAR(phi0, phi_prep, 0.005);
+  check_rows<3>(o, {res.rows.front()}, st.size(), true);
+}
+
 // A rigid rotation of the whole assembly changes no stress invariant, at every increment.
 // 2D: 180 degrees (simple shear dE(0,1) is invariant under x -> -x); 3D: 90 degrees about z (the
 // triaxial loading is invariant). Asserted 1e-5. Still FAILS (label physics): a frictional

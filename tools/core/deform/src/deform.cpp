@@ -42,16 +42,18 @@ Row<D> make_row(const State<D>& s, const Cursor<D>& c, const mechanics::Incremen
   return r;
 }
 
-// Bring the input to the hydrostatic stress P I along a frictionless stress path: the targets move
-// from the input's stress to P I in steps of at most 5 % of P per component (a compacted packing
-// at constant cell shape can hold a large deviator), a failing step is halved. Frictionless: the
-// consolidation is part of the preparation, like the compaction; the tangential history starts
-// at zero when the deformation starts. The result sums the engine's accounts.
+// Bring the input to the hydrostatic stress P I: the targets move from the input's stress to P I
+// in steps of at most 5 % of P per component (a compacted packing at constant cell shape can hold
+// a large deviator), a failing step is halved. With the run's friction and the input's contact
+// history (tangential forces, sliding flags, rotations), so a frictionally prepared loose packing
+// stays loose: a frictionless consolidation re-compacted packings jammed at mu_prep 0.15..1
+// (phi 0.54-0.58) to 0.62-0.74 before the test began (docs/deform.md, "Row 0"). The result sums
+// the engine's accounts.
 template <int D>
 mechanics::IncrementResult<D> consolidate(State<D>& s, double P, const DeformOptions& o,
                                           const mechanics::MechanicsOptions& mech, mechanics::Workspace<D>& ws) {
   mechanics::MechanicsOptions m0 = mech;
-  m0.mu = 0.0;
+  if (std::getenv("GRANULAR_FRICTIONLESS_CONSOLIDATION")) m0.mu = 0.0;  // the old behaviour, to compare
   m0.max_iterations = std::max(mech.max_iterations, 200);
   const auto meas = mechanics::measure(s, m0);
   const Mat<D> sig0 = 0.5 * (meas.stress + meas.stress.transpose());
@@ -59,9 +61,9 @@ mechanics::IncrementResult<D> consolidate(State<D>& s, double P, const DeformOpt
   const double dev = (sig0 - goal).cwiseAbs().maxCoeff() / P;
   mechanics::IncrementResult<D> total;
   total.converged = false;
-  // Straight to P I first: frictionless with every normal stress P and free shears at zero, the
-  // engine minimises the enthalpy U + P V, which converges reliably. The stepped path below is
-  // the fallback.
+  // Straight to P I first (frictionless: the engine minimises the enthalpy U + P V, which
+  // converges reliably; frictional: pure stress control, Newton with the relaxation fallback).
+  // The stepped path below is the fallback.
   {
     const State<D> before = s;
     ws.substep_fraction = 1.0;
