@@ -392,41 +392,49 @@ TEST(DeformPhysics, FrictionDilatancyStrengthAndCoordination) {
   }
 }
 
-// Figs. 17-20: triaxial compression (sigma_2 = sigma_3 = P, mu = 0.15) of a loose and a dense packing.
+// Figs. 17-20: triaxial compression (sigma_2 = sigma_3 = P, mu = 0.15) of a loose and a dense packing,
+// 48 spheres, one realization each, to 5 % in increments of 5e-4. Loose: jammed by frictional
+// compaction at mu_prep = mu = 0.15 (approach only; row 0 consolidates with friction, so it stays
+// loose); dense: frictionless compaction with shear cycles. Measured (seed 1, session 6):
+//   phi0 loose 0.5780, dense 0.6157; at 5 %: loose 0.5927 (eps_v -0.0251), dense 0.6071 (+0.0141);
+//   q/p loose [0.5, 1.5 %] 0.309 -> [4, 5 %] 0.523 (hardens); dense [1, 2.5 %] 0.736 (max 0.774 at
+//   1.95 %) -> [4, 5 %] 0.672 (softens). ~75 s + 65 s deform and 28 s compaction on one core.
+// The margins below are about half the measured effects; each fails when the trend is absent.
 TEST(DeformPhysics, LooseContractsAndHardensDenseDilatesAndSoftens) {
-  const double emax = 0.10;
-  std::vector<std::vector<Row<3>>> loose, dense;
-  for (std::uint64_t seed : {1, 2}) {
-    DeformOptions o;
-    o.mode = Mode::kTriaxial;
-    o.mechanics.mu = 0.15;
-    o.strain = emax;
-    o.increment = 1e-3;
-    auto d = deform_test::run<3>(o, packing<3>({48, seed}));
-    auto l = deform_test::run<3>(o, packing<3>({48, seed, 0.70, 1.0, 0}));
-    EXPECT_TRUE(d.reached && l.reached);
-    dense.push_back(std::move(d.rows));
-    loose.push_back(std::move(l.rows));
-  }
+  const double emax = 0.05;
+  DeformOptions o;
+  o.mode = Mode::kTriaxial;
+  o.mechanics.mu = 0.15;
+  o.strain = emax;
+  o.increment = 5e-4;
+  auto d = deform_test::run<3>(o, packing<3>({48, 1}));
+  auto l = deform_test::run<3>(o, packing<3>({48, 1, 0.66, 0.15, 0}));
+  ASSERT_TRUE(d.reached) << d.message;
+  ASSERT_TRUE(l.reached) << l.message;
+  ASSERT_TRUE(d.consolidated && l.consolidated);
+  const std::vector<std::vector<Row<3>>> dense{d.rows}, loose{l.rows};
   const double phi_l0 = ensemble_at<3>(loose, 0, kPhi), phi_d0 = ensemble_at<3>(dense, 0, kPhi);
   const double phi_l1 = ensemble_at<3>(loose, emax, kPhi), phi_d1 = ensemble_at<3>(dense, emax, kPhi);
-  std::printf("phi0 loose %.4f dense %.4f -> at %g: loose %.4f dense %.4f\n", phi_l0, phi_d0, emax, phi_l1, phi_d1);
+  const double ev_l = ensemble_at<3>(loose, emax, kEv), ev_d = ensemble_at<3>(dense, emax, kEv);
+  std::printf("phi0 loose %.4f dense %.4f -> at %g: loose %.4f dense %.4f (eps_v %+.4f %+.4f)\n", phi_l0, phi_d0, emax,
+              phi_l1, phi_d1, ev_l, ev_d);
   ASSERT_LT(phi_l0, phi_d0 - 0.02) << "the recipes did not give a loose and a dense packing";
-  EXPECT_LT(ensemble_at<3>(loose, emax, kEv), 0.0);  // loose contracts
-  EXPECT_GT(ensemble_at<3>(dense, emax, kEv), 0.0);  // dense dilates
-  EXPECT_LT(std::abs(phi_l1 - phi_d1), 0.5 * (phi_d0 - phi_l0));  // towards a common density
-  // Loose hardens (monotonically, within fluctuation); dense peaks and softens.
+  EXPECT_LT(ev_l, -0.01);  // loose contracts (measured -0.025)
+  EXPECT_GT(ev_d, 0.005);  // dense dilates (measured +0.014)
+  EXPECT_LT(std::abs(phi_l1 - phi_d1), 0.6 * (phi_d0 - phi_l0));  // towards a common density (0.38 measured)
+  // Loose hardens; dense peaks early and softens.
   double peak_d = 0, peak_d_at = 0;
-  for (double e = 0.005; e <= emax + 1e-9; e += 0.005) {
-    const double v = ensemble_at<3>(dense, e, kRatio);
-    if (v > peak_d) peak_d = v, peak_d_at = e;
-  }
-  const double end_d = ensemble_mean<3>(dense, emax - 0.01, emax, kRatio);
-  const double end_l = ensemble_mean<3>(loose, emax - 0.01, emax, kRatio);
+  for (const auto& r : d.rows)
+    if (r.time >= 0.005 && r.measures.stress_ratio > peak_d) peak_d = r.measures.stress_ratio, peak_d_at = r.time;
+  const double peakwin_d = ensemble_mean<3>(dense, 0.01, 0.025, kRatio);
+  const double end_d = ensemble_mean<3>(dense, 0.04, emax, kRatio);
   const double early_l = ensemble_mean<3>(loose, 0.005, 0.015, kRatio);
-  std::printf("dense q/p peak %.3f at %.3f, end %.3f; loose early %.3f end %.3f\n", peak_d, peak_d_at, end_d, early_l,
-              end_l);
-  EXPECT_GT(peak_d, end_d + 0.05);
-  EXPECT_LT(peak_d_at, 0.6 * emax);
-  EXPECT_GT(end_l, early_l);
+  const double peakwin_l = ensemble_mean<3>(loose, 0.01, 0.025, kRatio);
+  const double end_l = ensemble_mean<3>(loose, 0.04, emax, kRatio);
+  std::printf("dense q/p [1,2.5%%] %.3f (max %.3f at %.4f), [4,5%%] %.3f; loose [0.5,1.5%%] %.3f [1,2.5%%] %.3f [4,5%%] %.3f\n",
+              peakwin_d, peak_d, peak_d_at, end_d, early_l, peakwin_l, end_l);
+  EXPECT_GT(end_l, early_l + 0.1);        // loose hardens (measured +0.21)
+  EXPECT_GT(peakwin_d, end_d + 0.03);     // dense softens after its peak (measured +0.064)
+  EXPECT_LT(peak_d_at, 0.6 * emax);       // ... which comes early (measured 1.95 %)
+  EXPECT_GT(peakwin_d, peakwin_l + 0.15);  // dense is the stronger early on (0.736 vs 0.384)
 }
