@@ -1,17 +1,25 @@
 # deform (issue 4). test_deform: run-file layout and options (unit, no engine); test_deform_physics:
 # the physics on small seeded packings generated on the fly (label "physics": Release only, not
-# part of the sanitizer run). Both together take < 3 min on 2 cores in Release.
+# part of the sanitizer run).
 granular_test(test_deform test_run_file.cpp)
 target_link_libraries(test_deform PRIVATE granular_deform)
 
 add_executable(test_deform_physics test_deform_physics.cpp)
 target_link_libraries(test_deform_physics PRIVATE granular_deform GTest::gtest_main)
-# The ones that pass run in `make test` (label engine, ~2 min); the rest wait for the frictional
-# engine (label physics, `make test-physics`): 2D simple shear still leaves > 10 % of increments
-# unconverged, and the trend tests need long runs that converge.
+# The ones that pass run in `make test` (label engine); the rest (label physics, `make test-physics`):
+# FrictionDilatancyStrengthAndCoordination (every run reaches 4 % since session 6, but the mu = 0
+# case still dilates over [2 %, 4 %], 0.0027 against a bound of 0.0021; ~7 min) and
+# RigidRotationChangesNoInvariant (frictional path dependence). Measured on one core
+# (OPENBLAS_NUM_THREADS=1, session 6): 3DTriaxial 36 s, 2DShear 15 s, PowerLaw 2 s, Resume 9 s,
+# FrictionalConsolidation 25 s, LooseContracts 90 s: ~3 min in all, ~1.5 min on 2 cores.
 set(GRANULAR_DEFORM_PASSING
-    "DeformPhysics.EveryConvergedIncrementIsInEquilibrium3DTriaxial:DeformPhysics.PowerLawContactsAndMeanPressureTriaxial:DeformPhysics.ResumeFromCheckpointIsBitForBit:DeformPhysics.EveryConvergedIncrementIsInEquilibrium2DShear")
+    "DeformPhysics.EveryConvergedIncrementIsInEquilibrium3DTriaxial:DeformPhysics.PowerLawContactsAndMeanPressureTriaxial:DeformPhysics.ResumeFromCheckpointIsBitForBit:DeformPhysics.EveryConvergedIncrementIsInEquilibrium2DShear:DeformPhysics.FrictionalConsolidationKeepsThePreparedDensity:DeformPhysics.LooseContractsAndHardensDenseDilatesAndSoftens")
+# One BLAS thread: CHOLMOD's supernodal factorisation rounds differently with more, and these runs
+# follow round-off into different rearrangements (measured with 2 OpenBLAS threads: the mu_prep = 0.3
+# packing of seed 1 jams at phi 0.5471 instead of 0.5396 and consolidates to 0.5619, failing the
+# 0.005 limit; the dense triaxial run of LooseContracts stalls before 5 %). The values in the tests'
+# comments are for one thread.
 gtest_discover_tests(test_deform_physics DISCOVERY_TIMEOUT 60 TEST_FILTER "${GRANULAR_DEFORM_PASSING}"
-                     PROPERTIES LABELS engine TIMEOUT 900)
+                     PROPERTIES LABELS engine TIMEOUT 900 ENVIRONMENT "OPENBLAS_NUM_THREADS=1")
 gtest_discover_tests(test_deform_physics DISCOVERY_TIMEOUT 60 TEST_FILTER "-${GRANULAR_DEFORM_PASSING}"
-                     PROPERTIES LABELS physics TIMEOUT 900)
+                     PROPERTIES LABELS physics TIMEOUT 900 ENVIRONMENT "OPENBLAS_NUM_THREADS=1")
