@@ -137,6 +137,8 @@ DeformOptions::DeformOptions() {
   // Frictionless shear meets plastic instabilities as the frictional one does: relax across them
   // (Engine::relax) once halving has not helped.
   mechanics.relax_frictionless = true;
+  // ... and converge rattlers' zero-force contacts in one step (engine.cpp flag_touch_release).
+  mechanics.touch_release = true;
 }
 
 void DeformOptions::validate() const {

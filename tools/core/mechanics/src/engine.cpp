@@ -463,6 +463,10 @@ struct Workspace<D>::Impl {
   // 1e-6, 2.5e-7, 6e-8, 1.5e-8, 3.7e-9). If the solved step brings such a contact's linearised
   // force below a quarter of its force, it is re-assembled with the secant stiffness c (delta + eps)
   // (half the tangent), which lands a zero-force target in one step, and the step solved again.
+  // Option `touch_release` (deform turns it on; off by default: the compaction then leaves rattler
+  // contacts exactly at the edge of the smoothed zone, and the linear-response tests of
+  // test_mechanics_physics, which assume no contact opens under a 1e-7 strain, fail on the fixture
+  // that the compaction builds with 2 OpenBLAS threads).
   template <int ND>
   int flag_touch_release(const State<D>& s, const StrainControl<D>& ctl, const Eigen::VectorXd& dq,
                          const Eigen::VectorXd& de) {
@@ -1096,7 +1100,7 @@ struct Engine {
         w.dq = w.y0;
       }
       if (!w.frictional) {
-        if (pass >= 1 || w.law.eps <= 0.0 || w.template flag_touch_release<ND>(s, ctl, w.dq, de) == 0) break;
+        if (pass >= 1 || w.law.eps <= 0.0 || !o.touch_release || w.template flag_touch_release<ND>(s, ctl, w.dq, de) == 0) break;
         continue;
       }
       if (elastic_left > 0 || pass >= 2) break;

@@ -96,6 +96,10 @@ struct MechanicsOptions {
   long long relaxation_steps = 200000;
   int relaxation_after_cuts = 2;
   bool relax_frictionless = false;  // frictionless sub-steps may relax too (deform turns it on)
+  // Frictionless: a smoothed-touch contact the Newton step releases to ~zero force gets its secant
+  // stiffness (converges a rattler's zero-force contacts in one step instead of x4 per iteration);
+  // deform turns it on (engine.cpp flag_touch_release).
+  bool touch_release = false;
   double relaxation_handoff = 1e-3;
   int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)
 };
