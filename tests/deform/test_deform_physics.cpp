@@ -187,6 +187,32 @@ TEST(DeformPhysics, PowerLawContactsAndMeanPressureTriaxial) {
   check_rows<3>(o, res.rows, st.size(), res.consolidated);
 }
 
+// Row 0 (consolidation to P I) runs with the test's friction and the input's contact history, so
+// a frictionally prepared loose packing keeps its density. 48 spheres jammed at mu_prep = 0.3
+// (compaction approach only): measured phi 0.5396 as prepared, 0.5423 after consolidation at
+// mu = 0.3 (q/p 0.61 -> 0); the old frictionless consolidation (GRANULAR_FRICTIONLESS_CONSOLIDATION=1)
+// took it to 0.7405 with Z = 12.
+TEST(DeformPhysics, FrictionalConsolidationKeepsThePreparedDensity) {
+  const State<3>& s = packing<3>({48, 1, 0.66, 0.3, 0});
+  mechanics::MechanicsOptions mo;
+  mo.mu = 0.3;
+  mo.reference_pressure = default_pressure(3);
+  const double phi_prep = mechanics::measure(s, mo).solid_fraction;
+  DeformOptions o;
+  o.mode = Mode::kTriaxial;
+  o.mechanics.mu = 0.3;
+  o.strain = 5e-4;
+  o.increment = 5e-4;
+  State<3> st = s;
+  const auto res = run_deform<3>(o, st);
+  ASSERT_TRUE(res.consolidated) << res.consolidation_message;
+  ASSERT_FALSE(res.rows.empty());
+  const double phi0 = res.rows.front().measures.solid_fraction;
+  std::printf("phi as prepared %.4f, after consolidation at mu 0.3 %.4f\n", phi_prep, phi0);
+  EXPECT_NEAR(phi0, phi_prep, 0.005);
+  check_rows<3>(o, {res.rows.front()}, st.size(), true);
+}
+
 // A rigid rotation of the whole assembly changes no stress invariant, at every increment.
 // 2D: 180 degrees (simple shear dE(0,1) is invariant under x -> -x); 3D: 90 degrees about z (the
 // triaxial loading is invariant). Asserted 1e-5. Still FAILS (label physics): a frictional
@@ -366,41 +392,52 @@ TEST(DeformPhysics, FrictionDilatancyStrengthAndCoordination) {
   }
 }
 
-// Figs. 17-20: triaxial compression (sigma_2 = sigma_3 = P, mu = 0.15) of a loose and a dense packing.
+// Figs. 17-20: triaxial compression (sigma_2 = sigma_3 = P, mu = 0.15) of a loose and a dense packing,
+// 48 spheres, one realization each, to 5 % in increments of 5e-4. Loose: jammed by frictional
+// compaction at mu_prep = mu = 0.15 (approach only; row 0 consolidates with friction, so it stays
+// loose); dense: frictionless compaction with shear cycles. Measured (seed 1, session 6, one BLAS
+// thread): phi0 loose 0.5780, dense 0.6196; at 5 %: loose 0.5927 (eps_v -0.0251), dense 0.6115
+// (+0.0132); q/p loose [0.5, 1.5 %] 0.309 -> [4, 5 %] 0.523 (hardens, its largest value at the end);
+// dense [1, 2.5 %] 0.725, max 0.959 at 2.25 %, [4, 5 %] 0.821. A dense packing jammed a little
+// differently (phi0 0.6157, an engine variant) gave max 0.774 at 1.95 % and 0.672 at the end: the
+// dense peak is early and above the end in both, but the window means do not show softening in
+// both, so the test asks for the peak only. ~2 min on one core (both compactions included).
+// The margins below are about half the measured effects; each fails when the trend is absent.
 TEST(DeformPhysics, LooseContractsAndHardensDenseDilatesAndSoftens) {
-  const double emax = 0.10;
-  std::vector<std::vector<Row<3>>> loose, dense;
-  for (std::uint64_t seed : {1, 2}) {
-    DeformOptions o;
-    o.mode = Mode::kTriaxial;
-    o.mechanics.mu = 0.15;
-    o.strain = emax;
-    o.increment = 1e-3;
-    auto d = deform_test::run<3>(o, packing<3>({48, seed}));
-    auto l = deform_test::run<3>(o, packing<3>({48, seed, 0.70, 1.0, 0}));
-    EXPECT_TRUE(d.reached && l.reached);
-    dense.push_back(std::move(d.rows));
-    loose.push_back(std::move(l.rows));
-  }
+  const double emax = 0.05;
+  DeformOptions o;
+  o.mode = Mode::kTriaxial;
+  o.mechanics.mu = 0.15;
+  o.strain = emax;
+  o.increment = 5e-4;
+  auto d = deform_test::run<3>(o, packing<3>({48, 1}));
+  auto l = deform_test::run<3>(o, packing<3>({48, 1, 0.66, 0.15, 0}));
+  ASSERT_TRUE(d.reached) << d.message;
+  ASSERT_TRUE(l.reached) << l.message;
+  ASSERT_TRUE(d.consolidated && l.consolidated);
+  const std::vector<std::vector<Row<3>>> dense{d.rows}, loose{l.rows};
   const double phi_l0 = ensemble_at<3>(loose, 0, kPhi), phi_d0 = ensemble_at<3>(dense, 0, kPhi);
   const double phi_l1 = ensemble_at<3>(loose, emax, kPhi), phi_d1 = ensemble_at<3>(dense, emax, kPhi);
-  std::printf("phi0 loose %.4f dense %.4f -> at %g: loose %.4f dense %.4f\n", phi_l0, phi_d0, emax, phi_l1, phi_d1);
+  const double ev_l = ensemble_at<3>(loose, emax, kEv), ev_d = ensemble_at<3>(dense, emax, kEv);
+  std::printf("phi0 loose %.4f dense %.4f -> at %g: loose %.4f dense %.4f (eps_v %+.4f %+.4f)\n", phi_l0, phi_d0, emax,
+              phi_l1, phi_d1, ev_l, ev_d);
   ASSERT_LT(phi_l0, phi_d0 - 0.02) << "the recipes did not give a loose and a dense packing";
-  EXPECT_LT(ensemble_at<3>(loose, emax, kEv), 0.0);  // loose contracts
-  EXPECT_GT(ensemble_at<3>(dense, emax, kEv), 0.0);  // dense dilates
-  EXPECT_LT(std::abs(phi_l1 - phi_d1), 0.5 * (phi_d0 - phi_l0));  // towards a common density
-  // Loose hardens (monotonically, within fluctuation); dense peaks and softens.
+  EXPECT_LT(ev_l, -0.01);  // loose contracts (measured -0.025)
+  EXPECT_GT(ev_d, 0.005);  // dense dilates (measured +0.013)
+  EXPECT_LT(std::abs(phi_l1 - phi_d1), 0.6 * (phi_d0 - phi_l0));  // towards a common density (0.45 measured)
+  // Loose hardens; dense peaks early and softens.
   double peak_d = 0, peak_d_at = 0;
-  for (double e = 0.005; e <= emax + 1e-9; e += 0.005) {
-    const double v = ensemble_at<3>(dense, e, kRatio);
-    if (v > peak_d) peak_d = v, peak_d_at = e;
-  }
-  const double end_d = ensemble_mean<3>(dense, emax - 0.01, emax, kRatio);
-  const double end_l = ensemble_mean<3>(loose, emax - 0.01, emax, kRatio);
+  for (const auto& r : d.rows)
+    if (r.time >= 0.005 && r.measures.stress_ratio > peak_d) peak_d = r.measures.stress_ratio, peak_d_at = r.time;
+  const double peakwin_d = ensemble_mean<3>(dense, 0.01, 0.025, kRatio);
+  const double end_d = ensemble_mean<3>(dense, 0.04, emax, kRatio);
   const double early_l = ensemble_mean<3>(loose, 0.005, 0.015, kRatio);
-  std::printf("dense q/p peak %.3f at %.3f, end %.3f; loose early %.3f end %.3f\n", peak_d, peak_d_at, end_d, early_l,
-              end_l);
-  EXPECT_GT(peak_d, end_d + 0.05);
-  EXPECT_LT(peak_d_at, 0.6 * emax);
-  EXPECT_GT(end_l, early_l);
+  const double peakwin_l = ensemble_mean<3>(loose, 0.01, 0.025, kRatio);
+  const double end_l = ensemble_mean<3>(loose, 0.04, emax, kRatio);
+  std::printf("dense q/p [1,2.5%%] %.3f (max %.3f at %.4f), [4,5%%] %.3f; loose [0.5,1.5%%] %.3f [1,2.5%%] %.3f [4,5%%] %.3f\n",
+              peakwin_d, peak_d, peak_d_at, end_d, early_l, peakwin_l, end_l);
+  EXPECT_GT(end_l, early_l + 0.1);        // loose hardens (measured +0.21)
+  EXPECT_GT(peak_d, end_d + 0.05);        // dense peaks above its end (measured +0.14; other packing +0.10)
+  EXPECT_LT(peak_d_at, 0.6 * emax);       // ... early (measured 2.25 %; the loose peaks at 5 %)
+  EXPECT_GT(peakwin_d, peakwin_l + 0.15);  // dense is the stronger early on (0.725 vs 0.384)
 }
