@@ -163,14 +163,16 @@ def _same_run(a, b, rows):
         np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-15 * np.abs(y).max())
 
 
-def test_high_friction_first_increment_is_mu_infinity(friction_runs):
+def test_high_friction_consolidation_is_mu_infinity(friction_runs):
     """mu = 10 and mu = inf from the same state: while no contact slides at mu = 10 the cone is
-    never active and the increment problem is the same, so the first increment agrees to round-off."""
+    never active and the problem is the same, so the consolidation to P I (row 0, with the run's
+    friction since bb0d8eb) agrees to round-off. (The first shear increment agreed too while the
+    consolidation was frictionless; now it already differs by 10 % in q: finding 11 below.)"""
     (p10, ok10), (pinf, okinf) = friction_runs["10"], friction_runs["inf"]
     assert ok10 and okinf
     _, _, slide = series(p10, "sliding_fraction")
-    assert slide[:2].max() == 0
-    _same_run(p10, pinf, slice(0, 2))
+    assert slide[:1].max() == 0
+    _same_run(p10, pinf, slice(0, 1))
 
 
 @pytest.mark.xfail(strict=True, reason=(
