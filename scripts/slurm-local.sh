@@ -167,7 +167,9 @@ start() {
   echo $! >"$S/slurmd.launch.pid"
   unset SLURM_LOCAL_DAEMON
   # Until the daemons write their own pid files, the launch pids are the daemons (setsid execs).
-  cp "$S/slurmctld.launch.pid" "$S/slurmctld.pid"
+  # Not `cp`: when slurmctld creates its pid file between cp's stat and its O_EXCL open, cp fails
+  # with "File exists" (seen once under load). Both hold the same pid, so the race is harmless.
+  [ -s "$S/slurmctld.pid" ] || cat "$S/slurmctld.launch.pid" >"$S/slurmctld.pid" 2>/dev/null || true
   wait_idle
   log "up: node $HOST idle, partition debug; state in $S; clients: source $S/env (SLURM_CONF=$CONF)"
 }
