@@ -426,26 +426,34 @@ struct Workspace<D>::Impl {
   // step solved again. Without this, a particle whose contacts all slide has a zero-stiffness
   // rotation and Newton throws it arbitrarily far along it.
   std::vector<std::uint8_t> stick;
+  // Relative motion of pair p's contact points under the solved step (fluctuations dq, controlled
+  // strains de, with the mean spin of each strain mode when rotations are unknowns).
+  template <int ND>
+  Vec<D> step_motion(const State<D>& s, const StrainControl<D>& ctl, std::size_t p, const Eigen::VectorXd& dq,
+                     const Eigen::VectorXd& de) const {
+    const Eval& e = ev[p];
+    const Pair<D>& pr = pairs[p];
+    const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
+    Eigen::Matrix<double, D, ND> Bi, Bj;
+    bmats<ND>(e.c.n, Ri, Rj, Bi, Bj);
+    Vec<D> d = Bi * dq.template segment<ND>(static_cast<long>(pr.i) * ND) +
+               Bj * dq.template segment<ND>(static_cast<long>(pr.j) * ND);
+    for (int c = 0; c < static_cast<int>(ctl.controlled.size()); ++c) {
+      Vec<D> a = ctl.controlled[c].mode * e.l;
+      if constexpr (ND > D) a += (Ri + Rj) * (ncross<D>(e.c.n) * spin_of<D>(ctl.controlled[c].mode));
+      d += de[c] * a;
+    }
+    return d;
+  }
   template <int ND>
   int flag_unloading(const State<D>& s, const StrainControl<D>& ctl, const Eigen::VectorXd& dq,
                      const Eigen::VectorXd& de) {
     stick.resize(pairs.size(), 0);
     int flagged = 0;
-    const int m = static_cast<int>(ctl.controlled.size());
-    Eigen::Matrix<double, D, ND> Bi, Bj;
     for (std::size_t p = 0; p < pairs.size(); ++p) {
       const Eval& e = ev[p];
       if (!e.active || !e.c.sliding || stick[p]) continue;
-      const Pair<D>& pr = pairs[p];
-      const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
-      bmats<ND>(e.c.n, Ri, Rj, Bi, Bj);
-      Vec<D> d = Bi * dq.template segment<ND>(static_cast<long>(pr.i) * ND) +
-                 Bj * dq.template segment<ND>(static_cast<long>(pr.j) * ND);
-      for (int c = 0; c < m; ++c) {
-        Vec<D> a = ctl.controlled[c].mode * e.l;
-        if constexpr (ND > D) a += (Ri + Rj) * (ncross<D>(e.c.n) * spin_of<D>(ctl.controlled[c].mode));
-        d += de[c] * a;
-      }
+      const Vec<D> d = step_motion<ND>(s, ctl, p, dq, de);
       const double ftn = e.c.ft.norm();
       if (ftn > 0.0 && e.c.ft.dot(d) > 0.0) {
         stick[p] = 1;
@@ -461,7 +469,7 @@ struct Workspace<D>::Impl {
   // only halves delta + eps per iteration, the force drops by 4 per iteration, and so does the
   // residual (measured: the last 3-5 iterations of every increment of the 48-sphere shear went
   // 1e-6, 2.5e-7, 6e-8, 1.5e-8, 3.7e-9). If the solved step brings such a contact's linearised
-  // force below a quarter of its force, it is re-assembled with the secant stiffness c (delta + eps)
+  // force below 5 % of its force, it is re-assembled with the secant stiffness c (delta + eps)
   // (half the tangent), which lands a zero-force target in one step, and the step solved again.
   // Option `touch_release` (deform turns it on; off by default: the compaction then leaves rattler
   // contacts exactly at the edge of the smoothed zone, and the linear-response tests of
@@ -472,13 +480,10 @@ struct Workspace<D>::Impl {
                          const Eigen::VectorXd& de) {
     stick.assign(pairs.size(), 0);
     int flagged = 0;
-    const int m = static_cast<int>(ctl.controlled.size());
     for (std::size_t p = 0; p < pairs.size(); ++p) {
       const Eval& e = ev[p];
       if (!e.active || !(e.c.overlap < law.eps) || !(e.c.kn > 0.0)) continue;
-      const Pair<D>& pr = pairs[p];
-      Vec<D> d = dq.template segment<D>(static_cast<long>(pr.j) * ND) - dq.template segment<D>(static_cast<long>(pr.i) * ND);
-      for (int c = 0; c < m; ++c) d += de[c] * (ctl.controlled[c].mode * e.l);
+      const Vec<D> d = step_motion<ND>(s, ctl, p, dq, de);
       const double f_lin = e.c.fn - e.c.kn * e.c.n.dot(d);  // overlap shrinks by n . d
       if (f_lin < 0.05 * e.c.fn) {
         stick[p] = 1;
