@@ -19,8 +19,8 @@ def finding(ds):
 
 
 def extra(ax, ds):
-    ax.axhline(1.5, color="0.4", ls=":", lw=1)
-    ax.text(0.001, 1.6, r"geometric percolation $Z_c = d/(d-1)$", fontsize=7, color="0.4")
+    # in the legend, not as text: loc="best" ignores text and once put the legend on top of it
+    ax.axhline(1.5, color="0.4", ls=":", lw=1, label=r"geometric percolation $Z_c = d/(d-1)$")
 
 
 gp.mechanics_figure(snakemake, 14, "coordination", ["dispersity", "mu"],  # noqa: F821

@@ -12,13 +12,17 @@ from granular_analysis.theory import contact
 gp.start(snakemake)  # noqa: F821
 ds = xr.open_dataset(snakemake.input.data)  # noqa: F821
 steel = snakemake.params.steel  # noqa: F821
-d = ds.sel(phi0=float(ds["phi0"].max()))
+PHI0 = gp.nominal_case(ds, "phi0", gp.PAPER_PHI0)  # the paper: "initial phi = 0.60"
+d = ds.sel(phi0=PHI0)
+PHI0_TEXT = f"nominal phi0 = {PHI0:g} (measured {gp.measured_phi0(ds, {'phi0': PHI0}):.3f})"
 p_nd = float(next(iter(__import__("json").loads(ds.attrs["parameters"]).values()))["pressure"])
 scale = contact.stress_scale(float(steel["confining_pressure_pa"]), p_nd) / 1e3  # kPa per unit
 x = ds["strain"].values
 fig, ax = plt.subplots(figsize=(6.4, 4.4))
-gp.band(ax, x, d["deviator_mean"].values * scale, d["deviator_std"].values * scale,
-        label=r"simulation, $\sigma_1-\sigma_3$")
+line = gp.band(ax, x, d["deviator_mean"].values * scale, d["deviator_std"].values * scale,
+               label=r"simulation, $\sigma_1-\sigma_3$", n=d["deviator_n"].values if "deviator_n" in d else None)
+for y in d["deviator"].transpose("realization", ...).values * scale:  # thin lines: the realizations
+    ax.plot(x, y, lw=0.5, alpha=0.45, color=line.get_color())
 meas = snakemake.params.measured.get("triaxial")  # noqa: F821
 if meas:
     with open(meas) as fh:
@@ -33,7 +37,7 @@ ax2.set_ylabel(r"stress ratio $(\sigma_1-\sigma_3)/\sigma_3$ at $\sigma_3 = P$")
 ax2.grid(False)
 ax.legend(loc="lower right")
 peak = float(np.nanmax(d["deviator_mean"].values)) * scale
-caption = (f"phi0 = {float(d.phi0):g}, mu = {steel['friction']}; stresses scaled by P/p_nd with confining pressure "
+caption = (f"{PHI0_TEXT}, mu = {steel['friction']}; stresses scaled by P/p_nd with confining pressure "
            f"P = {steel['confining_pressure_pa']:g} Pa (an assumption: not printed in the paper) and p_nd = {p_nd:g}. "
            + ("Measured points from " + meas + "." if meas else "No measured triaxial table given (measured.triaxial): simulation only. ")
            + gp.scene_caption(ds, ["phi0"]))

@@ -11,7 +11,9 @@ from granular_analysis import plotting as gp
 gp.start(snakemake)  # noqa: F821
 ds = xr.open_dataset(snakemake.input.data)  # noqa: F821
 steel = snakemake.params.steel  # noqa: F821
-d = ds.sel(phi0=float(ds["phi0"].max()))
+PHI0 = gp.nominal_case(ds, "phi0", gp.PAPER_PHI0)  # the paper: "initial phi = 0.60"
+d = ds.sel(phi0=PHI0)
+PHI0_TEXT = f"nominal phi0 = {PHI0:g} (measured {gp.measured_phi0(ds, {'phi0': PHI0}):.3f})"
 x = ds["strain_k"].values
 fig, ax = plt.subplots(figsize=(6.4, 4.4))
 gp.band(ax, x, d["K_zz_exact_mean"].values, d["K_zz_exact_std"].values, label=r"simulation $K_{zz}$, exact", marker="o")
@@ -28,7 +30,7 @@ ax.set_ylabel(r"effective conductivity (S/m)")
 ax.legend()
 law = json_law = __import__("json").loads(ds.attrs["parameters"])
 law = next(iter(json_law.values()))["conduct_law"]
-caption = (f"phi0 = {float(d.phi0):g}, contact law {law} with Table I steel (E = {steel['youngs_modulus_mpa']:g} MPa, "
+caption = (f"{PHI0_TEXT}, contact law {law} with Table I steel (E = {steel['youngs_modulus_mpa']:g} MPa, "
            f"k_p = {steel['conductivity_s_per_m']} S/m as printed), forces scaled with P = {steel['confining_pressure_pa']:g} Pa "
            "(assumed). " + ("Measured points from " + meas + ". " if meas else "No measured table given: simulation only. ")
            + gp.scene_caption(ds, ["phi0"]))

@@ -123,24 +123,46 @@ def band(ax, x, mean, std, label=None, color=None, ls="-", marker=None, n=None):
     return line
 
 
+DISPERSITY_LS = {"mono": "-", "poly": "--"}
+
+
+def case_styles(ds: xr.Dataset, dims: list[str]) -> dict:
+    """Line styles per case index of case_iter: with several dispersities, the colour follows the
+    other parameters (e.g. mu) and the line style the dispersity (mono solid, poly dashed), so
+    mono and poly curves of the same mu share a colour. {} otherwise (the default colour cycle)."""
+    dims = [d for d in dims if d in ds.dims]
+    if "dispersity" not in dims or ds.sizes["dispersity"] < 2:
+        return {}
+    others = [d for d in dims if d != "dispersity"]
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    index = {c: i for i, c in enumerate(itertools.product(*(ds[d].values.tolist() for d in others)))}
+    styles = {}
+    for k, (_, sel) in enumerate(case_iter(ds, dims)):
+        key = tuple(np.asarray(sel[d]).item() for d in others)
+        styles[k] = {"color": colours[index[key] % len(colours)],
+                     "ls": DISPERSITY_LS.get(str(sel["dispersity"]), ":")}
+    return styles
+
+
 def plot_vs_strain(ax, ds: xr.Dataset, var: str, dims: list[str], xdim: str = "strain", scale: float = 1.0,
                    styles: dict | None = None, label_prefix: str = "", realizations: bool = True):
     """Ensemble mean of `var` per case with a +-1 s.d. band (thin lines: the realizations; x: where
     a realization stopped early); returns realization counts per case."""
     counts = {}
     x = ds[xdim].values
+    styles = case_styles(ds, dims) if styles is None else styles
     for k, (label, sel) in enumerate(case_iter(ds, dims)):
         mean = ds[f"{var}_mean"].sel(sel).values * scale
         std = ds[f"{var}_std"].sel(sel).values * scale
         nvar = ds[f"{var}_n"].sel(sel).values if f"{var}_n" in ds else None
         n = int(np.nanmax(nvar)) if nvar is not None and nvar.size else 0
         counts[label] = n
-        st = (styles or {}).get(k, {})
+        st = styles.get(k, {})
         line = band(ax, x, mean, std, label=f"{label_prefix}{label}", n=nvar, **st)
         if realizations and var in ds and "realization" in ds[var].dims:
             per = ds[var].sel(sel).transpose("realization", ...).values * scale
             for r, y in enumerate(per):
-                ax.plot(x, y, lw=0.5, alpha=0.45, color=line.get_color())
+                ax.plot(x, y, lw=0.5, alpha=0.45, color=line.get_color(), ls=line.get_linestyle())
                 ok = np.nonzero(np.isfinite(y))[0]
                 early = ("stopped_early" in ds and float(np.nan_to_num(ds["stopped_early"].sel(sel).values[r])) > 0)
                 if early and ok.size:
@@ -148,13 +170,41 @@ def plot_vs_strain(ax, ds: xr.Dataset, var: str, dims: list[str], xdim: str = "s
     return counts
 
 
+def full_ensemble(ds: xr.Dataset, var: str, sel: dict) -> np.ndarray:
+    """Mask over the strain axis of var_mean: True where every realization of the case still runs
+    (var_n at its maximum), as `band` draws it. Without var_n: where the mean is finite."""
+    mean = np.asarray(ds[f"{var}_mean"].sel(sel).values, dtype=float)
+    ok = np.isfinite(mean)
+    if f"{var}_n" in ds:
+        n = np.asarray(ds[f"{var}_n"].sel(sel).values)
+        nmax = int(np.nanmax(n)) if n.size else 0
+        ok &= n >= max(nmax, 1)
+    return ok
+
+
 def final_value(ds: xr.Dataset, var: str, sel: dict, frac: float = 0.2) -> float:
-    """Mean of the ensemble mean over the last `frac` of the strain range (NaN-safe)."""
+    """Late-strain value of a case: the mean of its ensemble mean over the last `frac` of the strain
+    range that the FULL ensemble reached (points where a realization had already stopped are left
+    out, as in the plotted curve: a mean over the survivors would jump). NaN if none."""
     da = ds[f"{var}_mean"].sel(sel)
     xdim = [d for d in da.dims][0]
     x = ds[xdim].values
-    m = x >= x.max() * (1 - frac)
+    ok = full_ensemble(ds, var, sel)
+    if not ok.any():
+        return float("nan")
+    xend = float(x[ok].max())
+    m = ok & (x >= xend * (1 - frac) - 1e-12 * max(abs(xend), 1.0))
     return float(np.nanmean(da.values[m]))
+
+
+PAPER_PHI0 = 0.60  # the initial density of the paper's Figs. 22-24 ("initial phi = 0.60")
+
+
+def nominal_case(ds: xr.Dataset, dim: str, value: float) -> float:
+    """The value of `dim` nearest the nominal `value` (e.g. the phi0 = 0.60 case of the density
+    study for Figs. 22-24, whatever other densities the profile runs)."""
+    vals = np.asarray(ds[dim].values, dtype=float)
+    return float(vals[int(np.argmin(np.abs(vals - value)))])
 
 
 def draw_packing(ax, position: np.ndarray, radius: np.ndarray, edges: np.ndarray, images: bool = True,
@@ -235,6 +285,7 @@ def rdf_figure(snakemake, number: int, what: str, paper_says: str) -> None:
                     f"compression + {r0.get('sweeps_equilibrate')} equilibration + {r0.get('sweeps_sample')} sampling "
                     f"sweeps (g every {r0.get('sample_every')}), seed(s) {', '.join(str(r.get('seed')) for r in refs)}")
     ax.axhline(1, color="k", lw=0.6)
+    clip_contact_peak(ax, ds["r"].values, ds["g"].values, ds["g_reference"].values[m])
     ax.set_xlabel(r"$r$ / mean diameter")
     ax.set_ylabel(r"$g(r)$")
     ax.set_xlim(0, ds["r"].values.max())
@@ -254,6 +305,28 @@ def rdf_figure(snakemake, number: int, what: str, paper_says: str) -> None:
     finding = (f"{what}: first-peak height {peak_sim:.2f} vs reference {peak_ref:.2f}, rms difference {rms:.2f} "
                f"beyond r = 1.1; {paper_says}")
     finish(fig, snakemake, caption, finding, f"Fig. {number}  g(r), {a['n']} {kind}, {stage} $\\phi$ = {fmt_value(a['phi'])}")
+
+
+def clip_contact_peak(ax, r: np.ndarray, g: np.ndarray, g_ref: np.ndarray, factor: float = 2.5) -> float | None:
+    """A compacted packing's contact peak (particles in contact: a delta function, its height set by
+    the bin width) can be many times the reference's and flatten everything else. If the simulated
+    peak exceeds `factor` x the reference's maximum, cap the y axis above the rest of the data and
+    write the peak's value at the clipped bin. Returns the cap (None: nothing clipped)."""
+    g = np.asarray(g, dtype=float)
+    ok = np.isfinite(g)
+    if not ok.any():
+        return None
+    k = int(np.nanargmax(np.where(ok, g, -np.inf)))
+    ref_max = float(np.nanmax(g_ref)) if np.size(g_ref) else 0.0
+    if not (g[k] > factor * max(ref_max, 1.0)):
+        return None
+    rest = np.delete(g, [j for j in (k - 1, k, k + 1) if 0 <= j < g.size])
+    cap = 1.15 * max(ref_max, float(np.nanmax(rest)) if rest.size else 0.0)
+    ax.set_ylim(top=cap)
+    ax.annotate(f"contact peak g = {g[k]:.1f}\n(off scale; height set by the bin width)", xy=(r[k], cap),
+                xytext=(r[k] + 0.08 * (r.max() - r.min()), 0.7 * cap), fontsize=7, color="0.25",
+                arrowprops={"arrowstyle": "->", "color": "0.4", "lw": 0.8})
+    return cap
 
 
 MODE_TEXT = {"simple-shear": "simple shear at constant mean pressure",
@@ -292,10 +365,9 @@ def run_notes(ds: xr.Dataset, dims: list[str]) -> str:
             per.append(txt)
         out.append("Measured phi0 at the start of deform (mean, range): " + "; ".join(per) + ".")
         if pp is not None:
-            moved = np.abs(pm.values - pp.values)
-            if np.nanmax(np.nan_to_num(moved)) > 0.01:
-                out.append(f"WARNING: deform's (frictionless) consolidation to P I moved phi0 away from the prepared "
-                           f"state by up to {np.nanmax(moved):.3f}: these runs do not start from the prepared packings.")
+            w = moved_phi0(ds)
+            if w:
+                out.append(w)
     if "stress_ratio_initial" in ds:
         q = ds["stress_ratio_initial"].values
         q = q[np.isfinite(q)]
@@ -320,6 +392,38 @@ def run_notes(ds: xr.Dataset, dims: list[str]) -> str:
         if nf:
             out.append(f"{nf} non-converged increments left out.")
     return " ".join(out)
+
+
+MOVED_PHI0 = 0.01  # |phi0 measured at row 0 - phi as prepared| beyond which a caption warns
+
+
+def moved_phi0(ds: xr.Dataset, limit: float = MOVED_PHI0) -> str:
+    """A caption WARNING naming the runs whose deform consolidation to P I (with the run's own
+    friction) moved phi0 by more than `limit` from the prepared packing; '' when none did."""
+    if "phi0_measured" not in ds or "phi_prepared" not in ds:
+        return ""
+    pm, pp = xr.broadcast(ds["phi0_measured"], ds["phi_prepared"])
+    keys = [d for d in pm.dims if d != "realization"]
+    pm = pm.transpose(*keys, "realization")
+    pp = pp.transpose(*keys, "realization")
+    moved, total = [], 0
+    for combo in itertools.product(*(pm[d].values for d in keys)):
+        sel = dict(zip(keys, combo))
+        a, b = pm.sel(sel).values.ravel(), pp.sel(sel).values.ravel()
+        for r, (m, q) in enumerate(zip(a, b)):
+            if not (np.isfinite(m) and np.isfinite(q)):
+                continue
+            total += 1
+            if abs(m - q) > limit:
+                name = ", ".join(fmt_value(v) if d == "dispersity" else f"{'N' if d == 'n' else d} {fmt_value(v)}"
+                                 for d, v in sel.items())
+                moved.append(f"{name} #{r + 1}: {q:.3f} -> {m:.3f}")
+    if not moved:
+        return ""
+    return (f"WARNING: deform's consolidation to P I (with the run's friction) moved phi0 by more than {limit:g} "
+            f"from the prepared packing in {len(moved)} of {total} runs ({'; '.join(moved)}): "
+            + ("this run does not start from its prepared packing." if len(moved) == 1
+               else "these runs do not start from their prepared packings."))
 
 
 def scene_caption(ds: xr.Dataset, dims: list[str]) -> str:
@@ -355,8 +459,7 @@ def mechanics_figure(snakemake, number, var: str, dims: list[str], title: str, f
     start(snakemake)
     ds = xr.open_dataset(snakemake.input.data)
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    styles = {}
-    plot_vs_strain(ax, ds, var, dims, xdim=xdim, scale=scale, styles=styles)
+    plot_vs_strain(ax, ds, var, dims, xdim=xdim, scale=scale)
     ax.set_xlabel(XLABEL.get(ds.attrs.get("mode"), "strain"))
     ax.set_ylabel(ylabel or LABELS.get(var, var))
     if extra:

@@ -1,0 +1,92 @@
+"""The figure helpers that compute numbers for findings and captions (granular_analysis.plotting),
+on synthetic study Datasets built with the real aggregation (ensemble.stack_runs/combine_cases)."""
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+import xarray as xr  # noqa: E402
+
+from granular_analysis import ensemble, plotting as gp  # noqa: E402
+
+
+def run(strain, value):
+    return xr.Dataset({"strain": (("row",), np.asarray(strain, float)),
+                       "stress_ratio": (("row",), np.asarray(value, float))})
+
+
+def study(cases: dict, names=("mu",), grid=np.linspace(0, 0.05, 26)):
+    """{key tuple: [run, ...]} -> a study Dataset with v_mean, v_n... like aggregate_mechanics."""
+    stacked = {k: ensemble.stack_runs(runs, grid=grid) for k, runs in cases.items()}
+    return ensemble.with_summary(ensemble.combine_cases(stacked, list(names)))
+
+
+def test_final_value_leaves_out_points_after_a_realization_stopped():
+    # realization 1 runs to 0.05 at 1.0; realization 2 stops at 0.03 at 1.0. The survivor alone
+    # (n = 1) beyond 0.03 jumps to 3.0: the late value must come from the full ensemble (the
+    # plotted curve), not from the survivor (the Fig. 15/16 findings quoted survivor-only means).
+    s = np.linspace(0, 0.05, 26)
+    full = run(s, np.where(s <= 0.03 + 1e-12, 1.0, 3.0))
+    short = run(s[s <= 0.03 + 1e-12], np.ones((s <= 0.03 + 1e-12).sum()))
+    ds = study({(0.3,): [full, short]})
+    assert gp.final_value(ds, "stress_ratio", {"mu": 0.3}) == pytest.approx(1.0)
+    mask = gp.full_ensemble(ds, "stress_ratio", {"mu": 0.3})
+    assert mask[ds["strain"].values <= 0.03 + 1e-9].all() and not mask[ds["strain"].values > 0.031].any()
+
+
+def test_final_value_complete_ensemble_is_the_late_mean():
+    s = np.linspace(0, 0.05, 26)
+    ds = study({(0.0,): [run(s, s * 10), run(s, s * 30)]})
+    late = s >= 0.05 * 0.8 - 1e-12
+    assert gp.final_value(ds, "stress_ratio", {"mu": 0.0}) == pytest.approx(np.mean(s[late] * 20))
+
+
+@pytest.mark.parametrize("phis, want", [([0.58, 0.60, 0.62], 0.60), ([0.52, 0.56, 0.60], 0.60),
+                                        ([0.55, 0.61], 0.61)])
+def test_nominal_case_picks_the_papers_phi0_not_the_densest(phis, want):
+    # Figs. 22-24 are "initial phi = 0.60"; they used phi0.max(), which became 0.62 when the
+    # density study moved to 0.58/0.60/0.62
+    ds = xr.Dataset(coords={"phi0": phis})
+    assert gp.nominal_case(ds, "phi0", gp.PAPER_PHI0) == pytest.approx(want)
+
+
+def phi_study(measured, prepared):
+    """phi0_measured / phi_prepared over (mu, realization) as aggregate_mechanics writes them."""
+    mu = [0.0, 0.3]
+    return xr.Dataset({"phi0_measured": (("mu", "realization"), np.asarray(measured, float)),
+                       "phi_prepared": (("mu", "realization"), np.asarray(prepared, float))},
+                      coords={"mu": mu, "realization": [0, 1]})
+
+
+def test_moved_phi0_names_the_runs_that_moved():
+    ds = phi_study([[0.637, 0.6223], [0.612, 0.6234]], [[0.612, 0.6189], [0.612, 0.6234]])
+    w = gp.moved_phi0(ds)
+    assert "1 of 4 runs" in w and "mu 0 #1: 0.612 -> 0.637" in w
+    assert "frictionless" not in w  # deform's consolidation is frictional since ef3bf65
+    assert gp.moved_phi0(phi_study([[0.62, 0.62], [0.6, 0.6]], [[0.615, 0.62], [0.6, 0.6]])) == ""
+
+
+def test_case_styles_colour_by_mu_linestyle_by_dispersity():
+    ds = xr.Dataset({"x_mean": (("dispersity", "mu"), np.zeros((2, 3)))},
+                    coords={"dispersity": ["mono", "poly"], "mu": [0.0, 0.3, 0.5]})
+    st = gp.case_styles(ds, ["dispersity", "mu"])
+    labels = [lab for lab, _ in gp.case_iter(ds, ["dispersity", "mu"])]
+    by = dict(zip(labels, (st[k] for k in range(len(labels)))))
+    assert by["mono, $\\mu$ = 0.3"]["color"] == by["poly, $\\mu$ = 0.3"]["color"]
+    assert by["mono, $\\mu$ = 0"]["color"] != by["mono, $\\mu$ = 0.3"]["color"]
+    assert by["mono, $\\mu$ = 0"]["ls"] == "-" and by["poly, $\\mu$ = 0"]["ls"] == "--"
+    assert gp.case_styles(ds.isel(dispersity=[0]), ["dispersity", "mu"]) == {}
+
+
+def test_clip_contact_peak_only_when_it_dwarfs_the_reference():
+    r = np.linspace(0, 2, 81)
+    g = np.where(r > 1, 1.0, 0.0)
+    g[41] = 25.0  # a delta at contact
+    fig, ax = plt.subplots()
+    ax.plot(r, g)
+    cap = gp.clip_contact_peak(ax, r, g, np.full(r.shape, 7.3))
+    assert cap == pytest.approx(1.15 * 7.3) and ax.get_ylim()[1] == pytest.approx(cap)
+    fig2, ax2 = plt.subplots()
+    assert gp.clip_contact_peak(ax2, r, g, np.full(r.shape, 15.0)) is None
+    plt.close("all")
