@@ -1,4 +1,4 @@
-"""Fig. 17: dilatancy vs axial strain for initial densities phi0 = 0.52, 0.56, 0.60 (triaxial)."""
+"""Fig. 17: dilatancy vs axial strain for the study's phi0 (paper: 0.52, 0.56, 0.60), triaxial."""
 import _figure  # noqa: F401
 
 from granular_analysis import plotting as gp

@@ -1,4 +1,4 @@
-"""Fig. 19: stress ratio vs axial strain for phi0 = 0.52, 0.56, 0.60 (triaxial)."""
+"""Fig. 19: stress ratio vs axial strain for the study's phi0 (paper: 0.52, 0.56, 0.60), triaxial."""
 import _figure  # noqa: F401
 import numpy as np
 

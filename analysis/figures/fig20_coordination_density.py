@@ -1,4 +1,4 @@
-"""Fig. 20: coordination number vs axial strain for phi0 = 0.52, 0.56, 0.60 (triaxial)."""
+"""Fig. 20: coordination number vs axial strain for the study's phi0 (paper: 0.52, 0.56, 0.60), triaxial."""
 import _figure  # noqa: F401
 
 from granular_analysis import plotting as gp
