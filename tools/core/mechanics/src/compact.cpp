@@ -134,7 +134,7 @@ struct Compactor {
       const Mat<D> dE = (std::exp(-ev / D) - 1.0) * Mat<D>::Identity();
       s.box.deform(dE);
       for (auto& x : s.position) x = Box<D>::affine(dE, x);
-      const RelaxResult rr = relax_fixed_cell(s, mech, ws, o.approach_tolerance, mech.relaxation_steps, 0.5 * carry);
+      const RelaxResult rr = relax_fixed_cell(s, mech, ws, o.fire_approach_tolerance, mech.relaxation_steps, 0.5 * carry);
       IncrementResult<D> ir;
       ir.converged = rr.balanced;
       ir.relaxation_steps = rr.steps;
@@ -155,8 +155,22 @@ struct Compactor {
     }
   }
 
+  // Frictionless packings approached by FIRE are taken to P by FIRE too, with the cell volume as a
+  // barostat degree of freedom (relax_under_control), to the approach tolerance; Newton then only
+  // polishes. From the bracketed packing (P/2 < p < 2 P) Newton alone has to find the enthalpy
+  // minimum through many contact changes.
+  void settle_by_relaxation(const std::string& stage) {
+    const RelaxResult rr =
+        relax_under_control(s, StrainControl<D>::isotropic_pressure(P), mech, ws, o.approach_tolerance, mech.relaxation_steps);
+    r.relaxation_steps += rr.steps;
+    if (o.debug)
+      log(stage + ": relaxed at P in " + std::to_string(rr.steps) + " steps (residual " + std::to_string(rr.residual) +
+          ", p/P " + std::to_string(rr.pressure / P) + ")");
+  }
+
   bool at_pressure(const std::string& stage) {
     if (mech.mu > 0) return ramp_to_pressure(stage);
+    if (relaxed()) settle_by_relaxation(stage);
     ws.substep_fraction = 1.0;
     MechanicsOptions mo = mech;
     mo.max_iterations = std::max(mech.max_iterations, 400);
@@ -228,10 +242,12 @@ struct Compactor {
       }
   }
 
+  bool relaxed() const { return !(mech.mu > 0) && !o.newton_approach; }
+
   void run() {
     const double phi0 = s.solid_fraction();
     log("start: phi " + std::to_string(phi0) + ", " + std::to_string(s.contacts.size()) + " contacts");
-    const bool relaxed = !(mech.mu > 0) && !o.newton_approach;
+    const bool relaxed = this->relaxed();
     bool carries = phi0 < o.phi_target && (relaxed ? approach_relaxed() : approach());
     if (!carries) {
       // Target reached before the packing carries P: balanced at the target volume (relaxed to the

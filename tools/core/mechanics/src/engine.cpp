@@ -11,12 +11,15 @@
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
+#include <string>
 #include <unordered_map>
 
 #include "granular/mechanics/contact_law.hpp"
 #include "granular/mechanics/quasistatic.hpp"
 #include "granular/mechanics/solvers.hpp"
 #include "granular/neighbors.hpp"
+
+#include <omp.h>
 
 namespace granular::mechanics {
 namespace {
@@ -161,6 +164,7 @@ struct Workspace<D>::Impl {
     skin = o.skin * mean_radius;
     law = make_normal_law(o, D, mean_radius);
     f_ref = reference_force(o, D, mean_radius);
+    threads = o.threads > 0 ? o.threads : omp_get_max_threads();
     if (!solver || solver_kind != o.solver || K.rows() != static_cast<long>(n) * ndof) {
       SolverSettings ss;
       ss.tolerance = o.solver_tolerance;
@@ -220,6 +224,7 @@ struct Workspace<D>::Impl {
       }
     }
     build_pattern(n);
+    build_incidence(n);
     lu_analyzed = false;
   }
 
@@ -318,62 +323,131 @@ struct Workspace<D>::Impl {
 
   // Exact residual at the current configuration: g (generalised out-of-balance forces), V sigma,
   // the active set and its change against the last accepted configuration.
+  //
+  // Threads (issue 7) without thread-count dependence: each pair's contact is evaluated on its own
+  // (its generalised forces kept in `pair_g`), then every particle sums its pairs in pair order,
+  // as the serial loop did, and the scalar sums (V sigma, mean force, energy) are taken per block
+  // of kReduceBlock pairs and added block by block. The result is the same for any thread count,
+  // and the same bits as one serial pass whenever there is one block (fewer pairs than that).
+  static constexpr std::size_t kReduceBlock = 8192;
+  struct Partial {
+    double sum_fn = 0.0, sum_ov = 0.0, energy = 0.0, noise2 = 0.0;
+    int n_active = 0;
+    Mat<D> sigmaV = Mat<D>::Zero();
+  };
+  std::vector<double> pair_g;          // per pair: B_i^T f, then B_j^T f (2 ND values)
+  std::vector<Partial> partials;
+  std::vector<int> inc_off, inc;       // per particle: its pairs, as 2 p + side, in pair order
+  std::vector<std::uint8_t> pair_active;  // ev[p].active, packed (the gather reads it per particle)
+  int threads = 1;
+  // The contacts' tangent stiffness (ContactResponse::k) is only needed to assemble K; FIRE steps
+  // (Engine::relax) switch it off (a tenth of their time, measured with perf on 3000 spheres).
+  bool need_stiffness = true;
+
+  void build_incidence(int n) {
+    inc_off.assign(static_cast<std::size_t>(n) + 1, 0);
+    for (const auto& pr : pairs) ++inc_off[pr.i + 1], ++inc_off[pr.j + 1];
+    for (int i = 0; i < n; ++i) inc_off[i + 1] += inc_off[i];
+    inc.resize(2 * pairs.size());
+    std::vector<int> fill(inc_off.begin(), inc_off.end() - 1);
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      inc[fill[pairs[p].i]++] = static_cast<int>(2 * p);
+      inc[fill[pairs[p].j]++] = static_cast<int>(2 * p + 1);
+    }
+  }
+  bool parallel(std::size_t work) const { return threads > 1 && work >= 2 * kReduceBlock; }
+
   template <int ND>
   void evaluate(const State<D>& s) {
     const int n = s.size();
-    g.setZero(static_cast<long>(n) * ND);
+    const std::size_t np = pairs.size();
+    if (inc_off.size() != static_cast<std::size_t>(n) + 1 || inc.size() != 2 * np) build_incidence(n);
+    pair_g.resize(np * 2 * ND);
+    pair_active.resize(np);
+    const std::size_t nblocks = (np + kReduceBlock - 1) / kReduceBlock;
+    partials.assign(nblocks, Partial{});
+#pragma omp parallel for schedule(static) num_threads(threads) if (parallel(np))
+    for (std::size_t b = 0; b < nblocks; ++b) {
+      Partial acc;
+      Eigen::Matrix<double, D, ND> Bi, Bj;
+      const std::size_t end = std::min(np, (b + 1) * kReduceBlock);
+      for (std::size_t p = b * kReduceBlock; p < end; ++p) {
+        const Pair<D>& pr = pairs[p];
+        Eval& e = ev[p];
+        double* gp = pair_g.data() + p * 2 * ND;
+        e.l = branch(s, pr);
+        const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
+        const double sum = Ri + Rj + law.eps;
+        e.active = e.l.squaredNorm() < sum * sum;
+        if (e.active) {
+          Ref& rf = ref[p];
+          const Rot<D> rho = rho_of(s, pr.i, pr.j);
+          if (!rf.has) {  // a contact born in this increment: its reference is where it was found
+            rf.has = true;
+            rf.ft.setZero();
+            rf.l = e.l;
+            rf.rho = rho;
+          }
+          Vec<D> Delta = Vec<D>::Zero();
+          if (frictional) {
+            const Vec<D> nn = e.l.normalized();
+            Delta = (e.l - rf.l) - rot_cross<D>(rho - rf.rho, nn);
+          }
+          e.Delta = Delta;
+          e.drho = rho - rf.rho;
+          e.c = evaluate_contact<D>(law, mu, kt_ratio, e.l, Ri, Rj, rf.ft, Delta, need_stiffness);
+          if (e.c.fn <= 0.0) e.active = false;
+        } else {
+          e.c = ContactResponse<D>{};
+        }
+        pair_active[p] = e.active;
+        if (!e.active) {
+          std::fill(gp, gp + 2 * ND, 0.0);  // the gather adds it: x + 0 is x
+          continue;
+        }
+        ++acc.n_active;
+        acc.sum_fn += e.c.fn;
+        acc.sum_ov += e.c.overlap;
+        if (!frictional) {
+          acc.energy += law.energy(e.c.overlap);
+          acc.noise2 += e.c.fn * e.c.fn * e.l.squaredNorm();
+        }
+        const Vec<D> f = e.c.force();
+        bmats<ND>(e.c.n, Ri, Rj, Bi, Bj);
+        Eigen::Map<Eigen::Matrix<double, ND, 1>> gi(gp), gj(gp + ND);
+        gi = Bi.transpose() * f;
+        gj = Bj.transpose() * f;
+        acc.sigmaV += f * e.l.transpose();
+      }
+      partials[b] = acc;
+    }
+    g.resize(static_cast<long>(n) * ND);
+    connected.resize(n);
+#pragma omp parallel for schedule(static) num_threads(threads) if (parallel(np))
+    for (int i = 0; i < n; ++i) {
+      Eigen::Matrix<double, ND, 1> gi = Eigen::Matrix<double, ND, 1>::Zero();
+      std::uint8_t any = 0;
+      for (int k = inc_off[i]; k < inc_off[i + 1]; ++k) {
+        const int code = inc[k];
+        any |= pair_active[code >> 1];
+        gi += Eigen::Map<const Eigen::Matrix<double, ND, 1>>(pair_g.data() + static_cast<std::size_t>(code >> 1) * 2 * ND +
+                                                             (code & 1) * ND);
+      }
+      g.template segment<ND>(static_cast<long>(i) * ND) = gi;
+      connected[i] = any;
+    }
     sigmaV.setZero();
-    double sum_fn = 0.0, sum_ov = 0.0;
+    double sum_fn = 0.0, sum_ov = 0.0, noise2 = 0.0;
     energy = 0.0;
-    double noise2 = 0.0;
     n_active = 0;
     changes = 0;
-    connected.assign(n, 0);
-    Eigen::Matrix<double, D, ND> Bi, Bj;
-    for (std::size_t p = 0; p < pairs.size(); ++p) {
-      const Pair<D>& pr = pairs[p];
-      Eval& e = ev[p];
-      e.l = branch(s, pr);
-      const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
-      const double sum = Ri + Rj + law.eps;
-      e.active = e.l.squaredNorm() < sum * sum;
-      if (!e.active) {
-        e.c = ContactResponse<D>{};
-        continue;
-      }
-      Ref& rf = ref[p];
-      const Rot<D> rho = rho_of(s, pr.i, pr.j);
-      if (!rf.has) {  // a contact born in this increment: its reference is where it was found
-        rf.has = true;
-        rf.ft.setZero();
-        rf.l = e.l;
-        rf.rho = rho;
-      }
-      Vec<D> Delta = Vec<D>::Zero();
-      if (frictional) {
-        const Vec<D> nn = e.l.normalized();
-        Delta = (e.l - rf.l) - rot_cross<D>(rho - rf.rho, nn);
-      }
-      e.Delta = Delta;
-      e.drho = rho - rf.rho;
-      e.c = evaluate_contact<D>(law, mu, kt_ratio, e.l, Ri, Rj, rf.ft, Delta);
-      if (e.c.fn <= 0.0) {
-        e.active = false;
-        continue;
-      }
-      ++n_active;
-      sum_fn += e.c.fn;
-      sum_ov += e.c.overlap;
-      if (!frictional) {
-        energy += law.energy(e.c.overlap);
-        noise2 += e.c.fn * e.c.fn * e.l.squaredNorm();
-      }
-      connected[pr.i] = connected[pr.j] = 1;
-      const Vec<D> f = e.c.force();
-      bmats<ND>(e.c.n, Ri, Rj, Bi, Bj);
-      g.template segment<ND>(static_cast<long>(pr.i) * ND) += Bi.transpose() * f;
-      g.template segment<ND>(static_cast<long>(pr.j) * ND) += Bj.transpose() * f;
-      sigmaV += f * e.l.transpose();
+    for (const Partial& a : partials) {
+      sum_fn += a.sum_fn;
+      sum_ov += a.sum_ov;
+      energy += a.energy;
+      noise2 += a.noise2;
+      n_active += a.n_active;
+      sigmaV += a.sigmaV;
     }
     energy_noise = std::sqrt(noise2);
     mean_fn = n_active ? sum_fn / n_active : 0.0;
@@ -885,9 +959,14 @@ struct Engine {
     int npos = 0;
     long long step = 0, resets = 0, capped = 0;
     const double cap = 0.01 * w.mean_radius;  // largest move per step
+    w.need_stiffness = false;  // forces only, until the end of the relaxation
+    static const bool trace = std::getenv("GRANULAR_FIRE_DEBUG") && std::string(std::getenv("GRANULAR_FIRE_DEBUG")) == "2";
     for (; step < max_steps; ++step) {
       const Eigen::VectorXd ge = stress_residual();
       const double fs = force_scale();
+      if (trace && step % 10000 == 0)
+        std::fprintf(stderr, "fire %lld: residual %.3e, stress error %.3e, p %.6e, dt %.3g, resets %lld\n", step,
+                     residual_norm<ND>(fs), stress_error(ge), w.sigmaV.trace() / (D * s.box.volume()), dt, resets);
       if (residual_norm<ND>(fs) <= handoff && stress_error(ge) <= handoff) break;
       if (unloaded_below > 0.0 && w.sigmaV.trace() / (D * s.box.volume()) < unloaded_below) {
         unloaded = true;
@@ -943,6 +1022,7 @@ struct Engine {
       if (w.frictional) w.restart_history(s);
       if (!w.g.allFinite()) break;
     }
+    w.need_stiffness = true;  // every caller evaluates again before it assembles
     static const bool debug = std::getenv("GRANULAR_FIRE_DEBUG") != nullptr;
     if (debug)
       std::fprintf(stderr, "fire: %lld steps, %lld resets, %lld capped, dt %.3g, residual %.3e\n", step, resets, capped, dt,
@@ -1405,15 +1485,19 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
 }
 
 template <int D>
-RelaxResult relax_fixed_cell(State<D>& state, const MechanicsOptions& options, Workspace<D>& workspace,
-                             double tolerance, long long max_steps, double unloaded_below) {
-  if (options.mu != 0.0) throw std::invalid_argument("relax_fixed_cell is frictionless (mu = 0)");
+RelaxResult relax_under_control(State<D>& state, const StrainControl<D>& control, const MechanicsOptions& options,
+                                Workspace<D>& workspace, double tolerance, long long max_steps, double unloaded_below) {
+  if (options.mu != 0.0) throw std::invalid_argument("relax_fixed_cell / relax_under_control are frictionless (mu = 0)");
+  if (!control.imposed.isZero(0.0)) throw std::invalid_argument("relax_under_control: no imposed strain (stress targets only)");
+  for (const auto& c : control.controlled) {
+    check_upper<D>(c.mode, "controlled strain mode");
+    if (!c.weight.allFinite() || !std::isfinite(c.target)) throw std::invalid_argument("stress target not finite");
+  }
   auto& w = *workspace.impl;
   w.configure(state, options);
   w.ensure_list(state);
   w.load_refs(state);
-  const StrainControl<D> fixed = StrainControl<D>::fixed();
-  Engine<D> e{w, state, options, fixed};
+  Engine<D> e{w, state, options, control};
   RelaxResult r;
   // Mass floor 0.25 (x mean diagonal): k / m < ~8 for a particle that gains its first contact. It
   // cut the FIRE steps of a 100-sphere compaction 16x (165 466 -> 9 873); with the fallback's 1e-2
@@ -1423,13 +1507,20 @@ RelaxResult relax_fixed_cell(State<D>& state, const MechanicsOptions& options, W
   w.accept();
   r.unloaded = e.unloaded;
   r.residual = e.template residual_norm<D>(e.force_scale());
-  r.balanced = r.residual <= tolerance;
+  r.stress_error = e.stress_error(e.stress_residual());
+  r.balanced = r.residual <= tolerance && r.stress_error <= tolerance;
   r.pressure = w.sigmaV.trace() / (D * state.box.volume());
   store_contacts(state, w);
   wrap_state(state, w);
   w.x_last = state.position;
   w.H_last = state.box.edges();
   return r;
+}
+
+template <int D>
+RelaxResult relax_fixed_cell(State<D>& state, const MechanicsOptions& options, Workspace<D>& workspace,
+                             double tolerance, long long max_steps, double unloaded_below) {
+  return relax_under_control(state, StrainControl<D>::fixed(), options, workspace, tolerance, max_steps, unloaded_below);
 }
 
 template <int D>
@@ -1489,6 +1580,10 @@ template SparseMatrix stiffness_matrix(State<3>&, const MechanicsOptions&, Works
 template IncrementResult<2> advance(State<2>&, const StrainControl<2>&, const MechanicsOptions&, Workspace<2>&);
 template IncrementResult<3> advance(State<3>&, const StrainControl<3>&, const MechanicsOptions&, Workspace<3>&);
 template RelaxResult relax_fixed_cell(State<2>&, const MechanicsOptions&, Workspace<2>&, double, long long, double);
+template RelaxResult relax_under_control(State<2>&, const StrainControl<2>&, const MechanicsOptions&, Workspace<2>&, double,
+                                        long long, double);
+template RelaxResult relax_under_control(State<3>&, const StrainControl<3>&, const MechanicsOptions&, Workspace<3>&, double,
+                                        long long, double);
 template RelaxResult relax_fixed_cell(State<3>&, const MechanicsOptions&, Workspace<3>&, double, long long, double);
 template void refresh_contacts(State<2>&, const MechanicsOptions&, Workspace<2>&);
 template void refresh_contacts(State<3>&, const MechanicsOptions&, Workspace<3>&);

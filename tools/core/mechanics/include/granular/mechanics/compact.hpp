@@ -47,6 +47,8 @@ struct CompactOptions {
                                       // at P, whatever its phi (phi_target then only caps the approach)
   double fire_jam_fraction = 0.5;     // the same, frictionless approach by FIRE (compact.cpp approach_relaxed())
   double fire_overshoot = 2.0;        // FIRE approach: a relaxed packing above this x P is undone
+  double fire_approach_tolerance = 1e-3;  // FIRE approach: balance of its relaxations (x force scale);
+                                          // the packing then settles at P to approach_tolerance
   bool newton_approach = false;       // frictionless approach by Newton (as before FIRE; benchmarks)
   std::function<void(const std::string&)> log;  // progress lines (nullptr = silent)
   bool debug = false;                 // also log every increment

@@ -221,18 +221,26 @@ inline Rot<D> cross_rot(const Vec<D>& n, const Vec<D>& f) {
 
 /// Evaluate a contact from its branch vector l, radii, the reference tangential force (force on j
 /// at the reference) and the relative contact-point displacement Delta since the reference.
+/// `with_stiffness` false leaves the frictionless tangent k at zero (force-only callers: FIRE).
 template <int D>
 inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, double kt_ratio, const Vec<D>& l,
-                                           double Ri, double Rj, const Vec<D>& ft_ref, const Vec<D>& Delta) {
+                                           double Ri, double Rj, const Vec<D>& ft_ref, const Vec<D>& Delta,
+                                           bool with_stiffness = true) {
   ContactResponse<D> c;
   const double r = l.norm();
   c.n = l / r;
   c.overlap = Ri + Rj - r;
   law.evaluate(c.overlap, c.fn, c.kn);
   if (c.fn <= 0.0) return c;
+  if (!(mu > 0.0)) {
+    if (with_stiffness) {
+      const Mat<D> nn = c.n * c.n.transpose();  // evaluated first: kn (n n^T) rounds otherwise
+      c.k = c.kn * nn;
+    }
+    return c;
+  }
   const Mat<D> nn = c.n * c.n.transpose();
   c.k = c.kn * nn;
-  if (!(mu > 0.0)) return c;
   c.kt = kt_ratio * c.kn;
   // Reference force rotated into the current tangent plane, keeping its length.
   Vec<D> f0 = ft_ref - ft_ref.dot(c.n) * c.n;

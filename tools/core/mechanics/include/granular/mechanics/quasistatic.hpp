@@ -212,6 +212,7 @@ struct RelaxResult {
   long long steps = 0;    // FIRE steps
   double residual = 0.0;  // max residual / force scale at the end
   double pressure = 0.0;  // p at the end
+  double stress_error = 0.0;  // max relative error of the controlled stresses (relax_under_control)
 };
 
 /// Relax `state` at fixed cell by FIRE (damped pseudo-dynamics on the out-of-balance forces, the
@@ -225,6 +226,15 @@ struct RelaxResult {
 template <int D>
 RelaxResult relax_fixed_cell(State<D>& state, const MechanicsOptions& options, Workspace<D>& workspace,
                              double tolerance, long long max_steps, double unloaded_below = 0.0);
+
+/// The same relaxation with stress targets: the controlled strains of `control` (no imposed part)
+/// move with their stress residuals, as the cell of a barostat does, until both the force residual
+/// and the controlled stresses' relative error are below `tolerance`. For a packing near jamming
+/// taken to a pressure: the enthalpy minimum Newton must otherwise find through many contact
+/// changes (compact.cpp's final stage).
+template <int D>
+RelaxResult relax_under_control(State<D>& state, const StrainControl<D>& control, const MechanicsOptions& options,
+                                Workspace<D>& workspace, double tolerance, long long max_steps, double unloaded_below = 0.0);
 
 /// Make the stored contacts consistent with the geometry: detect contacts, set normal forces from
 /// the overlaps, keep stored tangential forces (rotated, on the cone). No motion.
