@@ -16,3 +16,8 @@ if(NOT "mechanics" IN_LIST GRANULAR_SKIP)
   add_executable(bench_conditioning conditioning/main.cpp)
   target_link_libraries(bench_conditioning PRIVATE granular_mechanics granular_core)
 endif()
+# Thread speed-up of the engine's stages on a tiled jammed packing (issue 7; plain program, CSV).
+if(NOT "mechanics" IN_LIST GRANULAR_SKIP)
+  add_executable(bench_threads threads/main.cpp)
+  target_link_libraries(bench_threads PRIVATE granular_mechanics granular_core)
+endif()

@@ -1,0 +1,104 @@
+// Thread speed-up of the engine's stages (issue 7, benchmark 4): a jammed packing (from compact)
+// tiled m x m x m (a periodic packing tiled is a jammed packing of m^3 N particles), then
+//  - FIRE relaxation steps at fixed cell (the compaction's approach; the residual runs on threads),
+//  - the assembly of K (stiffness_matrix: residual, then the matrix values, serial today),
+// each timed at every thread count. CSV on stdout: stage,n,threads,repeats,wall_s,cpu_s,per_call_us,speedup.
+// Usage: bench_threads JAMMED.h5 [--tile M] [--threads 1,2] [--steps K]
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <string>
+#include <vector>
+
+#include "granular/io.hpp"
+#include "granular/mechanics/quasistatic.hpp"
+#include "granular/mechanics/solvers.hpp"
+
+using namespace granular;
+using namespace granular::mechanics;
+
+namespace {
+State<3> tiled(const State<3>& s, int m) {
+  State<3> t;
+  const Mat<3> H = s.box.edges();  // cell vectors as rows
+  t.box.set_edges(m * H);
+  for (int a = 0; a < m; ++a)
+    for (int b = 0; b < m; ++b)
+      for (int c = 0; c < m; ++c)
+        for (int i = 0; i < s.size(); ++i) {
+          t.position.push_back(s.position[i] + H.transpose() * Vec<3>(a, b, c));
+          t.radius.push_back(s.radius[i]);
+        }
+  return t;
+}
+struct Timer {
+  std::chrono::steady_clock::time_point w = std::chrono::steady_clock::now();
+  std::clock_t c = std::clock();
+  double wall() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - w).count(); }
+  double cpu() const { return double(std::clock() - c) / CLOCKS_PER_SEC; }
+};
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: bench_threads JAMMED.h5 [--tile M] [--threads 1,2] [--steps K]\n");
+    return 2;
+  }
+  int tile = 1;
+  long long steps = 500;
+  std::vector<int> threads{1, 2};
+  for (int a = 2; a + 1 < argc; a += 2) {
+    const std::string k = argv[a], v = argv[a + 1];
+    if (k == "--tile") tile = std::stoi(v);
+    else if (k == "--steps") steps = std::stoll(v);
+    else if (k == "--threads") {
+      threads.clear();
+      for (std::size_t p = 0; p < v.size();) {
+        const std::size_t q = v.find(',', p);
+        threads.push_back(std::stoi(v.substr(p, q - p)));
+        p = q == std::string::npos ? v.size() : q + 1;
+      }
+    } else {
+      std::fprintf(stderr, "bench_threads: unknown option %s\n", k.c_str());
+      return 2;
+    }
+  }
+  const auto any = io::read_state(argv[1]);
+  if (!std::holds_alternative<State<3>>(any)) {
+    std::fprintf(stderr, "bench_threads: %s is not a 3D state\n", argv[1]);
+    return 2;
+  }
+  const State<3> s0 = tiled(std::get<State<3>>(any), tile);
+  std::printf("stage,n,threads,repeats,wall_s,cpu_s,per_call_us,speedup\n");
+  double base_fire = 0.0, base_k = 0.0;
+  for (int t : threads) {
+    MechanicsOptions o;
+    o.reference_pressure = 4e-5;
+    o.threads = t;
+    {
+      State<3> s = s0;
+      Workspace<3> ws;
+      relax_fixed_cell(s, o, ws, 1e-14, 1);  // list and pattern built outside the timing
+      const Timer tm;
+      const RelaxResult rr = relax_fixed_cell(s, o, ws, 1e-14, steps);
+      const double w = tm.wall();
+      if (t == threads.front()) base_fire = w;
+      std::printf("fire_step,%d,%d,%lld,%.4f,%.4f,%.2f,%.3f\n", s.size(), t, rr.steps, w, tm.cpu(), 1e6 * w / rr.steps,
+                  base_fire / w);
+    }
+    {
+      State<3> s = s0;
+      Workspace<3> ws;
+      Eigen::VectorXd g;
+      stiffness_matrix(s, o, ws, &g);
+      const int reps = 20;
+      const Timer tm;
+      for (int r = 0; r < reps; ++r) stiffness_matrix(s, o, ws, &g);
+      const double w = tm.wall();
+      if (t == threads.front()) base_k = w;
+      std::printf("assemble_K,%d,%d,%d,%.4f,%.4f,%.2f,%.3f\n", s.size(), t, reps, w, tm.cpu(), 1e6 * w / reps, base_k / w);
+    }
+    std::fflush(stdout);
+  }
+}
