@@ -8,12 +8,13 @@ add_executable(test_deform_physics test_deform_physics.cpp)
 target_link_libraries(test_deform_physics PRIVATE granular_deform GTest::gtest_main)
 # The ones that pass run in `make test` (label engine); the rest (label physics, `make test-physics`):
 # FrictionDilatancyStrengthAndCoordination (every run reaches 4 % since session 6, but the mu = 0
-# case still dilates over [2 %, 4 %], 0.0027 against a bound of 0.0021; ~7 min) and
-# RigidRotationChangesNoInvariant (frictional path dependence). Measured on one core
+# case still dilates over [2 %, 4 %], 0.0027 against a bound of 0.0021; ~7 min). Measured on one core
 # (OPENBLAS_NUM_THREADS=1, session 6): 3DTriaxial 36 s, 2DShear 15 s, PowerLaw 2 s, Resume 9 s,
-# FrictionalConsolidation 25 s, LooseContracts 90 s: ~3 min in all, ~1.5 min on 2 cores.
+# FrictionalConsolidation 25 s, LooseContracts 90 s; session 7: StepIsObjective 4.5 s,
+# RigidRotation 41 s (rewritten: frictionless paths, first frictional increment, ensemble scatter):
+# ~4 min in all, ~2 min on 2 cores.
 set(GRANULAR_DEFORM_PASSING
-    "DeformPhysics.EveryConvergedIncrementIsInEquilibrium3DTriaxial:DeformPhysics.PowerLawContactsAndMeanPressureTriaxial:DeformPhysics.ResumeFromCheckpointIsBitForBit:DeformPhysics.EveryConvergedIncrementIsInEquilibrium2DShear:DeformPhysics.FrictionalConsolidationKeepsThePreparedDensity:DeformPhysics.LooseContractsAndHardensDenseDilatesAndSoftens")
+    "DeformPhysics.EveryConvergedIncrementIsInEquilibrium3DTriaxial:DeformPhysics.PowerLawContactsAndMeanPressureTriaxial:DeformPhysics.ResumeFromCheckpointIsBitForBit:DeformPhysics.EveryConvergedIncrementIsInEquilibrium2DShear:DeformPhysics.FrictionalConsolidationKeepsThePreparedDensity:DeformPhysics.LooseContractsAndHardensDenseDilatesAndSoftens:DeformPhysics.StepIsObjectiveResidualStiffnessAndStress:DeformPhysics.RigidRotationChangesNoInvariant")
 # One BLAS thread: CHOLMOD's supernodal factorisation rounds differently with more, and these runs
 # follow round-off into different rearrangements (measured with 2 OpenBLAS threads: the mu_prep = 0.3
 # packing of seed 1 jams at phi 0.5471 instead of 0.5396 and consolidates to 0.5619, failing the

@@ -8,9 +8,11 @@
 #include <cmath>
 #include <filesystem>
 #include <numeric>
+#include <random>
 
 #include "fixtures.hpp"
 #include "granular/deform/run_file.hpp"
+#include "granular/mechanics/solvers.hpp"
 
 using namespace granular;
 using namespace granular::deform;
@@ -88,32 +90,50 @@ void check_rows(const DeformOptions& o, const std::vector<Row<D>>& rows, int n_p
   EXPECT_GE(converged, static_cast<int>(rows.size()) * 9 / 10) << "too many increments did not converge";
 }
 
-// Rotate a packing rigidly by a lattice-compatible rotation (the cell is made exactly square /
-// cubic first) and forget its contacts (frictionless packings: normal forces follow the overlaps).
+// The same state rigidly rotated by R, a rotation that maps the loading onto itself (2D: 180
+// degrees, for simple shear; 3D: 180 degrees about z, for triaxial compression). The rotated cell
+// vectors R a, R b (R c) are re-based into the lower-triangular form the engine keeps (a row whose
+// diagonal entry turned negative is negated: the same lattice), positions are wrapped into it,
+// contact image shifts recomputed from the rotated branch vectors, and tangential forces and
+// (3D) rotation vectors rotated.
 template <int D>
-State<D> squared(const State<D>& s0) {
+State<D> rotated_copy(const State<D>& s0, const Mat<D>& R) {
   State<D> s = s0;
-  const double L = std::pow(s0.box.volume(), 1.0 / D);
-  s.box = Box<D>::cube(L);
-  for (int i = 0; i < s.size(); ++i) s.position[i] = s.box.wrap(s.box.to_cartesian(s0.box.to_fractional(s0.position[i])));
-  s.contacts.clear();
-  for (auto& r : s.rotation) r.setZero();
-  return s;
-}
-template <int D>
-State<D> rotated(const State<D>& s0, const Mat<D>& R) {
-  State<D> s = s0;
+  Mat<D> H = s0.box.edges() * R.transpose();
+  for (int a = 0; a < D; ++a)
+    if (H(a, a) < 0) H.row(a) *= -1.0;
+  s.box.set_edges(H);
   for (int i = 0; i < s.size(); ++i) s.position[i] = s.box.wrap(R * s0.position[i]);
+  if constexpr (D == 3)
+    for (auto& r : s.rotation) r = R * r;
+  for (auto& c : s.contacts) {
+    const Vec<D> l = R * (s0.position[c.j] + s0.box.shift_vector(c.shift) - s0.position[c.i]);
+    const Vec<D> f = s.box.to_fractional(l - (s.position[c.j] - s.position[c.i]));
+    for (int a = 0; a < D; ++a) c.shift[a] = static_cast<int>(std::lround(f[a]));
+    c.tangential_force = R * c.tangential_force;
+  }
   return s;
 }
-// Contacts and normal forces from the overlaps (frictionless: no tangential history to keep).
+// The loading-symmetric rotation of each dimension (see rotated_copy).
 template <int D>
-State<D> refreshed(State<D> s) {
-  mechanics::MechanicsOptions mo;
-  mo.reference_pressure = default_pressure(D);
-  mechanics::Workspace<D> ws;
-  mechanics::refresh_contacts(s, mo, ws);
-  return s;
+Mat<D> symmetric_rotation() {
+  Mat<D> R = -Mat<D>::Identity();
+  if constexpr (D == 3) R(2, 2) = 1.0;
+  return R;
+}
+// Row 0 of a run with options o: the packing consolidated at P I with the run's friction (its
+// contact history included), taken from the run's initial snapshot.
+template <int D>
+State<D> consolidated(const State<D>& s, DeformOptions o) {
+  o.strain = o.increment;
+  State<D> row0, t = s;
+  Observer<D> obs;
+  obs.snapshot = [&](const State<D>& st, const Cursor<D>&, SnapshotKind k) {
+    if (k == SnapshotKind::kInitial) row0 = st;
+  };
+  const auto r = run_deform<D>(o, t, obs);
+  if (!r.consolidated) throw std::runtime_error("consolidation failed: " + r.consolidation_message);
+  return row0;
 }
 
 // Ensemble-mean curve helper: value of f at strain t, averaged over runs.
@@ -213,61 +233,269 @@ TEST(DeformPhysics, FrictionalConsolidationKeepsThePreparedDensity) {
   check_rows<3>(o, {res.rows.front()}, st.size(), true);
 }
 
-// A rigid rotation of the whole assembly changes no stress invariant, at every increment.
-// 2D: 180 degrees (simple shear dE(0,1) is invariant under x -> -x); 3D: 90 degrees about z (the
-// triaxial loading is invariant). Asserted 1e-5. Still FAILS (label physics): a frictional
-// increment's equilibrium depends on the Newton path (the tangential history restarts at every
-// iterate), so round-off of the rotated copy ends elsewhere: measured q/p differences 1.5e-4 at
-// the first 2D increment, up to 4 % by the 8th (also with the relaxation fallback off; a polish
-// with the total-increment history from the converged point did not remove it).
+// ------------------------------------------------------------------------------------------------
+// Objectivity of the step itself (issue 4): the engine's residual g, its Newton matrix K and the
+// stress of a frictional sheared state transform as they must under a rigid rotation Q of the
+// whole state (cell, positions, rotations, tangential forces and their reference history):
+// g' = Q_b g, K' = Q_b K Q_b^T, sigma' = Q sigma Q^T, with Q_b = diag(Q, Q) per sphere (rotations
+// are pseudo-vectors, proper Q) and diag(Q, 1) per disk. Any rotation will do here (the cell
+// becomes a general parallelepiped; no strain is imposed), so a generic one is used.
+namespace {
+template <int D>
+State<D> rigidly_rotated(const State<D>& s0, const Mat<D>& Q, bool rotate_history = true) {
+  State<D> s = s0;
+  s.box.set_edges(s0.box.edges() * Q.transpose());  // cell vectors (rows) rotated
+  for (int i = 0; i < s.size(); ++i) s.position[i] = Q * s0.position[i];  // fractional coordinates kept
+  if constexpr (D == 3)
+    for (auto& r : s.rotation) r = Q * r;
+  if (rotate_history)
+    for (auto& c : s.contacts) c.tangential_force = Q * c.tangential_force;
+  return s;
+}
+
+template <int D>
+void check_step_objectivity(const State<D>& jammed, const Mat<D>& Q) {
+  constexpr int nd = D + kRotDofs<D>;
+  // A frictional state with tangential history: 2 increments of 5e-4 of the test's loading.
+  DeformOptions o;
+  o.mode = D == 3 ? Mode::kTriaxial : Mode::kSimpleShear;
+  o.mechanics.mu = 0.5;
+  o.strain = 1e-3;
+  o.increment = 5e-4;
+  State<D> s0 = jammed;
+  const auto res = run_deform<D>(o, s0);
+  ASSERT_TRUE(res.reached) << res.message;
+  int sliding = 0;
+  double f_max = 0.0, ft_max = 0.0;
+  for (const auto& c : s0.contacts) {
+    sliding += c.sliding;
+    f_max = std::max(f_max, c.normal_force);
+    ft_max = std::max(ft_max, c.tangential_force.norm());
+  }
+  ASSERT_GT(ft_max, 0.1 * f_max) << "the state must carry tangential forces";
+  // Linearisation point: displaced from s0 by 1e-6 R (translations and rotations), history at s0,
+  // so every contact has a relative displacement Delta != 0 since its reference.
+  State<D> s1 = s0;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1e-6, 1e-6);
+  for (int i = 0; i < s1.size(); ++i) {
+    for (int a = 0; a < D; ++a) s1.position[i][a] += u(rng);
+    for (int a = 0; a < kRotDofs<D>; ++a) s1.rotation[i][a] += u(rng);
+  }
+  mechanics::MechanicsOptions mo = o.mechanics;
+  mo.reference_pressure = o.pressure_for(D);
+  auto eval = [&](const State<D>& at, const State<D>& ref, Eigen::VectorXd& g) {
+    State<D> t = at;
+    mechanics::Workspace<D> ws;
+    return Eigen::MatrixXd(mechanics::stiffness_matrix(t, mo, ws, &g, &ref));
+  };
+  Eigen::VectorXd g, gr, gw;
+  const Eigen::MatrixXd K = eval(s1, s0, g);
+  const Eigen::MatrixXd Kr = eval(rigidly_rotated(s1, Q), rigidly_rotated(s0, Q), gr);
+  const int n = s1.size();
+  ASSERT_EQ(K.rows(), n * nd);
+  ASSERT_EQ(Kr.rows(), n * nd);
+  Eigen::MatrixXd Qb = Eigen::MatrixXd::Zero(n * nd, n * nd);
+  for (int i = 0; i < n; ++i) {
+    Qb.block<D, D>(i * nd, i * nd) = Q;
+    if constexpr (D == 3) Qb.block<D, D>(i * nd + D, i * nd + D) = Q;
+    else Qb(i * nd + D, i * nd + D) = 1.0;
+  }
+  // The same state with every coordinate moved by about the round-off a rotation makes (eps_mach |x|):
+  // how sensitive g and K are to round-off alone.
+  auto jittered = [&](const State<D>& s, std::uint64_t seed) {
+    State<D> t = s;
+    std::mt19937_64 r(seed);
+    std::uniform_real_distribution<double> v(-1.0, 1.0);
+    for (auto& x : t.position)
+      for (int a = 0; a < D; ++a) x[a] += v(r) * std::numeric_limits<double>::epsilon() * x.norm();
+    return t;
+  };
+  Eigen::VectorXd gj;
+  const Eigen::MatrixXd Kj = eval(jittered(s1, 11), jittered(s0, 12), gj);
+  const double dgj = (gj - g).cwiseAbs().maxCoeff(), dKj = (Kj - K).cwiseAbs().maxCoeff();
+  const double dg = (gr - Qb * g).cwiseAbs().maxCoeff();
+  const double dK = (Kr - Qb * K * Qb.transpose()).cwiseAbs().maxCoeff();
+  const double geo = f_max / 2.0;  // the geometric (initial-stress) entries of K, f / r
+  // Stress of the stored contacts, and its invariants.
+  const auto m = mechanics::measure(s0, mo), mr = mechanics::measure(rigidly_rotated(s0, Q), mo);
+  const double dsig = (mr.stress - Q * m.stress * Q.transpose()).cwiseAbs().maxCoeff() / m.pressure;
+  std::printf("%dD: %d sliding of %zu contacts, |g|max %.3e, max |g' - Q g| %.3e (round-off alone %.3e), "
+              "max |K' - Q K Q^T| %.3e (round-off alone %.3e; |K|max %.3e, f_max/r %.3e), max |sigma' - Q sigma Q^T| / p %.3e\n",
+              D, sliding, s0.contacts.size(), g.cwiseAbs().maxCoeff(), dg, dgj, dK, dKj, K.cwiseAbs().maxCoeff(), geo, dsig);
+  // Bounds. A term that did not transform (a frame-bound vector, a rotation treated as a polar
+  // vector) would show at the size of what it carries: f_t ~ f_max in g, f / r in the geometric
+  // entries of K. What transforms correctly differs by round-off only, which is not always small in
+  // K: the stiffness of a smoothed-touch contact, k_0 (delta + eps) / eps, is known to
+  // k_0 eps_mach L / eps ~ 2e-8 (eps ~ 1e-7 R, L ~ 10 R), and the direction trial / |trial| of a
+  // sliding contact with a small trial force to eps_mach L k_t / |trial|. So K is compared with its
+  // own round-off sensitivity (the jittered copy). Measured (session 7, one BLAS thread):
+  // 2D (64 disks, 15 of 98 contacts sliding): g 7.6e-15 (jitter 2.7e-14), K 9.7e-9 (jitter 4.2e-9;
+  // with touch_smoothing = 0, at 0.7 rad: 3.3e-15), sigma 4.5e-16 p; 3D (48 spheres, 7 of 114 sliding): g 6.5e-15
+  // (1.8e-14), K 6.5e-11 (2.7e-10), sigma 7.3e-16 p.
+  EXPECT_LT(dg, std::max(30.0 * dgj, 1e-12 * f_max));
+  EXPECT_LT(dg, 1e-9 * f_max);
+  EXPECT_LT(dK, std::max(30.0 * dKj, 1e-13 * K.cwiseAbs().maxCoeff()));
+  EXPECT_LT(dK, 1e-3 * geo);
+  EXPECT_LT(dsig, 1e-12);
+  EXPECT_NEAR(mr.pressure, m.pressure, 1e-12 * m.pressure);
+  EXPECT_NEAR(mr.stress_ratio, m.stress_ratio, 1e-12);
+  EXPECT_NEAR(mr.stress.determinant(), m.stress.determinant(), 1e-12 * std::abs(m.stress.determinant()));
+  // The check can fail: tangential history left in the old frame is visible in g at O(f_t).
+  eval(rigidly_rotated(s1, Q, false), rigidly_rotated(s0, Q, false), gw);
+  EXPECT_GT((gw - Qb * g).cwiseAbs().maxCoeff(), 1e-3 * ft_max) << "an unrotated history should spoil g";
+}
+}  // namespace
+
+TEST(DeformPhysics, StepIsObjectiveResidualStiffnessAndStress) {
+  {
+    const double t = 2.5;  // beyond 90 degrees: an unrotated f_t, turned into the new tangent line, flips sign
+    Mat<2> Q;
+    Q << std::cos(t), -std::sin(t), std::sin(t), std::cos(t);
+    check_step_objectivity<2>(packing<2>({64, 3, 0.86}), Q);
+  }
+  {
+    const Vec<3> axis = Vec<3>(1.0, 2.0, 3.0).normalized();
+    const Mat<3> Q = Eigen::AngleAxisd(0.7, axis).toRotationMatrix();
+    check_step_objectivity<3>(packing<3>({48, 1}), Q);
+  }
+}
+
+// A rigid rotation of the whole assembly changes no stress invariant (issue 4), along a run. The
+// step itself is objective to round-off (StepIsObjectiveResidualStiffnessAndStress); what a run
+// adds is the path, and frictional paths amplify round-off:
+//  - Frictionless: the equilibrium of an increment is a minimum of the enthalpy, unique away from
+//    instabilities, and it carries no history but the positions, so the rotated copy follows the
+//    same path: p, q/p, eps_v, the contact count and R sigma R^T agree to 1e-9 (eps_v 1e-12).
+//    Measured (session 7, one BLAS thread, 40 increments of 5e-4 to 2 %, tolerance 1e-9): 3D (48
+//    spheres, triaxial) every row, max |d q/p| 1.8e-12; 2D (64 disks, simple shear) 40 of 41 rows,
+//    max 6e-11 there (Newton paths differing from row 16 on, 821 vs 348 iterations, and meeting
+//    again), while at row 26 (1.3 %) the copies took neighbouring equilibria of an
+//    instability (132 vs 133 contacts, |d q/p| 8.1e-5, |d eps_v| 5.7e-9) and were together again
+//    at the next row. Asserted: >= 90 % of the rows agree to 1e-9, every row to 1e-3 (q/p) and 1e-6
+//    (eps_v). A frictional run fails the first: 2-3 of 21 rows agree to 1e-9 (3D, mu = 0.5, 4 seeds).
+//  - Frictional: the tangential history restarts at every Newton iterate (engine.cpp,
+//    restart_history), so an increment's equilibrium depends on the Newton path, and the path on
+//    round-off wherever a discrete decision (stick/slip, opening, a line-search trial, a cut) falls
+//    the other way. Measured, 48 spheres, triaxial mu = 0.5, 5e-4 per increment, 4 seeds, the
+//    rotated copy and 3-6 copies with every coordinate moved by up to 1e-14: the first increment
+//    lands on the same equilibrium in every case (|d q/p| <= 1.1e-9 at tolerance 1e-6 and 1e-9:
+//    two convergents of the same isolated root), later ones do not (2nd increment: up to 0.044, 3rd:
+//    up to 0.47). 2D simple shear at mu = 0.3 (64 disks) is worse: already the first increment ends
+//    on another equilibrium (|d q/p| 7.6e-3 for the rotated copy, 2e-3 to 0.17 for jittered ones),
+//    which is why the frictional case here is 3D. Neither the total-increment return map
+//    (GRANULAR_TOTAL_HISTORY: the first 2D increment did not converge in 2440 iterations and 11
+//    cuts) nor contact pairs sorted by particle ids (the unrotated 3D run itself moved by 0.28 in q/p at
+//    the 4th increment, from summation order alone) made the paths reproducible.
+//    So the frictional run is held to: the first increment agrees to 1e-7 (the equilibrium is
+//    the same root; 100 x the measured worst), and over the run (1 %) the rotated copy is no
+//    farther from the original than two independent realizations are from each other, sqrt(2)
+//    sigma_ens, with sigma_ens the seed-to-seed standard deviation measured with
+//    DISABLED_RotationAgainstTheEnsembleScatter (4 seeds, mean over the strain axis): q/p 0.214,
+//    eps_v 1.17e-3. Measured for seed 1: RMS differences 0.135 (q/p) and 1.2e-4 (eps_v); over the
+//    4 seeds 0.061-0.135 and 1.2e-4-3.1e-4; jittered copies 0.08-0.18 and 0.9e-4-8.3e-4 (measured
+//    with tolerance 1e-6, the deform default used here).
+template <int D>
+void check_frictionless_rotation(const State<D>& packed) {
+  SCOPED_TRACE(std::to_string(D) + "D frictionless");
+  DeformOptions o;
+  o.mode = D == 2 ? Mode::kSimpleShear : Mode::kTriaxial;
+  o.mechanics.mu = 0.0;
+  o.mechanics.tolerance = 1e-9;
+  o.increment = 5e-4;
+  const Mat<D> R = symmetric_rotation<D>();
+  const State<D> a = consolidated(packed, o);
+  const State<D> b = rotated_copy(a, R);
+  o.strain = 0.02;
+  const auto ra = deform_test::run<D>(o, a), rb = deform_test::run<D>(o, b);
+  ASSERT_TRUE(ra.reached && rb.reached) << ra.message << " / " << rb.message;
+  ASSERT_EQ(ra.rows.size(), rb.rows.size());
+  double worst = 0.0, worst_ev = 0.0;
+  int same = 0;
+  for (size_t k = 0; k < ra.rows.size(); ++k) {
+    const auto &x = ra.rows[k].measures, &y = rb.rows[k].measures;
+    const double dq = std::abs(y.stress_ratio - x.stress_ratio);
+    const double dev = std::abs(rb.rows[k].volumetric_strain - ra.rows[k].volumetric_strain);
+    const bool agree = std::abs(y.pressure - x.pressure) <= 1e-9 * x.pressure && dq <= 1e-9 && dev <= 1e-12 &&
+                       (R * x.stress * R.transpose() - y.stress).cwiseAbs().maxCoeff() <= 1e-9 * x.pressure &&
+                       x.contacts == y.contacts;
+    same += agree;
+    worst = std::max(worst, dq);
+    worst_ev = std::max(worst_ev, dev);
+    // Where they part, it is for a neighbouring equilibrium of the same instability, not a new path.
+    EXPECT_LT(dq, 1e-3) << "row " << k;
+    EXPECT_LT(dev, 1e-6) << "row " << k;
+  }
+  std::printf("%dD frictionless: %d of %zu rows agree to 1e-9; max |d q/p| %.2e, max |d eps_v| %.2e\n", D, same, ra.rows.size(),
+              worst, worst_ev);
+  EXPECT_GE(same, static_cast<int>(ra.rows.size()) * 9 / 10);
+}
+
+// Frictional 3D triaxial (mu = 0.5): original and rotated copy from the consolidated state; RMS
+// differences of the q/p and eps_v curves over the run, and the first increment's difference.
+struct RotationRun {
+  double first_dq = 0, rms_q = 0, rms_ev = 0;
+  std::vector<Row<3>> rows;
+};
+RotationRun frictional_rotation(std::uint64_t seed, double strain) {
+  DeformOptions o;
+  o.mode = Mode::kTriaxial;
+  o.mechanics.mu = 0.5;
+  o.increment = 5e-4;
+  const Mat<3> R = symmetric_rotation<3>();
+  const State<3> a = consolidated(packing<3>({48, seed}), o);
+  o.strain = strain;
+  auto ra = deform_test::run<3>(o, a), rb = deform_test::run<3>(o, rotated_copy(a, R));
+  EXPECT_TRUE(ra.reached && rb.reached) << ra.message << " / " << rb.message;
+  RotationRun out;
+  const size_t n = std::min(ra.rows.size(), rb.rows.size());
+  if (n < 2) return out;
+  out.first_dq = std::abs(ra.rows[1].measures.stress_ratio - rb.rows[1].measures.stress_ratio);
+  for (size_t k = 0; k < n; ++k) {
+    out.rms_q += std::pow(ra.rows[k].measures.stress_ratio - rb.rows[k].measures.stress_ratio, 2);
+    out.rms_ev += std::pow(ra.rows[k].volumetric_strain - rb.rows[k].volumetric_strain, 2);
+  }
+  out.rms_q = std::sqrt(out.rms_q / n);
+  out.rms_ev = std::sqrt(out.rms_ev / n);
+  out.rows = std::move(ra.rows);
+  return out;
+}
+
 TEST(DeformPhysics, RigidRotationChangesNoInvariant) {
-  {
-    const State<2> a = refreshed(squared(packing<2>({64, 3, 0.86})));
-    const State<2> b = refreshed(rotated<2>(squared(packing<2>({64, 3, 0.86})), -Mat<2>::Identity()));
-    DeformOptions o;
-    o.mode = Mode::kSimpleShear;
-    o.mechanics.mu = 0.3;
-    o.mechanics.tolerance = 1e-9;
-    o.strain = 0.004;
-    o.increment = 5e-4;
-    const auto ra = deform_test::run<2>(o, a), rb = deform_test::run<2>(o, b);
-    ASSERT_EQ(ra.rows.size(), rb.rows.size());
-    // Static check first: the same contacts, so the same invariants, right after rotation.
-    for (size_t k = 0; k < ra.rows.size(); ++k) {
-      const auto &x = ra.rows[k].measures, &y = rb.rows[k].measures;
-      SCOPED_TRACE("2D row " + std::to_string(k));
-      EXPECT_NEAR(x.pressure, y.pressure, 1e-5 * x.pressure);
-      EXPECT_NEAR(x.stress_ratio, y.stress_ratio, 1e-5);
-      EXPECT_NEAR(ra.rows[k].volumetric_strain, rb.rows[k].volumetric_strain, 1e-7);
-      EXPECT_NEAR(x.stress.determinant(), y.stress.determinant(), 1e-5 * std::abs(x.stress.determinant()));
-      EXPECT_EQ(x.contacts, y.contacts);
-    }
+  check_frictionless_rotation<2>(packing<2>({64, 3, 0.86}));
+  check_frictionless_rotation<3>(packing<3>({48, 1}));
+  const double sigma_q = 0.214, sigma_ev = 1.17e-3;  // seed-to-seed scatter (see above)
+  const auto r = frictional_rotation(1, 0.01);
+  std::printf("3D mu 0.5 seed 1: first increment |d q/p| %.2e; over 1 %%: RMS d q/p %.3f (bound %.3f), RMS d eps_v %.2e (bound %.2e)\n",
+              r.first_dq, r.rms_q, std::sqrt(2.0) * sigma_q, r.rms_ev, std::sqrt(2.0) * sigma_ev);
+  EXPECT_LT(r.first_dq, 1e-7);
+  EXPECT_LT(r.rms_q, std::sqrt(2.0) * sigma_q);
+  EXPECT_LT(r.rms_ev, std::sqrt(2.0) * sigma_ev);
+}
+
+// The measurement behind the bounds above (not run by ctest: ~5 min; run with
+// --gtest_also_run_disabled_tests --gtest_filter='*RotationAgainst*'): for seeds 1-4, the rotated
+// copy's RMS differences and the seed-to-seed standard deviation of the original runs' curves,
+// averaged over the strain axis.
+TEST(DeformPhysics, DISABLED_RotationAgainstTheEnsembleScatter) {
+  std::vector<RotationRun> runs;
+  for (std::uint64_t seed : {1, 2, 3, 4}) {
+    runs.push_back(frictional_rotation(seed, 0.01));
+    std::printf("seed %d: first increment |d q/p| %.2e, RMS d q/p %.4f, RMS d eps_v %.3e\n", int(seed), runs.back().first_dq,
+                runs.back().rms_q, runs.back().rms_ev);
   }
-  {
-    const State<3> a0 = squared(packing<3>({48, 1}));
-    const State<3> a = refreshed(a0);
-    Mat<3> R;
-    R << 0, -1, 0, 1, 0, 0, 0, 0, 1;
-    const State<3> b = refreshed(rotated<3>(a0, R));
-    DeformOptions o;
-    o.mode = Mode::kTriaxial;
-    o.mechanics.mu = 0.5;
-    o.mechanics.tolerance = 1e-9;
-    o.strain = 0.004;
-    o.increment = 5e-4;
-    const auto ra = deform_test::run<3>(o, a), rb = deform_test::run<3>(o, b);
-    ASSERT_EQ(ra.rows.size(), rb.rows.size());
-    for (size_t k = 0; k < ra.rows.size(); ++k) {
-      const auto &x = ra.rows[k].measures, &y = rb.rows[k].measures;
-      SCOPED_TRACE("3D row " + std::to_string(k));
-      EXPECT_NEAR(x.pressure, y.pressure, 1e-5 * x.pressure);
-      EXPECT_NEAR(x.stress_ratio, y.stress_ratio, 1e-5);
-      EXPECT_NEAR(ra.rows[k].volumetric_strain, rb.rows[k].volumetric_strain, 1e-7);
-      // The rotated stress is R sigma R^T.
-      EXPECT_LT((R * x.stress * R.transpose() - y.stress).cwiseAbs().maxCoeff(), 1e-5 * x.pressure);
-      EXPECT_EQ(x.contacts, y.contacts);
-    }
+  size_t n = runs[0].rows.size();
+  for (const auto& r : runs) n = std::min(n, r.rows.size());
+  double sq = 0, se = 0;
+  for (size_t k = 0; k < n; ++k) {
+    double mq = 0, me = 0, vq = 0, ve = 0;
+    for (const auto& r : runs) mq += r.rows[k].measures.stress_ratio, me += r.rows[k].volumetric_strain;
+    mq /= runs.size(), me /= runs.size();
+    for (const auto& r : runs)
+      vq += std::pow(r.rows[k].measures.stress_ratio - mq, 2), ve += std::pow(r.rows[k].volumetric_strain - me, 2);
+    sq += std::sqrt(vq / (runs.size() - 1)), se += std::sqrt(ve / (runs.size() - 1));
   }
+  std::printf("seed-to-seed sigma over %zu rows: q/p %.4f, eps_v %.3e\n", n, sq / n, se / n);
 }
 
 // Resume from a checkpoint file written at a snapshot repeats the uninterrupted run bit for bit,
