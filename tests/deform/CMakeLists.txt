@@ -7,8 +7,9 @@ target_link_libraries(test_deform PRIVATE granular_deform)
 add_executable(test_deform_physics test_deform_physics.cpp)
 target_link_libraries(test_deform_physics PRIVATE granular_deform GTest::gtest_main)
 # The ones that pass run in `make test` (label engine); the rest (label physics, `make test-physics`):
-# FrictionDilatancyStrengthAndCoordination (every run reaches 4 % since session 6, but the mu = 0
-# case still dilates over [2 %, 4 %], 0.0027 against a bound of 0.0021; ~7 min). Measured on one core
+# FrictionDilatancyStrengthAndCoordination (passes since session 7, where its frictionless part became
+# an ensemble-scatter test of the dilatancy rate; 145 s CPU, left out of make test for its time and
+# because its r0 < r5 / 2 margin is 1.5 standard errors: see its comment). Measured on one core
 # (OPENBLAS_NUM_THREADS=1, session 6): 3DTriaxial 36 s, 2DShear 15 s, PowerLaw 2 s, Resume 9 s,
 # FrictionalConsolidation 25 s, LooseContracts 90 s; session 7: StepIsObjective 4.5 s,
 # RigidRotation 41 s (rewritten: frictionless paths, first frictional increment, ensemble scatter):

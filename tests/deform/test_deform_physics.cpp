@@ -570,18 +570,68 @@ TEST(DeformPhysics, ResumeFromCheckpointIsBitForBit) {
   check_resume(0.3);
 }
 
-// Figs. 12-14: simple shear of dense 48-sphere packings at mu = 0, 0.3, 0.5 (2 realizations).
+// Least-squares slope d eps_v / d gamma of one run over the rows with time in [from, to].
+double dilatancy_rate(const std::vector<Row<3>>& rows, double from, double to) {
+  double n = 0, st = 0, se = 0, stt = 0, ste = 0;
+  for (const auto& r : rows)
+    if (r.time >= from - 1e-12 && r.time <= to + 1e-12) {
+      n += 1, st += r.time, se += r.volumetric_strain, stt += r.time * r.time, ste += r.time * r.volumetric_strain;
+    }
+  return n > 2 ? (n * ste - st * se) / (n * stt - st * st) : NAN;
+}
+// Ensemble mean and standard error of the runs' dilatancy rates.
+std::pair<double, double> rate_mean_se(const std::vector<std::vector<Row<3>>>& runs, double from, double to,
+                                       const char* label) {
+  std::vector<double> r;
+  for (const auto& rows : runs) r.push_back(dilatancy_rate(rows, from, to));
+  const double m = std::accumulate(r.begin(), r.end(), 0.0) / r.size();
+  double v = 0;
+  for (double x : r) v += (x - m) * (x - m);
+  const double se = r.size() > 1 ? std::sqrt(v / (r.size() - 1) / r.size()) : NAN;
+  std::printf("%s d eps_v/d gamma over [%g, %g]: per run", label, from, to);
+  for (double x : r) std::printf(" %+.3f", x);
+  std::printf("; mean %+.3f, standard error %.3f\n", m, se);
+  return {m, se};
+}
+
+// Figs. 12-14: simple shear of dense 48-sphere packings at mu = 0.3, 0.5 (2 realizations, to 4 %)
+// and mu = 0 (4 realizations, to 8 %: frictionless runs are cheap, and their eps_v needs them).
+//
+// Frictionless dilatancy, as measured (session 7, one BLAS thread; seeds 1-6 to 12 % and mu = 0.5
+// seeds 1-6 to 6 %, same recipe): a frictionless eps_v(gamma) is a random walk of discrete events,
+// not a smooth curve. Between instabilities (Newton-only increments) it dilates a little; every
+// jump larger than 2e-3 in one increment is a compaction, and every one happened in an increment
+// that needed the relaxation fallback (FIRE at p = P: the unstable packing re-jams denser). Over
+// 12 %, Newton increments summed to +0.0002 ... +0.038 per seed and FIRE increments to -0.004 ...
+// -0.089; seed 5 lost 0.088 in one increment at 1.45 % (phi 0.637 -> 0.696, q/p 0.28 -> 2.26,
+// in 62 653 FIRE steps after 800 000 in the increment before: the 48 monodisperse spheres partly
+// ordered) and then dilated back slowly (rate +0.77 over [2, 4 %]). So the dilatancy rate of one
+// 48-sphere run over a 2 % window scatters by sd 0.39 over seeds 1-6 (0.11 over seeds 1-4), over
+// [2, 8 %] by 0.15 (seeds 1-4), while a mu = 0.5
+// run dilates smoothly at 0.267 (sd 0.086 over 6 seeds, every seed 0.17-0.37). The old test bound
+// (|change over [2 %, 4 %]| of the 2-seed mean < max(0.5 x the mu = 0.5 change, 2e-3)) was
+// therefore chance: the standard error of that mean is 0.006, three times the bound (measured
+// 0.0027 in session 6, -0.0002 now, with the same seeds).
+// The test now asks, with the rates' ensemble mean r and standard error se:
+//  - mu = 0 flat within its scatter: |r0| <= 3 se0 over [2 %, 8 %] (measured r0 = +0.025,
+//    se0 = 0.073: 0.34 se0; 3 se0 is the two-sided 94 % level of Student's t with 3 dof);
+//  - and far from the frictional rate: r0 < r5 / 2, r5 over [2 %, 4 %] (measured r5 = 0.270 from
+//    seeds 1, 2). This is the one that fails if frictionless shear dilated like the frictional one;
+//    its margin is 1.5 se0, so a change that re-draws the chaotic paths (round-off order) fails it
+//    with a probability of the order of 10 %: the cure then is more realizations, not a wider
+//    bound. 145 s CPU on one core (session 7; it was ~7 min before the session-6 engine fixes).
 TEST(DeformPhysics, FrictionDilatancyStrengthAndCoordination) {
-  const double gmax = 0.04;
+  const double gmax = 0.04, gmax0 = 0.08;
   const std::vector<double> mus{0.0, 0.3, 0.5};
   std::vector<std::vector<std::vector<Row<3>>>> runs(mus.size());
-  for (std::uint64_t seed : {1, 2}) {
+  for (std::uint64_t seed : {1, 2, 3, 4}) {
     const State<3>& s = packing<3>({48, seed});
     for (size_t k = 0; k < mus.size(); ++k) {
+      if (mus[k] > 0 && seed > 2) continue;
       DeformOptions o;
       o.mode = Mode::kSimpleShear;
       o.mechanics.mu = mus[k];
-      o.strain = gmax;
+      o.strain = mus[k] > 0 ? gmax : gmax0;
       o.increment = 5e-4;
       auto r = deform_test::run<3>(o, s);
       EXPECT_TRUE(r.reached) << r.message;
@@ -596,8 +646,8 @@ TEST(DeformPhysics, FrictionDilatancyStrengthAndCoordination) {
     z0.push_back(ensemble_at<3>(runs[k], 0.0, kZ));
     z1.push_back(ensemble_at<3>(runs[k], 0.01, kZ));
     zlate.push_back(ensemble_mean<3>(runs[k], 0.02, gmax, kZ));
-    std::printf("mu %.1f: ev(1%%) %+.4f ev(%g) %+.4f  q/p [2%%,end] %.3f  Z0 %.2f Z(1%%) %.2f Z[2%%,end] %.2f\n", mus[k],
-                ev_early[k], gmax, ev_end[k], ratio[k], z0[k], z1[k], zlate[k]);
+    std::printf("mu %.1f (%zu runs): ev(1%%) %+.4f ev(%g) %+.4f  q/p [2%%,%g] %.3f  Z0 %.2f Z(1%%) %.2f Z[2%%,%g] %.2f\n", mus[k],
+                runs[k].size(), ev_early[k], gmax, ev_end[k], gmax, ratio[k], z0[k], z1[k], gmax, zlate[k]);
   }
   // Dilatancy rises with mu, from the start.
   EXPECT_GT(ev_end[2], ev_end[1]);
@@ -608,11 +658,13 @@ TEST(DeformPhysics, FrictionDilatancyStrengthAndCoordination) {
   EXPECT_GT(ratio[2], ratio[1]);
   EXPECT_GT(ratio[1], ratio[0]);
   EXPECT_GT(ratio[0], 0.05);
-  // mu = 0: no dilatancy once steady (flat within the scatter: the change over [2%, end] is a small
-  // fraction of the frictional dilation over the same range).
-  const double flat0 = ensemble_at<3>(runs[0], gmax, kEv) - ensemble_at<3>(runs[0], 0.02, kEv);
-  const double flat5 = ensemble_at<3>(runs[2], gmax, kEv) - ensemble_at<3>(runs[2], 0.02, kEv);
-  EXPECT_LT(std::abs(flat0), std::max(0.5 * flat5, 2e-3));
+  // mu = 0: no dilatancy once steady, within the ensemble scatter, and far below the frictional rate.
+  const auto [r0, se0] = rate_mean_se(runs[0], 0.02, gmax0, "mu 0.0");
+  rate_mean_se(runs[1], 0.02, gmax, "mu 0.3");
+  const auto [r5, se5] = rate_mean_se(runs[2], 0.02, gmax, "mu 0.5");
+  EXPECT_LE(std::abs(r0), 3.0 * se0);
+  EXPECT_LT(r0, 0.5 * r5);
+  EXPECT_GT(r5, 0.0);
   // Z drops within the first 1 % strain, then fluctuates about a level (Fig. 14).
   for (size_t k = 1; k < mus.size(); ++k) {
     EXPECT_LT(z1[k], z0[k] - 0.3);
