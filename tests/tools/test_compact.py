@@ -40,3 +40,23 @@ def test_without_stop_at_jamming_a_target_above_jamming_fails(tmp):
             "--out", tmp / "dense.h5", check=False)
     assert r.returncode == 1 and "not reached" in r.stderr
     assert not (tmp / "dense.h5").exists()
+
+
+def test_an_unconverged_final_equilibrium_is_written_flagged_and_exits_1(tmp):
+    """Issue 8: a sweep must not take an unbalanced packing for a result, and the hours spent on it
+    are not thrown away. A tolerance below round-off (1e-16 of the mean force) cannot be met."""
+    run("pack", "--dim", "3", "--n", "48", "--phi", "0.30", "--seed", "1", "--out", tmp / "loose.h5")
+    r = run("compact", tmp / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--tolerance", "1e-16", "--threads", "1",
+            "--out", tmp / "dense.h5", check=False)
+    assert r.returncode == 1
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.startswith("compact: ") and "did not converge" in last and "dense.h5" in last
+    p, _ = attrs(tmp / "dense.h5")
+    assert p["converged"] == "0" and p["status"].startswith("failed: ")
+    # the state itself is still the jammed packing at P (only the 1e-16 balance was missed)
+    assert p["jammed"] == "1"
+    assert float(p["pressure_carried"]) == pytest.approx(4e-5, rel=1e-3)
+    # at a reachable tolerance the same job succeeds and says so
+    run("compact", tmp / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--threads", "1", "--out", tmp / "ok.h5")
+    p, _ = attrs(tmp / "ok.h5")
+    assert p["converged"] == "1" and p["status"] == "done"

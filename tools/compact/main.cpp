@@ -20,7 +20,8 @@ std::string num(double v) {
 }
 
 template <int D>
-io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const io::Provenance& prov) {
+io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const io::Provenance& prov,
+                            std::string& failure) {
   mech::CompactResult<D> r;
   try {
     r = mech::run_compact<D>(opt, s);
@@ -69,6 +70,18 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
      << " increments, " << num(r.seconds) << " s";
   if (!r.note.empty()) os << "; " << r.note;
   cli::log(cli::LogLevel::kInfo, os.str());
+  // The state is kept (hours of compaction are not thrown away) but the run failed: an unattended
+  // sweep must not take an unbalanced packing for a result (issue 8).
+  if (!r.converged) {
+    const auto& last = r.history.empty() ? mech::CompactRecord{} : r.history.back();
+    std::ostringstream fs;
+    fs << "the final equilibrium did not converge (" << last.iterations << " Newton iterations; p/P = "
+       << num(r.pressure / r.pressure_target) << "): state written with converged = 0";
+    failure = fs.str();
+    m.parameters["status"] = "failed: " + failure;
+  } else {
+    m.parameters["status"] = "done";
+  }
   return m;
 }
 
@@ -146,8 +159,10 @@ int main(int argc, char** argv) {
                         {"threads", opt.mechanics.threads}};
     const io::Provenance prov =
         cli::make_provenance("compact", argc, argv, j.dump(), {input}, {cli::provenance_json(in.provenance)});
-    io::FileModel out = std::visit([&](auto& s) { return compact_state(s, opt, prov); }, any);
+    std::string failure;
+    io::FileModel out = std::visit([&](auto& s) { return compact_state(s, opt, prov, failure); }, any);
     io::write_file(common.out, out, {common.force});
+    if (!failure.empty()) throw cli::RunFailed(common.out.string() + ": " + failure);
     return 0;
   });
 }
