@@ -159,9 +159,9 @@ struct Compactor {
   // barostat degree of freedom (relax_under_control), to the approach tolerance; Newton then only
   // polishes. From the bracketed packing (P/2 < p < 2 P) Newton alone has to find the enthalpy
   // minimum through many contact changes.
-  void settle_by_relaxation(const std::string& stage) {
+  void settle_by_relaxation(const std::string& stage, double tolerance, long long max_steps) {
     const RelaxResult rr =
-        relax_under_control(s, StrainControl<D>::isotropic_pressure(P), mech, ws, o.approach_tolerance, mech.relaxation_steps);
+        relax_under_control(s, StrainControl<D>::isotropic_pressure(P), mech, ws, tolerance, max_steps);
     r.relaxation_steps += rr.steps;
     if (o.debug)
       log(stage + ": relaxed at P in " + std::to_string(rr.steps) + " steps (residual " + std::to_string(rr.residual) +
@@ -170,12 +170,34 @@ struct Compactor {
 
   bool at_pressure(const std::string& stage) {
     if (mech.mu > 0) return ramp_to_pressure(stage);
-    if (relaxed()) settle_by_relaxation(stage);
     ws.substep_fraction = 1.0;
     MechanicsOptions mo = mech;
     mo.max_iterations = std::max(mech.max_iterations, 400);
-    const auto ir = advance(s, StrainControl<D>::isotropic_pressure(P), mo, ws);
-    account(ir);
+    IncrementResult<D> ir;
+    if (relaxed()) {
+      settle_by_relaxation(stage, o.approach_tolerance, mech.relaxation_steps);
+      // Measured at N = 3000 (session 8): from the packing settled to 1e-3, 1200 Newton iterations
+      // and the engine's relaxation fallback (which hands back to Newton at 1e-3) wandered at
+      // residuals 0.1-2 for 1900 s; FIRE to 1e-6 went through the rearrangement (residual up to
+      // 4e-2 on the way) and converged in 121 534 steps (phi 0.63586 -> 0.63595). A failed
+      // advance leaves the state where it started.
+      MechanicsOptions polish = mo;
+      polish.max_iterations = o.polish_iterations;
+      polish.relaxation_steps = 0;
+      ir = advance(s, StrainControl<D>::isotropic_pressure(P), polish, ws);
+      account(ir);
+      if (!ir.converged) {
+        log(stage + ": Newton polish did not converge in " + std::to_string(ir.iterations) +
+            " iterations: FIRE at P to the full tolerance");
+        settle_by_relaxation(stage, mech.tolerance, o.final_relaxation_steps);
+        ws.substep_fraction = 1.0;
+        ir = advance(s, StrainControl<D>::isotropic_pressure(P), mo, ws);
+        account(ir);
+      }
+    } else {
+      ir = advance(s, StrainControl<D>::isotropic_pressure(P), mo, ws);
+      account(ir);
+    }
     const Measures<D> m = record(stage, ir);
     log(stage + ": " + describe(m) + (ir.converged ? "" : " (not converged: " + ir.message + ")") +
         (o.debug ? " (" + std::to_string(ir.iterations) + " Newton iterations, " + std::to_string(ir.relaxation_steps) +

@@ -49,6 +49,12 @@ struct CompactOptions {
   double fire_overshoot = 2.0;        // FIRE approach: a relaxed packing above this x P is undone
   double fire_approach_tolerance = 1e-3;  // FIRE approach: balance of its relaxations (x force scale);
                                           // the packing then settles at P to approach_tolerance
+  // FIRE path, final stage: Newton polishes the packing settled at P for at most this many
+  // iterations; if it does not converge, FIRE relaxes it at P to the full tolerance (at most
+  // final_relaxation_steps steps) and Newton polishes again. Near jamming at N >= 3000 the settled
+  // packing is often not yet stable at P and must rearrange, which Newton does not get through.
+  int polish_iterations = 150;
+  long long final_relaxation_steps = 1000000;
   bool newton_approach = false;       // frictionless approach by Newton (as before FIRE; benchmarks)
   std::function<void(const std::string&)> log;  // progress lines (nullptr = silent)
   bool debug = false;                 // also log every increment
