@@ -128,7 +128,9 @@ MUS = ["0", "0.3", "10", "inf"]
 # The default increment (1e-4, of the order of the overlap / cell size): every increment converges
 # by Newton. At 1e-3 (50x the overlap) the mu >= 10 runs need sub-steps, cuts and 1e4-1e5 FIRE
 # relaxation steps per increment and lose half their contacts in the first increment.
-FRICTION_RUN = dict(strain=1e-3, increment=1e-4, every=2)
+# A frame at every increment (the rows are bit-identical to --snapshot-every 2, measured), so that
+# every mu = 10 and mu = inf state can be checked from the file.
+FRICTION_RUN = dict(strain=1e-3, increment=1e-4, every=1)
 
 
 @pytest.fixture(scope="module")
@@ -166,8 +168,9 @@ def _same_run(a, b, rows):
 def test_high_friction_consolidation_is_mu_infinity(friction_runs):
     """mu = 10 and mu = inf from the same state: while no contact slides at mu = 10 the cone is
     never active and the problem is the same, so the consolidation to P I (row 0, with the run's
-    friction since bb0d8eb) agrees to round-off. (The first shear increment agreed too while the
-    consolidation was frictionless; now it already differs by 10 % in q: finding 11 below.)"""
+    friction since bb0d8eb) agrees to round-off (measured: bit-identical). The later rows are not
+    compared: from increment 1 on the runs end in different equilibria (Z 3.625 vs 3.375 after
+    increment 1), each a solution of both problems (next two tests, finding 11)."""
     (p10, ok10), (pinf, okinf) = friction_runs["10"], friction_runs["inf"]
     assert ok10 and okinf
     _, _, slide = series(p10, "sliding_fraction")
@@ -175,19 +178,67 @@ def test_high_friction_consolidation_is_mu_infinity(friction_runs):
     _same_run(p10, pinf, slice(0, 1))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "engine (non-unique increment solution): no contact ever slides at mu = 10, yet from increment 2 "
-    "on the mu = 10 and mu = inf runs end in different equilibria (16 disks, increments of 1e-4: "
-    "q/p 0.68 vs 1.32, Z' 3.08 vs 3.38 after increment 2; Newton 121 vs 132 iterations). The mu = 10 "
-    "state is also an equilibrium of the mu = inf problem (f_t = k_t u_t on the whole path): the "
-    "unilateral-contact increment has several solutions and the Newton path picks one depending on mu "
-    "(trial iterates touch the cone). docs/robustness.md, finding 11."))
-def test_high_friction_without_sliding_is_mu_infinity(friction_runs):
-    """The whole mu = 10 run is the mu = inf run if no contact ever slides at mu = 10."""
-    (p10, _), (pinf, _) = friction_runs["10"], friction_runs["inf"]
-    _, _, slide = series(p10, "sliding_fraction")
-    assert slide.max() == 0
-    _same_run(p10, pinf, slice(None))
+EQUILIBRIUM = 2e-6  # net force and torque / mean normal force: the tools' tolerance (1e-6 of the force scale)
+
+
+def _touching(fr):
+    """Force-bearing contacts that overlap (not the smoothed first touch at a gap, see
+    MechanicsOptions::touch_smoothing, whose forces are ~1e-7 of the mean)."""
+    return (fr["fn"] > 0) & (ph.geometry(fr)[3] > 0)
+
+
+def test_infinite_friction_never_slides_and_is_not_bounded_by_a_cone(friction_runs):
+    """mu = inf is 'never slides', not 'a large cone': no contact of any frame is flagged sliding,
+    the sliding fraction is exactly 0, and the tangential force of an overlapping contact exceeds
+    f_n (measured: up to 3.6 f_n; 1.75e4 f_n on a contact at a gap), which no cone mu <= 1 would
+    allow. Every frame is an equilibrium at the tools' tolerance and carries P (stress formula)."""
+    path, ok = friction_runs["inf"]
+    assert ok
+    _, _, slide = series(path, "sliding_fraction")
+    assert np.all(slide == 0.0)
+    largest = 0.0
+    for t in range(ph.frames(path)):
+        fr = ph.frame(path, t)
+        assert not fr["sliding"].any(), t
+        fb, tb = ph.balance(fr)
+        assert fb < EQUILIBRIUM and tb < EQUILIBRIUM, (t, fb, tb)
+        np.testing.assert_allclose(ph.stress(fr)[1], P2, rtol=1e-6)
+        touch = _touching(fr)
+        largest = max(largest, (np.linalg.norm(fr["ft"][touch], axis=1) / fr["fn"][touch]).max())
+    assert largest > 1.0, largest
+
+
+def test_high_friction_states_are_infinite_friction_equilibria(friction_runs):
+    """Finding 11 (was a strict xfail demanding the whole mu = 10 run equal the mu = inf run).
+    A frictional quasi-static increment can have several equilibrium solutions (unilateral contact
+    with friction is not unique), and the two runs do end increment 1 in different equilibria from
+    the same row 0 (Z 3.625 vs 3.375), so path equality is not a physical requirement. What must
+    hold: every converged mu = 10 state in which no overlapping contact slides is an equilibrium of
+    the mu = inf problem as well. Checked from the file: force and torque balance at the tolerance,
+    every overlapping contact sticking and strictly inside the cone (there the mu = 10 contact law
+    is the mu = inf law), the contacts that do sit on the cone (smoothed first touches at a gap)
+    carrying forces below the tolerance, and p = P by the stress formula. Measured: all 11 frames
+    qualify; largest |f_t| / (10 f_n) on an overlapping contact 0.77; forces on the cone <= 4.8e-7
+    of the mean normal force; balance <= 4.8e-7."""
+    path, ok = friction_runs["10"]
+    assert ok
+    qualifying = 0
+    for t in range(ph.frames(path)):
+        fr = ph.frame(path, t)
+        touch = _touching(fr)
+        if fr["sliding"][touch].any():
+            continue  # a real contact slides: a mu = 10 state only (none measured on this path)
+        qualifying += 1
+        mean_fn = fr["fn"][fr["fn"] > 0].mean()
+        fb, tb = ph.balance(fr)
+        assert fb < EQUILIBRIUM and tb < EQUILIBRIUM, (t, fb, tb)
+        inside = np.linalg.norm(fr["ft"][touch], axis=1) / (10.0 * fr["fn"][touch])
+        assert inside.max() < 1.0 - 1e-6, (t, inside.max())
+        on_cone = fr["sliding"].astype(bool)
+        force = np.hypot(fr["fn"][on_cone], np.linalg.norm(fr["ft"][on_cone], axis=1))
+        assert np.all(force < 1e-6 * mean_fn), (t, force.max() / mean_fn)
+        np.testing.assert_allclose(ph.stress(fr)[1], P2, rtol=1e-6)
+    assert qualifying >= 2, qualifying  # row 0 and at least one increment
 
 
 def test_friction_raises_shear_strength(friction_runs):
