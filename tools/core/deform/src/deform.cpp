@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 namespace granular::deform {
 namespace {
@@ -111,6 +112,52 @@ mechanics::IncrementResult<D> consolidate(State<D>& s, double P, const DeformOpt
   return total;
 }
 
+// The pressures of a staged consolidation from the input's p_in to P: geometric, each stage changing
+// the pressure by at most `factor` (finding 6 of docs/robustness.md: an input jammed at 1e-3 brought
+// straight to 1e-6 lost its hydrostatic consolidation). {P} when p_in is within `factor` of P.
+std::vector<double> pressure_stages(double p_in, double P, double factor) {
+  const double span = std::abs(std::log(P / p_in));
+  const int n = (std::isfinite(span) && span > std::log(factor))
+                    ? static_cast<int>(std::ceil(span / std::log(factor) - 1e-9))
+                    : 1;
+  std::vector<double> stages;
+  for (int k = 1; k < n; ++k) stages.push_back(p_in * std::pow(P / p_in, static_cast<double>(k) / n));
+  stages.push_back(P);
+  return stages;
+}
+
+// Run `stage(P_k)` for each pressure of `stages` in turn with a fresh workspace between stages,
+// summing the engine's accounts; stops at the first stage that does not converge (its message
+// then names the stage's pressure when there is more than one).
+template <int D, class F>
+mechanics::IncrementResult<D> staged(const std::vector<double>& stages, mechanics::Workspace<D>& ws, F&& stage) {
+  mechanics::IncrementResult<D> total;
+  for (std::size_t k = 0; k < stages.size(); ++k) {
+    if (k > 0) ws = mechanics::Workspace<D>();
+    const auto ir = stage(stages[k]);
+    total.iterations += ir.iterations;
+    total.solver_iterations += ir.solver_iterations;
+    total.solver_seconds += ir.solver_seconds;
+    total.seconds += ir.seconds;
+    total.relaxation_steps += ir.relaxation_steps;
+    total.substeps += ir.substeps;
+    total.cuts += ir.cuts;
+    total.residual = ir.residual;
+    total.stress_error = ir.stress_error;
+    total.force_scale = ir.force_scale;
+    total.contacts = ir.contacts;
+    total.fraction_done = ir.fraction_done;
+    total.applied += ir.applied;
+    total.converged = ir.converged;
+    total.message = ir.message;
+    if (!ir.converged) {
+      if (stages.size() > 1) total.message = "at stage p = " + fmt(stages[k]) + ": " + ir.message;
+      break;
+    }
+  }
+  return total;
+}
+
 }  // namespace
 
 std::string_view to_string(Mode m) {
@@ -158,6 +205,7 @@ void DeformOptions::validate() const {
     bad("--tolerance", mechanics.tolerance, "must be in (0, 1)");
   if (snapshot_every < 1) bad("--snapshot-every", snapshot_every, "must be >= 1");
   if (max_stalled < 1) bad("max_stalled", max_stalled, "must be >= 1");
+  if (!(consolidation_factor > 1.0)) bad("consolidation_factor", consolidation_factor, "must be > 1");
 }
 
 template <int D>
@@ -233,17 +281,23 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& state, const Observ
                             fmt(P) + " (not jammed at P: compact it at this pressure first)");
     // Initial equilibrium under the hydrostatic stress P I (every normal stress P, shear stresses 0,
     // the cell free to change shape): row 0 and the first snapshot.
+    // An input far from P (e.g. jammed at 1e-3 for a run at 1e-6) is brought there in geometric
+    // stages of at most consolidation_factor each, every stage a full consolidation (finding 6).
     const State<D> input = state;
-    auto ir = consolidate<D>(state, P, o, mech, ws);
+    const auto stages = pressure_stages(m0.pressure, P, o.consolidation_factor);
+    auto ir = staged<D>(stages, ws, [&](double Pk) { return consolidate<D>(state, Pk, o, mech, ws); });
     res.consolidated = ir.converged;
     if (!ir.converged) {
       // No hydrostatic state reachable along the path (the engine could not follow it): keep the
-      // input's cell shape and only hold p = P, as the compaction did. Recorded in the result.
+      // input's cell shape and only hold p = P, as the compaction did (in the same stages).
+      // Recorded in the result.
       res.consolidation_message = ir.message;
       state = input;
       ws = mechanics::Workspace<D>();
       const int cons_iterations = ir.iterations;
-      ir = mechanics::advance(state, mechanics::StrainControl<D>::isotropic_pressure(P), mech, ws);
+      ir = staged<D>(stages, ws, [&](double Pk) {
+        return mechanics::advance(state, mechanics::StrainControl<D>::isotropic_pressure(Pk), mech, ws);
+      });
       ir.iterations += cons_iterations;
     }
     cur = Cursor<D>{};

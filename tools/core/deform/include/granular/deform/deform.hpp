@@ -61,6 +61,7 @@ struct DeformOptions {
   int max_stalled = 3;             // consecutive increments with no progress at all before giving up
   double min_input_pressure = 0.2; // the input must carry p >= this x P (a jammed packing)
   double consolidation_step = 0.05;  // initial stress path to P I: largest target change per step (x P)
+  double consolidation_factor = 10.0;  // an input far from P is consolidated in geometric pressure stages of at most this factor
   mechanics::MechanicsOptions mechanics;  // mu, law/lambda, tolerance, solver, threads
 
   DeformOptions();
