@@ -21,7 +21,7 @@ OBSERVABLES = ["strain", "stress", "pressure", "stress_ratio", "volumetric_strai
                "iterations", "solver_iterations", "residual", "converged", "cuts"]
 
 # A small jammed 2D packing (disks at P = 6e-5), made by the real tools.
-DENSE_2D = dict(dim=2, n=40, seed=3, loose_phi=0.5, phi=0.80)
+DENSE_2D = dict(dim=2, n=40, seed=3, loose_phi=0.5, phi=0.95)
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +30,9 @@ def dense(tmp_path_factory):
     p = DENSE_2D
     run("pack", "--dim", p["dim"], "--n", p["n"], "--phi", p["loose_phi"], "--seed", p["seed"],
         "--out", d / "loose.h5")
-    run("compact", d / "loose.h5", "--phi", p["phi"], "--out", d / "dense.h5")
+    # jammed at P whatever its density (--phi only caps the approach): a target below jamming would
+    # give a packing that carries no load, which deform refuses.
+    run("compact", d / "loose.h5", "--phi", p["phi"], "--stop-at-jamming", "--out", d / "dense.h5")
     return d / "dense.h5"
 
 
