@@ -21,3 +21,8 @@ if(NOT "mechanics" IN_LIST GRANULAR_SKIP)
   add_executable(bench_threads threads/main.cpp)
   target_link_libraries(bench_threads PRIVATE granular_mechanics granular_core)
 endif()
+# Solvers on compacted packings: relaxation, CG, LDLT, CHOLMOD on one Newton system (issue 3; CSV).
+if(NOT "mechanics" IN_LIST GRANULAR_SKIP)
+  add_executable(bench_solvers solvers/main.cpp)
+  target_link_libraries(bench_solvers PRIVATE granular_mechanics granular_core)
+endif()
