@@ -25,7 +25,7 @@ build: deps
 
 # `make test` runs every ctest not labelled `physics` (unit tests and the engine's physics suite,
 # label `engine`) and every pytest not marked `physics`. What is still left out needs long
-# frictional deform runs (tests/deform, tests/tools/test_deform.py, the frictional extremes):
+# frictional deform runs (tests/deform, the frictional extremes):
 # `make test-physics` runs those. The workflow test runs the whole DAG of the tiny `test` profile
 # with the real tools (about 2 min on 2 cores).
 test: build

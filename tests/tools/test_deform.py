@@ -11,8 +11,9 @@ import h5py
 import numpy as np
 import pytest
 
-# Engine-dependent (real compact + frictional deform): run by `make test-physics` (pytest.ini).
-pytestmark = pytest.mark.physics
+# Real compact + frictional deform on 40 disks: ~40 s for the file on the loaded 2-core machine.
+# Part of `make test` since session 8 (issue 8 asks for the SIGKILL test to run; before, it was
+# marked `physics` and CI never ran it, which hid a fixture that had stopped producing a jammed input).
 
 from conftest import run, tool
 
