@@ -473,7 +473,7 @@ TEST(DeformPhysics, RigidRotationChangesNoInvariant) {
   EXPECT_LT(r.rms_ev, std::sqrt(2.0) * sigma_ev);
 }
 
-// The measurement behind the bounds above (not run by ctest: ~5 min; run with
+// The measurement behind the bounds above (not run by ctest: ~105 s CPU; run with
 // --gtest_also_run_disabled_tests --gtest_filter='*RotationAgainst*'): for seeds 1-4, the rotated
 // copy's RMS differences and the seed-to-seed standard deviation of the original runs' curves,
 // averaged over the strain axis.
