@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # deform speed/accuracy trade (issue 4): bench/results/deform_tradeoff.{csv,png}.
-# Usage: bench/deform_tradeoff.sh BIN_DIR [--quick]
+# Usage: bench/deform_tradeoff.sh BIN_DIR [--quick] [more deform_tradeoff.py options, e.g. --sizes 48]
 set -euo pipefail
 bin=${1:-build/bin}
-exec /usr/bin/python3 "$(dirname "$0")/deform_tradeoff.py" --bin "$bin" ${2:+--quick}
+shift || true
+exec /usr/bin/python3 "$(dirname "$0")/deform_tradeoff.py" --bin "$bin" "$@"
