@@ -1,10 +1,13 @@
 #!/usr/bin/python3
-"""Speed/accuracy trade of `deform` (issue 4): a triaxial ensemble (mu = 0.5, phi0 = dense,
-sigma_2 = sigma_3 = P, to 10 % axial strain) run over a grid of strain increments x equilibrium
-tolerances x linear solvers. For each setting: CPU time (user + sys of the deform process; the
-machine may be shared, so wall time is recorded too but not plotted), and the error of the
-ensemble-mean stress-ratio and dilatancy curves relative to the most accurate setting (smallest
-increment, tightest tolerance, direct solver), RMS over the strain axis.
+"""Speed/accuracy trade of `deform` (issue 4): a triaxial ensemble (mu = 0.5, dense packings jammed
+at P, sigma_2 = sigma_3 = P; 48 spheres to 10 % axial strain, 1000 spheres to 0.1 %) run over a grid
+of (strain increment, equilibrium tolerance, linear solver) settings. For each setting: CPU time
+(user + sys of the deform process; the machine may be shared, so wall time is recorded too but not
+plotted), and the error of the ensemble-mean stress-ratio and dilatancy curves relative to the
+reference setting (the first of the grid), RMS and max over the strain both reached. Runs that stop
+early (exit 1) or hit the CPU cap are kept, counted, and compared over the strain they reached; they
+are not eligible for the Pareto front. Results of the same deform binary and command are reused
+from --work (--fresh reruns).
 
 Writes bench/results/deform_tradeoff.csv and deform_tradeoff.png (Pareto plot).
 
@@ -13,10 +16,11 @@ Runs with one OpenMP and one OpenBLAS thread (--threads 1, OPENBLAS_NUM_THREADS=
 """
 import argparse
 import csv
-import itertools
+import json
 import os
 import pathlib
 import resource
+import signal
 import subprocess
 import sys
 import time
@@ -27,25 +31,62 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results"
 
-FULL = dict(
-    increments=[1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2],
-    tolerances=[1e-4, 1e-6, 1e-8],
-    solvers=["cholmod", "ldlt", "cg", "relaxation"],
-    seeds={48: [1, 2, 3], 1000: [1]},
-    # Large systems: the smallest increments cost hours; they start at 1e-4 (reference there).
-    min_increment={48: 1e-5, 1000: 1e-4},
-)
-# Quick: the tightest tolerance is deform's default 1e-6. At 1e-7 the reference run of seed 2
-# (48 spheres, increments 1e-4) stopped at 6.3 % strain: Newton stalled at a residual of 1.1e-6 for 3
-# increments in a row (session 7), so the curves could not be compared to 10 %.
-QUICK = dict(
-    increments=[1e-4, 1e-3, 1e-2],
-    tolerances=[1e-4, 1e-6],
-    solvers=["cholmod", "cg"],
-    seeds={48: [1, 2], 1000: [1]},
-    min_increment={48: 1e-4, 1000: 1e-3},
-)
-STRAIN = 0.10
+# The grid, per size: explicit settings (increment, tolerance, solver), the first is the reference.
+# Sized to ~100 CPU-minutes on one core (measured 2026-12-14, docs/deform.md "Speed/accuracy trade
+# (measured)"). A product grid does not fit: a 48-sphere run to 10 % costs ~170 s whatever the
+# increment from 1e-4 up (the engine sub-steps large increments to the step it can converge), so
+# each 3-realization point costs 3-11 CPU-minutes. 1000 spheres: one increment of 1e-4 costs ~4
+# CPU-minutes, so 10 % strain (~60 CPU-hours per run) is out of reach; that size runs to 0.1 % with
+# a CPU cap per run, and the table says how far each run got. Full grid: ~90 CPU-minutes.
+FULL = {
+    48: dict(
+        seeds=[1, 2, 3], strain=0.10,
+        cpu_cap=dict(default=1200, relaxation=300),
+        settings=[  # in order of importance: the table is written after every point
+            # Reference: deform's default, the smallest increment that gets (nearly) to 10 %: at 3e-5
+            # all 3 realizations stopped (no progress in 3 increments at 2.3, 1.3, 7.1 %), so 3e-5 is
+            # compared over the strain it reached; the reference's seed 3 stopped at 8.9 %, so every
+            # point is compared over [0, 8.9 %]. 1e-5 (~3x the cost of 3e-5) was not run.
+            (1e-4, 1e-6, "cholmod"),
+            (3e-5, 1e-6, "cholmod"),
+            (1e-2, 1e-4, "cholmod"),
+            (1e-3, 1e-4, "cholmod"),
+            (1e-3, 1e-6, "cholmod"),
+            (1e-2, 1e-6, "cholmod"),
+            # The solvers at the cheapest point. Frictional iterations are solved by sparse LU
+            # whatever --solver says (K is non-symmetric, docs/engine.md); the choice only acts on
+            # sticking-only / elastic fallback iterations.
+            (1e-2, 1e-4, "cg"),
+            (1e-2, 1e-4, "ldlt"),
+            (1e-2, 1e-4, "relaxation"),
+            (1e-2, 1e-8, "cholmod"),
+            (1e-4, 1e-4, "cholmod"),
+        ]),
+    1000: dict(
+        seeds=[1], strain=1e-3,
+        cpu_cap=dict(default=300, reference=900),
+        settings=[
+            # ~6 s per Newton iteration (sparse LU of the 6000-dof frictional K): the reference
+            # reaches 4 increments (4e-4) in its 900 s. A single increment of 1e-3 at 1e-6 did not
+            # finish in 637 s CPU (probe, 2026-12-14), so that point is left out.
+            (1e-4, 1e-6, "cholmod"),
+            (1e-3, 1e-4, "cholmod"),
+        ]),
+}
+# Quick (make bench --quick, < 5 min): 48 spheres, one realization, to 2 %; the tightest tolerance
+# is deform's default 1e-6 (at 1e-7 the reference run of seed 2, 48 spheres, increments 1e-4,
+# stopped at 6.3 % strain: Newton stalled at a residual of 1.1e-6 for 3 increments in a row).
+QUICK = {
+    48: dict(
+        seeds=[1], strain=0.02,
+        cpu_cap=dict(default=120),
+        settings=[
+            (1e-4, 1e-6, "cholmod"),
+            (1e-3, 1e-6, "cholmod"),
+            (1e-3, 1e-4, "cholmod"),
+            (1e-2, 1e-4, "cg"),
+        ]),
+}
 MU = 0.5
 PRESSURE = 4e-5
 PHI_DENSE = 0.66  # cap of the approach: compact --stop-at-jamming writes the state jammed at P (phi ~0.62-0.64)
@@ -54,11 +95,16 @@ PHI_DENSE = 0.66  # cap of the approach: compact --stop-at-jamming writes the st
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
 
 
-def sh(cmd, log=None):
-    """Run cmd; returns (process, wall seconds, CPU seconds = user + sys of the child)."""
+def sh(cmd, log=None, cpu_cap=None):
+    """Run cmd; returns (process, wall seconds, CPU seconds = user + sys of the child). cpu_cap: CPU
+    seconds after which the child gets SIGXCPU (RLIMIT_CPU; SIGKILL 30 s later)."""
+    def limit():
+        if cpu_cap:
+            resource.setrlimit(resource.RLIMIT_CPU, (int(cpu_cap), int(cpu_cap) + 30))
+
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.monotonic()
-    p = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, env=ENV)
+    p = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, env=ENV, preexec_fn=limit)
     dt = time.monotonic() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
@@ -97,100 +143,173 @@ def curves(path):
     return t, q, ev, conv, it
 
 
+def parse_settings(text):
+    """'1e-3:1e-6:cholmod,1e-2:1e-4:cg' -> [(1e-3, 1e-6, 'cholmod'), ...]"""
+    out = []
+    for item in text.split(","):
+        inc, tol, sol = item.split(":")
+        out.append((float(inc), float(tol), sol))
+    return out
+
+
+def binary_stamp(path):
+    st = pathlib.Path(path).stat()
+    return f"{st.st_size}:{st.st_mtime_ns}"
+
+
+def run_one(bin_dir, inp, out, n, seed, setting, strain, mu, cap, reuse, log):
+    """One deform run, or its cached result (same binary, same command). Returns a dict with the
+    status ('done', 'stopped': exit 1 with a file, 'capped': killed at the CPU cap with a checkpoint,
+    'failed'), CPU and wall seconds, and the curves."""
+    inc, tol, sol = setting
+    # Checkpoints every 0.5 % strain (every 1/20 of a shorter run): a run killed at the CPU cap keeps
+    # its rows up to there.
+    every = max(1, int(round(min(0.005, strain / 20) / inc)))
+    cmd = [bin_dir / "deform", inp, "--mode", "triaxial", "--strain", strain, "--mu", mu, "--pressure", PRESSURE,
+           "--increment", inc, "--tolerance", tol, "--solver", sol, "--snapshot-every", every, "--threads", 1,
+           "--log-level", "warn", "--out", out, "--force"]
+    side = out.with_suffix(".json")
+    key = dict(cmd=" ".join(map(str, cmd)), binary=binary_stamp(bin_dir / "deform"), cap=cap)
+    meta = None
+    if reuse and side.exists() and (out.exists() or json.loads(side.read_text()).get("status") == "failed"):
+        old = json.loads(side.read_text())
+        if all(old.get(k) == v for k, v in key.items()):
+            meta = old
+    if meta is None:
+        p, dt, dc = sh(cmd, log, cpu_cap=cap)
+        if p.returncode == 0:
+            status = "done"
+        elif p.returncode == 1 and out.exists():
+            status = "stopped"  # no progress in 3 increments: the file holds the rows up to there
+        elif p.returncode in (-signal.SIGXCPU, -signal.SIGKILL) and out.exists():
+            status = "capped"
+        else:
+            status = "failed"
+        msg = p.stderr.strip().splitlines()[-1][:200] if p.stderr.strip() else ""
+        meta = dict(key, status=status, returncode=p.returncode, cpu_s=dc, wall_s=dt, message=msg)
+        side.write_text(json.dumps(meta))
+    if meta["status"] != "failed":
+        meta["curves"] = curves(out)
+    if meta["status"] != "done":
+        print(f"  n={n} seed={seed} {inc:g} {tol:g} {sol}: {meta['status']} (exit {meta['returncode']}, "
+              f"{meta['cpu_s']:.0f} s CPU): {meta['message']}", flush=True)
+    return meta
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bin", default=str(ROOT / "build" / "bin"))
-    ap.add_argument("--quick", action="store_true", help="fewer grid points and realizations")
-    ap.add_argument("--sizes", default="48,1000")
+    ap.add_argument("--quick", action="store_true", help="fewer grid points and realizations (< 5 min)")
+    ap.add_argument("--sizes", help="comma-separated sizes of the grid (default: all of it)")
+    ap.add_argument("--settings", help="replace the grid: INC:TOL:SOLVER,... (the first is the reference)")
+    ap.add_argument("--seeds", help="replace the realizations: 1,2,...")
     ap.add_argument("--mu", type=float, default=MU, help="friction (the issue's study: 0.5)")
     ap.add_argument("--work", default=os.environ.get("TMPDIR", "/tmp") + "/granular_deform_tradeoff")
+    ap.add_argument("--fresh", action="store_true", help="rerun every point (default: reuse the results in "
+                    "--work of the same deform binary and command)")
     ap.add_argument("--out", default=str(RESULTS / "deform_tradeoff.csv"))
     a = ap.parse_args()
     grid = QUICK if a.quick else FULL
     bin_dir = pathlib.Path(a.bin)
-    work = pathlib.Path(a.work)
+    work = pathlib.Path(a.work) / ("quick" if a.quick else "")  # run files are named without the strain
     work.mkdir(parents=True, exist_ok=True)
     RESULTS.mkdir(parents=True, exist_ok=True)
     log = open(work / "log.txt", "a")
-    sizes = [int(s) for s in a.sizes.split(",")]
-    x = np.linspace(0.0, STRAIN, 201)  # common strain axis of the error
+    sizes = [int(s) for s in a.sizes.split(",")] if a.sizes else sorted(grid)
+    if any(n not in grid for n in sizes):
+        sys.exit(f"--sizes: the grid has {sorted(grid)}")
     rows = []
     for n in sizes:
-        seeds = grid["seeds"][n]
+        g = grid[n]
+        seeds = [int(s) for s in a.seeds.split(",")] if a.seeds else g["seeds"]
+        settings = parse_settings(a.settings) if a.settings else list(g["settings"])
+        ref_setting = settings[0]
+        strain = g["strain"]
+        x = np.linspace(0.0, strain, 201)  # common strain axis of the error
         inputs = {s: make_input(bin_dir, work, n, s, log) for s in seeds}
-        settings = [(inc, tol, sol) for inc, tol, sol in itertools.product(grid["increments"], grid["tolerances"],
-                                                                          grid["solvers"])
-                    if inc >= grid["min_increment"][n]]
-        # The relaxation solver is the paper's, kept for fidelity: at 1000 spheres only at coarse points.
-        if n >= 1000:
-            settings = [s for s in settings if s[2] != "relaxation" or s[0] >= 1e-3]
-        ref_setting = (min(s[0] for s in settings), min(s[1] for s in settings), "cholmod")
-        if ref_setting not in settings:
-            settings.append(ref_setting)
-        settings.sort(key=lambda s: (s != ref_setting, -s[0], -s[1], s[2]))
+        per_seed_ref = None
         means = {}
-        for inc, tol, sol in settings:
+        for setting in settings:
+            inc, tol, sol = setting
+            cap = g["cpu_cap"].get("reference" if setting == ref_setting else sol, g["cpu_cap"]["default"])
             q_all, ev_all, wall, cpu, incs, iters, nonconv = [], [], 0.0, 0.0, 0, 0, 0
-            stopped, reached = 0, STRAIN
+            status = dict(done=0, stopped=0, capped=0, failed=0)
+            reached = strain
             for s in seeds:
                 out = work / f"run_{n}_{s}_{inc:g}_{tol:g}_{sol}.h5"
-                cmd = [bin_dir / "deform", inputs[s], "--mode", "triaxial", "--strain", STRAIN, "--mu", a.mu,
-                       "--pressure", PRESSURE, "--increment", inc, "--tolerance", tol, "--solver", sol,
-                       "--snapshot-every", 1000000, "--threads", 1, "--log-level", "warn", "--out", out, "--force"]
-                p, dt, dc = sh(cmd, log)
-                # Exit 1 with a run file: the run stopped early (no progress in 3 increments) and the
-                # file holds its rows up to there; those are kept, and the curves compared only over
-                # the strain every run reached.
-                if p.returncode not in (0, 1) or not out.exists():
-                    print(f"  n={n} seed={s} {inc:g} {tol:g} {sol}: exit {p.returncode}: {p.stderr.strip()[:200]}")
-                    q_all = None
-                    break
-                t, q, ev, conv, it = curves(out)
-                if p.returncode != 0:
-                    print(f"  n={n} seed={s} {inc:g} {tol:g} {sol}: stopped at strain {t[-1]:.4g}: "
-                          f"{p.stderr.strip().splitlines()[-1][:160]}")
-                stopped += int(p.returncode != 0)
+                m = run_one(bin_dir, inputs[s], out, n, s, setting, strain, a.mu, cap, not a.fresh, log)
+                status[m["status"]] += 1
+                wall += m["wall_s"]
+                cpu += m["cpu_s"]
+                if m["status"] == "failed":
+                    reached = 0.0
+                    continue
+                t, q, ev, conv, it = m["curves"]
                 reached = min(reached, float(t[-1]))
                 qi, ei = np.interp(x, t, q), np.interp(x, t, ev)
                 qi[x > t[-1] + 1e-12] = np.nan
                 ei[x > t[-1] + 1e-12] = np.nan
                 q_all.append(qi)
                 ev_all.append(ei)
-                wall += dt
-                cpu += dc
                 incs += len(t) - 1
                 iters += int(it.sum())
                 nonconv += int((conv == 0).sum())
-                out.unlink()
-            if q_all is None:
-                continue
-            means[(inc, tol, sol)] = (np.mean(q_all, axis=0), np.mean(ev_all, axis=0))
-            if ref_setting not in means:
-                sys.exit(f"the reference setting {ref_setting} did not run")
-            qr, er = means[ref_setting]
-            qm, em = means[(inc, tol, sol)]
-            both = ~np.isnan(qr) & ~np.isnan(qm)
-            qr, er, qm, em = qr[both], er[both], qm[both], em[both]
             row = dict(n=n, realizations=len(seeds), increment=inc, tolerance=tol, solver=sol,
-                       cpu_s=cpu / len(seeds), wall_s=wall / len(seeds), ms_per_increment=1e3 * cpu / max(incs, 1),
-                       newton_per_increment=iters / max(incs, 1), nonconverged=nonconv, stopped=stopped,
-                       strain_reached=reached, strain_compared=float(x[both].max()) if both.any() else 0.0,
-                       err_ratio_rms=float(np.sqrt(np.mean((qm - qr) ** 2))),
-                       err_ev_rms=float(np.sqrt(np.mean((em - er) ** 2))),
-                       err_ratio_max=float(np.max(np.abs(qm - qr))), err_ev_max=float(np.max(np.abs(em - er))),
-                       ratio_end=float(qm[-1]), ev_end=float(em[-1]),
-                       reference=int((inc, tol, sol) == ref_setting))
+                       cpu_s=cpu / len(seeds), wall_s=wall / len(seeds), cpu_cap_s=cap,
+                       ms_per_increment=1e3 * cpu / max(incs, 1), newton_per_increment=iters / max(incs, 1),
+                       increments=incs, nonconverged=nonconv, stopped=status["stopped"], capped=status["capped"],
+                       failed=status["failed"], strain_reached=reached)
+            if status["failed"] == 0:
+                means[setting] = (np.mean(q_all, axis=0), np.mean(ev_all, axis=0))
+                if setting == ref_setting:
+                    per_seed_ref = (np.array(q_all), np.array(ev_all))
+            if ref_setting not in means:
+                sys.exit(f"the reference setting {ref_setting} did not run (n = {n})")
+            if setting in means:
+                qr, er = means[ref_setting]
+                qm, em = means[setting]
+                both = ~np.isnan(qr) & ~np.isnan(qm)
+                qr, er, qm, em = qr[both], er[both], qm[both], em[both]
+                row.update(strain_compared=float(x[both].max()) if both.any() else 0.0,
+                           err_ratio_rms=float(np.sqrt(np.mean((qm - qr) ** 2))),
+                           err_ev_rms=float(np.sqrt(np.mean((em - er) ** 2))),
+                           err_ratio_max=float(np.max(np.abs(qm - qr))), err_ev_max=float(np.max(np.abs(em - er))),
+                           ratio_end=float(qm[-1]), ev_end=float(em[-1]))
+            else:
+                row.update(strain_compared=0.0, err_ratio_rms=np.nan, err_ev_rms=np.nan, err_ratio_max=np.nan,
+                           err_ev_max=np.nan, ratio_end=np.nan, ev_end=np.nan)
+            # The statistical yardstick: standard error of the reference ensemble mean (RMS over strain).
+            sem_q = sem_e = np.nan
+            if per_seed_ref is not None and len(seeds) > 1:
+                rq, re_ = per_seed_ref
+                ok = ~np.isnan(rq).any(axis=0)
+                sem_q = float(np.sqrt(np.mean((rq[:, ok].std(axis=0, ddof=1) / np.sqrt(len(seeds))) ** 2)))
+                sem_e = float(np.sqrt(np.mean((re_[:, ok].std(axis=0, ddof=1) / np.sqrt(len(seeds))) ** 2)))
+            row.update(ref_sem_ratio=sem_q, ref_sem_ev=sem_e, reference=int(setting == ref_setting))
             rows.append(row)
-            print(f"n={n:5d} inc={inc:7.0e} tol={tol:7.0e} {sol:10s} CPU {row['cpu_s']:8.2f}s (wall {row['wall_s']:.1f}s) "
-                  f"({row['ms_per_increment']:7.2f} ms/inc, {row['newton_per_increment']:5.1f} it) "
+            print(f"n={n:5d} inc={inc:7.0e} tol={tol:7.0e} {sol:10s} CPU {row['cpu_s']:8.1f}s (wall {row['wall_s']:.0f}s) "
+                  f"({row['ms_per_increment']:7.1f} ms/inc, {row['newton_per_increment']:5.1f} it) "
                   f"err q/p {row['err_ratio_rms']:.2e} ev {row['err_ev_rms']:.2e}  nonconv {nonconv} "
-                  f"stopped {stopped} compared to {row['strain_compared']:.3f}", flush=True)
-    with open(a.out, "w", newline="") as f:
+                  f"stopped {status['stopped']} capped {status['capped']} failed {status['failed']} "
+                  f"compared to {row['strain_compared']:.4f}", flush=True)
+            # Written after every point: a long study that dies leaves its table so far.
+            write_csv(rows, a.out)
+    write_csv(rows, a.out)
+    plot(rows, pathlib.Path(a.out).with_suffix(".png"), a.mu, {n: grid[n]["strain"] for n in sizes})
+    print(f"wrote {a.out} and {pathlib.Path(a.out).with_suffix('.png')}")
+
+
+def write_csv(rows, path):
+    with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
         w.writeheader()
-        w.writerows(rows)
-    plot(rows, pathlib.Path(a.out).with_suffix(".png"), a.mu)
-    print(f"wrote {a.out} and {pathlib.Path(a.out).with_suffix('.png')}")
+        for r in rows:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+
+
+def complete(r):
+    """A point that reached the full strain in every realization (only those can be on the front)."""
+    return r["stopped"] == 0 and r["capped"] == 0 and r["failed"] == 0
 
 
 def pareto(points):
@@ -204,42 +323,69 @@ def pareto(points):
     return front
 
 
-def plot(rows, path, mu):
+def plot(rows, path, mu, strains):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     sizes = sorted({r["n"] for r in rows})
-    fig, axes = plt.subplots(len(sizes), 2, figsize=(11, 4.2 * len(sizes)), squeeze=False)
+    fig, axes = plt.subplots(len(sizes), 2, figsize=(12, 4.6 * len(sizes)), squeeze=False)
     markers = {"cholmod": "o", "ldlt": "s", "cg": "^", "relaxation": "D"}
     incs = sorted({r["increment"] for r in rows})
     cmap = plt.get_cmap("viridis")
     color = {inc: cmap(i / max(len(incs) - 1, 1)) for i, inc in enumerate(incs)}
-    floor = 1e-7
+    floor = 1e-6
     for row_ax, n in zip(axes, sizes):
-        rs = [r for r in rows if r["n"] == n and not r["reference"]]
-        for ax, key, label in [(row_ax[0], "err_ratio_rms", "stress ratio (σ1−σ3)/p"),
-                               (row_ax[1], "err_ev_rms", "dilatancy ε_v = ln V/V0")]:
+        rs = [r for r in rows if r["n"] == n and not r["reference"] and np.isfinite(r["err_ratio_rms"])
+              and r["strain_compared"] > 0]
+        ref = [r for r in rows if r["n"] == n and r["reference"]][0]
+        if not rs:
+            for ax in row_ax:
+                ax.axis("off")
+                ax.text(0.5, 0.5, f"{n} spheres: no point to compare (the runs were capped before their first "
+                        f"increment;\nthe reference reached {ref['strain_reached']:.2g} in {ref['cpu_s']:.0f} s CPU; "
+                        "see the CSV)", ha="center", va="center", fontsize=9, transform=ax.transAxes)
+            continue
+        for ax, key, sem_key, label in [(row_ax[0], "err_ratio_rms", "ref_sem_ratio", "stress ratio (σ1−σ3)/p"),
+                                        (row_ax[1], "err_ev_rms", "ref_sem_ev", "dilatancy ε_v = ln V/V0")]:
             pts = [(r["cpu_s"], max(r[key], floor)) for r in rs]
             for r, (t, e) in zip(rs, pts):
-                ax.scatter(t, e, marker=markers.get(r["solver"], "x"), color=color[r["increment"]],
-                           edgecolor="k" if r["tolerance"] <= 1e-6 else "none", s=20 + 15 * -np.log10(r["tolerance"]),
-                           alpha=0.85)
-            front = pareto(pts)
+                full = complete(r)
+                ax.scatter(t, e, marker=markers.get(r["solver"], "x"),
+                           facecolor=color[r["increment"]] if full else "none", edgecolor=color[r["increment"]],
+                           linewidth=1.5, s=25 + 12 * -np.log10(r["tolerance"]), alpha=0.9)
+                lab = f"{r['tolerance']:.0e}".replace("e-0", "e-")
+                if r["strain_compared"] < strains[n] * 0.8:
+                    lab += f" (to {r['strain_compared']:.2g})"
+                ax.annotate(lab, (t, e), fontsize=6,
+                            xytext=(3, 3), textcoords="offset points")
+            ok = [i for i, r in enumerate(rs) if complete(r)]
+            front = [ok[i] for i in pareto([pts[i] for i in ok])]
             fp = sorted(pts[i] for i in front)
-            ax.plot([p[0] for p in fp], [p[1] for p in fp], "k--", lw=0.8, label="Pareto front")
+            if fp:
+                ax.plot([p[0] for p in fp], [p[1] for p in fp], "k--", lw=0.9)
+            if np.isfinite(ref[sem_key]):
+                ax.axhline(ref[sem_key], color="tab:red", lw=0.9, ls=":")
+            ax.axvline(ref["cpu_s"], color="gray", lw=0.9, ls="-.")
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.set_xlabel("CPU time per realization [s]")
             ax.set_ylabel(f"RMS error of {label}")
-            ax.set_title(f"{n} spheres, triaxial μ = {mu:g}, to {STRAIN:.0%}")
+            ax.set_title(f"{n} spheres, triaxial μ = {mu:g}, to {strains[n]:.3g} axial strain", fontsize=10)
             ax.grid(True, which="both", alpha=0.3)
         handles = [plt.Line2D([], [], marker=m, ls="", color="gray", label=s) for s, m in markers.items()
                    if any(r["solver"] == s for r in rs)]
         handles += [plt.Line2D([], [], marker="o", ls="", color=color[i], label=f"Δε = {i:g}") for i in incs
                     if any(r["increment"] == i for r in rs)]
+        handles += [plt.Line2D([], [], marker="o", ls="", mfc="none", color="gray", label="stopped/capped early"),
+                    plt.Line2D([], [], ls="--", color="k", label="Pareto front (complete runs)"),
+                    plt.Line2D([], [], ls="-.", color="gray",
+                               label=f"reference {ref['increment']:g}/{ref['tolerance']:g}/{ref['solver']}")]
+        if np.isfinite(ref["ref_sem_ratio"]):
+            handles.append(plt.Line2D([], [], ls=":", color="tab:red", label="std. error of the reference mean"))
         row_ax[1].legend(handles=handles, fontsize=7, loc="best")
-    fig.suptitle("deform: speed vs accuracy (marker size ~ −log10 tolerance, black edge: tol ≤ 1e-6)")
+    fig.suptitle("deform: CPU time vs error against the reference (label: tolerance; hollow: run stopped early)",
+                 fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
