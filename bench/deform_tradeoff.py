@@ -207,8 +207,10 @@ def main():
     ap.add_argument("--work", default=os.environ.get("TMPDIR", "/tmp") + "/granular_deform_tradeoff")
     ap.add_argument("--fresh", action="store_true", help="rerun every point (default: reuse the results in "
                     "--work of the same deform binary and command)")
-    ap.add_argument("--out", default=str(RESULTS / "deform_tradeoff.csv"))
+    ap.add_argument("--out", help="table path (default bench/results/deform_tradeoff.csv, with --quick "
+                    "deform_tradeoff_quick.csv: a quick run does not overwrite the full study's committed results)")
     a = ap.parse_args()
+    a.out = a.out or str(RESULTS / ("deform_tradeoff_quick.csv" if a.quick else "deform_tradeoff.csv"))
     grid = QUICK if a.quick else FULL
     bin_dir = pathlib.Path(a.bin)
     work = pathlib.Path(a.work) / ("quick" if a.quick else "")  # run files are named without the strain
