@@ -6,12 +6,7 @@
 # (default 100 1000 3000), plus the 1000-sphere packing tiled 2^3 and 3^3 (8 000, 27 000: a jammed
 # periodic packing tiled is a jammed packing; same local structure, larger K).
 # Output: bench/results/solvers.csv. Usage: bench/solvers.sh BIN_DIR [--quick]
-set -euo pipefail
-bin=$1
-out=$(cd "$(dirname "$0")" && pwd)/results
-mkdir -p "$out"
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
+source "$(dirname "$0")/common/setup.sh"
 sizes=${GRANULAR_SOLVER_N:-100 1000 3000}
 tiles="2 3"
 budget=60
@@ -26,8 +21,7 @@ run() {  # state tile mu [solvers]
 }
 {
   for n in $sizes; do
-    "$bin/pack" --dim 3 --n "$n" --phi 0.30 --seed 1 --out "$tmp/l$n.h5" --log-level warn
-    "$bin/compact" "$tmp/l$n.h5" --phi 0.70 --stop-at-jamming --pressure 4e-5 --threads 1 --out "$tmp/c$n.h5" --log-level warn
+    jammed "$n" "$tmp/c$n.h5"
     for mu in 0 inf; do run "$tmp/c$n.h5" 1 $mu; done
   done
   for m in $tiles; do

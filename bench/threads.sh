@@ -4,15 +4,8 @@
 # times FIRE steps and the assembly of K at 1 and 2 threads. Speed-ups need idle cores: the
 # script prints the load average next to the table (docs/performance.md).
 # Usage: bench/threads.sh BIN_DIR [--quick]
-set -euo pipefail
-bin=$1
-out=$(cd "$(dirname "$0")" && pwd)/results
-mkdir -p "$out"
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-"$bin/pack" --dim 3 --n 1000 --phi 0.30 --seed 1 --out "$tmp/l.h5" --log-level warn
-OPENBLAS_NUM_THREADS=1 "$bin/compact" "$tmp/l.h5" --phi 0.70 --stop-at-jamming --pressure 4e-5 --threads 1 \
-  --out "$tmp/j.h5" --log-level warn
+source "$(dirname "$0")/common/setup.sh"
+jammed 1000 "$tmp/j.h5"
 tiles="2 3"
 [ "${2:-}" = "--quick" ] && tiles="2"
 first=1

@@ -19,25 +19,12 @@
 #include "granular/io.hpp"
 #include "granular/mechanics/quasistatic.hpp"
 #include "granular/mechanics/solvers.hpp"
+#include "../common/tiled.hpp"
 
 using namespace granular;
 using namespace granular::mechanics;
 
 namespace {
-State<3> tiled(const State<3>& s, int m) {
-  if (m == 1) return s;
-  State<3> t;
-  const Mat<3> H = s.box.edges();  // cell vectors as rows
-  t.box.set_edges(m * H);
-  for (int a = 0; a < m; ++a)
-    for (int b = 0; b < m; ++b)
-      for (int c = 0; c < m; ++c)
-        for (int i = 0; i < s.size(); ++i) {
-          t.position.push_back(s.position[i] + H.transpose() * Vec<3>(a, b, c));
-          t.radius.push_back(s.radius[i]);
-        }
-  return t;
-}
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 }  // namespace
 
@@ -66,7 +53,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_solvers: %s is not a 3D state\n", argv[1]);
     return 2;
   }
-  State<3> s = tiled(std::get<State<3>>(any), tile);
+  State<3> s = bench::tiled(std::get<State<3>>(any), tile);
   MechanicsOptions o;
   o.reference_pressure = 4e-5;
   o.mu = mu;
@@ -129,7 +116,7 @@ int main(int argc, char** argv) {
     const double diff = xK > 0 ? eK / xK : 0.0;
     std::printf("%s,%d,%d,%ld,%ld,%s,%.4g,%.4g,%.4g,%lld,%.3e,%.3e,%d\n", argv[1], s.size(), tile, static_cast<long>(K.rows()),
                 static_cast<long>(K.nonZeros()), std::string(to_string(kind)).c_str(), t1 - t0, t2 - t1, t2 - t0,
-                st.iterations, res, diff, int(fs.ok && st.ok));
+                st.iterations, res, diff, int(fs.ok && st.ok && (!iterative || res <= 1.01 * tol)));
     std::fflush(stdout);
   }
 }

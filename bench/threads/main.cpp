@@ -14,24 +14,12 @@
 #include "granular/io.hpp"
 #include "granular/mechanics/quasistatic.hpp"
 #include "granular/mechanics/solvers.hpp"
+#include "../common/tiled.hpp"
 
 using namespace granular;
 using namespace granular::mechanics;
 
 namespace {
-State<3> tiled(const State<3>& s, int m) {
-  State<3> t;
-  const Mat<3> H = s.box.edges();  // cell vectors as rows
-  t.box.set_edges(m * H);
-  for (int a = 0; a < m; ++a)
-    for (int b = 0; b < m; ++b)
-      for (int c = 0; c < m; ++c)
-        for (int i = 0; i < s.size(); ++i) {
-          t.position.push_back(s.position[i] + H.transpose() * Vec<3>(a, b, c));
-          t.radius.push_back(s.radius[i]);
-        }
-  return t;
-}
 struct Timer {
   std::chrono::steady_clock::time_point w = std::chrono::steady_clock::now();
   std::clock_t c = std::clock();
@@ -69,7 +57,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_threads: %s is not a 3D state\n", argv[1]);
     return 2;
   }
-  const State<3> s0 = tiled(std::get<State<3>>(any), tile);
+  const State<3> s0 = bench::tiled(std::get<State<3>>(any), tile);
   std::printf("stage,n,threads,repeats,wall_s,cpu_s,per_call_us,speedup\n");
   double base_fire = 0.0, base_k = 0.0;
   for (int t : threads) {

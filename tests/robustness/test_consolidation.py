@@ -79,24 +79,26 @@ def cons(tmp_path_factory):
     return tmp_path_factory.mktemp("consolidation")
 
 
+def jammed(directory, name, pack_args, phi_cap, pressure, *compact_args):
+    """pack PACK_ARGS (seed 3), then compact --stop-at-jamming at `pressure` (phi_cap only caps the
+    approach): directory/NAME.h5."""
+    loose, out = directory / f"loose_{name}.h5", directory / f"{name}.h5"
+    run("pack", *pack_args, "--seed", 3, "--out", loose)
+    r = compact(loose, out, phi_cap, pressure, "--stop-at-jamming", *compact_args)
+    assert r.returncode == 0, r.stderr
+    return out
+
+
 @pytest.fixture(scope="module")
 def mono40(cons):
     """40 equal disks jammed at P by compact (Newton approach, fixed square cell): phi 0.8322."""
-    loose, out = cons / "loose_mono40.h5", cons / "mono40.h5"
-    run("pack", "--dim", 2, "--n", 40, "--phi", 0.5, "--seed", 3, "--out", loose)
-    r = compact(loose, out, 0.95, P2, "--stop-at-jamming", "--approach", "newton")
-    assert r.returncode == 0, r.stderr
-    return out
+    return jammed(cons, "mono40", ["--dim", 2, "--n", 40, "--phi", 0.5], 0.95, P2, "--approach", "newton")
 
 
 @pytest.fixture(scope="module")
 def bi40(cons):
     """40 bidisperse disks (radii 0.5 and 0.7), jammed the same way (default approach)."""
-    loose, out = cons / "loose_bi40.h5", cons / "bi40.h5"
-    run("pack", "--dim", 2, "--radii", "0.5:20,0.7:20", "--phi", 0.5, "--seed", 3, "--out", loose)
-    r = compact(loose, out, 0.95, P2, "--stop-at-jamming")
-    assert r.returncode == 0, r.stderr
-    return out
+    return jammed(cons, "bi40", ["--dim", 2, "--radii", "0.5:20,0.7:20", "--phi", 0.5], 0.95, P2)
 
 
 def test_monodisperse_disks_crystallise_in_the_shape_free_consolidation(cons, mono40):
@@ -144,11 +146,7 @@ def test_bidisperse_disks_stay_amorphous_in_the_same_consolidation(cons, bi40):
 @pytest.fixture(scope="module")
 def hard3(cons):
     """60 spheres jammed at P = 1e-3 (compact --stop-at-jamming): phi 0.6303, q/p 0.29."""
-    loose, out = cons / "loose60.h5", cons / "s60_1e-3.h5"
-    run("pack", "--dim", 3, "--n", 60, "--phi", 0.3, "--seed", 3, "--out", loose)
-    r = compact(loose, out, 0.75, 1e-3, "--stop-at-jamming")
-    assert r.returncode == 0, r.stderr
-    return out
+    return jammed(cons, "s60_1e-3", ["--dim", 3, "--n", 60, "--phi", 0.3], 0.75, 1e-3)
 
 
 def test_deform_far_below_the_input_pressure_consolidates_in_stages(cons, hard3):
@@ -162,7 +160,7 @@ def test_deform_far_below_the_input_pressure_consolidates_in_stages(cons, hard3)
     1e-7 made lateral strains of -0.039 and +0.031."""
     fr_in = ph.frame(hard3)
     np.testing.assert_allclose(ph.stress(fr_in)[1], 1e-3, rtol=1e-3)
-    out = cons / "bi24_at_1e-6.h5"
+    out = cons / "s60_at_1e-6.h5"
     deform(hard3, out, "--pressure", 1e-6, mode="triaxial", strain=2e-7, increment=1e-7)
     check_hydrostatic(out, 1e-6)
     _, _, sub = series(out, "substeps")

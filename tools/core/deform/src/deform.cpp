@@ -43,6 +43,21 @@ Row<D> make_row(const State<D>& s, const Cursor<D>& c, const mechanics::Incremen
   return r;
 }
 
+// Adds one engine call's work to a running account and takes over its end state (residual,
+// stress error, force scale, message): the consolidation's sub-steps and pressure stages report
+// their sum as one IncrementResult.
+template <int D>
+void add_engine_work(mechanics::IncrementResult<D>& total, const mechanics::IncrementResult<D>& ir) {
+  total.iterations += ir.iterations;
+  total.solver_iterations += ir.solver_iterations;
+  total.solver_seconds += ir.solver_seconds;
+  total.seconds += ir.seconds;
+  total.residual = ir.residual;
+  total.stress_error = ir.stress_error;
+  total.force_scale = ir.force_scale;
+  total.message = ir.message;
+}
+
 // Bring the input to the hydrostatic stress P I: the targets move from the input's stress to P I
 // in steps of at most 5 % of P per component (a compacted packing at constant cell shape can hold
 // a large deviator), a failing step is halved. With the run's friction and the input's contact
@@ -88,14 +103,7 @@ mechanics::IncrementResult<D> consolidate(State<D>& s, double P, const DeformOpt
     saved = s;
     ws.substep_fraction = 1.0;
     const auto ir = mechanics::advance(s, c, m0, ws);
-    total.iterations += ir.iterations;
-    total.solver_iterations += ir.solver_iterations;
-    total.solver_seconds += ir.solver_seconds;
-    total.seconds += ir.seconds;
-    total.residual = ir.residual;
-    total.stress_error = ir.stress_error;
-    total.force_scale = ir.force_scale;
-    total.message = ir.message;
+    add_engine_work(total, ir);
     ++total.substeps;
     if (ir.converged) {
       t = t1;
@@ -135,16 +143,10 @@ mechanics::IncrementResult<D> staged(const std::vector<double>& stages, mechanic
   for (std::size_t k = 0; k < stages.size(); ++k) {
     if (k > 0) ws = mechanics::Workspace<D>();
     const auto ir = stage(stages[k]);
-    total.iterations += ir.iterations;
-    total.solver_iterations += ir.solver_iterations;
-    total.solver_seconds += ir.solver_seconds;
-    total.seconds += ir.seconds;
+    add_engine_work(total, ir);
     total.relaxation_steps += ir.relaxation_steps;
     total.substeps += ir.substeps;
     total.cuts += ir.cuts;
-    total.residual = ir.residual;
-    total.stress_error = ir.stress_error;
-    total.force_scale = ir.force_scale;
     total.contacts = ir.contacts;
     total.fraction_done = ir.fraction_done;
     total.applied += ir.applied;

@@ -170,33 +170,34 @@ struct Compactor {
 
   bool at_pressure(const std::string& stage) {
     if (mech.mu > 0) return ramp_to_pressure(stage);
-    ws.substep_fraction = 1.0;
     MechanicsOptions mo = mech;
     mo.max_iterations = std::max(mech.max_iterations, 400);
+    auto solve_at_p = [&](const MechanicsOptions& opt) {
+      ws.substep_fraction = 1.0;
+      const auto r = advance(s, StrainControl<D>::isotropic_pressure(P), opt, ws);
+      account(r);
+      return r;
+    };
     IncrementResult<D> ir;
-    if (relaxed()) {
+    if (!relaxed()) {
+      ir = solve_at_p(mo);
+    } else {
       settle_by_relaxation(stage, o.approach_tolerance, mech.relaxation_steps);
       // Measured at N = 3000 (session 8): from the packing settled to 1e-3, 1200 Newton iterations
       // and the engine's relaxation fallback (which hands back to Newton at 1e-3) wandered at
-      // residuals 0.1-2 for 1900 s; FIRE to 1e-6 went through the rearrangement (residual up to
-      // 4e-2 on the way) and converged in 121 534 steps (phi 0.63586 -> 0.63595). A failed
+      // residuals 0.1-2 (787 s CPU in all); FIRE to 1e-6 went through the rearrangement (residual
+      // up to 4e-2 on the way) and converged in 121 534 steps (phi 0.63586 -> 0.63595). A failed
       // advance leaves the state where it started.
       MechanicsOptions polish = mo;
       polish.max_iterations = o.polish_iterations;
       polish.relaxation_steps = 0;
-      ir = advance(s, StrainControl<D>::isotropic_pressure(P), polish, ws);
-      account(ir);
+      ir = solve_at_p(polish);
       if (!ir.converged) {
         log(stage + ": Newton polish did not converge in " + std::to_string(ir.iterations) +
             " iterations: FIRE at P to the full tolerance");
         settle_by_relaxation(stage, mech.tolerance, o.final_relaxation_steps);
-        ws.substep_fraction = 1.0;
-        ir = advance(s, StrainControl<D>::isotropic_pressure(P), mo, ws);
-        account(ir);
+        ir = solve_at_p(mo);
       }
-    } else {
-      ir = advance(s, StrainControl<D>::isotropic_pressure(P), mo, ws);
-      account(ir);
     }
     const Measures<D> m = record(stage, ir);
     log(stage + ": " + describe(m) + (ir.converged ? "" : " (not converged: " + ir.message + ")") +
