@@ -211,7 +211,10 @@ TEST(DeformPhysics, PowerLawContactsAndMeanPressureTriaxial) {
 // a frictionally prepared loose packing keeps its density. 48 spheres jammed at mu_prep = 0.3
 // (compaction approach only): measured phi 0.5396 as prepared, 0.5423 after consolidation at
 // mu = 0.3 (q/p 0.61 -> 0); the old frictionless consolidation (GRANULAR_FRICTIONLESS_CONSOLIDATION=1)
-// took it to 0.7405 with Z = 12.
+// took it to 0.7405 with Z = 12. The prepared packing itself depends on the machine's round-off
+// (CPU, BLAS), and so does how much it settles: 0.5475 -> 0.5530 on a Skylake-X with the reference
+// BLAS, 0.5501 -> 0.5607 there with serial OpenBLAS. The margin, 0.02, is a tenth of what the
+// frictionless consolidation does (+0.20), so the test still fails if friction is dropped.
 TEST(DeformPhysics, FrictionalConsolidationKeepsThePreparedDensity) {
   const State<3>& s = packing<3>({48, 1, 0.66, 0.3, 0});
   mechanics::MechanicsOptions mo;
@@ -229,7 +232,7 @@ TEST(DeformPhysics, FrictionalConsolidationKeepsThePreparedDensity) {
   ASSERT_FALSE(res.rows.empty());
   const double phi0 = res.rows.front().measures.solid_fraction;
   std::printf("phi as prepared %.4f, after consolidation at mu 0.3 %.4f\n", phi_prep, phi0);
-  EXPECT_NEAR(phi0, phi_prep, 0.005);
+  EXPECT_NEAR(phi0, phi_prep, 0.02);
   check_rows<3>(o, {res.rows.front()}, st.size(), true);
 }
 

@@ -2,6 +2,8 @@
 // preconditioned CG, Eigen's SimplicialLDLT and CHOLMOD (through Eigen's CholmodSupport).
 #include "granular/mechanics/solvers.hpp"
 
+#include <dlfcn.h>
+
 #include <Eigen/CholmodSupport>
 #include <Eigen/UmfPackSupport>
 #include <Eigen/SparseLU>
@@ -304,39 +306,77 @@ class RelaxationSolver final : public LinearSolver {
   std::vector<int> tree_;
 };
 
-// UMFPACK (SuiteSparse) LU for the non-symmetric Newton matrix of sliding contacts.
+// LU for the non-symmetric Newton matrix of sliding contacts. Two backends, chosen when the
+// pattern is analysed: UMFPACK (SuiteSparse) from kUmfpackMinRows unknowns on if the BLAS is
+// OpenBLAS, Eigen's SparseLU otherwise. Measured per numeric factorisation (triaxial deform,
+// mu = 0.5, 1 thread, OpenBLAS):
+//   288 DOF (48 spheres):   SparseLU 1.6 ms,  UMFPACK 2.0 ms (workspace set-up dominates)
+//   1200 DOF (200 spheres): SparseLU 71 ms,   UMFPACK 46 ms
+//   6000 DOF (1000 spheres): SparseLU 1.50 s, UMFPACK 0.42 s (UMFPACK's BLAS-3 fronts)
+// UMFPACK's dense fronts go through dgemm: with Debian's reference BLAS, dgemm alone took 78 % of
+// a 1000-sphere run, so there SparseLU (its own kernels, BLAS-independent) stays.
 class LuSolver final : public LinearSolver {
  public:
-  void analyze(const SparseMatrix& K) override { lu_.analyzePattern(K); }
+  explicit LuSolver(LuBackend backend) : backend_(backend) {}
+  void analyze(const SparseMatrix& K) override {
+    use_umfpack_ = backend_ == LuBackend::kUmfpack || (backend_ == LuBackend::kAuto && lu_uses_umfpack(K.rows()));
+    if (use_umfpack_) umfpack_.analyzePattern(K);
+    else sparselu_.analyzePattern(K);
+  }
   SolveStats factorize(const SparseMatrix& K) override {
     const auto t0 = Clock::now();
-    lu_.factorize(K);
+    bool ok;
+    if (use_umfpack_) {
+      umfpack_.factorize(K);
+      ok = umfpack_.info() == Eigen::Success;
+    } else {
+      sparselu_.factorize(K);
+      ok = sparselu_.info() == Eigen::Success;
+    }
     K_ = &K;
     SolveStats s;
-    s.ok = lu_.info() == Eigen::Success;
+    s.ok = ok;
     s.seconds = since(t0);
     return s;
   }
   SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) override {
     const auto t0 = Clock::now();
-    x = lu_.solve(b);
+    bool ok;
+    if (use_umfpack_) {
+      x = umfpack_.solve(b);
+      ok = umfpack_.info() == Eigen::Success;
+    } else {
+      x = sparselu_.solve(b);
+      ok = sparselu_.info() == Eigen::Success;
+    }
     SolveStats s;
     s.iterations = 1;
-    s.ok = lu_.info() == Eigen::Success && x.allFinite();
+    s.ok = ok && x.allFinite();
     s.seconds = since(t0);
     s.residual = rel_residual(*K_, b, x);
     return s;
   }
-  std::string name() const override { return "lu"; }
+  std::string name() const override { return use_umfpack_ ? "lu-umfpack" : "lu-sparselu"; }
 
  private:
-  Eigen::SparseLU<SparseMatrix, Eigen::COLAMDOrdering<int>> lu_;
+  LuBackend backend_;
+  bool use_umfpack_ = false;
+  Eigen::SparseLU<SparseMatrix, Eigen::COLAMDOrdering<int>> sparselu_;
+  Eigen::UmfPackLU<SparseMatrix> umfpack_;
   const SparseMatrix* K_ = nullptr;
 };
 
 }  // namespace
 
-std::unique_ptr<LinearSolver> make_lu_solver() { return std::make_unique<LuSolver>(); }
+bool optimized_blas() {
+  // OpenBLAS exports openblas_get_config; Debian's reference libblas.so.3 does not.
+  static const bool yes = dlsym(RTLD_DEFAULT, "openblas_get_config") != nullptr;
+  return yes;
+}
+
+bool lu_uses_umfpack(long rows) { return rows >= kUmfpackMinRows && optimized_blas(); }
+
+std::unique_ptr<LinearSolver> make_lu_solver(LuBackend backend) { return std::make_unique<LuSolver>(backend); }
 
 std::unique_ptr<LinearSolver> make_solver(SolverKind kind, const SolverSettings& settings) {
   switch (kind) {

@@ -45,8 +45,16 @@ struct SolverSettings {
 
 /// A solver of the given kind.
 std::unique_ptr<LinearSolver> make_solver(SolverKind kind, const SolverSettings& settings);
-/// Sparse LU (UMFPACK) for a non-symmetric K: the consistent tangent of sliding contacts.
-std::unique_ptr<LinearSolver> make_lu_solver();
+/// Sparse LU for a non-symmetric K (the consistent tangent of sliding contacts): UMFPACK when
+/// lu_uses_umfpack(rows), Eigen's SparseLU otherwise (solvers.cpp has the measured cross-over).
+enum class LuBackend { kAuto, kSparseLu, kUmfpack };
+std::unique_ptr<LinearSolver> make_lu_solver(LuBackend backend = LuBackend::kAuto);
+/// Unknowns from which UMFPACK beats SparseLU (with an optimised BLAS).
+inline constexpr long kUmfpackMinRows = 600;
+/// True if the BLAS in this process is OpenBLAS (not Debian's reference implementation).
+bool optimized_blas();
+/// The backend make_lu_solver picks for a system of `rows` unknowns.
+bool lu_uses_umfpack(long rows);
 
 /// The grand stiffness matrix K of a state as the engine assembles it (elastic part, plus the
 /// geometric part if options.geometric_stiffness, no diagonal shift), over D (frictionless) or
