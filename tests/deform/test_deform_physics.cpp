@@ -422,8 +422,10 @@ void check_frictionless_rotation(const State<D>& packed) {
   // Past an instability the two copies may take different branches, and from there they are two
   // realizations (measured on a Skylake-X, 3D: rows 0-31 agree to 1e-9, at row 32, 1.6 % strain,
   // the copies part, |d q/p| up to 0.23 after; on the machine the test was written on they never
-  // parted by more than 1e-3). So after the split the curves are held to the ensemble-scatter
-  // bound of the frictional check below (sqrt(2) sigma_ens: 0.303 in q/p, 1.65e-3 in eps_v).
+  // parted by more than 1e-3). So after the split the curves are held to the two-realization bound
+  // of the frictional check below (sqrt(2) sigma_ens: 0.303 in q/p, 1.65e-3 in eps_v). That
+  // sigma_ens was measured for mu = 0.5; the frictionless seed-to-seed scatter has not been
+  // measured, so this bound is borrowed, and is loose if frictionless scatter is smaller.
   double worst = 0.0, worst_ev = 0.0, after_q2 = 0.0, after_ev2 = 0.0;
   int same = 0, coherent = 0, after = 0;
   bool split = false;

@@ -9,7 +9,9 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <fstream>
 #include <random>
+#include <string>
 
 #include "granular/mechanics/solvers.hpp"
 #include "helpers.hpp"
@@ -121,12 +123,21 @@ TEST(Solvers, EngineReachesTheSameEquilibriumWithEverySolver) {
 }
 
 // The LU behind the sliding contacts' non-symmetric K: SparseLU below 600 unknowns, UMFPACK from
-// there on when the BLAS is OpenBLAS (the measured cross-over, solvers.cpp). A matrix with K's structure, 6x6 blocks coupled
-// to a few random neighbours, non-symmetric blocks (the sliding term mu k_n t n^T) and a diagonal
-// made dominant so the dense LU reference is well conditioned: both backends must give the
-// reference solution to round-off, report their true residual, and reuse the analysis when only
-// the values change (the engine factorises a fixed pattern many times).
+// there on when the BLAS is OpenBLAS (the measured cross-over, solvers.cpp). A matrix with K's
+// structure, 6x6 blocks coupled to a few random neighbours, non-symmetric blocks (the sliding term
+// mu k_n t n^T) and a diagonal made dominant so the dense LU reference is well conditioned: both
+// backends must give the reference solution to round-off, report their true residual, and reuse
+// the analysis when only the values change (the engine factorises a fixed pattern many times).
+// Whether the BLAS is OpenBLAS is checked independently of optimized_blas(): the process's maps.
+bool openblas_mapped() {
+  std::ifstream maps("/proc/self/maps");
+  for (std::string line; std::getline(maps, line);)
+    if (line.find("libopenblas") != std::string::npos) return true;
+  return false;
+}
+
 TEST(Solvers, LuBackendsSolveTheNonSymmetricSystemOnBothSidesOfTheCrossOver) {
+  EXPECT_EQ(optimized_blas(), openblas_mapped());
   for (const int particles : {50, 200}) {  // 300 and 1200 unknowns
     const int n = 6 * particles;
     std::mt19937_64 rng(7);
@@ -135,7 +146,7 @@ TEST(Solvers, LuBackendsSolveTheNonSymmetricSystemOnBothSidesOfTheCrossOver) {
     std::vector<std::pair<int, int>> links;
     for (int i = 0; i < particles; ++i)
       for (int k = 0; k < 3; ++k) links.emplace_back(i, pick(rng));
-    auto build = [&](double scale) {
+    auto build = [&](double scale) {  // same links, so the same pattern; fresh random values
       std::vector<Eigen::Triplet<double>> t;
       for (const auto& [i, j] : links)
         for (int a = 0; a < 6; ++a)
@@ -148,32 +159,27 @@ TEST(Solvers, LuBackendsSolveTheNonSymmetricSystemOnBothSidesOfTheCrossOver) {
       K.setFromTriplets(t.begin(), t.end());
       return K;
     };
-    const SparseMatrix K1 = build(1.0);
-    {
-      auto lu = make_lu_solver();
-      lu->analyze(K1);
-      EXPECT_EQ(lu_uses_umfpack(n), n >= kUmfpackMinRows && optimized_blas());
-      EXPECT_EQ(lu->name(), lu_uses_umfpack(n) ? "lu-umfpack" : "lu-sparselu") << n << " unknowns";
-    }
+    const SparseMatrix K1 = build(1.0), K2 = build(0.5);
+    ASSERT_EQ(K2.nonZeros(), K1.nonZeros());
+    auto automatic = make_lu_solver();
+    automatic->analyze(K1);
+    EXPECT_EQ(automatic->name(), n >= kUmfpackMinRows && openblas_mapped() ? "lu-umfpack" : "lu-sparselu") << n;
     for (const LuBackend backend : {LuBackend::kSparseLu, LuBackend::kUmfpack}) {
-    auto lu = make_lu_solver(backend);
-    lu->analyze(K1);
-    EXPECT_EQ(lu->name(), backend == LuBackend::kUmfpack ? "lu-umfpack" : "lu-sparselu");
-    for (const double scale : {1.0, 0.5}) {
-      // Same pattern, new values: rebuild with the same links (random values differ).
-      const SparseMatrix K = scale == 1.0 ? K1 : build(scale);
-      ASSERT_EQ(K.nonZeros(), K1.nonZeros());
-      ASSERT_TRUE(lu->factorize(K).ok) << n;
-      Eigen::VectorXd b(n);
-      for (int i = 0; i < n; ++i) b[i] = u(rng);
-      Eigen::VectorXd x;
-      const SolveStats st = lu->solve(b, x);
-      ASSERT_TRUE(st.ok) << n;
-      const Eigen::VectorXd xref = Eigen::MatrixXd(K).partialPivLu().solve(b);
-      EXPECT_LE((x - xref).norm(), 1e-12 * xref.norm()) << n << " unknowns, scale " << scale;
-      EXPECT_NEAR(st.residual, (K * x - b).norm() / b.norm(), 1e-15) << n;
-      EXPECT_LE(st.residual, 1e-14) << n;
-    }
+      auto lu = make_lu_solver(backend);
+      lu->analyze(K1);
+      EXPECT_EQ(lu->name(), backend == LuBackend::kUmfpack ? "lu-umfpack" : "lu-sparselu");
+      for (const SparseMatrix* K : {&K1, &K2}) {
+        ASSERT_TRUE(lu->factorize(*K).ok) << n;
+        Eigen::VectorXd b(n);
+        for (int i = 0; i < n; ++i) b[i] = u(rng);
+        Eigen::VectorXd x;
+        const SolveStats st = lu->solve(b, x);
+        ASSERT_TRUE(st.ok) << n;
+        const Eigen::VectorXd xref = Eigen::MatrixXd(*K).partialPivLu().solve(b);
+        EXPECT_LE((x - xref).norm(), 1e-12 * xref.norm()) << lu->name() << ", " << n << " unknowns";
+        EXPECT_NEAR(st.residual, (*K * x - b).norm() / b.norm(), 1e-15) << n;
+        EXPECT_LE(st.residual, 1e-14) << n;
+      }
     }
   }
 }

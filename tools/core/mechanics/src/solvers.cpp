@@ -10,6 +10,7 @@
 #include <Eigen/SparseCholesky>
 #include <chrono>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 namespace granular::mechanics {
@@ -24,35 +25,44 @@ double rel_residual(const SparseMatrix& K, const Eigen::VectorXd& b, const Eigen
   return (K * x - b).norm() / nb;
 }
 
-// Sparse LDL^T (Eigen, AMD ordering). Analysis reused while the pattern is unchanged.
-class LdltSolver final : public LinearSolver {
+// An Eigen sparse direct factorisation behind LinearSolver: SimplicialLDLT (`ldlt`, AMD ordering)
+// and the two LUs of the non-symmetric Newton matrix (make_lu_solver). Analysis reused while the
+// pattern is unchanged.
+template <class Factorization>
+class EigenDirectSolver final : public LinearSolver {
  public:
-  void analyze(const SparseMatrix& K) override { ldlt_.analyzePattern(K); }
+  explicit EigenDirectSolver(std::string name) : name_(std::move(name)) {}
+  void analyze(const SparseMatrix& K) override { f_.analyzePattern(K); }
   SolveStats factorize(const SparseMatrix& K) override {
     const auto t0 = Clock::now();
-    ldlt_.factorize(K);
+    f_.factorize(K);
     K_ = &K;
     SolveStats s;
-    s.ok = ldlt_.info() == Eigen::Success;
+    s.ok = f_.info() == Eigen::Success;
     s.seconds = since(t0);
     return s;
   }
   SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) override {
     const auto t0 = Clock::now();
-    x = ldlt_.solve(b);
+    x = f_.solve(b);
     SolveStats s;
     s.iterations = 1;
-    s.ok = ldlt_.info() == Eigen::Success && x.allFinite();
+    s.ok = f_.info() == Eigen::Success && x.allFinite();
     s.seconds = since(t0);
     s.residual = rel_residual(*K_, b, x);
     return s;
   }
-  std::string name() const override { return "ldlt"; }
+  std::string name() const override { return name_; }
 
  private:
-  Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower> ldlt_;
+  std::string name_;
+  Factorization f_;
   const SparseMatrix* K_ = nullptr;
 };
+
+using LdltSolver = EigenDirectSolver<Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower>>;
+using SparseLuSolver = EigenDirectSolver<Eigen::SparseLU<SparseMatrix, Eigen::COLAMDOrdering<int>>>;
+using UmfpackSolver = EigenDirectSolver<Eigen::UmfPackLU<SparseMatrix>>;
 
 // CHOLMOD (SuiteSparse) LL^T, supernodal or simplicial as CHOLMOD decides.
 class CholmodSolver final : public LinearSolver {
@@ -306,64 +316,30 @@ class RelaxationSolver final : public LinearSolver {
   std::vector<int> tree_;
 };
 
-// LU for the non-symmetric Newton matrix of sliding contacts. Two backends, chosen when the
-// pattern is analysed: UMFPACK (SuiteSparse) from kUmfpackMinRows unknowns on if the BLAS is
-// OpenBLAS, Eigen's SparseLU otherwise. Measured per numeric factorisation (triaxial deform,
-// mu = 0.5, 1 thread, OpenBLAS):
+// LU for the non-symmetric Newton matrix of sliding contacts, its backend chosen when the pattern
+// is analysed: UMFPACK (SuiteSparse) from kUmfpackMinRows unknowns on if the BLAS is OpenBLAS,
+// Eigen's SparseLU otherwise. Measured per numeric factorisation (triaxial deform, mu = 0.5,
+// 1 thread, OpenBLAS):
 //   288 DOF (48 spheres):   SparseLU 1.6 ms,  UMFPACK 2.0 ms (workspace set-up dominates)
 //   1200 DOF (200 spheres): SparseLU 71 ms,   UMFPACK 46 ms
 //   6000 DOF (1000 spheres): SparseLU 1.50 s, UMFPACK 0.42 s (UMFPACK's BLAS-3 fronts)
 // UMFPACK's dense fronts go through dgemm: with Debian's reference BLAS, dgemm alone took 78 % of
 // a 1000-sphere run, so there SparseLU (its own kernels, BLAS-independent) stays.
-class LuSolver final : public LinearSolver {
+class AutoLuSolver final : public LinearSolver {
  public:
-  explicit LuSolver(LuBackend backend) : backend_(backend) {}
   void analyze(const SparseMatrix& K) override {
-    use_umfpack_ = backend_ == LuBackend::kUmfpack || (backend_ == LuBackend::kAuto && lu_uses_umfpack(K.rows()));
-    if (use_umfpack_) umfpack_.analyzePattern(K);
-    else sparselu_.analyzePattern(K);
+    const bool umfpack = lu_uses_umfpack(K.rows());
+    if (!lu_ || umfpack != umfpack_) lu_ = make_lu_solver(umfpack ? LuBackend::kUmfpack : LuBackend::kSparseLu);
+    umfpack_ = umfpack;
+    lu_->analyze(K);
   }
-  SolveStats factorize(const SparseMatrix& K) override {
-    const auto t0 = Clock::now();
-    bool ok;
-    if (use_umfpack_) {
-      umfpack_.factorize(K);
-      ok = umfpack_.info() == Eigen::Success;
-    } else {
-      sparselu_.factorize(K);
-      ok = sparselu_.info() == Eigen::Success;
-    }
-    K_ = &K;
-    SolveStats s;
-    s.ok = ok;
-    s.seconds = since(t0);
-    return s;
-  }
-  SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) override {
-    const auto t0 = Clock::now();
-    bool ok;
-    if (use_umfpack_) {
-      x = umfpack_.solve(b);
-      ok = umfpack_.info() == Eigen::Success;
-    } else {
-      x = sparselu_.solve(b);
-      ok = sparselu_.info() == Eigen::Success;
-    }
-    SolveStats s;
-    s.iterations = 1;
-    s.ok = ok && x.allFinite();
-    s.seconds = since(t0);
-    s.residual = rel_residual(*K_, b, x);
-    return s;
-  }
-  std::string name() const override { return use_umfpack_ ? "lu-umfpack" : "lu-sparselu"; }
+  SolveStats factorize(const SparseMatrix& K) override { return lu_->factorize(K); }
+  SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) override { return lu_->solve(b, x); }
+  std::string name() const override { return lu_ ? lu_->name() : "lu"; }
 
  private:
-  LuBackend backend_;
-  bool use_umfpack_ = false;
-  Eigen::SparseLU<SparseMatrix, Eigen::COLAMDOrdering<int>> sparselu_;
-  Eigen::UmfPackLU<SparseMatrix> umfpack_;
-  const SparseMatrix* K_ = nullptr;
+  std::unique_ptr<LinearSolver> lu_;
+  bool umfpack_ = false;
 };
 
 }  // namespace
@@ -376,13 +352,20 @@ bool optimized_blas() {
 
 bool lu_uses_umfpack(long rows) { return rows >= kUmfpackMinRows && optimized_blas(); }
 
-std::unique_ptr<LinearSolver> make_lu_solver(LuBackend backend) { return std::make_unique<LuSolver>(backend); }
+std::unique_ptr<LinearSolver> make_lu_solver(LuBackend backend) {
+  switch (backend) {
+    case LuBackend::kSparseLu: return std::make_unique<SparseLuSolver>("lu-sparselu");
+    case LuBackend::kUmfpack: return std::make_unique<UmfpackSolver>("lu-umfpack");
+    case LuBackend::kAuto: break;
+  }
+  return std::make_unique<AutoLuSolver>();
+}
 
 std::unique_ptr<LinearSolver> make_solver(SolverKind kind, const SolverSettings& settings) {
   switch (kind) {
     case SolverKind::kRelaxation: return std::make_unique<RelaxationSolver>(settings);
     case SolverKind::kCg: return std::make_unique<CgSolver>(settings);
-    case SolverKind::kLdlt: return std::make_unique<LdltSolver>();
+    case SolverKind::kLdlt: return std::make_unique<LdltSolver>("ldlt");
     case SolverKind::kCholmod: return std::make_unique<CholmodSolver>();
   }
   return std::make_unique<CholmodSolver>();
