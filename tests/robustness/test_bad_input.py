@@ -369,6 +369,7 @@ OPTIONS = {
         (["--tolerance", "-1e-6"], "--tolerance"),
         (["--mode", "pure-shear"], "--mode"),
         (["--solver", "magic"], "--solver"),
+        (["--equilibrate", "dynamics"], "--equilibrate"),
     ],
     "conduct": [
         (["--resistance", "-1"], "--resistance"),

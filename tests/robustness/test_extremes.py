@@ -215,11 +215,13 @@ def test_high_friction_states_are_infinite_friction_equilibria(friction_runs):
     the same row 0 (Z 3.625 vs 3.375), so path equality is not a physical requirement. What must
     hold: every converged mu = 10 state in which no overlapping contact slides is an equilibrium of
     the mu = inf problem as well. Checked from the file: force and torque balance at the tolerance,
-    every overlapping contact sticking and strictly inside the cone (there the mu = 10 contact law
+    every overlapping contact sticking and inside the cone (there the mu = 10 contact law
     is the mu = inf law), the contacts that do sit on the cone (smoothed first touches at a gap)
-    carrying forces below the tolerance, and p = P by the stress formula. Measured: all 11 frames
-    qualify; largest |f_t| / (10 f_n) on an overlapping contact 0.77; forces on the cone <= 4.8e-7
-    of the mean normal force; balance <= 4.8e-7."""
+    carrying forces below the tolerance, and p = P by the stress formula. Measured with Newton
+    first: all 11 frames qualify; largest |f_t| / (10 f_n) on an overlapping contact 0.77; forces on
+    the cone <= 4.8e-7 of the mean normal force; balance <= 4.8e-7. With relaxation first (deform's
+    default with friction since session 10) a contact that slid on the way and then stuck ends just
+    inside the cone (measured 0.99999977 of it): sticking, so the check is |f_t| < 10 f_n."""
     path, ok = friction_runs["10"]
     assert ok
     qualifying = 0
@@ -233,7 +235,7 @@ def test_high_friction_states_are_infinite_friction_equilibria(friction_runs):
         fb, tb = ph.balance(fr)
         assert fb < EQUILIBRIUM and tb < EQUILIBRIUM, (t, fb, tb)
         inside = np.linalg.norm(fr["ft"][touch], axis=1) / (10.0 * fr["fn"][touch])
-        assert inside.max() < 1.0 - 1e-6, (t, inside.max())
+        assert inside.max() < 1.0, (t, inside.max())
         on_cone = fr["sliding"].astype(bool)
         force = np.hypot(fr["fn"][on_cone], np.linalg.norm(fr["ft"][on_cone], axis=1))
         assert np.all(force < 1e-6 * mean_fn), (t, force.max() / mean_fn)

@@ -75,6 +75,7 @@ def test_help_version_and_usage_errors(tmp, dense):
         (["--strain", "0.01", "--mu", "-1"], 2, "--mu"),
         (["--strain", "0.01", "--increment", "0"], 2, "--increment"),
         (["--strain", "0.01", "--solver", "magic"], 2, "--solver magic"),
+        (["--strain", "0.01", "--equilibrate", "dynamics"], 2, "--equilibrate dynamics"),
         (["--strain", "0.01", "--lambda", "2"], 2, "--lambda"),
     ]:
         r = run("deform", dense, *args, "--out", out, check=False)

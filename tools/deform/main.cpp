@@ -171,6 +171,12 @@ int main(int argc, char** argv) {
     app.add_option("--tolerance", opt.mechanics.tolerance, "force/torque balance relative to the mean contact force")
         ->capture_default_str();
     app.add_option("--solver", solver, solvers)->capture_default_str();
+    std::string equilibrate(deform::to_string(opt.equilibrate));
+    app.add_option("--equilibrate", equilibrate,
+                   "auto|relaxation|newton: how each increment reaches equilibrium. relaxation: FIRE from the affine start "
+                   "to the tolerance, Newton only if it stops short; newton: Newton iterations from the affine start (the "
+                   "paper's Fig. 1 loop), FIRE only after cuts. auto: relaxation with friction, newton without")
+        ->capture_default_str();
     app.add_option("--snapshot-every", opt.snapshot_every, "a snapshot (frame + checkpoint) every K increments")
         ->capture_default_str();
     app.add_flag("--resume", cmd.resume, "continue an interrupted run from the last snapshot in --out");
@@ -185,6 +191,9 @@ int main(int argc, char** argv) {
     auto s = mechanics::solver_from_string(solver);
     if (!s) throw cli::UsageError("--solver " + solver + ": expected " + solvers);
     opt.mechanics.solver = *s;
+    auto eq = deform::equilibrate_from_string(equilibrate);
+    if (!eq) throw cli::UsageError("--equilibrate " + equilibrate + ": expected auto|relaxation|newton");
+    opt.equilibrate = *eq;
     if (lambda) {
       opt.mechanics.lambda = *lambda;
       opt.mechanics.law = *lambda == 0.0 ? mechanics::LawKind::kLinear : mechanics::LawKind::kPower;

@@ -174,6 +174,26 @@ std::optional<Mode> mode_from_string(std::string_view name) {
   return std::nullopt;
 }
 
+std::string_view to_string(Equilibrate e) {
+  for (const auto& [k, n] : kEquilibrateNames)
+    if (k == e) return n;
+  return "?";
+}
+
+std::optional<Equilibrate> equilibrate_from_string(std::string_view name) {
+  for (const auto& [k, n] : kEquilibrateNames)
+    if (n == name) return k;
+  return std::nullopt;
+}
+
+// Relaxation first with friction: measured on triaxial tests (mu = 0.5, increments 1e-4), 200
+// spheres to 1 % strain in 29 s against more than 25 min with Newton first, and 1000 spheres
+// converge every increment where Newton first stalls (docs/performance.md, Session 10). Without
+// friction Newton converges in a few iterations and is kept (the paper's loop).
+bool relaxes_first(Equilibrate e, double mu) {
+  return e == Equilibrate::kRelaxation || (e == Equilibrate::kAuto && mu > 0.0);
+}
+
 double default_pressure(int dim) { return dim == 2 ? 6e-5 : 4e-5; }
 
 DeformOptions::DeformOptions() {
@@ -248,6 +268,7 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& state, const Observ
   const double P = o.pressure_for(D);
   mechanics::MechanicsOptions mech = o.mechanics;
   mech.reference_pressure = P;
+  mech.relaxation_first = relaxes_first(o.equilibrate, mech.mu);
 
   DeformResult<D> res;
   Cursor<D> cur;

@@ -67,6 +67,7 @@ std::map<std::string, std::string> option_parameters(const DeformOptions& o, int
       {"tolerance", exact(m.tolerance)},
       {"stress_tolerance", exact(m.stress_tolerance)},
       {"solver", std::string(mechanics::to_string(m.solver))},
+      {"equilibrate", std::string(to_string(o.equilibrate))},
       {"max_iterations", std::to_string(m.max_iterations)},
       {"max_cuts", std::to_string(m.max_cuts)},
   };

@@ -1078,6 +1078,12 @@ struct Engine {
         res.iterations = it;
         return res;
       }
+      // Relaxation first (MechanicsOptions::relaxation_first): FIRE from the affine start to the
+      // tolerance itself, Newton only for what it leaves (a stalled relaxation, a contact change).
+      if (it == 0 && o.relaxation_first && o.relaxation_first_steps > 0) {
+        res.relaxation_steps += relax<ND>(o.relaxation_first_steps, std::min(o.tolerance, o.stress_tolerance));
+        continue;
+      }
       if (it >= it_limit && w.allow_relax && relax_rounds < 2 && o.relaxation_steps > 0) {
         ++relax_rounds;
         res.relaxation_steps += relax<ND>(o.relaxation_steps, o.relaxation_handoff);

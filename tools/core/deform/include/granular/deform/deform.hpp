@@ -47,6 +47,20 @@ std::string_view to_string(Mode m);
 /// Parse a mode name; nullopt if unknown.
 std::optional<Mode> mode_from_string(std::string_view name);
 
+/// How an increment reaches equilibrium (--equilibrate). kRelaxation: FIRE from the affine start
+/// to the tolerance, Newton only for what it leaves; kNewton: Newton from the affine start (the
+/// paper's Fig. 1 loop), FIRE only after cuts; kAuto: relaxation with friction, Newton without.
+enum class Equilibrate { kAuto, kRelaxation, kNewton };
+inline constexpr std::array<std::pair<Equilibrate, std::string_view>, 3> kEquilibrateNames{{
+    {Equilibrate::kAuto, "auto"},
+    {Equilibrate::kRelaxation, "relaxation"},
+    {Equilibrate::kNewton, "newton"},
+}};
+std::string_view to_string(Equilibrate e);
+std::optional<Equilibrate> equilibrate_from_string(std::string_view name);
+/// Whether the engine relaxes first (MechanicsOptions::relaxation_first) for this choice and mu.
+bool relaxes_first(Equilibrate e, double mu);
+
 /// The paper's confining pressure p R / k_n: 4e-5 in 3D, 6e-5 in 2D.
 double default_pressure(int dim);
 
@@ -63,6 +77,7 @@ struct DeformOptions {
   double consolidation_step = 0.05;  // initial stress path to P I: largest target change per step (x P)
   double consolidation_factor = 10.0;  // an input far from P is consolidated in geometric pressure stages of at most this factor
   mechanics::MechanicsOptions mechanics;  // mu, law/lambda, tolerance, solver, threads
+  Equilibrate equilibrate = Equilibrate::kAuto;  // sets mechanics.relaxation_first in run_deform
 
   DeformOptions();
   /// Checked once; throws std::invalid_argument naming the option and its bad value.
