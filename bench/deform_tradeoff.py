@@ -1,7 +1,9 @@
 #!/usr/bin/python3
 """Speed/accuracy trade of `deform` (issue 4): a triaxial ensemble (mu = 0.5, dense packings jammed
 at P, sigma_2 = sigma_3 = P; 48 spheres to 10 % axial strain, 1000 spheres to 0.1 %) run over a grid
-of (strain increment, equilibrium tolerance, linear solver) settings. For each setting: CPU time
+of (strain increment, equilibrium tolerance, linear solver) settings. A solver written SOLVER/WAY
+also passes --equilibrate WAY (deform's default with friction is relaxation first since session 10;
+"cholmod/newton" is the Newton-first loop every run used before). For each setting: CPU time
 (user + sys of the deform process; the machine may be shared, so wall time is recorded too but not
 plotted), and the error of the ensemble-mean stress-ratio and dilatancy curves relative to the
 reference setting (the first of the grid), RMS and max over the strain both reached. Runs that stop
@@ -61,6 +63,9 @@ FULL = {
             (1e-2, 1e-4, "relaxation"),
             (1e-2, 1e-8, "cholmod"),
             (1e-4, 1e-4, "cholmod"),
+            # Newton first (the loop of sessions 2-9, whose runs the comments above describe).
+            (1e-4, 1e-6, "cholmod/newton"),
+            (1e-3, 1e-6, "cholmod/newton"),
         ]),
     1000: dict(
         seeds=[1], strain=1e-3,
@@ -71,6 +76,7 @@ FULL = {
             # finish in 637 s CPU (probe, 2026-12-14), so that point is left out.
             (1e-4, 1e-6, "cholmod"),
             (1e-3, 1e-4, "cholmod"),
+            (1e-4, 1e-6, "cholmod/newton"),
         ]),
 }
 # Quick (make bench --quick, < 5 min): 48 spheres, one realization, to 2 %; the tightest tolerance
@@ -85,6 +91,8 @@ QUICK = {
             (1e-3, 1e-6, "cholmod"),
             (1e-3, 1e-4, "cholmod"),
             (1e-2, 1e-4, "cg"),
+            (1e-4, 1e-6, "cholmod/newton"),
+            (1e-3, 1e-6, "cholmod/newton"),
         ]),
 }
 MU = 0.5
@@ -162,12 +170,13 @@ def run_one(bin_dir, inp, out, n, seed, setting, strain, mu, cap, reuse, log):
     status ('done', 'stopped': exit 1 with a file, 'capped': killed at the CPU cap with a checkpoint,
     'failed'), CPU and wall seconds, and the curves."""
     inc, tol, sol = setting
+    sol, _, way = sol.partition("/")
     # Checkpoints every 0.5 % strain (every 1/20 of a shorter run): a run killed at the CPU cap keeps
     # its rows up to there.
     every = max(1, int(round(min(0.005, strain / 20) / inc)))
     cmd = [bin_dir / "deform", inp, "--mode", "triaxial", "--strain", strain, "--mu", mu, "--pressure", PRESSURE,
            "--increment", inc, "--tolerance", tol, "--solver", sol, "--snapshot-every", every, "--threads", 1,
-           "--log-level", "warn", "--out", out, "--force"]
+           "--log-level", "warn", "--out", out, "--force"] + (["--equilibrate", way] if way else [])
     side = out.with_suffix(".json")
     key = dict(cmd=" ".join(map(str, cmd)), binary=binary_stamp(bin_dir / "deform"), cap=cap)
     meta = None
@@ -233,12 +242,12 @@ def main():
         means = {}
         for setting in settings:
             inc, tol, sol = setting
-            cap = g["cpu_cap"].get("reference" if setting == ref_setting else sol, g["cpu_cap"]["default"])
+            cap = g["cpu_cap"].get("reference" if setting == ref_setting else sol.partition("/")[0], g["cpu_cap"]["default"])
             q_all, ev_all, wall, cpu, incs, iters, nonconv = [], [], 0.0, 0.0, 0, 0, 0
             status = dict(done=0, stopped=0, capped=0, failed=0)
             reached = strain
             for s in seeds:
-                out = work / f"run_{n}_{s}_{inc:g}_{tol:g}_{sol}.h5"
+                out = work / f"run_{n}_{s}_{inc:g}_{tol:g}_{sol.replace('/', '-')}.h5"
                 m = run_one(bin_dir, inputs[s], out, n, s, setting, strain, a.mu, cap, not a.fresh, log)
                 status[m["status"]] += 1
                 wall += m["wall_s"]
@@ -353,7 +362,7 @@ def plot(rows, path, mu, strains):
             pts = [(r["cpu_s"], max(r[key], floor)) for r in rs]
             for r, (t, e) in zip(rs, pts):
                 full = complete(r)
-                ax.scatter(t, e, marker=markers.get(r["solver"], "x"),
+                ax.scatter(t, e, marker=markers.get(r["solver"].partition("/")[0], "x"),
                            facecolor=color[r["increment"]] if full else "none", edgecolor=color[r["increment"]],
                            linewidth=1.5, s=25 + 12 * -np.log10(r["tolerance"]), alpha=0.9)
                 lab = f"{r['tolerance']:.0e}".replace("e-0", "e-")

@@ -7,7 +7,7 @@ target_link_libraries(test_deform PRIVATE granular_deform)
 add_executable(test_deform_physics test_deform_physics.cpp)
 target_link_libraries(test_deform_physics PRIVATE granular_deform GTest::gtest_main)
 # The ones that pass run in `make test` (label engine); the rest (label physics, `make test-physics`).
-# FrictionDilatancyStrengthAndCoordination runs in `make test` since session 10 (88 s on one core with
+# FrictionDilatancyStrengthAndCoordination runs in `make test` since session 10 (55 s on one core with
 # relaxation first; it was in `physics`, passing since session 7, where its frictionless part became
 # an ensemble-scatter test of the dilatancy rate; 145 s CPU, left out of make test for its time and
 # because its r0 < r5 / 2 margin is 1.5 standard errors: see its comment). Measured on one core
@@ -16,7 +16,7 @@ target_link_libraries(test_deform_physics PRIVATE granular_deform GTest::gtest_m
 # RigidRotation 41 s (rewritten: frictionless paths, first frictional increment, ensemble scatter):
 # ~4 min in all, ~2 min on 2 cores.
 # DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens is back in `make test` since session 10 (an ensemble
-# of 4 seeds, 78 s on one core with relaxation first). It had gone to `physics` in session 9: on a Skylake-X
+# of 4 seeds, 62 s on one core with relaxation first). It had gone to `physics` in session 9: on a Skylake-X
 # machine its loose run stops at 3.96 % strain (reference BLAS; at 1.14 % with serial OpenBLAS),
 # where every cut of one increment leaves Newton at a residual of 1.17e-6 and the run gives up,
 # "no progress in 3 increments". HEAD before session 9 failed there the same way; the machine it

@@ -636,10 +636,10 @@ std::pair<double, double> rate_mean_se(const std::vector<std::vector<Row<3>>>& r
 
 // Figs. 12-14: simple shear of dense 48-sphere packings at mu = 0.3, 0.5 (2 realizations, to 4 %)
 // and mu = 0 (4 realizations, to 8 %: frictionless runs are cheap, and their eps_v needs them).
-// Session 10 (relaxation first with friction, 89 s on one core): eps_v(4 %) -0.0022 / +0.0118 /
-// +0.0140 and q/p over [2 %, 4 %] 0.403 / 0.984 / 1.052 for mu = 0 / 0.3 / 0.5; Z 6.0 -> 4.35 (mu 0.3)
-// and 4.08 (mu 0.5) at 1 %, 4.51 / 4.09 after; dilatancy rates r0 = -0.054 (se 0.116),
-// r3 = +0.310, r5 = +0.377 (se 0.094).
+// Session 10 (relaxation first with friction, 55 s on one core): eps_v(4 %) -0.0022 / +0.0118 /
+// +0.0139 and q/p over [2 %, 4 %] 0.403 / 0.980 / 1.050 for mu = 0 / 0.3 / 0.5; Z 6.0 -> 4.35 (mu 0.3)
+// and 4.08 (mu 0.5) at 1 %, 4.52 / 4.08 after; dilatancy rates r0 = -0.054 (se 0.116),
+// r3 = +0.309, r5 = +0.375 (se 0.094).
 //
 // Frictionless dilatancy, as measured (session 7, one BLAS thread; seeds 1-6 to 12 % and mu = 0.5
 // seeds 1-6 to 6 %, same recipe): a frictionless eps_v(gamma) is a random walk of discrete events,
@@ -721,14 +721,14 @@ TEST(DeformPhysics, FrictionDilatancyStrengthAndCoordination) {
 // frictional compaction at mu_prep = mu = 0.15 (approach only; row 0 consolidates with friction, so
 // it stays loose); dense: frictionless compaction with shear cycles. Until session 9 this was one
 // realization, and its strength trends did not hold on another machine (docs/performance.md,
-// Session 9); with relaxation first (session 10) the 8 runs take 78 s on one core, and the test
+// Session 9); with relaxation first (session 10) the 8 runs take 62 s on one core, and the test
 // asks the ensemble. Measured (session 10, per seed; mean, standard error):
-//   phi0 loose 0.589 0.606 0.594 0.582 (0.593) -> 0.600 at 5 %; dense 0.620 0.613 0.621 0.619 (0.618) -> 0.608
-//   eps_v(5 %) loose -0.0073 0.0000 -0.0065 -0.0361 (-0.0125, 0.0080); dense +0.0140 +0.0271 +0.0173 +0.0069 (+0.0163, 0.0042)
-//   q/p [1, 2.5 %] loose 0.417 0.316 0.690 0.460 (0.471, 0.079); dense 0.663 0.912 0.777 0.505 (0.714, 0.086)
-//   dense peak - q/p [4, 5 %]: 0.129 0.231 0.177 0.089 (0.156, 0.031)
+//   phi0 loose 0.589 0.609 0.594 0.582 (0.594) -> 0.601 at 5 %; dense 0.620 0.613 0.621 0.619 (0.618) -> 0.608
+//   eps_v(5 %) loose -0.0071 +0.0018 -0.0051 -0.0397 (-0.0125, 0.0093); dense +0.0139 +0.0270 +0.0173 +0.0069 (+0.0163, 0.0042)
+//   q/p [1, 2.5 %] loose 0.417 0.417 0.694 0.475 (0.501, 0.066); dense 0.663 0.913 0.777 0.505 (0.714, 0.086)
+//   dense peak - q/p [4, 5 %]: 0.130 0.241 0.177 0.089 (0.159, 0.033)
 // Not shown by this recipe: the loose packing's monotonic hardening (q/p [4, 5 %] - [0.5, 1.5 %]:
-// -0.016 +0.218 -0.144 -0.228). At phi0 = 0.593 it is not the paper's loose state (0.52-0.55, which
+// -0.031 +0.048 -0.054 -0.350). At phi0 = 0.593 it is not the paper's loose state (0.52-0.55, which
 // needs mu_prep ~ 1: docs/engine.md "Frictional compaction"); it peaks too, lower than the dense one.
 // The margins are 2-5 standard errors of the measured means; each fails when its trend is absent.
 TEST(DeformPhysics, DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens) {
@@ -792,9 +792,9 @@ TEST(DeformPhysics, DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens) 
   (void)pl0_se, (void)pd0_se, (void)pl1_se, (void)pd1_se, (void)hl_se, (void)hd_se, (void)sl_se, (void)wl_se;
   (void)hl, (void)hd, (void)sl;
   EXPECT_GT(evd, 0.005);                                   // dense dilates (+0.0163, se 0.0042)
-  EXPECT_GT(evd - evl, 0.01);                              // the loose one far less (it contracts: -0.0125, se 0.0080)
-  EXPECT_LT(std::abs(pl1 - pd1), 0.6 * (pd0 - pl0));       // towards a common density (0.31 of the gap)
-  EXPECT_GT(sd, 0.05);                                     // dense peaks early and softens (+0.156, se 0.031)
-  EXPECT_GT(wd, wl);                                       // dense is the stronger early on (0.714 vs 0.471)
+  EXPECT_GT(evd - evl, 0.01);                              // the loose one far less (it contracts: -0.0125, se 0.0093)
+  EXPECT_LT(std::abs(pl1 - pd1), 0.6 * (pd0 - pl0));       // towards a common density (0.29 of the gap)
+  EXPECT_GT(sd, 0.05);                                     // dense peaks early and softens (+0.159, se 0.033)
+  EXPECT_GT(wd, wl);                                       // dense is the stronger early on (0.714 vs 0.501)
   EXPECT_GT(wd - wd_se, 0.3);
 }

@@ -112,15 +112,17 @@ def test_real_pack_file(tmp_path, tool, dim, radii):
     assert not np.allclose(q["position"].values[-1], x)
 
 
-@pytest.mark.physics  # real compact + frictional deform (issue 3): make test-physics
 def test_real_run_file(tmp_path, tool):
-    """deform output through the loader and the per-realization table (skips until deform exists)."""
+    """deform output through the loader and the per-realization table. (Was marked physics until
+    session 10, and its input had stopped being jammed: 24 spheres compacted to phi 0.58 carry no
+    pressure, and deform refuses them. Now jammed at P by --stop-at-jamming; the frictional run
+    takes about a second with relaxation first.)"""
     from granular_analysis import mechanics
     pack, compact, deform = tool("pack"), tool("compact"), tool("deform")
     subprocess.run([pack, "--dim", "3", "--n", "24", "--phi", "0.3", "--seed", "1", "--out", str(tmp_path / "l.h5")],
                    check=True, capture_output=True)
-    subprocess.run([compact, str(tmp_path / "l.h5"), "--phi", "0.58", "--pressure", "4e-5", "--out",
-                    str(tmp_path / "d.h5")], check=True, capture_output=True)
+    subprocess.run([compact, str(tmp_path / "l.h5"), "--phi", "0.75", "--stop-at-jamming", "--pressure", "4e-5",
+                    "--out", str(tmp_path / "d.h5")], check=True, capture_output=True)
     subprocess.run([deform, str(tmp_path / "d.h5"), "--mode", "triaxial", "--strain", "0.004", "--mu", "0.3",
                     "--pressure", "4e-5", "--out", str(tmp_path / "r.h5")], check=True, capture_output=True)
     t = mechanics.run_table(str(tmp_path / "r.h5"))

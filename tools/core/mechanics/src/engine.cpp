@@ -1081,7 +1081,14 @@ struct Engine {
       // Relaxation first (MechanicsOptions::relaxation_first): FIRE from the affine start to the
       // tolerance itself, Newton only for what it leaves (a stalled relaxation, a contact change).
       if (it == 0 && o.relaxation_first && o.relaxation_first_steps > 0) {
-        res.relaxation_steps += relax<ND>(o.relaxation_first_steps, std::min(o.tolerance, o.stress_tolerance));
+        // In rounds: a frictional relaxation can fall into a cycle (the power changes sign every
+        // ~10 steps and dt shrinks: 1000 spheres, 1845 restarts in 20 000 steps, residual 7e-3),
+        // and starting FIRE afresh from rest gets out of it (the next round converged in 431 steps).
+        const double goal = std::min(o.tolerance, o.stress_tolerance);
+        for (int round = 0; round < o.relaxation_first_rounds; ++round) {
+          res.relaxation_steps += relax<ND>(o.relaxation_first_steps, goal);
+          if (residual_norm<ND>(force_scale()) <= goal && stress_error(stress_residual()) <= goal) break;
+        }
         continue;
       }
       if (it >= it_limit && w.allow_relax && relax_rounds < 2 && o.relaxation_steps > 0) {

@@ -101,13 +101,14 @@ struct MechanicsOptions {
   // deform turns it on (engine.cpp flag_touch_release).
   bool touch_release = false;
   double relaxation_handoff = 1e-3;
-  // Every sub-step starts with a FIRE relaxation (at most relaxation_first_steps steps) to the
-  // tolerance itself, and Newton takes over only if it stops short. O(N) per step and no
-  // factorisation: for frictional packings it is much faster than the frictional Newton, whose
-  // sliding contacts sit on the Coulomb cone's edge at every iterate (docs/engine.md). deform turns
-  // it on for frictional runs.
+  // Every sub-step starts with a FIRE relaxation to the tolerance itself (rounds of at most
+  // relaxation_first_steps steps, each from rest), and Newton takes over only if it stops short.
+  // O(N) per step and no factorisation: for frictional packings it is much faster than the
+  // frictional Newton, whose sliding contacts sit on the Coulomb cone's edge at every iterate
+  // (docs/engine.md). deform turns it on for frictional runs.
   bool relaxation_first = false;
-  long long relaxation_first_steps = 20000;
+  long long relaxation_first_steps = 5000;
+  int relaxation_first_rounds = 8;
   int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)
 };
 
