@@ -109,7 +109,7 @@ studies:
     conduct: {law: hertz}
   sample_size:               # beyond the paper: N per cell, triaxial as in Fig. 19
     dim: 3
-    n: [48, 100]             # 200 spheres: 65 s per increment (paper/large profiles go further)
+    n: [48, 100, 200, 1000]  # since session 10's relaxation-first deform, 1000 spheres take ~1.5 min per realization here (paper: up to 2000, large: 20000)
     phi0: 0.60
     prep_mu: {"0.60": 0.0}   # frictionless jamming (0.61-0.63): frictional preparation of N >= 100 takes > 15 min
     mode: triaxial
