@@ -22,7 +22,7 @@ target_link_libraries(test_deform_physics PRIVATE granular_deform GTest::gtest_m
 # "no progress in 3 increments". HEAD before session 9 failed there the same way; the machine it
 # was written on reached 5 %. The fragility is the frictional Newton's (docs/performance.md, Session 9).
 set(GRANULAR_DEFORM_PASSING
-    "DeformPhysics/EquilibrateWays.*:DeformPhysics.PowerLawContactsAndMeanPressureTriaxial:DeformPhysics.ResumeFromCheckpointIsBitForBit:DeformPhysics.EveryConvergedIncrementIsInEquilibrium2DShear:DeformPhysics.FrictionalConsolidationKeepsThePreparedDensity:DeformPhysics.StepIsObjectiveResidualStiffnessAndStress:DeformPhysics.RigidRotationChangesNoInvariant:DeformPhysics.DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens:DeformPhysics.FrictionDilatancyStrengthAndCoordination")
+    "DeformPhysics/EquilibrateWays.*:DeformPhysics.PowerLawContactsAndMeanPressureTriaxial:DeformPhysics.ResumeFromCheckpointIsBitForBit:DeformPhysics.EveryConvergedIncrementIsInEquilibrium2DShear:DeformPhysics.FrictionalConsolidationKeepsThePreparedDensity:DeformPhysics.StepIsObjectiveResidualStiffnessAndStress:DeformPhysics.RigidRotationChangesNoInvariant:DeformPhysics.DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens:DeformPhysics.FrictionDilatancyStrengthAndCoordination:DeformPhysics.LooserToleranceRelaxesLessAndIsMet")
 # One BLAS thread: CHOLMOD's supernodal factorisation rounds differently with more, and these runs
 # follow round-off into different rearrangements (measured with 2 OpenBLAS threads: the mu_prep = 0.3
 # packing of seed 1 jams at phi 0.5471 instead of 0.5396 and consolidates to 0.5619, failing the

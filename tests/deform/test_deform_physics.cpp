@@ -190,6 +190,30 @@ TEST_P(EquilibrateWays, EveryConvergedIncrementIsInEquilibrium3DTriaxial) {
   EXPECT_NEAR(res.rows.back().time, o.strain, 1e-15);
 }
 
+// With relaxation first, --tolerance is the relaxation's stop too: a looser balance costs fewer FIRE
+// steps (measured, 48 spheres to 2 %: 133 000 at 1e-4 against 250 000 at 1e-6) and is still met,
+// checked from the stored contacts. (Until session 10's fix the relaxation stopped at the smaller of
+// the force and stress tolerances, so a looser force tolerance changed nothing.)
+TEST(DeformPhysics, LooserToleranceRelaxesLessAndIsMet) {
+  const State<3>& s = packing<3>({48, 1});
+  long long steps[2] = {0, 0};
+  const double tol[2] = {1e-6, 1e-4};
+  for (int k = 0; k < 2; ++k) {
+    DeformOptions o;
+    o.mode = Mode::kTriaxial;
+    o.mechanics.mu = 0.5;
+    o.mechanics.tolerance = tol[k];
+    o.strain = 2e-3;
+    o.increment = 1e-4;
+    State<3> st = s;
+    const auto res = run_deform<3>(o, st);
+    ASSERT_TRUE(res.reached) << res.message;
+    check_rows<3>(o, res.rows, st.size(), res.consolidated);
+    for (const auto& r : res.rows) steps[k] += r.relaxation_steps;
+  }
+  EXPECT_LT(steps[1], 0.8 * steps[0]) << steps[1] << " vs " << steps[0];
+}
+
 TEST(DeformPhysics, EveryConvergedIncrementIsInEquilibrium2DShear) {
   const State<2>& s = packing<2>({64, 3, 0.86});
   DeformOptions o;

@@ -929,10 +929,13 @@ struct Engine {
   // after every step (the friction law integrates along the relaxation path, as in DEM), and the
   // masses are the diagonal of the stiffness (Jacobi scaling: every mode has omega <= ~2, so one
   // time step fits all). It stops once the residual is below `handoff` of the force scale, and
-  // Newton then converges the last digits. Returns the FIRE steps taken.
+  // Newton then converges the last digits. Returns the FIRE steps taken. `stress_handoff` (< 0:
+  // the same as `handoff`) is the stop for the controlled stresses' relative error.
   bool unloaded = false;  // relax stopped because p fell below `unloaded_below`
   template <int ND>
-  long long relax(long long max_steps, double handoff, double unloaded_below = 0.0, double mass_floor = 1e-2) {
+  long long relax(long long max_steps, double handoff, double unloaded_below = 0.0, double mass_floor = 1e-2,
+                  double stress_handoff = -1.0) {
+    if (stress_handoff < 0.0) stress_handoff = handoff;
     const int n = s.size();
     const int mm = m();
     Eigen::MatrixXd Kee;
@@ -967,7 +970,7 @@ struct Engine {
       if (trace && step % 10000 == 0)
         std::fprintf(stderr, "fire %lld: residual %.3e, stress error %.3e, p %.6e, dt %.3g, resets %lld\n", step,
                      residual_norm<ND>(fs), stress_error(ge), w.sigmaV.trace() / (D * s.box.volume()), dt, resets);
-      if (residual_norm<ND>(fs) <= handoff && stress_error(ge) <= handoff) break;
+      if (residual_norm<ND>(fs) <= handoff && stress_error(ge) <= stress_handoff) break;
       if (unloaded_below > 0.0 && w.sigmaV.trace() / (D * s.box.volume()) < unloaded_below) {
         unloaded = true;
         break;
@@ -1084,10 +1087,9 @@ struct Engine {
         // In rounds: a frictional relaxation can fall into a cycle (the power changes sign every
         // ~10 steps and dt shrinks: 1000 spheres, 1845 restarts in 20 000 steps, residual 7e-3),
         // and starting FIRE afresh from rest gets out of it (the next round converged in 431 steps).
-        const double goal = std::min(o.tolerance, o.stress_tolerance);
         for (int round = 0; round < o.relaxation_first_rounds; ++round) {
-          res.relaxation_steps += relax<ND>(o.relaxation_first_steps, goal);
-          if (residual_norm<ND>(force_scale()) <= goal && stress_error(stress_residual()) <= goal) break;
+          res.relaxation_steps += relax<ND>(o.relaxation_first_steps, o.tolerance, 0.0, 1e-2, o.stress_tolerance);
+          if (residual_norm<ND>(force_scale()) <= o.tolerance && stress_error(stress_residual()) <= o.stress_tolerance) break;
         }
         continue;
       }
