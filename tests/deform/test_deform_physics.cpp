@@ -177,7 +177,7 @@ TEST_P(EquilibrateWays, EveryConvergedIncrementIsInEquilibrium3DTriaxial) {
   const auto res = run_deform<3>(o, st);
   ASSERT_TRUE(res.reached) << res.message;
   check_rows<3>(o, res.rows, st.size(), res.consolidated);
-  // Relaxation first must leave Newton little to do; Newton first never relaxes unless it cut.
+  // Relaxation first did relax (the option reached the engine).
   long long fire = 0;
   for (const auto& r : res.rows) fire += r.relaxation_steps;
   if (GetParam() == Equilibrate::kRelaxation) EXPECT_GT(fire, 0);
@@ -773,7 +773,8 @@ TEST(DeformPhysics, DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens) 
     dense.push_back(std::move(d.rows));
     loose.push_back(std::move(l.rows));
   }
-  // Per realization, then the ensemble mean and its standard error.
+  // Per realization, then the ensemble mean and its standard error (printed for every measure the
+  // comment above quotes; the loose hardening and the loose peak are printed, not asserted).
   auto stats = [&](const std::vector<std::vector<Row<3>>>& runs, auto f, const char* what) {
     std::vector<double> v;
     for (const auto& rows : runs) v.push_back(f(rows));
@@ -786,39 +787,36 @@ TEST(DeformPhysics, DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens) 
     std::printf("  mean %+.4f se %.4f\n", m, se);
     return std::pair<double, double>{m, se};
   };
-  const auto one = [](const std::vector<Row<3>>& rows) { return std::vector<std::vector<Row<3>>>{rows}; };
-  const auto phi0 = [&](const auto& rows) { return ensemble_at<3>(one(rows), 0, kPhi); };
-  const auto phi1 = [&](const auto& rows) { return ensemble_at<3>(one(rows), emax, kPhi); };
-  const auto ev = [&](const auto& rows) { return ensemble_at<3>(one(rows), emax, kEv); };
-  const auto early = [&](const auto& rows) { return ensemble_mean<3>(one(rows), 0.005, 0.015, kRatio); };
-  const auto peakwin = [&](const auto& rows) { return ensemble_mean<3>(one(rows), 0.01, 0.025, kRatio); };
-  const auto late = [&](const auto& rows) { return ensemble_mean<3>(one(rows), 0.04, emax, kRatio); };
-  const auto hardening = [&](const auto& rows) { return late(rows) - early(rows); };
-  const auto peak_over_end = [&](const auto& rows) {
+  using Rows = std::vector<Row<3>>;
+  const auto phi0 = [](const Rows& rows) { return kPhi(at(rows, 0.0)); };
+  const auto phi1 = [&](const Rows& rows) { return kPhi(at(rows, emax)); };
+  const auto ev = [&](const Rows& rows) { return kEv(at(rows, emax)); };
+  const auto peakwin = [](const Rows& rows) { return mean_of(rows, 0.01, 0.025, kRatio); };
+  const auto late = [&](const Rows& rows) { return mean_of(rows, 0.04, emax, kRatio); };
+  const auto hardening = [&](const Rows& rows) { return late(rows) - mean_of(rows, 0.005, 0.015, kRatio); };
+  const auto peak_over_end = [&](const Rows& rows) {
     double pk = 0;
     for (const auto& r : rows)
       if (r.time >= 0.005) pk = std::max(pk, r.measures.stress_ratio);
     return pk - late(rows);
   };
-  const auto [pl0, pl0_se] = stats(loose, phi0, "loose phi0");
-  const auto [pd0, pd0_se] = stats(dense, phi0, "dense phi0");
-  const auto [pl1, pl1_se] = stats(loose, phi1, "loose phi(5%)");
-  const auto [pd1, pd1_se] = stats(dense, phi1, "dense phi(5%)");
-  const auto [evl, evl_se] = stats(loose, ev, "loose eps_v(5%)");
-  const auto [evd, evd_se] = stats(dense, ev, "dense eps_v(5%)");
-  const auto [hl, hl_se] = stats(loose, hardening, "loose q/p [4,5%]-[0.5,1.5%]");
-  const auto [hd, hd_se] = stats(dense, hardening, "dense q/p [4,5%]-[0.5,1.5%]");
-  const auto [sd, sd_se] = stats(dense, peak_over_end, "dense peak - [4,5%]");
-  const auto [sl, sl_se] = stats(loose, peak_over_end, "loose peak - [4,5%]");
+  const double pl0 = stats(loose, phi0, "loose phi0").first;
+  const double pd0 = stats(dense, phi0, "dense phi0").first;
+  const double pl1 = stats(loose, phi1, "loose phi(5%)").first;
+  const double pd1 = stats(dense, phi1, "dense phi(5%)").first;
+  const double evl = stats(loose, ev, "loose eps_v(5%)").first;
+  const double evd = stats(dense, ev, "dense eps_v(5%)").first;
+  stats(loose, hardening, "loose q/p [4,5%]-[0.5,1.5%]");
+  stats(dense, hardening, "dense q/p [4,5%]-[0.5,1.5%]");
+  const double sd = stats(dense, peak_over_end, "dense peak - [4,5%]").first;
+  stats(loose, peak_over_end, "loose peak - [4,5%]");
   const auto [wd, wd_se] = stats(dense, peakwin, "dense q/p [1,2.5%]");
-  const auto [wl, wl_se] = stats(loose, peakwin, "loose q/p [1,2.5%]");
+  const double wl = stats(loose, peakwin, "loose q/p [1,2.5%]").first;
   ASSERT_LT(pl0, pd0 - 0.02) << "the recipes did not give a loose and a dense packing";
-  (void)pl0_se, (void)pd0_se, (void)pl1_se, (void)pd1_se, (void)hl_se, (void)hd_se, (void)sl_se, (void)wl_se;
-  (void)hl, (void)hd, (void)sl;
   EXPECT_GT(evd, 0.005);                                   // dense dilates (+0.0163, se 0.0042)
   EXPECT_GT(evd - evl, 0.01);                              // the loose one far less (it contracts: -0.0125, se 0.0093)
   EXPECT_LT(std::abs(pl1 - pd1), 0.6 * (pd0 - pl0));       // towards a common density (0.29 of the gap)
   EXPECT_GT(sd, 0.05);                                     // dense peaks early and softens (+0.159, se 0.033)
   EXPECT_GT(wd, wl);                                       // dense is the stronger early on (0.714 vs 0.501)
-  EXPECT_GT(wd - wd_se, 0.3);
+  EXPECT_GT(wd - wd_se, 0.3);                              // ... and strong: mean - se = 0.714 - 0.086
 }

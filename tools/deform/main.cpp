@@ -158,8 +158,9 @@ int main(int argc, char** argv) {
     deform::DeformOptions& opt = cmd.opt;
     std::string mode = "triaxial", solver(mechanics::to_string(opt.mechanics.solver));
     std::optional<double> lambda;
-    std::string modes, solvers;
+    std::string modes, solvers, ways;
     for (const auto& [k, n] : deform::kModeNames) modes += (modes.empty() ? "" : "|") + std::string(n);
+    for (const auto& [k, n] : deform::kEquilibrateNames) ways += (ways.empty() ? "" : "|") + std::string(n);
     for (const auto& [k, n] : mechanics::kSolverNames) solvers += (solvers.empty() ? "" : "|") + std::string(n);
     app.add_option("input", cmd.input, "dense packing (from compact)")->required();
     app.add_option("--mode", mode, modes)->capture_default_str();
@@ -173,7 +174,7 @@ int main(int argc, char** argv) {
     app.add_option("--solver", solver, solvers)->capture_default_str();
     std::string equilibrate(deform::to_string(opt.equilibrate));
     app.add_option("--equilibrate", equilibrate,
-                   "auto|relaxation|newton: how each increment reaches equilibrium. relaxation: FIRE from the affine start "
+                   ways + ": how each increment reaches equilibrium. relaxation: FIRE from the affine start "
                    "to the tolerance, Newton only if it stops short; newton: Newton iterations from the affine start (the "
                    "paper's Fig. 1 loop), FIRE only after cuts. auto: relaxation with friction, newton without")
         ->capture_default_str();
@@ -192,7 +193,7 @@ int main(int argc, char** argv) {
     if (!s) throw cli::UsageError("--solver " + solver + ": expected " + solvers);
     opt.mechanics.solver = *s;
     auto eq = deform::equilibrate_from_string(equilibrate);
-    if (!eq) throw cli::UsageError("--equilibrate " + equilibrate + ": expected auto|relaxation|newton");
+    if (!eq) throw cli::UsageError("--equilibrate " + equilibrate + ": expected " + ways);
     opt.equilibrate = *eq;
     if (lambda) {
       opt.mechanics.lambda = *lambda;

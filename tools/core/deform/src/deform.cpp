@@ -8,6 +8,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "granular/name_table.hpp"
+
 namespace granular::deform {
 namespace {
 
@@ -162,32 +164,13 @@ mechanics::IncrementResult<D> staged(const std::vector<double>& stages, mechanic
 
 }  // namespace
 
-std::string_view to_string(Mode m) {
-  for (const auto& [k, n] : kModeNames)
-    if (k == m) return n;
-  return "?";
-}
-
-std::optional<Mode> mode_from_string(std::string_view name) {
-  for (const auto& [k, n] : kModeNames)
-    if (n == name) return k;
-  return std::nullopt;
-}
-
-std::string_view to_string(Equilibrate e) {
-  for (const auto& [k, n] : kEquilibrateNames)
-    if (k == e) return n;
-  return "?";
-}
-
-std::optional<Equilibrate> equilibrate_from_string(std::string_view name) {
-  for (const auto& [k, n] : kEquilibrateNames)
-    if (n == name) return k;
-  return std::nullopt;
-}
+std::string_view to_string(Mode m) { return name_in(kModeNames, m); }
+std::optional<Mode> mode_from_string(std::string_view name) { return value_in(kModeNames, name); }
+std::string_view to_string(Equilibrate e) { return name_in(kEquilibrateNames, e); }
+std::optional<Equilibrate> equilibrate_from_string(std::string_view name) { return value_in(kEquilibrateNames, name); }
 
 // Relaxation first with friction: measured on triaxial tests (mu = 0.5, increments 1e-4), 200
-// spheres to 1 % strain in 29 s against more than 25 min with Newton first, and 1000 spheres
+// spheres to 1 % strain in 8.2 s against more than 25 min with Newton first, and 1000 spheres
 // converge every increment where Newton first stalls (docs/performance.md, Session 10). Without
 // friction Newton converges in a few iterations and is kept (the paper's loop).
 bool relaxes_first(Equilibrate e, double mu) {

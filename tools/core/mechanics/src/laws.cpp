@@ -4,29 +4,14 @@
 
 #include "granular/mechanics/contact_law.hpp"
 #include "granular/mechanics/quasistatic.hpp"
+#include "granular/name_table.hpp"
 
 namespace granular::mechanics {
 
-std::string_view to_string(SolverKind s) {
-  for (const auto& [k, n] : kSolverNames)
-    if (k == s) return n;
-  return "?";
-}
-std::string_view to_string(LawKind s) {
-  for (const auto& [k, n] : kLawNames)
-    if (k == s) return n;
-  return "?";
-}
-std::optional<SolverKind> solver_from_string(std::string_view name) {
-  for (const auto& [k, n] : kSolverNames)
-    if (n == name) return k;
-  return std::nullopt;
-}
-std::optional<LawKind> law_from_string(std::string_view name) {
-  for (const auto& [k, n] : kLawNames)
-    if (n == name) return k;
-  return std::nullopt;
-}
+std::string_view to_string(SolverKind s) { return name_in(kSolverNames, s); }
+std::string_view to_string(LawKind s) { return name_in(kLawNames, s); }
+std::optional<SolverKind> solver_from_string(std::string_view name) { return value_in(kSolverNames, name); }
+std::optional<LawKind> law_from_string(std::string_view name) { return value_in(kLawNames, name); }
 
 double reference_force(const MechanicsOptions& o, int dim, double R) {
   if (o.reference_force) return *o.reference_force;
