@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Speed/accuracy trade of `deform` (issue 4): a triaxial ensemble (mu = 0.5, dense packings jammed
-at P, sigma_2 = sigma_3 = P; 48 spheres to 10 % axial strain, 1000 spheres to 0.1 %) run over a grid
+at P, sigma_2 = sigma_3 = P; 48 and 1000 spheres to 10 % axial strain) run over a grid
 of (strain increment, equilibrium tolerance, linear solver) settings. A solver written SOLVER/WAY
 also passes --equilibrate WAY (deform's default with friction is relaxation first since session 10;
 "cholmod/newton" is the Newton-first loop every run used before). For each setting: CPU time
@@ -34,12 +34,11 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results"
 
 # The grid, per size: explicit settings (increment, tolerance, solver), the first is the reference.
-# Sized to ~100 CPU-minutes on one core (measured 2026-12-14, docs/deform.md "Speed/accuracy trade
-# (measured)"). A product grid does not fit: a 48-sphere run to 10 % costs ~170 s whatever the
-# increment from 1e-4 up (the engine sub-steps large increments to the step it can converge), so
-# each 3-realization point costs 3-11 CPU-minutes. 1000 spheres: one increment of 1e-4 costs ~4
-# CPU-minutes, so 10 % strain (~60 CPU-hours per run) is out of reach; that size runs to 0.1 % with
-# a CPU cap per run, and the table says how far each run got. Full grid: ~90 CPU-minutes.
+# Newton first (sessions 2-9) a 48-sphere run to 10 % cost ~170 s whatever the increment, and one
+# 1000-sphere increment of 1e-4 ~4 CPU-minutes, so that size ran to 0.1 % only. With relaxation
+# first (session 10) the 48-sphere reference costs ~11 s per realization and the 1000-sphere one
+# ~1 s per increment, so both sizes run to 10 %. Measured totals: docs/deform.md "Speed/accuracy
+# trade".
 FULL = {
     48: dict(
         seeds=[1, 2, 3], strain=0.10,
@@ -68,15 +67,19 @@ FULL = {
             (1e-3, 1e-6, "cholmod/newton"),
         ]),
     1000: dict(
-        seeds=[1], strain=1e-3,
-        cpu_cap=dict(default=300, reference=900),
+        seeds=[1], strain=0.10,
+        cpu_cap=dict(default=2400, reference=5400),
         settings=[
-            # ~6 s per Newton iteration (sparse LU of the 6000-dof frictional K): the reference
-            # reaches 4 increments (4e-4) in its 900 s. A single increment of 1e-3 at 1e-6 did not
-            # finish in 637 s CPU (probe, 2026-12-14), so that point is left out.
+            # Relaxation first (session 10), one realization to 10 %: the 1000-sphere curves scatter
+            # less than a 3-realization mean of 48. The reference, 1e-4, costs ~1 s per increment
+            # (1000 increments). Until session 11 a sub-step the relaxation left short went to the
+            # frictional Newton, which at 6000 unknowns spent minutes in SparseLU (1e-3 stopped at
+            # 3.9 %); it is now cut and relaxed again first.
             (1e-4, 1e-6, "cholmod"),
+            (1e-3, 1e-6, "cholmod"),
             (1e-3, 1e-4, "cholmod"),
-            (1e-4, 1e-6, "cholmod/newton"),
+            (3e-3, 1e-6, "cholmod"),
+            (1e-2, 1e-6, "cholmod"),
         ]),
 }
 # Quick (make bench --quick, < 5 min): 48 spheres, one realization, to 2 %; the tightest tolerance

@@ -214,6 +214,49 @@ TEST(DeformPhysics, LooserToleranceRelaxesLessAndIsMet) {
   EXPECT_LT(steps[1], 0.8 * steps[0]) << steps[1] << " vs " << steps[0];
 }
 
+// A sub-step the relaxation leaves short is cut and relaxed again; Newton (a linear solve per
+// iteration) only once it has been cut relaxation_first_newton_after_cuts times. With a FIRE budget
+// too small for a whole 1e-3 increment (one round of 400 steps), cutting alone must still reach the
+// strain, every increment in equilibrium, without a single linear solve; with the threshold at 0,
+// Newton takes over at once (the session-10 behaviour, which at N = 1000 spent minutes in SparseLU
+// on one sub-step). Rounds beyond the budget while the residual still falls steadily
+// (relaxation_first_max_rounds) make the cuts unnecessary.
+TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
+  const State<3>& s = packing<3>({48, 1});
+  struct Case {
+    int newton_after, max_rounds;
+    long long solves = 0;
+    int cuts = 0;
+  };
+  std::vector<Case> cases{{100, 1}, {0, 1}, {100, 32}};
+  for (auto& c : cases) {
+    DeformOptions o;
+    o.mode = Mode::kTriaxial;
+    o.mechanics.mu = 0.5;
+    o.strain = 3e-3;
+    o.increment = 1e-3;
+    o.mechanics.relaxation_first_steps = 400;
+    o.mechanics.relaxation_first_rounds = 1;
+    o.mechanics.relaxation_first_max_rounds = c.max_rounds;
+    o.mechanics.relaxation_first_newton_after_cuts = c.newton_after;
+    State<3> st = s;
+    const auto res = run_deform<3>(o, st);
+    ASSERT_TRUE(res.reached) << "newton after " << c.newton_after << " cuts, " << c.max_rounds << " rounds: " << res.message;
+    check_rows<3>(o, res.rows, st.size(), res.consolidated);
+    for (std::size_t r = 1; r < res.rows.size(); ++r) {  // row 0: the consolidation (no strain to cut)
+      c.solves += res.rows[r].solver_iterations;
+      c.cuts += res.rows[r].cuts;
+    }
+    std::printf("newton after %d cuts, at most %d rounds: %d cuts, %lld linear solves\n", c.newton_after, c.max_rounds,
+                c.cuts, c.solves);
+  }
+  EXPECT_GT(cases[0].cuts, 0) << "the FIRE budget was enough: the test no longer exercises the cut";
+  EXPECT_EQ(cases[0].solves, 0) << "Newton ran although the cut sub-steps relaxed";
+  EXPECT_GT(cases[1].solves, 0) << "Newton never took over with the threshold at 0 cuts";
+  EXPECT_LT(cases[2].cuts, cases[0].cuts) << "steady rounds beyond the budget did not replace cuts";
+  EXPECT_EQ(cases[2].solves, 0);
+}
+
 TEST(DeformPhysics, EveryConvergedIncrementIsInEquilibrium2DShear) {
   const State<2>& s = packing<2>({64, 3, 0.86});
   DeformOptions o;
@@ -250,7 +293,8 @@ TEST(DeformPhysics, PowerLawContactsAndMeanPressureTriaxial) {
 // took it to 0.7405 with Z = 12. The prepared packing itself depends on the machine's round-off
 // (CPU, BLAS), and so does how much it settles: 0.5475 -> 0.5530 on a Skylake-X with the reference
 // BLAS, 0.5501 -> 0.5607 there with serial OpenBLAS. The margin, 0.02, is a tenth of what the
-// frictionless consolidation does (+0.20), so the test still fails if friction is dropped.
+// frictionless consolidation does (+0.20), so the test still fails if friction is dropped. Since
+// session 11 the compaction relaxes first: prepared at 0.5636, 0.5687 after consolidation.
 TEST(DeformPhysics, FrictionalConsolidationKeepsThePreparedDensity) {
   const State<3>& s = packing<3>({48, 1, 0.66, 0.3, 0});
   mechanics::MechanicsOptions mo;
@@ -740,20 +784,37 @@ TEST(DeformPhysics, FrictionDilatancyStrengthAndCoordination) {
   }
 }
 
+// Per realization f(rows), then the ensemble mean and its standard error; prints all of them on one
+// line (the ensemble tests quote these lines in their comments).
+template <class F>
+std::pair<double, double> ensemble_stats(const std::vector<std::vector<Row<3>>>& runs, F f, const char* what) {
+  std::vector<double> v;
+  for (const auto& rows : runs) v.push_back(f(rows));
+  const double m = std::accumulate(v.begin(), v.end(), 0.0) / v.size();
+  double var = 0;
+  for (double x : v) var += (x - m) * (x - m);
+  const double se = std::sqrt(var / (v.size() - 1) / v.size());
+  std::printf("%-28s", what);
+  for (double x : v) std::printf(" %+.4f", x);
+  std::printf("  mean %+.4f se %.4f\n", m, se);
+  return {m, se};
+}
+
 // Figs. 17-20: triaxial compression (sigma_2 = sigma_3 = P, mu = 0.15) of loose and dense packings,
 // 48 spheres, 4 realizations each (seeds 1-4), to 5 % in increments of 5e-4. Loose: jammed by
 // frictional compaction at mu_prep = mu = 0.15 (approach only; row 0 consolidates with friction, so
 // it stays loose); dense: frictionless compaction with shear cycles. Until session 9 this was one
 // realization, and its strength trends did not hold on another machine (docs/performance.md,
 // Session 9); with relaxation first (session 10) the 8 runs take 62 s on one core, and the test
-// asks the ensemble. Measured (session 10, per seed; mean, standard error):
-//   phi0 loose 0.589 0.609 0.594 0.582 (0.594) -> 0.601 at 5 %; dense 0.620 0.613 0.621 0.619 (0.618) -> 0.608
-//   eps_v(5 %) loose -0.0071 +0.0018 -0.0051 -0.0397 (-0.0125, 0.0093); dense +0.0139 +0.0270 +0.0173 +0.0069 (+0.0163, 0.0042)
-//   q/p [1, 2.5 %] loose 0.417 0.417 0.694 0.475 (0.501, 0.066); dense 0.663 0.913 0.777 0.505 (0.714, 0.086)
+// asks the ensemble. Since session 11 the loose packings are prepared with relaxation first too
+// (compact's default), 22 s for all 8 runs. Measured (session 11, per seed; mean, standard error):
+//   phi0 loose 0.579 0.581 0.590 0.600 (0.587) -> 0.596 at 5 %; dense 0.620 0.613 0.621 0.619 (0.618) -> 0.608
+//   eps_v(5 %) loose -0.0026 -0.0223 -0.0178 -0.0133 (-0.0140, 0.0042); dense +0.0139 +0.0270 +0.0173 +0.0069 (+0.0163, 0.0042)
+//   q/p [1, 2.5 %] loose 0.501 0.298 0.662 0.789 (0.562, 0.106); dense 0.663 0.913 0.777 0.505 (0.714, 0.086)
 //   dense peak - q/p [4, 5 %]: 0.130 0.241 0.177 0.089 (0.159, 0.033)
 // Not shown by this recipe: the loose packing's monotonic hardening (q/p [4, 5 %] - [0.5, 1.5 %]:
-// -0.031 +0.048 -0.054 -0.350). At phi0 = 0.593 it is not the paper's loose state (0.52-0.55, which
-// needs mu_prep ~ 1: docs/engine.md "Frictional compaction"); it peaks too, lower than the dense one.
+// -0.021 -0.076 +0.005 +0.002). At mu = 0.15 the loosest stable state is ~0.58, not the paper's loose
+// state (0.52-0.55); the test below runs the loose side at mu = mu_prep = 0.5, where it hardens.
 // The margins are 2-5 standard errors of the measured means; each fails when its trend is absent.
 TEST(DeformPhysics, DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens) {
   const double emax = 0.05;
@@ -775,18 +836,7 @@ TEST(DeformPhysics, DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens) 
   }
   // Per realization, then the ensemble mean and its standard error (printed for every measure the
   // comment above quotes; the loose hardening and the loose peak are printed, not asserted).
-  auto stats = [&](const std::vector<std::vector<Row<3>>>& runs, auto f, const char* what) {
-    std::vector<double> v;
-    for (const auto& rows : runs) v.push_back(f(rows));
-    const double m = std::accumulate(v.begin(), v.end(), 0.0) / v.size();
-    double var = 0;
-    for (double x : v) var += (x - m) * (x - m);
-    const double se = std::sqrt(var / (v.size() - 1) / v.size());
-    std::printf("%-28s", what);
-    for (double x : v) std::printf(" %+.4f", x);
-    std::printf("  mean %+.4f se %.4f\n", m, se);
-    return std::pair<double, double>{m, se};
-  };
+  const auto stats = [](const auto& runs, auto f, const char* what) { return ensemble_stats(runs, f, what); };
   using Rows = std::vector<Row<3>>;
   const auto phi0 = [](const Rows& rows) { return kPhi(at(rows, 0.0)); };
   const auto phi1 = [&](const Rows& rows) { return kPhi(at(rows, emax)); };
@@ -814,9 +864,87 @@ TEST(DeformPhysics, DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens) 
   const double wl = stats(loose, peakwin, "loose q/p [1,2.5%]").first;
   ASSERT_LT(pl0, pd0 - 0.02) << "the recipes did not give a loose and a dense packing";
   EXPECT_GT(evd, 0.005);                                   // dense dilates (+0.0163, se 0.0042)
-  EXPECT_GT(evd - evl, 0.01);                              // the loose one far less (it contracts: -0.0125, se 0.0093)
+  EXPECT_GT(evd - evl, 0.01);                              // the loose one far less (it contracts: -0.0140, se 0.0042)
   EXPECT_LT(std::abs(pl1 - pd1), 0.6 * (pd0 - pl0));       // towards a common density (0.29 of the gap)
   EXPECT_GT(sd, 0.05);                                     // dense peaks early and softens (+0.159, se 0.033)
-  EXPECT_GT(wd, wl);                                       // dense is the stronger early on (0.714 vs 0.501)
+  EXPECT_GT(wd, wl);                                       // dense is the stronger early on (0.714 vs 0.562)
   EXPECT_GT(wd - wd_se, 0.3);                              // ... and strong: mean - se = 0.714 - 0.086
+}
+
+// Figs. 18-20 with a loose state that is loose: triaxial at mu = 0.5 (sigma_2 = sigma_3 = P), 48
+// spheres, seeds 1-4, to 10 % in increments of 1e-3. Loose: jammed by frictional compaction at
+// mu_prep = mu = 0.5 with relaxation first (compact's default since session 11: phi0 ~0.53-0.57,
+// the random loose packing of DEM); dense: the frictionless compaction with shear cycles. The loose
+// packings contract and harden while the dense ones dilate, peak and soften, and both end near one
+// density and one stress ratio (the critical state). Measured (session 11; mean, standard error):
+//   phi0 loose 0.538 0.546 0.557 0.567 (0.552, 0.007); dense 0.620 0.613 0.621 0.619 (0.618, 0.002)
+//   phi [8, 10 %] loose 0.576 (0.002), dense 0.593 (0.006): the gap closes from 0.066 to 0.017
+//   eps_v(10 %) loose -0.067 -0.051 -0.035 -0.024 (-0.044, 0.010); dense (+0.042, 0.008)
+//   q/p [0.5, 2 %] loose 0.40, dense 0.95; q/p [8, 10 %] loose 0.64 (0.07), dense 0.85 (0.03)
+//   loose hardening q/p [8, 10] - [0.5, 2 %]: +0.09 +0.41 +0.09 +0.37 (+0.24, 0.09)
+//   dense q/p [1, 4] - [8, 10 %]: (+0.13, 0.10), loose (-0.19, 0.10); dense peak - [8, 10 %] (+0.39, 0.11)
+// At 48 spheres a single curve is noisy (q/p jumps by 0.2-0.5 in rearrangements), so the trends are
+// asserted on the 4-realization means, with margins of 2-4 standard errors; the dense softening is
+// the weakest (one realization of four carries most of it within 10 %). 35 s on one core.
+TEST(DeformPhysics, LooseContractsAndHardensDenseDilatesAndSoftensToOneCriticalState) {
+  const double emax = 0.10;
+  DeformOptions o;
+  o.mode = Mode::kTriaxial;
+  o.mechanics.mu = 0.5;
+  o.strain = emax;
+  o.increment = 1e-3;
+  const std::vector<std::uint64_t> seeds{1, 2, 3, 4};
+  std::vector<std::vector<Row<3>>> dense, loose;
+  for (std::uint64_t seed : seeds) {
+    auto d = deform_test::run<3>(o, packing<3>({48, seed}));
+    auto l = deform_test::run<3>(o, packing<3>({48, seed, 0.66, 0.5, 0}));
+    ASSERT_TRUE(d.reached) << "dense seed " << seed << ": " << d.message;
+    ASSERT_TRUE(l.reached) << "loose seed " << seed << ": " << l.message;
+    dense.push_back(std::move(d.rows));
+    loose.push_back(std::move(l.rows));
+  }
+  using Rows = std::vector<Row<3>>;
+  const auto phi0 = [](const Rows& rows) { return kPhi(at(rows, 0.0)); };
+  const auto phi1 = [&](const Rows& rows) { return mean_of(rows, 0.08, emax, kPhi); };
+  const auto ev = [&](const Rows& rows) { return kEv(at(rows, emax)); };
+  const auto early = [](const Rows& rows) { return mean_of(rows, 0.005, 0.02, kRatio); };
+  const auto late = [&](const Rows& rows) { return mean_of(rows, 0.08, emax, kRatio); };
+  const auto hardening = [&](const Rows& rows) { return late(rows) - early(rows); };
+  const auto l_phi0 = ensemble_stats(loose, phi0, "loose phi0");
+  const auto d_phi0 = ensemble_stats(dense, phi0, "dense phi0");
+  const auto l_phi1 = ensemble_stats(loose, phi1, "loose phi [8,10%]");
+  const auto d_phi1 = ensemble_stats(dense, phi1, "dense phi [8,10%]");
+  const auto l_ev = ensemble_stats(loose, ev, "loose eps_v(10%)");
+  const auto d_ev = ensemble_stats(dense, ev, "dense eps_v(10%)");
+  const auto l_hard = ensemble_stats(loose, hardening, "loose q/p [8,10]-[0.5,2]");
+  const auto d_hard = ensemble_stats(dense, hardening, "dense q/p [8,10]-[0.5,2]");
+  const auto l_late = ensemble_stats(loose, late, "loose q/p [8,10%]");
+  const auto d_late = ensemble_stats(dense, late, "dense q/p [8,10%]");
+  ensemble_stats(loose, early, "loose q/p [0.5,2%]");
+  ensemble_stats(dense, early, "dense q/p [0.5,2%]");
+  const auto softening = [&](const Rows& rows) { return mean_of(rows, 0.01, 0.04, kRatio) - late(rows); };
+  const auto peak_over_end = [&](const Rows& rows) {
+    double pk = 0;
+    for (const auto& r : rows)
+      if (r.time >= 0.005) pk = std::max(pk, r.measures.stress_ratio);
+    return pk - late(rows);
+  };
+  const auto d_soft = ensemble_stats(dense, softening, "dense q/p [1,4]-[8,10]");
+  const auto l_soft = ensemble_stats(loose, softening, "loose q/p [1,4]-[8,10]");
+  const auto d_peak = ensemble_stats(dense, peak_over_end, "dense peak - [8,10%]");
+  ensemble_stats(loose, peak_over_end, "loose peak - [8,10%]");
+  const auto l_early = ensemble_stats(loose, early, "loose q/p [0.5,2%]");
+  const auto d_early = ensemble_stats(dense, early, "dense q/p [0.5,2%]");
+  ASSERT_LT(l_phi0.first, d_phi0.first - 0.04) << "the recipes did not give a loose and a dense packing";
+  EXPECT_LT(l_phi0.first, 0.57);         // loose: random loose packing (0.552)
+  EXPECT_LT(l_ev.first, -0.015);         // loose contracts (-0.044, se 0.010)
+  EXPECT_GT(d_ev.first, 0.015);          // dense dilates (+0.042, se 0.008)
+  EXPECT_GT(l_hard.first, 0.05);         // loose hardens (+0.24, se 0.09)
+  EXPECT_GT(d_peak.first, 0.2);          // dense peaks and softens (+0.39, se 0.11) ...
+  EXPECT_GT(d_soft.first - l_soft.first, 0.1);  // ... where the loose one does not (+0.13 vs -0.19)
+  EXPECT_GT(d_early.first - l_early.first, 0.3);  // dense the stronger at first (0.95 vs 0.40)
+  // Towards one critical state: the density gap closes to a quarter (0.066 -> 0.017), the
+  // stress-ratio gap to about 0.4 (0.55 -> 0.21).
+  EXPECT_LT(std::abs(l_phi1.first - d_phi1.first), 0.5 * (d_phi0.first - l_phi0.first));
+  EXPECT_LT(std::abs(l_late.first - d_late.first), 0.6 * (d_early.first - l_early.first));
 }

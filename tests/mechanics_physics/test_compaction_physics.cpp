@@ -126,7 +126,8 @@ TEST(Compaction, BelowJammingIsRecordedNotJammed) {
 // equations per particle -> Z' >= d + 1). The same 48-sphere packing at mu = 0 and mu = 1. One
 // realization of 48 spheres scatters by ~0.02 in phi_J (measured on two packings: 0.620 / 0.553
 // and 0.620 / 0.508 at mu = 0 / 1; mu = 0.3 fell at 0.538 on both, so single-realization
-// monotonicity in between is not tested); Z' 5.96 / 4.18.
+// monotonicity in between is not tested); Z' 5.96 / 4.18. Since session 11 the frictional compaction
+// relaxes first (compact's default): 0.6132 / 0.5146, Z' 5.96 / 4.14 (0.3 s; Newton first took ~10 s).
 TEST(Compaction, FrictionJamsLooserTowardsIsostaticDPlusOne3D) {
   PackOptions po;
   po.dim = 3;

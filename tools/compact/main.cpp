@@ -54,6 +54,7 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
   m.parameters["rattlers"] = std::to_string(f.rattlers);
   m.parameters["mean_overlap"] = num(f.mean_overlap);
   m.parameters["compaction_mu"] = num(opt.mechanics.mu);
+  m.parameters["compaction_equilibrate"] = std::string(mech::to_string(opt.equilibrate));
   m.parameters["cycles"] = std::to_string(r.cycles);
   m.parameters["increments"] = std::to_string(r.increments);
   m.parameters["seconds"] = num(r.seconds);
@@ -114,6 +115,12 @@ int main(int argc, char** argv) {
                    "frictionless approach to jamming: relaxation (FIRE at fixed cell, fast) or newton (the "
                    "paper's equilibrated compression, one Newton solve per increment)")
         ->capture_default_str();
+    std::string equilibrate = "auto", ways;
+    for (const auto& [k, n] : mech::kEquilibrateNames) ways += (ways.empty() ? "" : "|") + std::string(n);
+    app.add_option("--equilibrate", equilibrate,
+                   ways + ": how a frictional increment reaches equilibrium (auto: relaxation first with "
+                          "friction, as deform; newton: the paper's Newton loop)")
+        ->capture_default_str();
     cli::add_common(app, common, /*seed=*/false, /*threads=*/true);
     cli::parse(app, argc, argv);
     cli::set_log_level(common.log_level);
@@ -124,6 +131,9 @@ int main(int argc, char** argv) {
     if (approach != "relaxation" && approach != "newton")
       throw cli::UsageError("--approach " + approach + ": expected relaxation|newton");
     opt.newton_approach = approach == "newton";
+    const auto eq = mech::equilibrate_from_string(equilibrate);
+    if (!eq) throw cli::UsageError("--equilibrate " + equilibrate + ": expected " + ways);
+    opt.equilibrate = *eq;
     if (!(opt.phi_target > 0 && opt.phi_target < 1))
       throw cli::UsageError("--phi " + num(opt.phi_target) + ": must be in (0, 1)");
     if (pressure && !(*pressure > 0 && std::isfinite(*pressure)))

@@ -166,17 +166,6 @@ mechanics::IncrementResult<D> staged(const std::vector<double>& stages, mechanic
 
 std::string_view to_string(Mode m) { return name_in(kModeNames, m); }
 std::optional<Mode> mode_from_string(std::string_view name) { return value_in(kModeNames, name); }
-std::string_view to_string(Equilibrate e) { return name_in(kEquilibrateNames, e); }
-std::optional<Equilibrate> equilibrate_from_string(std::string_view name) { return value_in(kEquilibrateNames, name); }
-
-// Relaxation first with friction: measured on triaxial tests (mu = 0.5, increments 1e-4), 200
-// spheres to 1 % strain in 8.2 s against more than 25 min with Newton first, and 1000 spheres
-// converge every increment where Newton first stalls (docs/performance.md, Session 10). Without
-// friction Newton converges in a few iterations and is kept (the paper's loop).
-bool relaxes_first(Equilibrate e, double mu) {
-  return e == Equilibrate::kRelaxation || (e == Equilibrate::kAuto && mu > 0.0);
-}
-
 double default_pressure(int dim) { return dim == 2 ? 6e-5 : 4e-5; }
 
 DeformOptions::DeformOptions() {

@@ -357,6 +357,7 @@ CompactResult<D> run_compact(const CompactOptions& options, State<D>& state) {
   c.P = options.pressure.value_or(default_compact_pressure(D));
   if (!(c.P > 0.0) || !std::isfinite(c.P)) throw std::invalid_argument("pressure must be > 0");
   c.mech.reference_pressure = c.P;
+  c.mech.relaxation_first = relaxes_first(options.equilibrate, c.mech.mu);
   r.pressure_target = c.P;
   c.run();
   r.phi = state.solid_fraction();

@@ -128,6 +128,7 @@ struct Workspace<D>::Impl {
   std::unique_ptr<LinearSolver> lu;
   bool lu_analyzed = false;
   bool allow_relax = false;  // this sub-step may use the relaxation fallback (Engine::relax)
+  bool newton_after_relaxation = true;  // relaxation first: Newton may finish what FIRE left
   SolverKind solver_kind = SolverKind::kCholmod;
   bool analyzed = false;
 
@@ -1033,6 +1034,8 @@ struct Engine {
     return step;
   }
 
+  static constexpr double kSteadyRoundGain = 2.0 / 3.0;  // a FIRE round that still converges
+
   template <int ND>
   SubResult run() {
     SubResult res;
@@ -1087,9 +1090,32 @@ struct Engine {
         // In rounds: a frictional relaxation can fall into a cycle (the power changes sign every
         // ~10 steps and dt shrinks: 1000 spheres, 1845 restarts in 20 000 steps, residual 7e-3),
         // and starting FIRE afresh from rest gets out of it (the next round converged in 431 steps).
-        for (int round = 0; round < o.relaxation_first_rounds; ++round) {
+        // Past the budget of rounds, a relaxation that still converges steadily (a soft mode: the
+        // residual falling by ~0.6 per round at dt_max with a few restarts; 1000 spheres at 4 % strain,
+        // 1e-3 increments: 1.8e-4 -> 3.5e-5 over the last 4 of 8 rounds) goes on, up to
+        // relaxation_first_max_rounds, while each round cuts the residual by a third.
+        bool relaxed = false;
+        double before = std::numeric_limits<double>::infinity();
+        for (int round = 0; !relaxed; ++round) {
           res.relaxation_steps += relax<ND>(o.relaxation_first_steps, o.tolerance, 0.0, 1e-2, o.stress_tolerance);
-          if (residual_norm<ND>(force_scale()) <= o.tolerance && stress_error(stress_residual()) <= o.stress_tolerance) break;
+          const double miss = std::max(residual_norm<ND>(force_scale()) / o.tolerance,
+                                       stress_error(stress_residual()) / o.stress_tolerance);
+          relaxed = miss <= 1.0;
+          const bool steady = miss < kSteadyRoundGain * before;
+          before = miss;
+          if (round + 1 >= o.relaxation_first_rounds && (!steady || round + 1 >= o.relaxation_first_max_rounds)) break;
+        }
+        // Missed: cut the sub-step and relax again before handing it to Newton, whose frictional
+        // iterations at large N cost a non-symmetric LU each and may not converge (1000 spheres at
+        // increments of 1e-3: minutes in SparseLU on one sub-step; MechanicsOptions).
+        if (!relaxed && !w.newton_after_relaxation) {  // relax() leaves its last residual in w.g
+          res.residual = residual_norm<ND>(force_scale());
+          res.stress_error = stress_error(stress_residual());
+          std::ostringstream msg;
+          msg << "relaxation did not converge in " << res.relaxation_steps << " steps (residual " << res.residual
+              << ", stress error " << res.stress_error << ")";
+          res.message = msg.str();
+          return res;
         }
         continue;
       }
@@ -1451,6 +1477,7 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
     // without it, after the line-search fixes below; both reach 4 % with it). Off by default so
     // that the compaction, which halves its way through, keeps its packings.
     w.allow_relax = zero_imposed || ((w.frictional || options.relax_frictionless) && cuts >= options.relaxation_after_cuts);
+    w.newton_after_relaxation = zero_imposed || cuts >= options.relaxation_first_newton_after_cuts;
     last = run_engine<D>(w, state, options, control);
     r.iterations += last.iterations;
     r.relaxation_steps += last.relaxation_steps;

@@ -47,19 +47,12 @@ std::string_view to_string(Mode m);
 /// Parse a mode name; nullopt if unknown.
 std::optional<Mode> mode_from_string(std::string_view name);
 
-/// How an increment reaches equilibrium (--equilibrate). kRelaxation: FIRE from the affine start
-/// to the tolerance, Newton only for what it leaves; kNewton: Newton from the affine start (the
-/// paper's Fig. 1 loop), FIRE only after cuts; kAuto: relaxation with friction, Newton without.
-enum class Equilibrate { kAuto, kRelaxation, kNewton };
-inline constexpr std::array<std::pair<Equilibrate, std::string_view>, 3> kEquilibrateNames{{
-    {Equilibrate::kAuto, "auto"},
-    {Equilibrate::kRelaxation, "relaxation"},
-    {Equilibrate::kNewton, "newton"},
-}};
-std::string_view to_string(Equilibrate e);
-std::optional<Equilibrate> equilibrate_from_string(std::string_view name);
-/// Whether the engine relaxes first (MechanicsOptions::relaxation_first) for this choice and mu.
-bool relaxes_first(Equilibrate e, double mu);
+/// How an increment reaches equilibrium (--equilibrate): shared with compact (quasistatic.hpp).
+using mechanics::Equilibrate;
+using mechanics::equilibrate_from_string;
+using mechanics::kEquilibrateNames;
+using mechanics::relaxes_first;
+using mechanics::to_string;
 
 /// The paper's confining pressure p R / k_n: 4e-5 in 3D, 6e-5 in 2D.
 double default_pressure(int dim);

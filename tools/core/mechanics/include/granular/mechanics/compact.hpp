@@ -56,6 +56,10 @@ struct CompactOptions {
   int polish_iterations = 150;
   long long final_relaxation_steps = 1000000;
   bool newton_approach = false;       // frictionless approach by Newton (as before FIRE; benchmarks)
+  // Frictional compaction: every increment relaxes first (auto, the default; 48 spheres at
+  // mu 0.15: 0.14 s against 10.5 s Newton first, and looser, phi 0.572 against 0.589: the friction
+  // law integrated along the relaxation path, as in DEM) or is Newton's (newton, sessions 3-10).
+  Equilibrate equilibrate = Equilibrate::kAuto;
   std::function<void(const std::string&)> log;  // progress lines (nullptr = silent)
   bool debug = false;                 // also log every increment
 };

@@ -50,6 +50,21 @@ std::string_view to_string(LawKind k);
 std::optional<SolverKind> solver_from_string(std::string_view name);
 std::optional<LawKind> law_from_string(std::string_view name);
 
+/// How a frictional increment reaches equilibrium (deform and compact --equilibrate). kRelaxation:
+/// FIRE from the affine start to the tolerance, Newton only for what it leaves
+/// (MechanicsOptions::relaxation_first); kNewton: Newton from the affine start (the paper's Fig. 1
+/// loop), FIRE only after cuts; kAuto: relaxation with friction, Newton without.
+enum class Equilibrate { kAuto, kRelaxation, kNewton };
+inline constexpr std::array<std::pair<Equilibrate, std::string_view>, 3> kEquilibrateNames{{
+    {Equilibrate::kAuto, "auto"},
+    {Equilibrate::kRelaxation, "relaxation"},
+    {Equilibrate::kNewton, "newton"},
+}};
+std::string_view to_string(Equilibrate e);
+std::optional<Equilibrate> equilibrate_from_string(std::string_view name);
+/// Whether the engine relaxes first (MechanicsOptions::relaxation_first) for this choice and mu.
+bool relaxes_first(Equilibrate e, double mu);
+
 /// Everything the engine needs to know about the physics and the numerics. Defaults in one place.
 struct MechanicsOptions {
   double mu = 0.0;  // Coulomb friction; 0 = frictionless (no rotations), +inf = never slides
@@ -105,10 +120,18 @@ struct MechanicsOptions {
   // relaxation_first_steps steps, each from rest), and Newton takes over only if it stops short.
   // O(N) per step and no factorisation: for frictional packings it is much faster than the
   // frictional Newton, whose sliding contacts sit on the Coulomb cone's edge at every iterate
-  // (docs/engine.md). deform turns it on for frictional runs.
+  // (docs/engine.md). deform and compact turn it on for frictional runs (Equilibrate::kAuto).
   bool relaxation_first = false;
   long long relaxation_first_steps = 5000;
   int relaxation_first_rounds = 8;
+  // Beyond relaxation_first_rounds, rounds go on (up to this many) while each still cuts the
+  // residual by a third: a steadily converging soft mode is not a cycle.
+  int relaxation_first_max_rounds = 32;
+  // A sub-step the relaxation leaves short is cut (halved, from the last converged state) and
+  // relaxed again; Newton finishes only once it has been cut this many times (or when it imposes
+  // no strain, so cannot be cut). Cutting stays on the quasi-static path and costs O(N) per FIRE
+  // step, where a frictional Newton iteration at N = 1000 factorises a 6000-unknown LU.
+  int relaxation_first_newton_after_cuts = 3;
   int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)
 };
 
