@@ -36,13 +36,15 @@ deform:                      # numerical controls of every deform run (per-study
 #    --phi jamming_cap --stop-at-jamming --mu mu_prep`), the standard DEM protocol: the packing jams
 #    at P at a density that falls with mu_prep. phi0 stays the label (wildcard, legend) and every
 #    figure shows the MEASURED ensemble-mean phi0 next to it. mu_prep = 0 is frictionless jamming.
-#  Measured (48 monodisperse spheres, P = 4e-5, single realizations scatter ~0.01):
-#    mu_prep 0: phi_J 0.609-0.619 (< 1 s); 0.05: 0.588-0.596 (13 s); 0.15: 0.580-0.590 (20-25 s);
-#    0.3: 0.549-0.564; 1.0: 0.532-0.553.  100 spheres: 0.623 at mu_prep 0 (7 s), > 15 min at 0.05.
-#  A state prepared with mu_prep ABOVE the test friction mu is not stable at mu: deform stops at
-#  strain 0 (measured: mu_prep 0.2, 0.3 and 1.0 with mu = 0.15; mu_prep 0.05 with mu = 0). So
-#  mu_prep <= mu of every case of the study, which bounds the loosest phi0 reachable: ~0.58 at
-#  mu = 0.15, and frictionless jamming (~0.61) for the friction study (its mu = 0 case).
+#  Measured (48 monodisperse spheres, P = 4e-5, seeds 1-3; since session 11 the frictional
+#  compaction relaxes first, < 1 s each; before, Newton first, 10-25 s at 48 and > 15 min at 100):
+#    mu_prep 0: phi_J 0.61-0.62; 0.05: 0.596-0.610; 0.15: 0.572-0.589; 0.3: 0.548-0.564;
+#    1.0: 0.515-0.549.  100 spheres (seed 1): 0.623 at 0.05, 0.589 at 0.15, 0.542 at 1.0 (2 s).
+#  A state prepared with mu_prep ABOVE the test friction mu slides in deform's consolidation (row 0)
+#  and densifies: 48 spheres prepared at mu_prep 0.3 / 1.0 (0.564 / 0.515) start a mu = 0.15 test at
+#  0.581 / 0.595, one at mu_prep 0.05 (0.602) a mu = 0 test at 0.614. So mu_prep <= mu of every case
+#  of the study, which bounds the loosest phi0: ~0.58 at mu = 0.15, and frictionless jamming (~0.61)
+#  for the friction study (its mu = 0 case).
 compact:
   extra: {}                  # extra compact options, e.g. {cycles: 20}; passed as --key value
   jamming_cap: {"2": 0.90, "3": 0.75}   # --phi of a --stop-at-jamming compaction (only caps the approach)
@@ -111,7 +113,7 @@ studies:
     dim: 3
     n: [48, 100, 200, 1000]  # since session 10's relaxation-first deform, 1000 spheres take ~1.5 min per realization here (paper: up to 2000, large: 20000)
     phi0: 0.60
-    prep_mu: {"0.60": 0.0}   # frictionless jamming (0.61-0.63): frictional preparation of N >= 100 takes > 15 min
+    prep_mu: {"0.60": 0.0}   # frictionless jamming (0.61-0.63)
     mode: triaxial
     strain: 0.02
     mu: 0.15
