@@ -1117,6 +1117,14 @@ struct Engine {
           res.message = msg.str();
           return res;
         }
+        // Newton finishes what the rounds left, on a short budget and without the relaxation
+        // fallback (the rounds were that): near a converged state it needs a few iterations, and at
+        // N = 1000 each frictional iteration is 1-3 LU factorisations of 6000 unknowns (1.5 s each);
+        // with the full budget and the fallback's rounds one sub-step took ~15 min (session 11).
+        if (!relaxed) {
+          it_limit = std::min(it_limit, it + o.relaxation_first_newton_iterations);
+          relax_rounds = 2;
+        }
         continue;
       }
       if (it >= it_limit && w.allow_relax && relax_rounds < 2 && o.relaxation_steps > 0) {

@@ -132,6 +132,8 @@ struct MechanicsOptions {
   // no strain, so cannot be cut). Cutting stays on the quasi-static path and costs O(N) per FIRE
   // step, where a frictional Newton iteration at N = 1000 factorises a 6000-unknown LU.
   int relaxation_first_newton_after_cuts = 3;
+  // ... and then for at most this many iterations, without the relaxation fallback.
+  int relaxation_first_newton_iterations = 10;
   int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)
 };
 
