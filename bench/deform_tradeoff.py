@@ -77,9 +77,10 @@ FULL = {
             # 3.9 %); it is now cut and relaxed again first.
             (1e-4, 1e-6, "cholmod"),
             (1e-3, 1e-6, "cholmod"),
+            (3e-4, 1e-6, "cholmod"),
+            (1e-2, 1e-6, "cholmod"),
             (1e-3, 1e-4, "cholmod"),
             (3e-3, 1e-6, "cholmod"),
-            (1e-2, 1e-6, "cholmod"),
         ]),
 }
 # Quick (make bench --quick, < 5 min): 48 spheres, one realization, to 2 %; the tightest tolerance

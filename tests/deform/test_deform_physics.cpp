@@ -220,15 +220,18 @@ TEST(DeformPhysics, LooserToleranceRelaxesLessAndIsMet) {
 // strain, every increment in equilibrium, without a single linear solve; with the threshold at 0,
 // Newton takes over at once (the session-10 behaviour, which at N = 1000 spent minutes in SparseLU
 // on one sub-step). Rounds beyond the budget while the residual still falls steadily
-// (relaxation_first_max_rounds) make the cuts unnecessary.
+// (relaxation_first_max_rounds) make the cuts unnecessary. Above
+// relaxation_first_newton_max_unknowns Newton never takes over.
 TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
   const State<3>& s = packing<3>({48, 1});
   struct Case {
     int newton_after, max_rounds;
+    long newton_max_unknowns = 3000;
     long long solves = 0;
     int cuts = 0;
   };
-  std::vector<Case> cases{{100, 1}, {0, 1}, {100, 32}};
+  // The last: Newton allowed at once but not at this size (48 spheres = 288 unknowns > 100).
+  std::vector<Case> cases{{100, 1}, {0, 1}, {100, 32}, {0, 1, 100}};
   for (auto& c : cases) {
     DeformOptions o;
     o.mode = Mode::kTriaxial;
@@ -239,6 +242,7 @@ TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
     o.mechanics.relaxation_first_rounds = 1;
     o.mechanics.relaxation_first_max_rounds = c.max_rounds;
     o.mechanics.relaxation_first_newton_after_cuts = c.newton_after;
+    o.mechanics.relaxation_first_newton_max_unknowns = c.newton_max_unknowns;
     State<3> st = s;
     const auto res = run_deform<3>(o, st);
     ASSERT_TRUE(res.reached) << "newton after " << c.newton_after << " cuts, " << c.max_rounds << " rounds: " << res.message;
@@ -255,6 +259,7 @@ TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
   EXPECT_GT(cases[1].solves, 0) << "Newton never took over with the threshold at 0 cuts";
   EXPECT_LT(cases[2].cuts, cases[0].cuts) << "steady rounds beyond the budget did not replace cuts";
   EXPECT_EQ(cases[2].solves, 0);
+  EXPECT_EQ(cases[3].solves, 0) << "Newton ran above relaxation_first_newton_max_unknowns";
 }
 
 TEST(DeformPhysics, EveryConvergedIncrementIsInEquilibrium2DShear) {

@@ -1485,7 +1485,9 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
     // without it, after the line-search fixes below; both reach 4 % with it). Off by default so
     // that the compaction, which halves its way through, keeps its packings.
     w.allow_relax = zero_imposed || ((w.frictional || options.relax_frictionless) && cuts >= options.relaxation_after_cuts);
-    w.newton_after_relaxation = zero_imposed || cuts >= options.relaxation_first_newton_after_cuts;
+    w.newton_after_relaxation =
+        zero_imposed || (cuts >= options.relaxation_first_newton_after_cuts &&
+                         static_cast<long>(n) * w.ndof <= options.relaxation_first_newton_max_unknowns);
     last = run_engine<D>(w, state, options, control);
     r.iterations += last.iterations;
     r.relaxation_steps += last.relaxation_steps;

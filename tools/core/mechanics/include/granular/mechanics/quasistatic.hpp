@@ -132,8 +132,13 @@ struct MechanicsOptions {
   // no strain, so cannot be cut). Cutting stays on the quasi-static path and costs O(N) per FIRE
   // step, where a frictional Newton iteration at N = 1000 factorises a 6000-unknown LU.
   int relaxation_first_newton_after_cuts = 3;
-  // ... and then for at most this many iterations, without the relaxation fallback.
+  // ... and then for at most this many iterations, without the relaxation fallback; and only up
+  // to this many unknowns (3000 = 500 frictional spheres): above, each frictional Newton iteration
+  // is 1-9 LU factorisations of seconds each, and at 1000 spheres even 10 iterations per cut took
+  // many minutes on one increment (session 11), so a sub-step FIRE cannot finish after max_cuts
+  // halvings ends the increment unconverged (recorded as such) instead.
   int relaxation_first_newton_iterations = 10;
+  long relaxation_first_newton_max_unknowns = 3000;
   int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)
 };
 
