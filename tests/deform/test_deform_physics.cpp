@@ -805,6 +805,34 @@ std::pair<double, double> ensemble_stats(const std::vector<std::vector<Row<3>>>&
   return {m, se};
 }
 
+// The loose/dense ensembles of Figs. 17-20: each seed's 48-sphere dense packing (frictionless
+// compaction with shear cycles) and loose one (jammed by frictional compaction at mu_prep, approach
+// only), both run with o.
+struct LooseDense {
+  std::vector<std::vector<Row<3>>> loose, dense;
+};
+LooseDense run_loose_and_dense(const DeformOptions& o, double mu_prep, const std::vector<std::uint64_t>& seeds) {
+  LooseDense runs;
+  for (std::uint64_t seed : seeds) {
+    auto d = deform_test::run<3>(o, packing<3>({48, seed}));
+    auto l = deform_test::run<3>(o, packing<3>({48, seed, 0.66, mu_prep, 0}));
+    EXPECT_TRUE(d.reached) << "dense seed " << seed << ": " << d.message;
+    EXPECT_TRUE(l.reached) << "loose seed " << seed << ": " << l.message;
+    EXPECT_TRUE(d.consolidated && l.consolidated) << "seed " << seed;
+    runs.dense.push_back(std::move(d.rows));
+    runs.loose.push_back(std::move(l.rows));
+  }
+  return runs;
+}
+
+// Highest stress ratio from 0.5 % strain on (past the elastic rise).
+double peak_ratio(const std::vector<Row<3>>& rows) {
+  double pk = 0;
+  for (const auto& r : rows)
+    if (r.time >= 0.005) pk = std::max(pk, r.measures.stress_ratio);
+  return pk;
+}
+
 // Figs. 17-20: triaxial compression (sigma_2 = sigma_3 = P, mu = 0.15) of loose and dense packings,
 // 48 spheres, 4 realizations each (seeds 1-4), to 5 % in increments of 5e-4. Loose: jammed by
 // frictional compaction at mu_prep = mu = 0.15 (approach only; row 0 consolidates with friction, so
@@ -828,20 +856,10 @@ TEST(DeformPhysics, DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens) 
   o.mechanics.mu = 0.15;
   o.strain = emax;
   o.increment = 5e-4;
-  const std::vector<std::uint64_t> seeds{1, 2, 3, 4};
-  std::vector<std::vector<Row<3>>> dense, loose;
-  for (std::uint64_t seed : seeds) {
-    auto d = deform_test::run<3>(o, packing<3>({48, seed}));
-    auto l = deform_test::run<3>(o, packing<3>({48, seed, 0.66, 0.15, 0}));
-    ASSERT_TRUE(d.reached) << "dense seed " << seed << ": " << d.message;
-    ASSERT_TRUE(l.reached) << "loose seed " << seed << ": " << l.message;
-    ASSERT_TRUE(d.consolidated && l.consolidated);
-    dense.push_back(std::move(d.rows));
-    loose.push_back(std::move(l.rows));
-  }
+  const auto [loose, dense] = run_loose_and_dense(o, 0.15, {1, 2, 3, 4});
+  if (::testing::Test::HasFailure()) return;
   // Per realization, then the ensemble mean and its standard error (printed for every measure the
   // comment above quotes; the loose hardening and the loose peak are printed, not asserted).
-  const auto stats = [](const auto& runs, auto f, const char* what) { return ensemble_stats(runs, f, what); };
   using Rows = std::vector<Row<3>>;
   const auto phi0 = [](const Rows& rows) { return kPhi(at(rows, 0.0)); };
   const auto phi1 = [&](const Rows& rows) { return kPhi(at(rows, emax)); };
@@ -849,24 +867,19 @@ TEST(DeformPhysics, DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens) 
   const auto peakwin = [](const Rows& rows) { return mean_of(rows, 0.01, 0.025, kRatio); };
   const auto late = [&](const Rows& rows) { return mean_of(rows, 0.04, emax, kRatio); };
   const auto hardening = [&](const Rows& rows) { return late(rows) - mean_of(rows, 0.005, 0.015, kRatio); };
-  const auto peak_over_end = [&](const Rows& rows) {
-    double pk = 0;
-    for (const auto& r : rows)
-      if (r.time >= 0.005) pk = std::max(pk, r.measures.stress_ratio);
-    return pk - late(rows);
-  };
-  const double pl0 = stats(loose, phi0, "loose phi0").first;
-  const double pd0 = stats(dense, phi0, "dense phi0").first;
-  const double pl1 = stats(loose, phi1, "loose phi(5%)").first;
-  const double pd1 = stats(dense, phi1, "dense phi(5%)").first;
-  const double evl = stats(loose, ev, "loose eps_v(5%)").first;
-  const double evd = stats(dense, ev, "dense eps_v(5%)").first;
-  stats(loose, hardening, "loose q/p [4,5%]-[0.5,1.5%]");
-  stats(dense, hardening, "dense q/p [4,5%]-[0.5,1.5%]");
-  const double sd = stats(dense, peak_over_end, "dense peak - [4,5%]").first;
-  stats(loose, peak_over_end, "loose peak - [4,5%]");
-  const auto [wd, wd_se] = stats(dense, peakwin, "dense q/p [1,2.5%]");
-  const double wl = stats(loose, peakwin, "loose q/p [1,2.5%]").first;
+  const auto peak_over_end = [&](const Rows& rows) { return peak_ratio(rows) - late(rows); };
+  const double pl0 = ensemble_stats(loose, phi0, "loose phi0").first;
+  const double pd0 = ensemble_stats(dense, phi0, "dense phi0").first;
+  const double pl1 = ensemble_stats(loose, phi1, "loose phi(5%)").first;
+  const double pd1 = ensemble_stats(dense, phi1, "dense phi(5%)").first;
+  const double evl = ensemble_stats(loose, ev, "loose eps_v(5%)").first;
+  const double evd = ensemble_stats(dense, ev, "dense eps_v(5%)").first;
+  ensemble_stats(loose, hardening, "loose q/p [4,5%]-[0.5,1.5%]");
+  ensemble_stats(dense, hardening, "dense q/p [4,5%]-[0.5,1.5%]");
+  const double sd = ensemble_stats(dense, peak_over_end, "dense peak - [4,5%]").first;
+  ensemble_stats(loose, peak_over_end, "loose peak - [4,5%]");
+  const auto [wd, wd_se] = ensemble_stats(dense, peakwin, "dense q/p [1,2.5%]");
+  const double wl = ensemble_stats(loose, peakwin, "loose q/p [1,2.5%]").first;
   ASSERT_LT(pl0, pd0 - 0.02) << "the recipes did not give a loose and a dense packing";
   EXPECT_GT(evd, 0.005);                                   // dense dilates (+0.0163, se 0.0042)
   EXPECT_GT(evd - evl, 0.01);                              // the loose one far less (it contracts: -0.0140, se 0.0042)
@@ -898,16 +911,8 @@ TEST(DeformPhysics, LooseContractsAndHardensDenseDilatesAndSoftensToOneCriticalS
   o.mechanics.mu = 0.5;
   o.strain = emax;
   o.increment = 1e-3;
-  const std::vector<std::uint64_t> seeds{1, 2, 3, 4};
-  std::vector<std::vector<Row<3>>> dense, loose;
-  for (std::uint64_t seed : seeds) {
-    auto d = deform_test::run<3>(o, packing<3>({48, seed}));
-    auto l = deform_test::run<3>(o, packing<3>({48, seed, 0.66, 0.5, 0}));
-    ASSERT_TRUE(d.reached) << "dense seed " << seed << ": " << d.message;
-    ASSERT_TRUE(l.reached) << "loose seed " << seed << ": " << l.message;
-    dense.push_back(std::move(d.rows));
-    loose.push_back(std::move(l.rows));
-  }
+  const auto [loose, dense] = run_loose_and_dense(o, 0.5, {1, 2, 3, 4});
+  if (::testing::Test::HasFailure()) return;
   using Rows = std::vector<Row<3>>;
   const auto phi0 = [](const Rows& rows) { return kPhi(at(rows, 0.0)); };
   const auto phi1 = [&](const Rows& rows) { return mean_of(rows, 0.08, emax, kPhi); };
@@ -922,18 +927,11 @@ TEST(DeformPhysics, LooseContractsAndHardensDenseDilatesAndSoftensToOneCriticalS
   const auto l_ev = ensemble_stats(loose, ev, "loose eps_v(10%)");
   const auto d_ev = ensemble_stats(dense, ev, "dense eps_v(10%)");
   const auto l_hard = ensemble_stats(loose, hardening, "loose q/p [8,10]-[0.5,2]");
-  const auto d_hard = ensemble_stats(dense, hardening, "dense q/p [8,10]-[0.5,2]");
+  ensemble_stats(dense, hardening, "dense q/p [8,10]-[0.5,2]");
   const auto l_late = ensemble_stats(loose, late, "loose q/p [8,10%]");
   const auto d_late = ensemble_stats(dense, late, "dense q/p [8,10%]");
-  ensemble_stats(loose, early, "loose q/p [0.5,2%]");
-  ensemble_stats(dense, early, "dense q/p [0.5,2%]");
   const auto softening = [&](const Rows& rows) { return mean_of(rows, 0.01, 0.04, kRatio) - late(rows); };
-  const auto peak_over_end = [&](const Rows& rows) {
-    double pk = 0;
-    for (const auto& r : rows)
-      if (r.time >= 0.005) pk = std::max(pk, r.measures.stress_ratio);
-    return pk - late(rows);
-  };
+  const auto peak_over_end = [&](const Rows& rows) { return peak_ratio(rows) - late(rows); };
   const auto d_soft = ensemble_stats(dense, softening, "dense q/p [1,4]-[8,10]");
   const auto l_soft = ensemble_stats(loose, softening, "loose q/p [1,4]-[8,10]");
   const auto d_peak = ensemble_stats(dense, peak_over_end, "dense peak - [8,10%]");

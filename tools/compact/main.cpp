@@ -6,6 +6,7 @@
 
 #include "granular/cli.hpp"
 #include "granular/mechanics/compact.hpp"
+#include "granular/name_table.hpp"
 
 using namespace granular;
 namespace mech = granular::mechanics;
@@ -115,8 +116,8 @@ int main(int argc, char** argv) {
                    "frictionless approach to jamming: relaxation (FIRE at fixed cell, fast) or newton (the "
                    "paper's equilibrated compression, one Newton solve per increment)")
         ->capture_default_str();
-    std::string equilibrate = "auto", ways;
-    for (const auto& [k, n] : mech::kEquilibrateNames) ways += (ways.empty() ? "" : "|") + std::string(n);
+    std::string equilibrate(mech::to_string(opt.equilibrate));
+    const std::string ways = joined_names(mech::kEquilibrateNames);
     app.add_option("--equilibrate", equilibrate,
                    ways + ": how a frictional increment reaches equilibrium (auto: relaxation first with "
                           "friction, as deform; newton: the paper's Newton loop)")

@@ -7,6 +7,7 @@
 #include "granular/cli.hpp"
 #include "granular/deform/deform.hpp"
 #include "granular/deform/run_file.hpp"
+#include "granular/name_table.hpp"
 
 using namespace granular;
 namespace fs = std::filesystem;
@@ -158,10 +159,8 @@ int main(int argc, char** argv) {
     deform::DeformOptions& opt = cmd.opt;
     std::string mode = "triaxial", solver(mechanics::to_string(opt.mechanics.solver));
     std::optional<double> lambda;
-    std::string modes, solvers, ways;
-    for (const auto& [k, n] : deform::kModeNames) modes += (modes.empty() ? "" : "|") + std::string(n);
-    for (const auto& [k, n] : deform::kEquilibrateNames) ways += (ways.empty() ? "" : "|") + std::string(n);
-    for (const auto& [k, n] : mechanics::kSolverNames) solvers += (solvers.empty() ? "" : "|") + std::string(n);
+    const std::string modes = joined_names(deform::kModeNames), solvers = joined_names(mechanics::kSolverNames),
+                      ways = joined_names(deform::kEquilibrateNames);
     app.add_option("input", cmd.input, "dense packing (from compact)")->required();
     app.add_option("--mode", mode, modes)->capture_default_str();
     app.add_option("--strain", opt.strain, "total control strain: shear gamma, or axial compression")->required();

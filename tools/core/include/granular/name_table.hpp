@@ -4,6 +4,7 @@
 #include <array>
 #include <cstddef>
 #include <optional>
+#include <string>
 #include <string_view>
 #include <utility>
 
@@ -21,6 +22,14 @@ std::optional<E> value_in(const std::array<std::pair<E, std::string_view>, N>& t
   for (const auto& [k, n] : table)
     if (n == name) return k;
   return std::nullopt;
+}
+
+/// Every name of a table, joined by "|" (for --help and error messages: "a|b|c").
+template <class E, std::size_t N>
+std::string joined_names(const std::array<std::pair<E, std::string_view>, N>& table) {
+  std::string out;
+  for (const auto& [k, n] : table) (out += out.empty() ? "" : "|") += n;
+  return out;
 }
 
 }  // namespace granular

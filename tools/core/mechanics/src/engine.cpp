@@ -1035,6 +1035,7 @@ struct Engine {
   }
 
   static constexpr double kSteadyRoundGain = 2.0 / 3.0;  // a FIRE round that still converges
+  static constexpr int kFallbackRounds = 2;               // relaxation fallbacks per sub-step
 
   template <int ND>
   SubResult run() {
@@ -1123,11 +1124,11 @@ struct Engine {
         // with the full budget and the fallback's rounds one sub-step took ~15 min (session 11).
         if (!relaxed) {
           it_limit = std::min(it_limit, it + o.relaxation_first_newton_iterations);
-          relax_rounds = 2;
+          relax_rounds = kFallbackRounds;  // no fallback: the rounds were that
         }
         continue;
       }
-      if (it >= it_limit && w.allow_relax && relax_rounds < 2 && o.relaxation_steps > 0) {
+      if (it >= it_limit && w.allow_relax && relax_rounds < kFallbackRounds && o.relaxation_steps > 0) {
         ++relax_rounds;
         res.relaxation_steps += relax<ND>(o.relaxation_steps, o.relaxation_handoff);
         it_limit = it + o.max_iterations;
