@@ -262,6 +262,71 @@ TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
   EXPECT_EQ(cases[3].solves, 0) << "Newton ran above relaxation_first_newton_max_unknowns";
 }
 
+// A miss that halving does not cure is kept (the strain advances, the increment is flagged with its
+// residual) instead of stalling the run; one that halving cures is never kept. Scene: a tolerance
+// below the round-off floor of the relaxation (48 spheres reach ~1e-11 relative, whatever the
+// sub-step), the natural "cutting does not help" case; at 1000 spheres the same rule carries the
+// 1e-4 reference past a creeping cluster of nearly unloaded spheres (docs/deform.md, session 12).
+TEST(DeformPhysics, NearMissThatCuttingCannotCureIsKeptAndFlagged) {
+  const State<3>& s = packing<3>({48, 1});
+  auto run = [&](double factor, double strain) {
+    DeformOptions o;
+    o.mode = Mode::kTriaxial;
+    o.mechanics.mu = 0.5;
+    o.strain = strain;
+    o.increment = 1e-3;
+    o.mechanics.tolerance = 1e-12;
+    o.mechanics.relaxation_first_steps = 2000;
+    o.mechanics.relaxation_first_rounds = 2;
+    o.mechanics.relaxation_first_max_rounds = 2;
+    o.mechanics.relaxation_first_newton_max_unknowns = 0;
+    o.mechanics.max_cuts = 3;
+    o.mechanics.relaxation_steps = 2000;  // row 0 (no strain to cut) ends in the fallback
+    o.max_stalled = 1;
+    o.mechanics.relaxation_accept_factor = factor;
+    State<3> st = s;
+    return std::make_pair(o, run_deform<3>(o, st));
+  };
+  const auto [o, kept] = run(100.0, 2e-3);
+  ASSERT_TRUE(kept.reached) << kept.message;
+  int flagged = 0;
+  for (std::size_t r = 1; r < kept.rows.size(); ++r) {
+    const auto& row = kept.rows[r];
+    if (row.converged) continue;
+    ++flagged;
+    SCOPED_TRACE("step " + std::to_string(row.step));
+    EXPECT_NE(row.message.find("kept unconverged"), std::string::npos) << row.message;
+    EXPECT_GT(row.residual, o.mechanics.tolerance);  // honest: the row says it missed
+    EXPECT_LE(row.residual, o.mechanics.relaxation_accept_factor * o.mechanics.tolerance);
+    // The stored state itself is within the accepted miss (re-measured from its contacts).
+    EXPECT_LE(row.measures.max_force_residual, 100 * o.mechanics.tolerance * row.force_scale * (1 + 1e-9));
+    for (int a = 0; a < 2; ++a) EXPECT_NEAR(row.measures.stress(a, a), o.pressure_for(3), 1e-6 * o.pressure_for(3));
+  }
+  EXPECT_GT(flagged, 0) << "the tolerance was met: the test no longer exercises the kept sub-step";
+  const auto [o0, rolled] = run(0.0, 1e-3);
+  EXPECT_FALSE(rolled.reached) << "without keeping, a miss below round-off should stall the run";
+
+  // Halving cures a FIRE budget that is merely short: nothing is kept there.
+  DeformOptions o2;
+  o2.mode = Mode::kTriaxial;
+  o2.mechanics.mu = 0.5;
+  o2.strain = 3e-3;
+  o2.increment = 1e-3;
+  o2.mechanics.relaxation_first_steps = 400;
+  o2.mechanics.relaxation_first_rounds = 1;
+  o2.mechanics.relaxation_first_max_rounds = 1;
+  o2.mechanics.relaxation_first_newton_max_unknowns = 0;
+  State<3> st2 = s;
+  const auto cured = run_deform<3>(o2, st2);
+  ASSERT_TRUE(cured.reached) << cured.message;
+  int cuts = 0;
+  for (const auto& row : cured.rows) {
+    cuts += row.cuts;
+    EXPECT_TRUE(row.converged) << "step " << row.step << ": " << row.message;
+  }
+  EXPECT_GT(cuts, 0);
+}
+
 TEST(DeformPhysics, EveryConvergedIncrementIsInEquilibrium2DShear) {
   const State<2>& s = packing<2>({64, 3, 0.86});
   DeformOptions o;

@@ -1452,6 +1452,11 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
   double done = 0.0;
   double frac = std::clamp(workspace.substep_fraction, 1.0 / 1024.0, 1.0);
   int cuts = 0;
+  double miss_first = std::numeric_limits<double>::infinity();  // the first failed sub-step's miss
+  double frac_first = 1.0;                                       // ... and its size
+  double kept_residual = 0.0, kept_stress_error = 0.0;
+  std::string kept_message;
+  bool last_kept = false;
   SubResult last;
   State<D> saved;
   const bool zero_imposed = control.imposed.isZero(0.0);
@@ -1493,10 +1498,30 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
     r.iterations += last.iterations;
     r.relaxation_steps += last.relaxation_steps;
     ++r.substeps;
-    if (last.converged) {
+    const double miss = std::max(last.residual / options.tolerance, last.stress_error / options.stress_tolerance);
+    // Keep a relaxed near miss that halving did not bring closer (MechanicsOptions::
+    // relaxation_accept_factor): the next sub-step goes on from it, the increment is unconverged.
+    // "Not closer": two halvings (a quarter of the sub-step) did not cut the miss by 4, as they
+    // would a miss that scales with the step.
+    if (!last.converged && !std::isfinite(miss_first)) {
+      miss_first = miss;
+      frac_first = f;
+    }
+    const bool keep = !last.converged && options.relaxation_first && !zero_imposed && cuts >= 2 &&
+                      (w.newton_after_relaxation || static_cast<long>(n) * w.ndof > options.relaxation_first_newton_max_unknowns) &&
+                      miss <= options.relaxation_accept_factor && miss > 0.25 * miss_first && std::isfinite(miss);
+    last_kept = keep;
+    if (last.converged || keep) {
       store_contacts(state, w);
       done += f;
-      if (last.iterations <= options.max_iterations / 4) frac = std::min(1.0, 2.0 * frac);
+      if (keep) {
+        ++r.kept;
+        frac = frac_first;  // cutting did not help: go on at the sub-step size before the cuts
+        kept_residual = std::max(kept_residual, last.residual);
+        kept_stress_error = std::max(kept_stress_error, last.stress_error);
+        kept_message = "sub-step kept unconverged (cutting did not help): " + last.message;
+      }
+      else if (last.iterations <= options.max_iterations / 4) frac = std::min(1.0, 2.0 * frac);
     } else {
       // Back to the last converged sub-step, cut the increment.
       state.box = saved.box;
@@ -1514,13 +1539,14 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
   w.x_last = state.position;
   w.H_last = state.box.edges();
 
-  r.converged = last.converged && done >= 1.0 - 1e-12;
+  r.converged = last.converged && r.kept == 0 && done >= 1.0 - 1e-12;
   r.fraction_done = std::min(1.0, done);
-  r.residual = last.residual;
-  r.stress_error = last.stress_error;
+  // A kept sub-step's miss is the increment's: the rows record the worst residual, not the last.
+  r.residual = std::max(last.residual, kept_residual);
+  r.stress_error = std::max(last.stress_error, kept_stress_error);
   r.force_scale = last.force_scale;
   r.cuts = cuts;
-  r.message = r.converged ? std::string() : last.message;
+  r.message = r.converged ? std::string() : (last.converged || last_kept) ? kept_message : last.message;
   r.solver_iterations = w.solver_iterations;
   r.solver_seconds = w.solver_seconds;
   r.contacts = static_cast<int>(state.contacts.size());

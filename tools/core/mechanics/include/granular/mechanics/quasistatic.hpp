@@ -139,6 +139,14 @@ struct MechanicsOptions {
   // halvings ends the increment unconverged (recorded as such) instead.
   int relaxation_first_newton_iterations = 10;
   long relaxation_first_newton_max_unknowns = 3000;
+  // A relaxed sub-step that halving does not bring closer (after two cuts, and after Newton where
+  // Newton may finish) is kept if it misses the tolerances by at most this factor, and the
+  // increment is recorded unconverged with its residual: the miss is then not the step size but a
+  // slow local mechanism (1000 spheres at 4 % strain: a cluster of four nearly unloaded spheres,
+  // contact forces 1e-5 to 1e-10 against a mean of 3e-4, creeping at dt_max through 40 rounds with the residual
+  // at 2e-5..1e-4, the same at 1/1024 of the increment), and rolling back stalls the whole run on it.
+  // 0: never keep (every miss is rolled back, as before session 12).
+  double relaxation_accept_factor = 100.0;
   int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)
 };
 
@@ -174,7 +182,8 @@ struct StrainControl {
 /// Outcome of one call to `advance` (one requested increment, possibly done in sub-steps).
 template <int D>
 struct IncrementResult {
-  bool converged = false;         // false: the state is the last converged sub-step (recorded, not thrown)
+  bool converged = false;         // false: the state is the last converged (or kept) sub-step (recorded, not thrown)
+  int kept = 0;                   // sub-steps kept unconverged (MechanicsOptions::relaxation_accept_factor)
   int iterations = 0;             // Newton iterations, all sub-steps and attempts
   long long solver_iterations = 0;  // linear-solver iterations (1 per solve for direct solvers)
   double solver_seconds = 0.0;    // time inside the linear solver (factorisation + solves)
@@ -237,7 +246,8 @@ class Workspace;
 /// Advance `state` by one increment: impose control.imposed (+ the controlled modes), then Newton-
 /// iterate to equilibrium. On success the state holds the new converged configuration with its
 /// contacts; on failure (after max_cuts halvings) it holds the last converged sub-step and
-/// result.converged is false. Never throws for non-convergence; throws std::invalid_argument for
+/// result.converged is false. A near miss that cutting does not cure may be kept instead
+/// (MechanicsOptions::relaxation_accept_factor): the strain advances, result.converged is false. Never throws for non-convergence; throws std::invalid_argument for
 /// an invalid control (non-upper-triangular mode, or non-finite values).
 template <int D>
 IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, const MechanicsOptions& options,
