@@ -129,6 +129,7 @@ struct Workspace<D>::Impl {
   bool lu_analyzed = false;
   bool allow_relax = false;  // this sub-step may use the relaxation fallback (Engine::relax)
   bool newton_after_relaxation = true;  // relaxation first: Newton may finish what FIRE left
+  bool long_relaxation = false;  // all relaxation-first rounds, steady or not (advance: after two cuts)
   SolverKind solver_kind = SolverKind::kCholmod;
   bool analyzed = false;
 
@@ -1104,7 +1105,8 @@ struct Engine {
           relaxed = miss <= 1.0;
           const bool steady = miss < kSteadyRoundGain * before;
           before = miss;
-          if (round + 1 >= o.relaxation_first_rounds && (!steady || round + 1 >= o.relaxation_first_max_rounds)) break;
+          const int budget = w.long_relaxation ? o.relaxation_first_max_rounds : o.relaxation_first_rounds;
+          if (round + 1 >= budget && (!steady || round + 1 >= o.relaxation_first_max_rounds)) break;
         }
         // Missed: cut the sub-step and relax again before handing it to Newton, whose frictional
         // iterations at large N cost a non-symmetric LU each and may not converge (1000 spheres at
@@ -1494,6 +1496,10 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
     w.newton_after_relaxation =
         zero_imposed || (cuts >= options.relaxation_first_newton_after_cuts &&
                          static_cast<long>(n) * w.ndof <= options.relaxation_first_newton_max_unknowns);
+    // After two halvings the relaxation gets all its rounds, steady or not: what the halvings did
+    // not cure may be a rearrangement that needs time to run its course (1000 spheres at 7.8 %,
+    // 1e-4: ~200 restarts per round at residual 2e-4..3e-4 on normally loaded spheres).
+    w.long_relaxation = cuts == 2;
     last = run_engine<D>(w, state, options, control);
     r.iterations += last.iterations;
     r.relaxation_steps += last.relaxation_steps;

@@ -125,7 +125,8 @@ struct MechanicsOptions {
   long long relaxation_first_steps = 5000;
   int relaxation_first_rounds = 8;
   // Beyond relaxation_first_rounds, rounds go on (up to this many) while each still cuts the
-  // residual by a third: a steadily converging soft mode is not a cycle.
+  // residual by a third: a steadily converging soft mode is not a cycle. After two cuts of a
+  // sub-step, all of them, steady or not (a rearrangement halving did not cure may need the time).
   int relaxation_first_max_rounds = 32;
   // A sub-step the relaxation leaves short is cut (halved, from the last converged state) and
   // relaxed again; Newton finishes only once it has been cut this many times (or when it imposes
