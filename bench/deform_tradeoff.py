@@ -74,7 +74,8 @@ FULL = {
             # less than a 3-realization mean of 48. The reference, 1e-4, costs ~1 s per increment
             # (1000 increments). Until session 11 a sub-step the relaxation left short went to the
             # frictional Newton, which at 6000 unknowns spent minutes in SparseLU (1e-3 stopped at
-            # 3.9 %); it is now cut and relaxed again first.
+            # 3.9 %); it is now cut and relaxed again first. Session 12: the reference reaches 10 %
+            # (~3.0 CPU-s per increment, 4 increments kept unconverged at 4.1 %; docs/deform.md).
             (1e-4, 1e-6, "cholmod"),
             (1e-3, 1e-6, "cholmod"),
             (3e-4, 1e-6, "cholmod"),

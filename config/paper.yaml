@@ -1,8 +1,8 @@
 # `paper`: the paper's N and ensemble sizes (FIGURES.md). Hours to a day on a workstation; meant for
 # a cluster: snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml
 profile: paper
-# Increment 3e-4: at 1000 spheres the stress ratio depends on it (triaxial mu = 0.5, against 1e-4:
-# -0.05 at 3e-4, -0.14 at 1e-3 over the first 2-4 %; eps_v within 2e-4; docs/deform.md, session 11).
+# Increment 3e-4: at 1000 spheres the stress ratio depends on it (triaxial mu = 0.5 to 10 %, against
+# 1e-4: -0.03 on average at 3e-4, -0.12 at 1e-3; eps_v within 1e-3; docs/deform.md, session 12).
 deform: {increment: 3.0e-4, tolerance: 1.0e-6, solver: null, snapshot_every: 30}
 # Initial states as in config/config.yaml (prep_mu maps): the density study's phi0 are the loosest
 # states that hold P at mu = 0.15 (the paper's 0.52 and 0.56 do not, see config.yaml), the friction
