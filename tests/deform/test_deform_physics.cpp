@@ -248,6 +248,8 @@ TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
     ASSERT_TRUE(res.reached) << "newton after " << c.newton_after << " cuts, " << c.max_rounds << " rounds: " << res.message;
     check_rows<3>(o, res.rows, st.size(), res.consolidated);
     for (std::size_t r = 1; r < res.rows.size(); ++r) {  // row 0: the consolidation (no strain to cut)
+      // A budget that is merely short is cured by halving: no sub-step is kept unconverged there.
+      EXPECT_TRUE(res.rows[r].converged) << "step " << res.rows[r].step << ": " << res.rows[r].message;
       c.solves += res.rows[r].solver_iterations;
       c.cuts += res.rows[r].cuts;
     }
@@ -263,7 +265,7 @@ TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
 }
 
 // A miss that halving does not cure is kept (the strain advances, the increment is flagged with its
-// residual) instead of stalling the run; one that halving cures is never kept. Scene: a tolerance
+// residual) instead of stalling the run (one that halving cures is never kept: see the test above). Scene: a tolerance
 // below the round-off floor of the relaxation (48 spheres reach ~1e-11 relative, whatever the
 // sub-step), the natural "cutting does not help" case; at 1000 spheres the same rule carries the
 // 1e-4 reference past a creeping cluster of nearly unloaded spheres (docs/deform.md, session 12).
@@ -299,32 +301,14 @@ TEST(DeformPhysics, NearMissThatCuttingCannotCureIsKeptAndFlagged) {
     EXPECT_GT(row.residual, o.mechanics.tolerance);  // honest: the row says it missed
     EXPECT_LE(row.residual, o.mechanics.relaxation_accept_factor * o.mechanics.tolerance);
     // The stored state itself is within the accepted miss (re-measured from its contacts).
-    EXPECT_LE(row.measures.max_force_residual, 100 * o.mechanics.tolerance * row.force_scale * (1 + 1e-9));
+    EXPECT_LE(row.measures.max_force_residual,
+              o.mechanics.relaxation_accept_factor * o.mechanics.tolerance * row.force_scale * (1 + 1e-9));
     for (int a = 0; a < 2; ++a) EXPECT_NEAR(row.measures.stress(a, a), o.pressure_for(3), 1e-6 * o.pressure_for(3));
   }
   EXPECT_GT(flagged, 0) << "the tolerance was met: the test no longer exercises the kept sub-step";
   const auto [o0, rolled] = run(0.0, 1e-3);
   EXPECT_FALSE(rolled.reached) << "without keeping, a miss below round-off should stall the run";
 
-  // Halving cures a FIRE budget that is merely short: nothing is kept there.
-  DeformOptions o2;
-  o2.mode = Mode::kTriaxial;
-  o2.mechanics.mu = 0.5;
-  o2.strain = 3e-3;
-  o2.increment = 1e-3;
-  o2.mechanics.relaxation_first_steps = 400;
-  o2.mechanics.relaxation_first_rounds = 1;
-  o2.mechanics.relaxation_first_max_rounds = 1;
-  o2.mechanics.relaxation_first_newton_max_unknowns = 0;
-  State<3> st2 = s;
-  const auto cured = run_deform<3>(o2, st2);
-  ASSERT_TRUE(cured.reached) << cured.message;
-  int cuts = 0;
-  for (const auto& row : cured.rows) {
-    cuts += row.cuts;
-    EXPECT_TRUE(row.converged) << "step " << row.step << ": " << row.message;
-  }
-  EXPECT_GT(cuts, 0);
 }
 
 TEST(DeformPhysics, EveryConvergedIncrementIsInEquilibrium2DShear) {
