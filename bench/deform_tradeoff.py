@@ -41,33 +41,33 @@ RESULTS = ROOT / "bench" / "results"
 # trade".
 FULL = {
     48: dict(
-        seeds=[1, 2, 3], strain=0.10,
+        seeds=[1, 2, 3, 4, 5, 6], strain=0.10, mu_prep=0.1,
         cpu_cap=dict(default=1200, relaxation=300),
         settings=[  # in order of importance: the table is written after every point
-            # Reference: deform's default, the smallest increment that gets (nearly) to 10 %: at 3e-5
-            # all 3 realizations stopped (no progress in 3 increments at 2.3, 1.3, 7.1 %), so 3e-5 is
-            # compared over the strain it reached; the reference's seed 3 stopped at 8.9 %, so every
-            # point is compared over [0, 8.9 %]. 1e-5 (~3x the cost of 3e-5) was not run.
+            # Session 13 (phi0 0.598, 6 realizations, relaxation first): every point reaches 10 % with
+            # every increment converged; the reference costs 12 s per realization. Sessions 9-12 (phi0
+            # 0.613-0.630, 3 realizations, Newton first until session 9) in docs/deform.md.
             (1e-4, 1e-6, "cholmod"),
-            (3e-5, 1e-6, "cholmod"),
-            (1e-2, 1e-4, "cholmod"),
-            (1e-3, 1e-4, "cholmod"),
+            (3e-4, 1e-6, "cholmod"),
             (1e-3, 1e-6, "cholmod"),
+            (1e-3, 1e-4, "cholmod"),
+            (3e-4, 1e-4, "cholmod"),
+            (3e-3, 1e-6, "cholmod"),
             (1e-2, 1e-6, "cholmod"),
-            # The solvers at the cheapest point. Frictional iterations are solved by sparse LU
-            # whatever --solver says (K is non-symmetric, docs/engine.md); the choice only acts on
-            # sticking-only / elastic fallback iterations.
-            (1e-2, 1e-4, "cg"),
-            (1e-2, 1e-4, "ldlt"),
-            (1e-2, 1e-4, "relaxation"),
+            (1e-2, 1e-4, "cholmod"),
+            (3e-5, 1e-6, "cholmod"),
+            # The solvers. Relaxation first needs a linear solve only when a sub-step is cut three
+            # times, so --solver hardly acts (docs/deform.md "Relaxation first").
+            (1e-3, 1e-6, "ldlt"),
+            (1e-3, 1e-6, "cg"),
+            (1e-3, 1e-6, "relaxation"),
             (1e-2, 1e-8, "cholmod"),
-            (1e-4, 1e-4, "cholmod"),
-            # Newton first (the loop of sessions 2-9, whose runs the comments above describe).
-            (1e-4, 1e-6, "cholmod/newton"),
+            (1e-5, 1e-6, "cholmod"),
+            # Newton first (the loop of sessions 2-9).
             (1e-3, 1e-6, "cholmod/newton"),
         ]),
     1000: dict(
-        seeds=[1], strain=0.10,
+        seeds=[1], strain=0.10, mu_prep=0.1,
         cpu_cap=dict(default=2400, reference=5400),
         settings=[
             # Relaxation first (session 10), one realization to 10 %: the 1000-sphere curves scatter
@@ -89,7 +89,7 @@ FULL = {
 # stopped at 6.3 % strain: Newton stalled at a residual of 1.1e-6 for 3 increments in a row).
 QUICK = {
     48: dict(
-        seeds=[1], strain=0.02,
+        seeds=[1], strain=0.02, mu_prep=0.1,
         cpu_cap=dict(default=120),
         settings=[
             (1e-4, 1e-6, "cholmod"),
@@ -103,6 +103,12 @@ QUICK = {
 MU = 0.5
 PRESSURE = 4e-5
 PHI_DENSE = 0.66  # cap of the approach: compact --stop-at-jamming writes the state jammed at P (phi ~0.62-0.64)
+# The issue's packings have phi0 = 0.60, below frictionless jamming (0.61-0.63 at 48 spheres, 0.633-0.637 at
+# 1000): they are jammed at P with a small preparation friction mu_prep = 0.1 (the grid's per-size mu_prep).
+# Measured, seeds 1-6 at 48 spheres: 0.599 0.588 0.594 0.598 0.601 0.610 (mean 0.598; at mu_prep 0.05 the
+# mean is 0.610); seeds 1-3 at 1000: 0.605 0.598 0.599 (seed 1 at 0.05: 0.607, at 0.15: 0.596).
+# mu_prep <= mu, so deform's frictional consolidation (row 0) keeps the density.
+# Sessions 9-12 used mu_prep = 0 (phi0 0.613-0.633); --mu-prep 0 reproduces them.
 
 
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
@@ -127,8 +133,9 @@ def sh(cmd, log=None, cpu_cap=None):
     return p, dt, cpu
 
 
-def make_input(bin_dir, work, n, seed, log):
-    loose, dense = work / f"loose_{n}_{seed}.h5", work / f"dense_{n}_{seed}.h5"
+def make_input(bin_dir, work, n, seed, mu_prep, log):
+    loose = work / f"loose_{n}_{seed}.h5"
+    dense = work / (f"dense_{n}_{seed}.h5" if mu_prep == 0 else f"dense_{n}_{seed}_mp{mu_prep:g}.h5")
     if dense.exists():
         return dense
     sh([bin_dir / "pack", "--dim", 3, "--n", n, "--phi", 0.3, "--seed", seed, "--out", loose, "--force"], log)
@@ -137,13 +144,24 @@ def make_input(bin_dir, work, n, seed, log):
     # can reach the cap unjammed (48 spheres, seed 2: phi 0.66 with p = 2.8e-12, exit 0, "NOT
     # JAMMED"); the paper's Newton approach then jams it (phi 0.6125).
     cmd = [bin_dir / "compact", loose, "--phi", PHI_DENSE, "--stop-at-jamming", "--pressure", PRESSURE,
-           "--out", dense, "--force"]
+           "--mu", mu_prep, "--threads", 1, "--out", dense, "--force"]
     p, _, _ = sh(cmd, log)
-    if p.returncode == 0 and "NOT JAMMED" in p.stderr:
+    if p.returncode == 0 and "NOT JAMMED" in p.stderr and mu_prep == 0:
         p, _, _ = sh(cmd + ["--approach", "newton"], log)
-    if p.returncode != 0 or not dense.exists():
+    if p.returncode != 0 or not dense.exists() or "NOT JAMMED" in p.stderr:
+        dense.unlink(missing_ok=True)
         sys.exit(f"compact failed for n={n} seed={seed}: {p.stderr.strip()}")
     return dense
+
+
+def solid_fraction(path):
+    """phi of the last frame of a state file (the packing deform starts from)."""
+    with h5py.File(path) as f:
+        tr = f["particles/trajectory"]
+        r = tr["radius"][()]
+        edges = tr["box/edges/value"][-1]
+    vol = abs(np.linalg.det(edges))
+    return float((np.pi * r ** 2).sum() / vol if edges.shape[0] == 2 else (4.0 / 3.0 * np.pi * r ** 3).sum() / vol)
 
 
 def curves(path):
@@ -218,6 +236,8 @@ def main():
     ap.add_argument("--settings", help="replace the grid: INC:TOL:SOLVER,... (the first is the reference)")
     ap.add_argument("--seeds", help="replace the realizations: 1,2,...")
     ap.add_argument("--mu", type=float, default=MU, help="friction (the issue's study: 0.5)")
+    ap.add_argument("--mu-prep", type=float, default=None, help="preparation friction of the packings (default: "
+                    "the grid's per size, phi0 ~0.60; 0: frictionless jamming, phi0 0.61-0.64, sessions 9-12)")
     ap.add_argument("--work", default=os.environ.get("TMPDIR", "/tmp") + "/granular_deform_tradeoff")
     ap.add_argument("--fresh", action="store_true", help="rerun every point (default: reuse the results in "
                     "--work of the same deform binary and command)")
@@ -242,7 +262,9 @@ def main():
         ref_setting = settings[0]
         strain = g["strain"]
         x = np.linspace(0.0, strain, 201)  # common strain axis of the error
-        inputs = {s: make_input(bin_dir, work, n, s, log) for s in seeds}
+        mu_prep = g["mu_prep"] if a.mu_prep is None else a.mu_prep
+        inputs = {s: make_input(bin_dir, work, n, s, mu_prep, log) for s in seeds}
+        phi0 = float(np.mean([solid_fraction(inputs[s]) for s in seeds]))
         per_seed_ref = None
         means = {}
         for setting in settings:
@@ -252,7 +274,8 @@ def main():
             status = dict(done=0, stopped=0, capped=0, failed=0)
             reached = strain
             for s in seeds:
-                out = work / f"run_{n}_{s}_{inc:g}_{tol:g}_{sol.replace('/', '-')}.h5"
+                prep = "" if mu_prep == 0 else f"_mp{mu_prep:g}"
+                out = work / f"run_{n}_{s}{prep}_{inc:g}_{tol:g}_{sol.replace('/', '-')}.h5"
                 m = run_one(bin_dir, inputs[s], out, n, s, setting, strain, a.mu, cap, not a.fresh, log)
                 status[m["status"]] += 1
                 wall += m["wall_s"]
@@ -270,7 +293,7 @@ def main():
                 incs += len(t) - 1
                 iters += int(it.sum())
                 nonconv += int((conv == 0).sum())
-            row = dict(n=n, realizations=len(seeds), increment=inc, tolerance=tol, solver=sol,
+            row = dict(n=n, realizations=len(seeds), mu_prep=mu_prep, phi0=phi0, increment=inc, tolerance=tol, solver=sol,
                        cpu_s=cpu / len(seeds), wall_s=wall / len(seeds), cpu_cap_s=cap,
                        ms_per_increment=1e3 * cpu / max(incs, 1), newton_per_increment=iters / max(incs, 1),
                        increments=incs, nonconverged=nonconv, stopped=status["stopped"], capped=status["capped"],
@@ -367,7 +390,8 @@ def plot(rows, path, mu, strains):
             pts = [(r["cpu_s"], max(r[key], floor)) for r in rs]
             for r, (t, e) in zip(rs, pts):
                 full = complete(r)
-                ax.scatter(t, e, marker=markers.get(r["solver"].partition("/")[0], "x"),
+                newton = r["solver"].endswith("/newton")
+                ax.scatter(t, e, marker="P" if newton else markers.get(r["solver"].partition("/")[0], "x"),
                            facecolor=color[r["increment"]] if full else "none", edgecolor=color[r["increment"]],
                            linewidth=1.5, s=25 + 12 * -np.log10(r["tolerance"]), alpha=0.9)
                 lab = f"{r['tolerance']:.0e}".replace("e-0", "e-")
@@ -387,10 +411,13 @@ def plot(rows, path, mu, strains):
             ax.set_yscale("log")
             ax.set_xlabel("CPU time per realization [s]")
             ax.set_ylabel(f"RMS error of {label}")
-            ax.set_title(f"{n} spheres, triaxial μ = {mu:g}, to {strains[n]:.3g} axial strain", fontsize=10)
+            ax.set_title(f"{n} spheres, φ0 = {ref['phi0']:.3f} (μ_prep {ref['mu_prep']:g}), triaxial μ = {mu:g}, "
+                         f"to {strains[n]:.3g} axial strain", fontsize=10)
             ax.grid(True, which="both", alpha=0.3)
         handles = [plt.Line2D([], [], marker=m, ls="", color="gray", label=s) for s, m in markers.items()
                    if any(r["solver"] == s for r in rs)]
+        if any(r["solver"].endswith("/newton") for r in rs):
+            handles.append(plt.Line2D([], [], marker="P", ls="", color="gray", label="Newton first (cholmod)"))
         handles += [plt.Line2D([], [], marker="o", ls="", color=color[i], label=f"Δε = {i:g}") for i in incs
                     if any(r["increment"] == i for r in rs)]
         handles += [plt.Line2D([], [], marker="o", ls="", mfc="none", color="gray", label="stopped/capped early"),

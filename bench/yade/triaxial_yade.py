@@ -1,32 +1,36 @@
 # -*- coding: utf-8 -*-
-"""NOT YET A VALID REFERENCE (session 10): with these settings the lateral stress control
-oscillates. 1000 spheres (our j1000 packing, mu 0.5, I = 1e-3) reached 1 % axial strain in 10 000
-steps, 5.3 s CPU, but p / P swung between 0.41 and 3.4 (a triaxial state at q/p ~ 0.95 has
-p / P ~ 1.45) and the unbalanced force between 0.004 and 0.35. Tune the cell control (growDamping,
-the lateral rate cap, dynCell = False with a stiffness estimate) before comparing curves or times;
-it is not wired into `make bench`.
-
-YADE twin of `deform --mode triaxial --mu MU` (issue 7, benchmark 3, second job): triaxial
+"""YADE twin of `deform --mode triaxial --mu MU` (issue 7, benchmark 3, second job): triaxial
 compression of one of our jammed packings (the final state of `compact --stop-at-jamming`), axial
 strain imposed along z at a constant rate, lateral stresses sigma_xx = sigma_yy = P held by
 PeriTriaxController, Coulomb friction mu, quasi-static at inertial number I <= --inertial.
+Driven by bench/yade_triaxial_compare.py, which runs ours on the same packing.
 
 Run inside YADE (Debian package `yade`):
     yade -n -x -j1 bench/yade/triaxial_yade.py --in dense.h5 --out yade.json [--mu 0.5]
-        [--strain 0.1] [--pressure 4e-5] [--inertial 1e-3]
+        [--strain 0.1] [--pressure 4e-5] [--inertial 1e-3] [--mass 10]
 
 Units as bench/yade/compact_yade.py: FrictMat(young=1, poisson=0.8) gives k_n = 1 (= ours) and
 k_s = 0.8 k_n (= our k_t / k_n), frictionAngle = atan(mu), density 1. The packing's positions,
 radii and cell are ours; it starts without contact history (ours starts from the frictionless
 compaction too, whose tangential forces are zero).
 
-Strain rate: the axial rate is chosen so that I = eps_dot d sqrt(rho / P) = --inertial (d = 2 R),
-the lateral axes follow the stress goal at most 10x that rate. Axial strain is YADE's log strain,
-the same as ours to O(strain^2) (ours records the engineering F - I per increment and sums it).
+Strain rate: the axial rate is chosen so that I = eps_dot d sqrt(rho / P) = --inertial (d = 2 R).
+Axial strain is YADE's log strain; ours sums the per-increment engineering strains, the same to
+O(increment^2).
 
-Output (JSON): wall and CPU seconds, steps, and the curves every --every steps: axial strain,
-q/p = (sigma_zz - (sigma_xx + sigma_yy) / 2) / p, eps_v = ln V / V0, p / P, the unbalanced force
-(YADE's mean definition) and Z.
+Lateral control: PeriTriaxController with dynCell (the cell strain rate is accelerated by the stress
+error divided by --mass, with growDamping). With YADE's default mass, the particles' total mass
+(4189 at 1000 spheres), the lateral stress swung between 0 and 3.3 P (session 10: "p/P between 0.41
+and 3.4"); the cell responds in sqrt(mass / C), C ~ 0.3 k_n / R the packing's stiffness, ~120 time
+units, while the compression changes the stress by ~P every ~30. Measured at 1000 spheres, I = 1e-3,
+1 % strain, lateral stress after the first 0.2 %: mass 640: 0.45-1.54 P; 160: 0.87-1.15 P; 40:
+0.91-1.02 P; 10: 0.994-1.008 P (the default; growDamping 0.25 or 0.8 and a lateral rate cap of 2 or 10
+times the axial rate made no difference there).
+
+Output (JSON): wall and CPU seconds, steps, phi0, and the curves about every 2.5e-4 of axial strain:
+axial strain, q/p = (sigma_zz - (sigma_xx + sigma_yy) / 2) / p, eps_v = ln V / V0, p / P,
+lateral stress / P, the unbalanced force (YADE's mean definition), Z and Z without rattlers (fewer than
+4 force-bearing contacts, removed recursively, as our `measure`).
 """
 import argparse
 import json
@@ -44,7 +48,10 @@ ap.add_argument("--strain", type=float, default=0.10, help="axial compression to
 ap.add_argument("--pressure", type=float, default=4e-5)
 ap.add_argument("--inertial", type=float, default=1e-3)
 ap.add_argument("--damping", type=float, default=0.2, help="NewtonIntegrator local damping")
-ap.add_argument("--every", type=int, default=200, help="record the curves every this many steps")
+ap.add_argument("--mass", type=float, default=10.0, help="PeriTriaxController cell mass (docstring)")
+ap.add_argument("--grow-damping", type=float, default=0.25, help="PeriTriaxController growDamping")
+ap.add_argument("--lateral-factor", type=float, default=10.0, help="lateral strain rate cap / axial rate")
+ap.add_argument("--every", type=int, default=0, help="record every this many steps (0: every 2.5e-4 strain)")
 ap.add_argument("--out", default=None)
 args = ap.parse_args(sys.argv[1:])
 
@@ -74,14 +81,32 @@ V0 = O.cell.volume
 rows = []
 
 
+def coordination():
+    """(Z, Z without rattlers) from the force-bearing contacts."""
+    n = len(O.bodies)
+    pairs = np.array([(i.id1, i.id2) for i in O.interactions if i.isReal and i.phys.normalForce.norm() > 0],
+                     dtype=int).reshape(-1, 2)
+    alive = np.ones(n, dtype=bool)
+    while True:
+        keep = alive[pairs[:, 0]] & alive[pairs[:, 1]]
+        deg = np.bincount(pairs[keep].ravel(), minlength=n)
+        drop = alive & (deg < 4)
+        if not drop.any():
+            break
+        alive &= ~drop
+    keep = alive[pairs[:, 0]] & alive[pairs[:, 1]]
+    n_nr = int(alive.sum())
+    return 2.0 * len(pairs) / n, (2.0 * int(keep.sum()) / n_nr if n_nr else 0.0)
+
+
 def record():
     s = triax.stress
     p = -(s[0] + s[1] + s[2]) / 3.0
     q = -s[2] + 0.5 * (s[0] + s[1])
-    z = 2.0 * sum(1 for i in O.interactions if i.isReal and i.phys.normalForce.norm() > 0) / len(O.bodies)
+    z, z_nr = coordination()
     rows.append(dict(step=int(O.iter), strain=-float(triax.strain[2]), ratio=q / p if p > 0 else 0.0,
-                     ev=math.log(O.cell.volume / V0), p_over_P=p / P, unbalanced=float(utils.unbalancedForce()),
-                     z=z))
+                     ev=math.log(O.cell.volume / V0), p_over_P=p / P, lateral_over_P=-0.5 * (s[0] + s[1]) / P,
+                     unbalanced=float(utils.unbalancedForce()), z=z, z_nonrattler=z_nr))
 
 
 O.engines = [
@@ -91,12 +116,17 @@ O.engines = [
                     [Law2_ScGeom_FrictPhys_CundallStrack()]),
     # stressMask 3: x and y stress-controlled (goal -P), z strain-controlled (goal -strain).
     PeriTriaxController(label="triax", goal=(-P, -P, -args.strain), stressMask=3, dynCell=True,
-                        maxStrainRate=(10 * rate, 10 * rate, rate), maxUnbalanced=10.0, relStressTol=1e-3,
+                        growDamping=args.grow_damping, mass=args.mass,
+                        maxStrainRate=(args.lateral_factor * rate, args.lateral_factor * rate, rate), maxUnbalanced=10.0, relStressTol=1e-3,
                         globUpdate=5, doneHook="O.pause()"),
     NewtonIntegrator(damping=args.damping),
-    PyRunner(iterPeriod=args.every, command="record()"),
 ]
 O.dt = 0.5 * PWaveTimeStep()
+every = args.every or max(50, int(2.5e-4 / (rate * O.dt)))
+O.engines = O.engines + [PyRunner(iterPeriod=every, command="record()")]
+phi0 = float(np.sum(4.0 / 3.0 * np.pi * rad ** 3)) / V0
+O.run(1, True)  # the collider's first pass makes the contacts: the curves start from the jammed state
+record()
 
 t_wall = time.time()
 ru0 = resource.getrusage(resource.RUSAGE_SELF)
@@ -107,7 +137,9 @@ while -triax.strain[2] < args.strain and O.iter < max_steps:
 wall = time.time() - t_wall
 ru = resource.getrusage(resource.RUSAGE_SELF)
 cpu = ru.ru_utime + ru.ru_stime - (ru0.ru_utime + ru0.ru_stime)
+record()
 res = dict(code="yade", n=len(O.bodies), mu=args.mu, pressure=P, inertial=args.inertial, strain_rate=rate,
+           cell_mass=args.mass, grow_damping=args.grow_damping, phi0=phi0,
            dt=float(O.dt), steps=int(O.iter), wall_s=wall, cpu_s=cpu, strain_reached=-float(triax.strain[2]),
            peak_rss_mib=ru.ru_maxrss / 1024.0, rows=rows)
 print("YADE_RESULT " + json.dumps({k: v for k, v in res.items() if k != "rows"}))
