@@ -70,18 +70,16 @@ FULL = {
         seeds=[1], strain=0.10, mu_prep=0.1,
         cpu_cap=dict(default=2400, reference=5400),
         settings=[
-            # Relaxation first (session 10), one realization to 10 %: the 1000-sphere curves scatter
-            # less than a 3-realization mean of 48. The reference, 1e-4, costs ~1 s per increment
-            # (1000 increments). Until session 11 a sub-step the relaxation left short went to the
-            # frictional Newton, which at 6000 unknowns spent minutes in SparseLU (1e-3 stopped at
-            # 3.9 %); it is now cut and relaxed again first. Session 12: the reference reaches 10 %
-            # (~3.0 CPU-s per increment, 4 increments kept unconverged at 4.1 %; docs/deform.md).
+            # Relaxation first (session 10), one realization to 10 % (the 1000-sphere curves scatter
+            # less than a 3-realization mean of 48; session 13 measured the scatter with seeds 2, 3:
+            # docs/deform.md). Session 13, phi0 0.605: the reference takes 1919 s CPU, every increment
+            # converged; (3e-4, 1e-2) 257 s, within the realization scatter, the recommended setting.
             (1e-4, 1e-6, "cholmod"),
-            (1e-3, 1e-6, "cholmod"),
+            (3e-4, 1e-2, "cholmod"),
+            (1e-4, 1e-2, "cholmod"),
             (3e-4, 1e-6, "cholmod"),
-            (1e-2, 1e-6, "cholmod"),
             (1e-3, 1e-4, "cholmod"),
-            (3e-3, 1e-6, "cholmod"),
+            (1e-2, 1e-6, "cholmod"),
         ]),
 }
 # Quick (make bench --quick, < 5 min): 48 spheres, one realization, to 2 %; the tightest tolerance
