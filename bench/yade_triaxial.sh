@@ -2,7 +2,7 @@
 # Triaxial test against YADE (issue 7): bench/results/yade_triaxial.{csv,png}, our curves and YADE's
 # overlaid, and the speed ratio at equal or better accuracy.
 # Usage: bench/yade_triaxial.sh BIN_DIR [--quick]
-#   GRANULAR_YADE_N (default 200: ~5 min; --quick: 100 spheres to 2 %; the issue's job is
+#   GRANULAR_YADE_N (default 200: ~4 CPU-min; --quick: 100 spheres to 2 %, 30 s; the issue's job is
 #   GRANULAR_YADE_N=1000: our reference alone is ~50 CPU min there, docs/performance.md).
 set -euo pipefail
 bin=${1:-build/bin}
