@@ -153,13 +153,9 @@ def make_input(bin_dir, work, n, seed, mu_prep, log):
 
 
 def solid_fraction(path):
-    """phi of the last frame of a state file (the packing deform starts from)."""
+    """phi of the packing deform starts from: the last value compact recorded."""
     with h5py.File(path) as f:
-        tr = f["particles/trajectory"]
-        r = tr["radius"][()]
-        edges = tr["box/edges/value"][-1]
-    vol = abs(np.linalg.det(edges))
-    return float((np.pi * r ** 2).sum() / vol if edges.shape[0] == 2 else (4.0 / 3.0 * np.pi * r ** 3).sum() / vol)
+        return float(f["observables/compaction_solid_fraction/value"][-1])
 
 
 def curves(path):

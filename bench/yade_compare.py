@@ -30,6 +30,8 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
+sys.path.insert(0, str(HERE / "yade"))
+import rattlers  # noqa: E402  (the rule the YADE twins use too)
 LOADED_MIN = 1e-12  # contact forces below this (k_n R units) are round-off, not load
 
 
@@ -88,17 +90,7 @@ def measure_h5(path):
     np.add.at(res, j, fvec)
     np.add.at(res, i, -fvec)
     stress = (fvec[:, :, None] * l[:, None, :]).sum(axis=0) / vol
-    pairs = np.stack([i[loaded], j[loaded]], axis=1)
-    alive = np.ones(n, dtype=bool)
-    while True:
-        keep = alive[pairs[:, 0]] & alive[pairs[:, 1]]
-        deg = np.bincount(pairs[keep].ravel(), minlength=n)
-        drop = alive & (deg < dim + 1)
-        if not drop.any():
-            break
-        alive &= ~drop
-    keep = alive[pairs[:, 0]] & alive[pairs[:, 1]]
-    n_nr = int(alive.sum())
+    z, z_nonrattler, n_rattlers = rattlers.coordination(np.stack([i[loaded], j[loaded]], axis=1), n, dim)
     mean_f = float(fn[loaded].mean()) if loaded.any() else float("nan")
     overlap = rad[i] + rad[j] - dist
     return {
@@ -106,9 +98,9 @@ def measure_h5(path):
         "phi": float(phi),
         "pressure": float(np.trace(stress) / dim),
         "contacts": int(loaded.sum()),
-        "z": 2.0 * loaded.sum() / n,
-        "z_nonrattler": 2.0 * keep.sum() / n_nr if n_nr else 0.0,
-        "rattlers": n - n_nr,
+        "z": z,
+        "z_nonrattler": z_nonrattler,
+        "rattlers": n_rattlers,
         "mean_overlap": float(overlap[loaded].mean()) if loaded.any() else 0.0,
         "unbalanced_mean": float(np.linalg.norm(res, axis=1).mean() / mean_f),
         "unbalanced_max": float(np.linalg.norm(res, axis=1).max() / mean_f),

@@ -9,7 +9,7 @@ Accuracy is measured the same way for every run, ours and YADE's: the RMS (and m
 stress-ratio and dilatancy curves from our finest-increment run (the first of --increments), on 201
 points of the axial strain. YADE's stress ratio is (sigma_zz - (sigma_xx + sigma_yy) / 2) / p, ours
 (sigma_1 - sigma_3) / p: the same while the lateral stresses are equal (ours to 1e-6, YADE's within
-about 1 %). Speed is CPU time (user + sys of the whole process, /usr/bin/time -v), one thread each.
+1.6 %). Speed is CPU time (user + sys of the whole process, /usr/bin/time -v), one thread each.
 
 Writes bench/results/yade_triaxial.csv (one row per run) and yade_triaxial.png (the curves of both
 codes overlaid, and CPU time against error), and prints the speed ratio at equal or better accuracy.
@@ -77,8 +77,7 @@ def our_curves(path):
         t = o["stress_ratio/time"][()]
         return dict(strain=t, ratio=o["stress_ratio/value"][()], ev=o["volumetric_strain/value"][()],
                     phi=o["solid_fraction/value"][()], z=o["coordination/value"][()],
-                    z_nr=o["coordination_nonrattler/value"][()], conv=o["converged/value"][()],
-                    lateral=None)
+                    z_nr=o["coordination_nonrattler/value"][()], conv=o["converged/value"][()])
 
 
 def run_ours(bin_dir, dense, work, inc, tol, a, env):
@@ -163,11 +162,11 @@ def plot(runs, path, n, mu, strain):
                 best = r["err_ratio_rms"]
         ours = [ours[0]] + sorted(front, key=lambda r: -r["cpu_s"])
     yade = [r for r in runs if r["code"] == "yade"]
-    greys = plt.get_cmap("Blues")
+    blues = plt.get_cmap("Blues")
     reds = plt.get_cmap("Reds")
     for k, r in enumerate(ours):
         c = r["curves"]
-        col = "k" if k == 0 else greys(0.9 - 0.55 * k / max(len(ours) - 1, 1))
+        col = "k" if k == 0 else blues(0.9 - 0.55 * k / max(len(ours) - 1, 1))
         lab = f"ours, {r['setting']} ({r['cpu_s']:.0f} s)"
         ax[0].plot(100 * c["strain"], c["ratio"], color=col, lw=1.4 if k == 0 else 0.9, label=lab)
         ax[1].plot(100 * c["strain"], c["ev"], color=col, lw=1.4 if k == 0 else 0.9, label=lab)

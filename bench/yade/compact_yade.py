@@ -39,11 +39,15 @@ particles of |F| / mean contact force, our convergence measure), I_max.
 import argparse
 import json
 import math
+import os
 import resource
 import sys
 import time
 
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))  # YADE runs this file as argv[0]
+import rattlers  # noqa: E402
 
 ap = argparse.ArgumentParser(prog="compact_yade.py")
 ap.add_argument("--in", dest="inp", default=None, help="loose packing from our `pack` (H5MD)")
@@ -159,18 +163,7 @@ for i in O.interactions:
     overlaps.append(i.geom.penetrationDepth)
     fn.append(f)
     kn.append(i.phys.kn)
-pairs = np.array(pairs, dtype=int).reshape(-1, 2)
-# Rattlers: fewer than D + 1 = 4 force-bearing contacts, recursively.
-alive = np.ones(n, dtype=bool)
-while True:
-    keep = alive[pairs[:, 0]] & alive[pairs[:, 1]]
-    deg = np.bincount(pairs[keep].ravel(), minlength=n)
-    drop = alive & (deg < 4)
-    if not drop.any():
-        break
-    alive &= ~drop
-keep = alive[pairs[:, 0]] & alive[pairs[:, 1]]
-n_nr = int(alive.sum())
+z, z_nonrattler, n_rattlers = rattlers.coordination(pairs, n)
 mean_f = float(np.mean(fn)) if fn else 0.0
 resultant = np.array([O.forces.f(b.id).norm() for b in O.bodies])
 res = {
@@ -189,9 +182,9 @@ res = {
     "ms_per_step": 1e3 * wall / max(1, O.iter),
     "phi": phi,
     "contacts": int(len(pairs)),
-    "z": 2.0 * len(pairs) / n,
-    "z_nonrattler": 2.0 * int(keep.sum()) / n_nr if n_nr else 0.0,
-    "rattlers": int(n - n_nr),
+    "z": z,
+    "z_nonrattler": z_nonrattler,
+    "rattlers": int(n_rattlers),
     "mean_overlap": float(np.mean(overlaps)) if overlaps else 0.0,
     "unbalanced_mean": float(utils.unbalancedForce()),
     "unbalanced_max": float(resultant.max() / mean_f) if mean_f > 0 else float("nan"),

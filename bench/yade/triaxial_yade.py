@@ -35,11 +35,15 @@ lateral stress / P, the unbalanced force (YADE's mean definition), Z and Z witho
 import argparse
 import json
 import math
+import os
 import resource
 import sys
 import time
 
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))  # YADE runs this file as argv[0]
+import rattlers  # noqa: E402
 
 ap = argparse.ArgumentParser(prog="triaxial_yade.py")
 ap.add_argument("--in", dest="inp", required=True, help="jammed packing from our `compact` (H5MD)")
@@ -83,20 +87,9 @@ rows = []
 
 def coordination():
     """(Z, Z without rattlers) from the force-bearing contacts."""
-    n = len(O.bodies)
-    pairs = np.array([(i.id1, i.id2) for i in O.interactions if i.isReal and i.phys.normalForce.norm() > 0],
-                     dtype=int).reshape(-1, 2)
-    alive = np.ones(n, dtype=bool)
-    while True:
-        keep = alive[pairs[:, 0]] & alive[pairs[:, 1]]
-        deg = np.bincount(pairs[keep].ravel(), minlength=n)
-        drop = alive & (deg < 4)
-        if not drop.any():
-            break
-        alive &= ~drop
-    keep = alive[pairs[:, 0]] & alive[pairs[:, 1]]
-    n_nr = int(alive.sum())
-    return 2.0 * len(pairs) / n, (2.0 * int(keep.sum()) / n_nr if n_nr else 0.0)
+    pairs = [(i.id1, i.id2) for i in O.interactions if i.isReal and i.phys.normalForce.norm() > 0]
+    z, z_nr, _ = rattlers.coordination(pairs, len(O.bodies))
+    return z, z_nr
 
 
 def record():
