@@ -70,10 +70,11 @@ def child_cpu(pid):
 PROGRESS = re.compile(r"compact: (approach|final|equilibrate): phi ([0-9.eE+-]+)")
 
 
-def timed(cmd, log, timeout, env=None):
+def timed(cmd, log, timeout, env=None, progress_re=PROGRESS):
     """Run cmd (with --log-level debug) under /usr/bin/time -v. Returns status, wall, CPU, peak RSS (KiB)
-    and the progress: (stage, phi, wall s, CPU s) at every increment line the tool logs, so a run
-    killed at the timeout still says how far it got and how fast."""
+    and the progress: (stage, phi, wall s, CPU s) at every increment line the tool logs (the two groups
+    of `progress_re`: for deform, increment and strain), so a run killed at the timeout still says how
+    far it got and how fast."""
     tfile = Path(str(log) + ".time")
     t0 = time.time()
     progress = []
@@ -96,7 +97,7 @@ def timed(cmd, log, timeout, env=None):
             if not line:
                 break
             fh.write(line)
-            m = PROGRESS.search(line)
+            m = progress_re.search(line)
             if m:
                 progress.append((m.group(1), float(m.group(2)), time.time() - t0, child_cpu(p.pid)))
         if timed_out:

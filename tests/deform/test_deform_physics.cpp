@@ -214,6 +214,34 @@ TEST(DeformPhysics, LooserToleranceRelaxesLessAndIsMet) {
   EXPECT_LT(steps[1], 0.8 * steps[0]) << steps[1] << " vs " << steps[0];
 }
 
+// A FIRE round that keeps resetting its velocity is in a cycle (a frictional relaxation: the power
+// changes sign every ~10 steps and dt shrinks); starting it again from rest after 50 resets
+// (MechanicsOptions::relaxation_first_cycle_resets) must meet the same tolerance at every increment
+// and spend fewer FIRE steps than waiting for the end of the round (here 26 711 -> 13 588; in the
+// benchmarks half the steps at 1000 spheres, increments 3e-4, tolerance 1e-2; docs/performance.md,
+// Session 14).
+TEST(DeformPhysics, CycleRestartMeetsTheToleranceInFewerSteps) {
+  const State<3>& s = packing<3>({48, 1});
+  long long steps[2] = {0, 0};
+  const long long resets[2] = {0, 50};
+  for (int k = 0; k < 2; ++k) {
+    DeformOptions o;
+    o.mode = Mode::kTriaxial;
+    o.mechanics.mu = 0.5;
+    o.mechanics.tolerance = 1e-4;
+    o.mechanics.relaxation_first_cycle_resets = resets[k];
+    o.strain = 1e-2;
+    o.increment = 3e-4;
+    State<3> st = s;
+    const auto res = run_deform<3>(o, st);
+    ASSERT_TRUE(res.reached) << res.message;
+    check_rows<3>(o, res.rows, st.size(), res.consolidated);
+    for (const auto& r : res.rows) steps[k] += r.relaxation_steps;
+  }
+  std::printf("FIRE steps: %lld without restarts, %lld with a restart after 50 resets\n", steps[0], steps[1]);
+  EXPECT_LT(steps[1], 0.8 * steps[0]) << "no cycle was restarted: the test no longer exercises it";
+}
+
 // A sub-step the relaxation leaves short is cut and relaxed again; Newton (a linear solve per
 // iteration) only once it has been cut relaxation_first_newton_after_cuts times. With a FIRE budget
 // too small for a whole 1e-3 increment (one round of 400 steps), cutting alone must still reach the
@@ -239,6 +267,9 @@ TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
     o.strain = 3e-3;
     o.increment = 1e-3;
     o.mechanics.relaxation_first_steps = 400;
+    // The hand-over logic alone: a cycle restart (50 resets) inside a 400-step round spends the
+    // round's steps accelerating from rest again, and the budget is then not "merely short".
+    o.mechanics.relaxation_first_cycle_resets = 0;
     o.mechanics.relaxation_first_rounds = 1;
     o.mechanics.relaxation_first_max_rounds = c.max_rounds;
     o.mechanics.relaxation_first_newton_after_cuts = c.newton_after;

@@ -934,9 +934,11 @@ struct Engine {
   // Newton then converges the last digits. Returns the FIRE steps taken. `stress_handoff` (< 0:
   // the same as `handoff`) is the stop for the controlled stresses' relative error.
   bool unloaded = false;  // relax stopped because p fell below `unloaded_below`
+  bool cycled = false;    // relax stopped after `cycle_resets` restarts (a cycle: start again from rest)
   template <int ND>
   long long relax(long long max_steps, double handoff, double unloaded_below = 0.0, double mass_floor = 1e-2,
-                  double stress_handoff = -1.0) {
+                  double stress_handoff = -1.0, long long cycle_resets = 0) {
+    cycled = false;
     if (stress_handoff < 0.0) stress_handoff = handoff;
     const int n = s.size();
     const int mm = m();
@@ -984,6 +986,10 @@ struct Engine {
           alpha *= 0.99;
         }
       } else {
+        if (cycle_resets > 0 && resets >= cycle_resets) {
+          cycled = true;
+          break;
+        }
         ++resets;
         npos = 0;
         dt *= 0.5;
@@ -1098,11 +1104,22 @@ struct Engine {
         // relaxation_first_max_rounds, while each round cuts the residual by a third.
         bool relaxed = false;
         double before = std::numeric_limits<double>::infinity();
+        static const long long cycle_env = std::getenv("GRANULAR_FIRE_CYCLE") ? std::atoll(std::getenv("GRANULAR_FIRE_CYCLE")) : -1;
+        const long long cycle_resets = cycle_env >= 0 ? cycle_env : o.relaxation_first_cycle_resets;
+        long long in_round = 0;
         for (int round = 0; !relaxed; ++round) {
-          res.relaxation_steps += relax<ND>(o.relaxation_first_steps, o.tolerance, 0.0, 1e-2, o.stress_tolerance);
+          const long long st = relax<ND>(o.relaxation_first_steps - in_round, o.tolerance, 0.0, 1e-2,
+                                         o.stress_tolerance, cycle_resets);
+          res.relaxation_steps += st;
+          in_round += st;
           const double miss = std::max(residual_norm<ND>(force_scale()) / o.tolerance,
                                        stress_error(stress_residual()) / o.stress_tolerance);
           relaxed = miss <= 1.0;
+          if (!relaxed && cycled && in_round < o.relaxation_first_steps) {
+            --round;  // the same round, started again from rest
+            continue;
+          }
+          in_round = 0;
           const bool steady = miss < kSteadyRoundGain * before;
           before = miss;
           const int budget = w.long_relaxation ? o.relaxation_first_max_rounds : o.relaxation_first_rounds;

@@ -123,6 +123,15 @@ struct MechanicsOptions {
   // (docs/engine.md). deform and compact turn it on for frictional runs (Equilibrate::kAuto).
   bool relaxation_first = false;
   long long relaxation_first_steps = 5000;
+  // A round's FIRE starts again from rest (masses from the current stiffness, dt and mixing reset)
+  // after this many resets of its velocity (power F . v < 0), within the same round's step budget
+  // (0: never). A frictional relaxation that resets every ~10 steps is in a cycle that only a fresh
+  // start leaves (above); waiting for the end of the round wasted half of all FIRE steps. Measured
+  // (FIRE steps over the run, same packings, docs/performance.md "Session 14"): 1000 spheres,
+  // increments 3e-4 at tolerance 1e-2: 47 033 -> 24 410 (0 / 50); 200 spheres, 1e-3 at 1e-4:
+  // 80 508 -> 41 488; 48 and 200 spheres at 1e-4, 1e-6: -15 %; 1000 at 1e-4, 1e-6: +0.7 %.
+  // 20 / 30 / 75 / 100 resets: 27.0 k / 27.5 k / 28.9 k / 35.6 k on the first of them.
+  long long relaxation_first_cycle_resets = 50;
   int relaxation_first_rounds = 8;
   // Beyond relaxation_first_rounds, rounds go on (up to this many) while each still cuts the
   // residual by a third: a steadily converging soft mode is not a cycle. After two cuts of a
