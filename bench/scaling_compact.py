@@ -97,6 +97,7 @@ def timed(cmd, log, timeout, env=None, progress_re=PROGRESS):
             if not line:
                 break
             fh.write(line)
+            fh.flush()  # a live log: `tail -f` shows how far a long run is
             m = progress_re.search(line)
             if m:
                 progress.append((m.group(1), float(m.group(2)), time.time() - t0, child_cpu(p.pid)))
@@ -106,7 +107,9 @@ def timed(cmd, log, timeout, env=None, progress_re=PROGRESS):
             p.wait()
             return "timeout", time.time() - t0, cpu, hwm, progress
         rc = p.wait()
-    t = tfile.read_text()
+    t = tfile.read_text() if tfile.exists() else ""
+    if "Elapsed (wall clock)" not in t:  # /usr/bin/time itself was killed: no record, only the wall clock
+        return f"exit {rc}", time.time() - t0, float("nan"), float("nan"), progress
 
     def field(name):
         m = re.search(re.escape(name) + r":\s*(\S+)", t)

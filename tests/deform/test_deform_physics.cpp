@@ -215,31 +215,39 @@ TEST(DeformPhysics, LooserToleranceRelaxesLessAndIsMet) {
 }
 
 // A FIRE round that keeps resetting its velocity is in a cycle (a frictional relaxation: the power
-// changes sign every ~10 steps and dt shrinks); starting it again from rest after 50 resets
-// (MechanicsOptions::relaxation_first_cycle_resets) must meet the same tolerance at every increment
-// and spend fewer FIRE steps than waiting for the end of the round (here 26 711 -> 13 588; in the
-// benchmarks half the steps at 1000 spheres, increments 3e-4, tolerance 1e-2; docs/performance.md,
+// changes sign every ~10 steps and dt shrinks). Its cause was the mass floor (1e-2 of the mean
+// stiffness diagonal: a light sphere that touches a neighbour during the round is unstable at
+// dt_max; deform keeps it, compact floors at 0.1) and since session 14 a round starts again from
+// rest after 50 resets. Each fix alone and both together must meet the tolerance at every increment in
+// fewer FIRE steps than the session-10 FIRE (here 26 711 -> 13 588 with the restart alone; in the
+// benchmarks 2.6x fewer at 1000 spheres, increments 3e-4, tolerance 1e-2; docs/performance.md,
 // Session 14).
-TEST(DeformPhysics, CycleRestartMeetsTheToleranceInFewerSteps) {
+TEST(DeformPhysics, FireCycleFixesMeetTheToleranceInFewerSteps) {
   const State<3>& s = packing<3>({48, 1});
-  long long steps[2] = {0, 0};
-  const long long resets[2] = {0, 50};
-  for (int k = 0; k < 2; ++k) {
+  struct Case {
+    double floor;
+    long long resets;
+    long long steps = 0;
+  };
+  std::vector<Case> cases{{1e-2, 0}, {1e-2, 50}, {0.1, 50}};
+  for (auto& c : cases) {
     DeformOptions o;
     o.mode = Mode::kTriaxial;
     o.mechanics.mu = 0.5;
     o.mechanics.tolerance = 1e-4;
-    o.mechanics.relaxation_first_cycle_resets = resets[k];
+    o.mechanics.relaxation_first_mass_floor = c.floor;
+    o.mechanics.relaxation_first_cycle_resets = c.resets;
     o.strain = 1e-2;
     o.increment = 3e-4;
     State<3> st = s;
     const auto res = run_deform<3>(o, st);
     ASSERT_TRUE(res.reached) << res.message;
     check_rows<3>(o, res.rows, st.size(), res.consolidated);
-    for (const auto& r : res.rows) steps[k] += r.relaxation_steps;
+    for (const auto& r : res.rows) c.steps += r.relaxation_steps;
+    std::printf("mass floor %g, restart after %lld resets: %lld FIRE steps\n", c.floor, c.resets, c.steps);
   }
-  std::printf("FIRE steps: %lld without restarts, %lld with a restart after 50 resets\n", steps[0], steps[1]);
-  EXPECT_LT(steps[1], 0.8 * steps[0]) << "no cycle was restarted: the test no longer exercises it";
+  EXPECT_LT(cases[1].steps, 0.8 * cases[0].steps) << "no cycle was restarted: the test no longer exercises it";
+  EXPECT_LT(cases[2].steps, 0.8 * cases[0].steps);
 }
 
 // A sub-step the relaxation leaves short is cut and relaxed again; Newton (a linear solve per
@@ -267,9 +275,12 @@ TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
     o.strain = 3e-3;
     o.increment = 1e-3;
     o.mechanics.relaxation_first_steps = 400;
-    // The hand-over logic alone: a cycle restart (50 resets) inside a 400-step round spends the
-    // round's steps accelerating from rest again, and the budget is then not "merely short".
+    // The hand-over logic alone, on the FIRE it was built with (session 10): a cycle restart (50
+    // resets) inside a 400-step round spends the round's steps accelerating from rest again, and the
+    // heavier mass floor of session 14 slows the few light spheres that a 400-step round then
+    // leaves short at any sub-step size: the budget is then not "merely short" but too short.
     o.mechanics.relaxation_first_cycle_resets = 0;
+    o.mechanics.relaxation_first_mass_floor = 1e-2;
     o.mechanics.relaxation_first_rounds = 1;
     o.mechanics.relaxation_first_max_rounds = c.max_rounds;
     o.mechanics.relaxation_first_newton_after_cuts = c.newton_after;

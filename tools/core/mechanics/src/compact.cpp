@@ -358,6 +358,9 @@ CompactResult<D> run_compact(const CompactOptions& options, State<D>& state) {
   if (!(c.P > 0.0) || !std::isfinite(c.P)) throw std::invalid_argument("pressure must be > 0");
   c.mech.reference_pressure = c.P;
   c.mech.relaxation_first = relaxes_first(options.equilibrate, c.mech.mu);
+  // Frictional compaction relaxes with heavier light spheres (MechanicsOptions::
+  // relaxation_first_mass_floor): 10 000 spheres at mu 0.1 jam in 240 s of CPU instead of > 15 min.
+  c.mech.relaxation_first_mass_floor = 0.1;
   r.pressure_target = c.P;
   c.run();
   r.phi = state.solid_fraction();
