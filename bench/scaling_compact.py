@@ -145,6 +145,29 @@ def fit(ns, ts):
     return b, a
 
 
+def reference_powers(ax, powers, goal=1.3, goal_label="N^1.3 (goal)"):
+    """Dotted guide lines N^b from N = 100 to 10^4 (b in `powers`), anchored at twice the lower y
+    limit, without changing the axis limits."""
+    styles = {1.0: "k:", goal: "k--", 2.0: "k-."}
+    nref = np.array([100.0, 1e4])
+    lo, hi = ax.get_ylim()
+    for b in powers:
+        ax.loglog(nref, lo * 2 * (nref / 100) ** b, styles.get(b, "k-"), lw=0.8,
+                  label=goal_label if b == goal else f"N^{b:g}")
+    ax.set_ylim(lo, hi)
+
+
+def save_figure(fig, axes, out):
+    """Grid and legend on every panel, then OUT.png beside the CSV."""
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    png = out.with_suffix(".png")
+    fig.savefig(png, dpi=110)
+    print(f"-> {out}, {png}")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", default=str(ROOT / "build" / "bin"))
@@ -321,25 +344,14 @@ def main():
                 axes[2].loglog(*zip(*pts), mk, color=col, label=solver + (f" (N^{bk:.2f})" if np.isfinite(bk) else ""))
             if ub:
                 axes[2].loglog(*zip(*ub), "v", mfc="none", color=col, ms=9, label=f"{solver}: upper bound")
-    nref = np.array([100, 1e4])
     for ax in axes[:3]:
-        lo, hi = ax.get_ylim()
-        ax.loglog(nref, lo * 2 * (nref / 100) ** 1.0, "k:", lw=0.8, label="N^1")
-        ax.loglog(nref, lo * 2 * (nref / 100) ** 1.3, "k--", lw=0.8, label="N^1.3 (goal)")
-        ax.loglog(nref, lo * 2 * (nref / 100) ** 2.0, "k-.", lw=0.8, label="N^2")
-        ax.set_ylim(lo, hi)
+        reference_powers(ax, (1.0, 1.3, 2.0))
     axes[0].set(xlabel="N spheres", ylabel="CPU time of compact [s]", title="whole compaction to P = 4e-5")
     axes[1].set(xlabel="N spheres", ylabel="CPU time [s]", title="approach phi 0.30 -> 0.45 (21 increments)")
     axes[2].set(xlabel="N spheres", ylabel="CPU time per increment [s]",
                 title=f"per increment, first {K} increments (phi 0.30 -> ~0.39)")
     axes[3].set(xlabel="N spheres", ylabel="peak RSS [MiB] (~20 MiB: binary + libraries)", title="memory")
-    for ax in axes:
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    png = out.with_suffix(".png")
-    fig.savefig(png, dpi=110)
-    print(f"-> {out}, {png}")
+    save_figure(fig, axes, out)
 
 
 if __name__ == "__main__":

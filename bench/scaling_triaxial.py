@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scaling_compact import fit, timed  # noqa: E402  (same /usr/bin/time wrapper and power-law fit)
+from scaling_compact import fit, reference_powers, save_figure, timed  # noqa: E402  (same wrapper, fit, plots)
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFORM_PROGRESS = re.compile(r"deform: increment (\d+) strain ([0-9.eE+-]+)")
@@ -139,6 +139,9 @@ def main():
         with open(out) as fh:
             rows = list(csv.DictReader(fh))
     bin_dir = Path(a.bin).resolve()
+    if a.phase == "plot":  # only the table and figure (the curves panel needs --keep)
+        report(rows, out, Path(a.keep) if a.keep else None)
+        return
     work = Path(a.keep) if a.keep else Path(tempfile.mkdtemp(prefix="scaling-triaxial-"))
     work.mkdir(parents=True, exist_ok=True)
     git = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"], capture_output=True,
@@ -184,40 +187,39 @@ def main():
             print(log.read_text()[-1500:], file=sys.stderr)
         return r, progress, run
 
-    if a.phase in ("all", "single", "threads"):
-        for n in ns if a.phase != "threads" else ns[-1:]:
-            loose, dense = work / f"loose-{n}.h5", work / f"dense-{n}.h5"
-            if not (a.reuse and loose.exists()):
-                subprocess.check_call([bin_dir / "pack", "--dim", "3", "--n", str(n), "--phi", "0.30", "--seed",
-                                       str(a.seed), "--out", loose, "--force", "--log-level", "warn"])
-            print(f"scaling_triaxial: N = {n}, compact (mu_prep {a.mu_prep:g}) ...", flush=True)
-            status, wall, cpu, rss, _ = run_timed(
-                [bin_dir / "compact", loose, "--phi", "0.66", "--stop-at-jamming", "--pressure", a.pressure,
-                 "--mu", a.mu_prep, "--threads", "1", "--out", dense, "--force", "--log-level", "debug"],
-                work / f"compact-{n}.log", a.timeout, env, COMPACT_PROGRESS, a.reuse, dense)
-            if status != "ok":
-                sys.exit(f"scaling_triaxial: compact failed at N = {n}: see {work}/compact-{n}.log")
-            if a.phase != "threads":
-                put({"n": n, "stage": "compact", "threads": 1, "status": status, "wall_s": wall, "cpu_s": cpu,
-                     "peak_rss_mib": rss / 1024.0, "rss_kib_per_particle": rss / n})
-                r1, _, _ = deform(n, dense, 1, a.strain)
-                put(r1)
-            if a.phase in ("all", "threads") and n == ns[-1]:
-                r2, prog2, run2 = deform(n, dense, 2, a.threads_strain)
-                prog1 = progress_of(work / f"triaxial-{n}-t1.log") or []
-                K = max((int(k) for k, _, _, _ in prog2), default=0)
-                w1, w2 = wall_between(prog1, K), wall_between(prog2, K)
-                r2["speedup_2_threads"] = w1 / w2 if w2 > 0 else float("nan")
-                run1 = work / f"triaxial-{n}-t1.h5"
-                if r2["status"] == "ok" and run1.exists():
-                    q1, q2 = read_run(run1)["stress_ratio"], read_run(run2)["stress_ratio"]
-                    m = min(len(q1), len(q2))
-                    r2["max_dq_over_p_threads"] = float(np.max(np.abs(q1[:m] - q2[:m])))
-                print(f"  2 threads over {K} increments: {w2:.1f} s wall against {w1:.1f} s with 1 "
-                      f"(speed-up {r2['speedup_2_threads']:.2f}x)", flush=True)
-                put(r2)
+    for n in ns if a.phase != "threads" else ns[-1:]:
+        loose, dense = work / f"loose-{n}.h5", work / f"dense-{n}.h5"
+        if not (a.reuse and loose.exists()):
+            subprocess.check_call([bin_dir / "pack", "--dim", "3", "--n", str(n), "--phi", "0.30", "--seed",
+                                   str(a.seed), "--out", loose, "--force", "--log-level", "warn"])
+        print(f"scaling_triaxial: N = {n}, compact (mu_prep {a.mu_prep:g}) ...", flush=True)
+        status, wall, cpu, rss, _ = run_timed(
+            [bin_dir / "compact", loose, "--phi", "0.66", "--stop-at-jamming", "--pressure", a.pressure,
+             "--mu", a.mu_prep, "--threads", "1", "--out", dense, "--force", "--log-level", "debug"],
+            work / f"compact-{n}.log", a.timeout, env, COMPACT_PROGRESS, a.reuse, dense)
+        if status != "ok":
+            sys.exit(f"scaling_triaxial: compact failed at N = {n}: see {work}/compact-{n}.log")
+        if a.phase != "threads":
+            put({"n": n, "stage": "compact", "threads": 1, "status": status, "wall_s": wall, "cpu_s": cpu,
+                 "peak_rss_mib": rss / 1024.0, "rss_kib_per_particle": rss / n})
+            r1, _, _ = deform(n, dense, 1, a.strain)
+            put(r1)
+        if a.phase in ("all", "threads") and n == ns[-1]:
+            r2, prog2, run2 = deform(n, dense, 2, a.threads_strain)
+            prog1 = progress_of(work / f"triaxial-{n}-t1.log") or []
+            K = max((int(k) for k, _, _, _ in prog2), default=0)
+            w1, w2 = wall_between(prog1, K), wall_between(prog2, K)
+            r2["speedup_2_threads"] = w1 / w2 if w2 > 0 else float("nan")
+            run1 = work / f"triaxial-{n}-t1.h5"
+            if r2["status"] == "ok" and run1.exists():
+                q1, q2 = read_run(run1)["stress_ratio"], read_run(run2)["stress_ratio"]
+                m = min(len(q1), len(q2))
+                r2["max_dq_over_p_threads"] = float(np.max(np.abs(q1[:m] - q2[:m])))
+            print(f"  2 threads over {K} increments: {w2:.1f} s wall against {w1:.1f} s with 1 "
+                  f"(speed-up {r2['speedup_2_threads']:.2f}x)", flush=True)
+            put(r2)
 
-    report(rows, out, work if (a.phase != "plot" or a.keep) else None)
+    report(rows, out, work)
 
 
 def report(rows, out, work):
@@ -281,14 +283,9 @@ def report(rows, out, work):
         if rs:
             axes[2].semilogx([int(float(r["n"])) for r in rs], [num(r["rss_kib_per_particle"]) for r in rs], mk + "-",
                              label=lab)
-    nref = np.array([100.0, 1e4])
     for ax in axes[:2]:
-        if not ax.lines:
-            continue
-        lo, hi = ax.get_ylim()
-        ax.loglog(nref, lo * 2 * (nref / 100) ** 1.0, "k:", lw=0.8, label="N^1")
-        ax.loglog(nref, lo * 2 * (nref / 100) ** 1.3, "k--", lw=0.8, label="N^1.3 (goal, per increment)")
-        ax.set_ylim(lo, hi)
+        if ax.lines:
+            reference_powers(ax, (1.0, 1.3), goal_label="N^1.3 (goal, per increment)")
     if work is not None:
         for r in tri:
             run = work / f"triaxial-{int(float(r['n']))}-t1.h5"
@@ -301,13 +298,7 @@ def report(rows, out, work):
     axes[2].set(xlabel="N spheres", ylabel="peak RSS per particle [KiB] (~20 MiB binary + libraries)",
                 title="memory")
     axes[3].set(xlabel="axial strain [%]", ylabel="stress ratio q/p", title=f"triaxial curves ({setting})")
-    for ax in axes:
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    png = out.with_suffix(".png")
-    fig.savefig(png, dpi=110)
-    print(f"-> {out}, {png}")
+    save_figure(fig, axes, out)
 
 
 if __name__ == "__main__":

@@ -130,7 +130,6 @@ struct Workspace<D>::Impl {
   bool allow_relax = false;  // this sub-step may use the relaxation fallback (Engine::relax)
   bool newton_after_relaxation = true;  // relaxation first: Newton may finish what FIRE left
   bool long_relaxation = false;  // all relaxation-first rounds, steady or not (advance: after two cuts)
-  bool cut_substep = false;       // this sub-step was cut at least once (advance): the light FIRE masses
   SolverKind solver_kind = SolverKind::kCholmod;
   bool analyzed = false;
 
@@ -1108,8 +1107,7 @@ struct Engine {
         static const long long cycle_env = std::getenv("GRANULAR_FIRE_CYCLE") ? std::atoll(std::getenv("GRANULAR_FIRE_CYCLE")) : -1;
         const long long cycle_resets = cycle_env >= 0 ? cycle_env : o.relaxation_first_cycle_resets;
         static const double floor_env = std::getenv("GRANULAR_FIRE_FLOOR") ? std::atof(std::getenv("GRANULAR_FIRE_FLOOR")) : -1.0;
-        const double mass_floor = w.cut_substep ? o.relaxation_first_mass_floor_after_cut
-                                  : floor_env > 0.0 ? floor_env : o.relaxation_first_mass_floor;
+        const double mass_floor = floor_env > 0.0 ? floor_env : o.relaxation_first_mass_floor;
         long long in_round = 0;
         for (int round = 0; !relaxed; ++round) {
           const long long st = relax<ND>(o.relaxation_first_steps - in_round, o.tolerance, 0.0, mass_floor,
@@ -1521,7 +1519,6 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
     // not cure may be a rearrangement that needs time to run its course (1000 spheres at 7.8 %,
     // 1e-4: ~200 restarts per round at residual 2e-4..3e-4 on normally loaded spheres).
     w.long_relaxation = cuts == 2;
-    w.cut_substep = cuts > 0;
     last = run_engine<D>(w, state, options, control);
     r.iterations += last.iterations;
     r.relaxation_steps += last.relaxation_steps;

@@ -134,7 +134,7 @@ struct MechanicsOptions {
   // (GRANULAR_FIRE_CYCLE=K overrides it, to measure.)
   long long relaxation_first_cycle_resets = 50;
   // The FIRE mass of a degree of freedom is its stiffness diagonal, at least this fraction of the
-  // mean diagonal (GRANULAR_FIRE_FLOOR overrides it for a sub-step's first attempt). Light masses
+  // mean diagonal (GRANULAR_FIRE_FLOOR overrides it, in deform and compact). Light masses
   // are one source of the cycles above: a sphere with no or one weak contact at the round's start,
   // massed at 1e-2 of the mean, that touches a neighbour during the round is unstable at dt_max
   // (omega^2 = k / m ~ 100 against (2 / dt)^2 = 16). FIRE steps (restart at 50 resets on) with
@@ -142,13 +142,11 @@ struct MechanicsOptions {
   // 48 at 1e-4, 1e-6: 176 k / 168 k / 194 k / 218 k; 200 at 1e-4, 1e-6: 88 k / 82 k / 88 k / 127 k;
   // 1000 at 1e-4, 1e-6: 50.8 k / 48.3 k / 43.1 k / 30.6 k; 200 at 1e-3, 1e-4: 41.5 k / 43.3 k /
   // 48.7 k / 45.5 k. But at 0.1 one of six 48-sphere triaxial tests (seed 2, 1e-4 at 1e-6) stalls
-  // at 5.3 % (residual 4e-4 after every cut and Newton; the same with 1e-2 after a cut), where at
-  // 1e-2 all six reach 10 % with every increment converged, in as many steps. deform keeps 1e-2;
-  // compact's frictional approach, which only locates jamming and has its own fallback, uses 0.1
+  // at 5.3 % (residual 4e-4 after every cut and Newton, also when the cut sub-steps were relaxed at
+  // 1e-2: the state reached is the hard one), where at 1e-2 all six reach 10 % with every increment
+  // converged, in as many steps. deform keeps 1e-2; compact's frictional relaxations use 0.1
   // (10 000 spheres at mu 0.1 jam in 240 s of CPU, where at 1e-2 they had not after 15 min).
   double relaxation_first_mass_floor = 1e-2;
-  // ... and a sub-step that has been cut relaxes with this floor.
-  double relaxation_first_mass_floor_after_cut = 1e-2;
   int relaxation_first_rounds = 8;
   // Beyond relaxation_first_rounds, rounds go on (up to this many) while each still cuts the
   // residual by a third: a steadily converging soft mode is not a cycle. After two cuts of a
