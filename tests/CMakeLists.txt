@@ -5,7 +5,7 @@ function(granular_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endfunction()
 
-granular_test(test_geometry core/test_box.cpp core/test_neighbors.cpp)
+granular_test(test_geometry core/test_box.cpp core/test_neighbors.cpp core/test_spatial_order.cpp)
 target_link_libraries(test_geometry PRIVATE granular_geometry)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/test_io.cpp)

@@ -2,6 +2,9 @@
 // converged increment; objectivity; exact resume; the trends of Figs. 12-14 and 17-20 on small
 // seeded ensembles. Margins are stated next to each assertion with what was measured.
 #include <gtest/gtest.h>
+
+#include <set>
+#include <tuple>
 #include <unistd.h>
 
 #include <algorithm>
@@ -704,12 +707,15 @@ TEST(DeformPhysics, DISABLED_RotationAgainstTheEnsembleScatter) {
 
 // Resume from a checkpoint file written at a snapshot repeats the uninterrupted run bit for bit,
 // frictionless and with friction (tangential history, sliding flags and rotations in the file).
-void check_resume(double mu) {
-  SCOPED_TRACE("mu " + std::to_string(mu));
+// With order_from = 1 the engine works on renumbered particles (spatial_order.hpp), renumbered
+// again at every snapshot: the resumed run must renumber exactly as the uninterrupted one did.
+void check_resume(double mu, int order_from = mechanics::MechanicsOptions{}.spatial_order_from) {
+  SCOPED_TRACE("mu " + std::to_string(mu) + ", spatial order from " + std::to_string(order_from));
   const State<2>& s0 = packing<2>({64, 3, 0.86});
   DeformOptions o;
   o.mode = Mode::kSimpleShear;
   o.mechanics.mu = mu;
+  o.mechanics.spatial_order_from = order_from;
   o.strain = 0.0012;
   o.increment = 1e-4;
   o.snapshot_every = 4;
@@ -772,6 +778,44 @@ void check_resume(double mu) {
 TEST(DeformPhysics, ResumeFromCheckpointIsBitForBit) {
   check_resume(0.0);
   check_resume(0.3);
+  check_resume(0.3, /*order_from=*/1);
+}
+
+// The working order is invisible: a frictionless triaxial run on particles renumbered along the
+// space-filling curve gives every row and every particle (in the caller's numbering) as the run
+// in the input order does (the equilibria are the same minima; only summation orders differ),
+// and its contacts in the caller's numbering.
+TEST(DeformPhysics, SpatialOrderIsInvisible) {
+  const State<3>& s0 = packing<3>({48, 1});
+  DeformOptions o;
+  o.mode = Mode::kTriaxial;
+  o.mechanics.tolerance = 1e-9;
+  o.increment = 5e-4;
+  o.strain = 0.003;
+  State<3> plain = s0, ordered = s0;
+  o.mechanics.spatial_order_from = 1 << 30;
+  const auto a = run_deform<3>(o, plain);
+  o.mechanics.spatial_order_from = 1;
+  const auto b = run_deform<3>(o, ordered);
+  ASSERT_TRUE(a.reached && b.reached) << a.message << " / " << b.message;
+  ASSERT_EQ(a.rows.size(), b.rows.size());
+  for (size_t k = 0; k < a.rows.size(); ++k) {
+    const auto &x = a.rows[k].measures, &y = b.rows[k].measures;
+    EXPECT_LT((x.stress - y.stress).cwiseAbs().maxCoeff(), 1e-9 * x.pressure) << "row " << k;
+    EXPECT_EQ(x.contacts, y.contacts) << "row " << k;
+  }
+  double worst = 0.0;
+  for (int i = 0; i < s0.size(); ++i) worst = std::max(worst, (plain.position[i] - ordered.position[i]).norm());
+  // Measured 1.2e-7 R (the softest particle's position is known only to about tolerance x its
+  // compliance); a particle under another's number would be off by radii.
+  EXPECT_LT(worst, 1e-6);
+  ASSERT_EQ(plain.contacts.size(), ordered.contacts.size());
+  auto keys = [](const State<3>& s) {
+    std::set<std::tuple<int, int, int, int, int>> k;
+    for (const auto& c : s.contacts) k.insert({c.i, c.j, c.shift[0], c.shift[1], c.shift[2]});
+    return k;
+  };
+  EXPECT_EQ(keys(plain), keys(ordered));
 }
 
 // Least-squares slope d eps_v / d gamma of one run over the rows with time in [from, to].

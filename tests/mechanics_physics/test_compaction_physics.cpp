@@ -117,6 +117,58 @@ TEST(Compaction, BelowJammingIsRecordedNotJammed) {
   EXPECT_LT(measure(s, o).mean_overlap, 1e-3);
 }
 
+// compact on particles renumbered along the space-filling curve (spatial_order.hpp, forced on
+// here: by default only from 20 000 particles) returns them in the input's numbering, with the
+// contacts mapped back: a frictional 2D bidisperse compaction, so that a contact whose ends swap
+// must also have its tangential force negated, or the stored forces would not balance.
+TEST(Compaction, SpatialOrderReturnsTheInputNumbering) {
+  PackOptions po;
+  po.dim = 2;
+  po.n = 60;
+  po.phi = 0.45;
+  po.radii = {{1.4, 30}, {1.0, 30}};
+  po.seed = 5;
+  std::mt19937_64 rng(po.seed);
+  const State<2> loose = pack<2>(po, rng);
+  State<2> s = loose;
+  CompactOptions co;
+  co.phi_target = 0.86;
+  co.max_cycles = 0;
+  co.mechanics.mu = 0.3;
+  co.mechanics.spatial_order_from = 1;
+  try {
+    run_compact(co, s);
+  } catch (const CompactFailed&) {
+    // Expected: the approach's state, equilibrated at P.
+  }
+  ASSERT_EQ(s.size(), loose.size());
+  EXPECT_EQ(s.radius, loose.radius);  // bidisperse in random order: a wrong numbering shows
+  ASSERT_FALSE(s.contacts.empty());
+  // In cell coordinates a particle moves little during the compaction (affine shrinking plus
+  // fluctuations of a few radii); another particle's number would put it anywhere.
+  int moved = 0;
+  for (int i = 0; i < s.size(); ++i) {
+    Vec<2> d = s.box.to_fractional(s.position[i]) - loose.box.to_fractional(loose.position[i]);
+    d -= d.array().round().matrix();
+    moved += d.norm() > 0.2;
+  }
+  EXPECT_LT(moved, s.size() / 4) << "particles far from where they started: not their own numbers";
+  MechanicsOptions o;
+  o.reference_pressure = 6e-5;
+  const auto m = measure(s, o);
+  EXPECT_NEAR(m.pressure, 6e-5, 1e-3 * 6e-5);
+  const auto b = balance(s);
+  const double fs = std::max(mean_fn(s), reference_force(o, 2, 1.0));
+  double ft = 0.0;
+  for (const auto& c : s.contacts) {
+    EXPECT_LE(c.i, c.j);
+    ft = std::max(ft, c.tangential_force.norm());
+  }
+  EXPECT_GT(ft, 0.1 * fs);  // the tangential forces are there to be mapped
+  EXPECT_LE(max_norm(b.force), co.mechanics.tolerance * fs * (1 + 1e-9));
+  EXPECT_LE(max_norm(b.torque), co.mechanics.tolerance * fs * 1.4 * (1 + 1e-9));  // torque arm <= R_max
+}
+
 }  // namespace
 
 // Frictional compaction (compact --mu): Coulomb friction stabilises looser networks, so the

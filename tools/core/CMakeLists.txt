@@ -2,7 +2,7 @@
 configure_file(include/granular/version.hpp.in ${CMAKE_BINARY_DIR}/generated/granular/version.hpp @ONLY)
 
 # granular_geometry: Box, State and the neighbour search (no I/O): what physics libraries need.
-add_library(granular_geometry STATIC src/neighbors.cpp)
+add_library(granular_geometry STATIC src/neighbors.cpp src/spatial_order.cpp)
 target_include_directories(granular_geometry PUBLIC include ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(granular_geometry PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
 target_compile_options(granular_geometry PRIVATE -Wall -Wextra)

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "granular/name_table.hpp"
+#include "granular/spatial_order.hpp"
 
 namespace granular::deform {
 namespace {
@@ -233,9 +234,14 @@ mechanics::StrainControl<D> control_for(Mode mode, double d, double P) {
 }
 
 template <int D>
-DeformResult<D> run_deform(const DeformOptions& o, State<D>& state, const Observer<D>& observer,
+DeformResult<D> run_deform(const DeformOptions& o, State<D>& user_state, const Observer<D>& observer,
                            const Cursor<D>* resume) {
   o.validate();
+  // The engine works on a copy in space-filling order (spatial_order.hpp: memory locality at
+  // large N), renewed from the caller's numbering at every snapshot, where the workspace is
+  // rebuilt anyway: a run resumed from a snapshot renumbers exactly as the uninterrupted run did.
+  WorkingOrder<D> order(spatial_order_from(o.mechanics));
+  State<D> state = order.enter(user_state);
   const auto t0 = Clock::now();
   const double P = o.pressure_for(D);
   mechanics::MechanicsOptions mech = o.mechanics;
@@ -260,7 +266,9 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& state, const Observ
   };
   auto snapshot = [&](SnapshotKind kind) {
     cur.substep_fraction = ws.substep_fraction;
-    if (observer.snapshot) observer.snapshot(state, cur, kind);
+    user_state = order.leave(state);
+    if (observer.snapshot) observer.snapshot(user_state, cur, kind);
+    state = order.enter(user_state);
     fresh_workspace(ws);
   };
 
@@ -339,6 +347,7 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& state, const Observ
     else if (cur.step % o.snapshot_every == 0) snapshot(SnapshotKind::kPeriodic);
   }
   if (resume && !res.failed && res.increments == 0) snapshot(SnapshotKind::kFinal);
+  user_state = order.leave(state);
   res.reached = !res.failed && cur.time >= S - eps;
   res.nonconverged = cur.nonconverged;
   res.cursor = cur;

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "granular/spatial_order.hpp"
+
 namespace granular::mechanics {
 namespace {
 
@@ -353,7 +355,11 @@ CompactResult<D> run_compact(const CompactOptions& options, State<D>& state) {
   if (!(options.phi_target > 0.0 && options.phi_target < 1.0))
     throw std::invalid_argument("target solid fraction must be in (0, 1)");
   CompactResult<D> r;
-  Compactor<D> c{options, state, r, options.mechanics};
+  // The compaction works on a copy in space-filling order (spatial_order.hpp: memory locality at
+  // large N); the caller gets its own numbering back, also with a CompactFailed.
+  WorkingOrder<D> order(spatial_order_from(options.mechanics));
+  State<D> work = order.enter(state);
+  Compactor<D> c{options, work, r, options.mechanics};
   c.P = options.pressure.value_or(default_compact_pressure(D));
   if (!(c.P > 0.0) || !std::isfinite(c.P)) throw std::invalid_argument("pressure must be > 0");
   c.mech.reference_pressure = c.P;
@@ -362,7 +368,13 @@ CompactResult<D> run_compact(const CompactOptions& options, State<D>& state) {
   // relaxation_first_mass_floor): 10 000 spheres at mu 0.1 jam in 240 s of CPU instead of > 15 min.
   c.mech.relaxation_first_mass_floor = 0.1;
   r.pressure_target = c.P;
-  c.run();
+  try {
+    c.run();
+  } catch (...) {
+    state = order.leave(work);
+    throw;
+  }
+  state = order.leave(work);
   r.phi = state.solid_fraction();
   r.pressure = r.final.pressure;
   if (r.jammed && r.note.empty()) {

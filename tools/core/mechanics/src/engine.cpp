@@ -359,16 +359,31 @@ struct Workspace<D>::Impl {
   }
   bool parallel(std::size_t work) const { return threads > 1 && work >= 2 * kReduceBlock; }
 
+  // settle: also accept() and, with friction, restart_history() in the same pass, as a FIRE step
+  // does after every evaluation (pair by pair they are independent, so the result is the same
+  // bits). At 10^4 spheres the per-pair records no longer fit in cache and each of those two
+  // passes cost about as much as the evaluation itself.
   template <int ND>
-  void evaluate(const State<D>& s) {
+  void evaluate(const State<D>& s, bool settle = false) {
     const int n = s.size();
     const std::size_t np = pairs.size();
     if (inc_off.size() != static_cast<std::size_t>(n) + 1 || inc.size() != 2 * np) build_incidence(n);
-    pair_g.resize(np * 2 * ND);
+    // One thread adds each contact's forces to its particles directly, in pair order: the same
+    // additions in the same order as the gather below, so the same bits, without writing and
+    // re-reading pair_g (at 10^4 spheres the gather's reads were a third of a FIRE step).
+    const bool scatter = !parallel(np);
+    g.resize(static_cast<long>(n) * ND);
+    connected.resize(n);
+    if (scatter) {
+      g.setZero();
+      std::fill(connected.begin(), connected.end(), 0);
+    } else {
+      pair_g.resize(np * 2 * ND);
+    }
     pair_active.resize(np);
     const std::size_t nblocks = (np + kReduceBlock - 1) / kReduceBlock;
     partials.assign(nblocks, Partial{});
-#pragma omp parallel for schedule(static) num_threads(threads) if (parallel(np))
+#pragma omp parallel for schedule(static) num_threads(threads) if (!scatter)
     for (std::size_t b = 0; b < nblocks; ++b) {
       Partial acc;
       Eigen::Matrix<double, D, ND> Bi, Bj;
@@ -376,7 +391,7 @@ struct Workspace<D>::Impl {
       for (std::size_t p = b * kReduceBlock; p < end; ++p) {
         const Pair<D>& pr = pairs[p];
         Eval& e = ev[p];
-        double* gp = pair_g.data() + p * 2 * ND;
+        double* gp = scatter ? nullptr : pair_g.data() + p * 2 * ND;
         e.l = branch(s, pr);
         const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
         const double sum = Ri + Rj + law.eps;
@@ -403,8 +418,23 @@ struct Workspace<D>::Impl {
           e.c = ContactResponse<D>{};
         }
         pair_active[p] = e.active;
+        if (settle) {
+          e.was_active = e.active;
+          e.fn_prev = e.active ? e.c.fn : 0.0;
+          if (frictional) {
+            Ref& rf = ref[p];
+            if (e.active) {
+              rf.has = true;
+              rf.ft = e.c.ft;
+              rf.l = e.l;
+              rf.rho = rho_of(s, pr.i, pr.j);
+            } else {
+              rf = Ref{};
+            }
+          }
+        }
         if (!e.active) {
-          std::fill(gp, gp + 2 * ND, 0.0);  // the gather adds it: x + 0 is x
+          if (!scatter) std::fill(gp, gp + 2 * ND, 0.0);  // the gather adds it: x + 0 is x
           continue;
         }
         ++acc.n_active;
@@ -416,17 +446,21 @@ struct Workspace<D>::Impl {
         }
         const Vec<D> f = e.c.force();
         bmats<ND>(e.c.n, Ri, Rj, Bi, Bj);
-        Eigen::Map<Eigen::Matrix<double, ND, 1>> gi(gp), gj(gp + ND);
-        gi = Bi.transpose() * f;
-        gj = Bj.transpose() * f;
+        if (scatter) {
+          g.template segment<ND>(static_cast<long>(pr.i) * ND) += Bi.transpose() * f;
+          g.template segment<ND>(static_cast<long>(pr.j) * ND) += Bj.transpose() * f;
+          connected[pr.i] = connected[pr.j] = 1;
+        } else {
+          Eigen::Map<Eigen::Matrix<double, ND, 1>> gi(gp), gj(gp + ND);
+          gi = Bi.transpose() * f;
+          gj = Bj.transpose() * f;
+        }
         acc.sigmaV += f * e.l.transpose();
       }
       partials[b] = acc;
     }
-    g.resize(static_cast<long>(n) * ND);
-    connected.resize(n);
-#pragma omp parallel for schedule(static) num_threads(threads) if (parallel(np))
-    for (int i = 0; i < n; ++i) {
+#pragma omp parallel for schedule(static) num_threads(threads) if (!scatter)
+    for (int i = 0; i < (scatter ? 0 : n); ++i) {
       Eigen::Matrix<double, ND, 1> gi = Eigen::Matrix<double, ND, 1>::Zero();
       std::uint8_t any = 0;
       for (int k = inc_off[i]; k < inc_off[i + 1]; ++k) {
@@ -961,6 +995,7 @@ struct Engine {
     for (long d = 0; d < mass.size(); ++d) mass[d] = std::max(mass[d], floor);
     for (int k = 0; k < mm; ++k) me[k] = std::max(Kee(k, k), 1e-12);
     Eigen::VectorXd v = Eigen::VectorXd::Zero(mass.size()), ve = Eigen::VectorXd::Zero(mm);
+    Eigen::VectorXd dq(mass.size()), de(mm);  // the step, allocated once (6 N doubles: no mmap per step)
     const double dt_max = 0.5, alpha0 = 0.1;
     double dt = 0.1, alpha = alpha0;
     int npos = 0;
@@ -1005,7 +1040,8 @@ struct Engine {
         v = (1.0 - alpha) * v + (alpha * vn / fn) * w.g.cwiseQuotient(mass);
         ve = (1.0 - alpha) * ve + (alpha * vn / fn) * ge.cwiseQuotient(me);
       }
-      Eigen::VectorXd dq = dt * v, de = dt * ve;
+      dq = dt * v;
+      de = dt * ve;
       double umax = 0.0;
       for (int i = 0; i < n; ++i) umax = std::max(umax, dq.template segment<D>(static_cast<long>(i) * ND).norm());
       const double emax = mm ? de.cwiseAbs().maxCoeff() : 0.0;
@@ -1028,9 +1064,7 @@ struct Engine {
         if constexpr (ND > D) s.rotation[i] += spin + dq.template segment<ND - D>(static_cast<long>(i) * ND + D);
       }
       w.ensure_list(s);
-      w.template evaluate<ND>(s);
-      w.accept();
-      if (w.frictional) w.restart_history(s);
+      w.template evaluate<ND>(s, /*settle=*/true);  // accept() and restart_history() fused in
       if (!w.g.allFinite()) break;
     }
     w.need_stiffness = true;  // every caller evaluates again before it assembles

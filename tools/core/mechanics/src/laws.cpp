@@ -1,5 +1,6 @@
 // Names, reference force and the strain-control presets.
 #include <cmath>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "granular/mechanics/contact_law.hpp"
@@ -22,6 +23,11 @@ std::optional<Equilibrate> equilibrate_from_string(std::string_view name) { retu
 // friction Newton converges in a few iterations and is kept (the paper's loop).
 bool relaxes_first(Equilibrate e, double mu) {
   return e == Equilibrate::kRelaxation || (e == Equilibrate::kAuto && mu > 0.0);
+}
+
+int spatial_order_from(const MechanicsOptions& o) {
+  static const char* env = std::getenv("GRANULAR_ORDER_FROM");
+  return env ? std::atoi(env) : o.spatial_order_from;
 }
 
 double reference_force(const MechanicsOptions& o, int dim, double R) {

@@ -173,7 +173,18 @@ struct MechanicsOptions {
   // 0: never keep (every miss is rolled back, as before session 12).
   double relaxation_accept_factor = 100.0;
   int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)
+  // deform and compact work on the particles renumbered along a space-filling curve
+  // (granular/spatial_order.hpp) from this many particles on, and give them back in the input's
+  // order, so that the contact loops read neighbouring memory. Measured (session 15, triaxial
+  // mu 0.5, one thread): no gain at 10^4 spheres within the machine's +-20 % run-to-run noise
+  // (3.0-3.6 ms per FIRE step either way), 7 % less time with 12 % more FIRE steps at 8 x 10^4.
+  // Below the threshold the input order is kept, and with it every smaller run's bits.
+  // GRANULAR_ORDER_FROM overrides it, to measure.
+  int spatial_order_from = 20000;
 };
+
+/// MechanicsOptions::spatial_order_from, or GRANULAR_ORDER_FROM when set.
+int spatial_order_from(const MechanicsOptions& o);
 
 /// One stress-controlled strain mode: the cell strains by e * mode (e unknown) so that
 /// sigma : weight == target. mode must be upper-triangular.
