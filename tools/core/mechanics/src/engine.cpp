@@ -93,6 +93,7 @@ struct Workspace<D>::Impl {
     Vec<D> Delta = Vec<D>::Zero();  // relative contact-point displacement since the reference
     Rot<D> drho = Rot<D>::Zero();   // rho - rho_ref
     ContactResponse<D> c;
+    bool c_default = true;  // c == ContactResponse{}: a separated pair then writes nothing (below)
   };
 
   // Options-derived constants.
@@ -386,7 +387,6 @@ struct Workspace<D>::Impl {
 #pragma omp parallel for schedule(static) num_threads(threads) if (!scatter)
     for (std::size_t b = 0; b < nblocks; ++b) {
       Partial acc;
-      Eigen::Matrix<double, D, ND> Bi, Bj;
       const std::size_t end = std::min(np, (b + 1) * kReduceBlock);
       for (std::size_t p = b * kReduceBlock; p < end; ++p) {
         const Pair<D>& pr = pairs[p];
@@ -396,9 +396,10 @@ struct Workspace<D>::Impl {
         const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
         const double sum = Ri + Rj + law.eps;
         e.active = e.l.squaredNorm() < sum * sum;
+        Rot<D> rho = Rot<D>::Zero();  // set when active
         if (e.active) {
           Ref& rf = ref[p];
-          const Rot<D> rho = rho_of(s, pr.i, pr.j);
+          rho = rho_of(s, pr.i, pr.j);
           if (!rf.has) {  // a contact born in this increment: its reference is where it was found
             rf.has = true;
             rf.ft.setZero();
@@ -413,9 +414,13 @@ struct Workspace<D>::Impl {
           e.Delta = Delta;
           e.drho = rho - rf.rho;
           e.c = evaluate_contact<D>(law, mu, kt_ratio, e.l, Ri, Rj, rf.ft, Delta, need_stiffness);
+          e.c_default = false;
           if (e.c.fn <= 0.0) e.active = false;
-        } else {
+        } else if (!e.c_default) {
+          // Most candidate pairs are separated, and a FIRE step is memory-bound at 10^4 spheres:
+          // rewriting their 200-byte response every step cost as much as evaluating it.
           e.c = ContactResponse<D>{};
+          e.c_default = true;
         }
         pair_active[p] = e.active;
         if (settle) {
@@ -427,8 +432,8 @@ struct Workspace<D>::Impl {
               rf.has = true;
               rf.ft = e.c.ft;
               rf.l = e.l;
-              rf.rho = rho_of(s, pr.i, pr.j);
-            } else {
+              rf.rho = rho;
+            } else if (rf.has) {  // (a Ref without history is all zeros already)
               rf = Ref{};
             }
           }
@@ -445,15 +450,25 @@ struct Workspace<D>::Impl {
           acc.noise2 += e.c.fn * e.c.fn * e.l.squaredNorm();
         }
         const Vec<D> f = e.c.force();
-        bmats<ND>(e.c.n, Ri, Rj, Bi, Bj);
+        // B_i^T f and B_j^T f (bmats) written out: (-f, R_i t) and (f, R_j t) with t = (n x)^T f,
+        // the contact's moment arm per unit radius. The dense D x ND products were a fifth of a
+        // FIRE step, most of it multiplications by the zeros of B.
+        Eigen::Matrix<double, ND, 1> gi, gj;
+        gi.template head<D>() = -f;
+        gj.template head<D>() = f;
+        if constexpr (ND > D) {
+          const Rot<D> t = ncross<D>(e.c.n).transpose() * f;
+          gi.template tail<R>() = Ri * t;
+          gj.template tail<R>() = Rj * t;
+        }
         if (scatter) {
-          g.template segment<ND>(static_cast<long>(pr.i) * ND) += Bi.transpose() * f;
-          g.template segment<ND>(static_cast<long>(pr.j) * ND) += Bj.transpose() * f;
+          g.template segment<ND>(static_cast<long>(pr.i) * ND) += gi;
+          g.template segment<ND>(static_cast<long>(pr.j) * ND) += gj;
           connected[pr.i] = connected[pr.j] = 1;
         } else {
-          Eigen::Map<Eigen::Matrix<double, ND, 1>> gi(gp), gj(gp + ND);
-          gi = Bi.transpose() * f;
-          gj = Bj.transpose() * f;
+          Eigen::Map<Eigen::Matrix<double, ND, 1>> mi(gp), mj(gp + ND);
+          mi = gi;
+          mj = gj;
         }
         acc.sigmaV += f * e.l.transpose();
       }

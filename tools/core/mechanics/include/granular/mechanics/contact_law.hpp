@@ -221,7 +221,7 @@ inline Rot<D> cross_rot(const Vec<D>& n, const Vec<D>& f) {
 
 /// Evaluate a contact from its branch vector l, radii, the reference tangential force (force on j
 /// at the reference) and the relative contact-point displacement Delta since the reference.
-/// `with_stiffness` false leaves the frictionless tangent k at zero (force-only callers: FIRE).
+/// `with_stiffness` false leaves the tangent k at zero (force-only callers: FIRE).
 template <int D>
 inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, double kt_ratio, const Vec<D>& l,
                                            double Ri, double Rj, const Vec<D>& ft_ref, const Vec<D>& Delta,
@@ -239,8 +239,10 @@ inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, doub
     }
     return c;
   }
-  const Mat<D> nn = c.n * c.n.transpose();
-  c.k = c.kn * nn;
+  // The tangent k only when asked: FIRE steps need the forces alone, and the 3 x 3 products below
+  // were a sixth of this function's work there.
+  const Mat<D> nn = with_stiffness ? Mat<D>(c.n * c.n.transpose()) : Mat<D>::Zero();
+  if (with_stiffness) c.k = c.kn * nn;
   c.kt = kt_ratio * c.kn;
   // Reference force rotated into the current tangent plane, keeping its length.
   Vec<D> f0 = ft_ref - ft_ref.dot(c.n) * c.n;
@@ -250,7 +252,6 @@ inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, doub
   const Vec<D> trial = f0 - c.kt * dt;
   const double tn = trial.norm();
   const double limit = mu * c.fn;
-  const Mat<D> P = Mat<D>::Identity() - nn;
   if (std::isfinite(mu) && tn > limit) {
     const Vec<D> t = trial / tn;
     c.ft = limit * t;
@@ -259,10 +260,13 @@ inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, doub
     // Consistent sliding tangent of f_t = mu f_n t: across the sliding direction k_t softened by
     // limit/|trial|, nothing along it, and the normal coupling mu k_n t n^T (f_t follows f_n).
     // The coupling makes k non-symmetric: the engine then solves with LU (UMFPACK).
-    c.k += c.kt * (limit / tn) * (P - t * t.transpose()) + mu * c.kn * t * c.n.transpose();
+    if (with_stiffness) {
+      const Mat<D> P = Mat<D>::Identity() - nn;
+      c.k += c.kt * (limit / tn) * (P - t * t.transpose()) + mu * c.kn * t * c.n.transpose();
+    }
   } else {
     c.ft = trial;
-    c.k += c.kt * P;
+    if (with_stiffness) c.k += c.kt * (Mat<D>::Identity() - nn);
   }
   return c;
 }
