@@ -39,16 +39,18 @@ const State<3>& jammed3() {
   return s;
 }
 
+PackOptions jammed2_recipe() {
+  PackOptions po;
+  po.dim = 2;
+  po.n = 60;
+  po.phi = 0.45;
+  po.radii = {{1.4, 30}, {1.0, 30}};
+  po.seed = 5;
+  return po;
+}
+
 const State<2>& jammed2() {
-  static const State<2> s = [] {
-    PackOptions po;
-    po.dim = 2;
-    po.n = 60;
-    po.phi = 0.45;
-    po.radii = {{1.4, 30}, {1.0, 30}};
-    po.seed = 5;
-    return make_jammed<2>(po, 6e-5);
-  }();
+  static const State<2> s = make_jammed<2>(jammed2_recipe(), 6e-5);
   return s;
 }
 

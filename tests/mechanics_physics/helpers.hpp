@@ -253,6 +253,8 @@ inline State<3> fcc(int n, double L, double R = 1.0) {
 const State<3>& jammed3();
 /// Same for 2D: 60 bidisperse disks (radii 1 and 1.4, 30 each), P = 6e-5.
 const State<2>& jammed2();
+/// The loose packing jammed2() is made from: 60 disks, 30 of R = 1.4 and 30 of R = 1, phi 0.45.
+PackOptions jammed2_recipe();
 
 /// Max |x| over a vector of vectors.
 template <class V>

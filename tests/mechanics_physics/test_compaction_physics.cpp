@@ -122,12 +122,7 @@ TEST(Compaction, BelowJammingIsRecordedNotJammed) {
 // contacts mapped back: a frictional 2D bidisperse compaction, so that a contact whose ends swap
 // must also have its tangential force negated, or the stored forces would not balance.
 TEST(Compaction, SpatialOrderReturnsTheInputNumbering) {
-  PackOptions po;
-  po.dim = 2;
-  po.n = 60;
-  po.phi = 0.45;
-  po.radii = {{1.4, 30}, {1.0, 30}};
-  po.seed = 5;
+  const PackOptions po = jammed2_recipe();
   std::mt19937_64 rng(po.seed);
   const State<2> loose = pack<2>(po, rng);
   State<2> s = loose;

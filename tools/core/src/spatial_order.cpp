@@ -6,7 +6,8 @@
 #include <cstdint>
 #include <numeric>
 #include <stdexcept>
-#include <tuple>
+
+#include "granular/neighbors.hpp"
 
 namespace granular {
 
@@ -24,32 +25,23 @@ std::uint64_t morton(const std::array<std::uint32_t, D>& c) {
   return key;
 }
 
-template <int D>
-bool contact_less(const Contact<D>& a, const Contact<D>& b) {
-  if (a.i != b.i) return a.i < b.i;
-  if (a.j != b.j) return a.j < b.j;
-  for (int k = 0; k < D; ++k)
-    if (a.shift[k] != b.shift[k]) return a.shift[k] < b.shift[k];
-  return false;
-}
-
-template <int D>
-void check_order(std::span<const int> order, int n) {
+// The inverse of a permutation of 0..n-1; throws if `order` is not one.
+std::vector<int> inverse_of(std::span<const int> order, int n) {
   if (static_cast<int>(order.size()) != n) throw std::invalid_argument("particle order: wrong length");
-  std::vector<std::uint8_t> seen(n, 0);
-  for (int p : order) {
-    if (p < 0 || p >= n || seen[p]) throw std::invalid_argument("particle order: not a permutation");
-    seen[p] = 1;
+  std::vector<int> inverse(n, -1);
+  for (int k = 0; k < n; ++k) {
+    const int p = order[k];
+    if (p < 0 || p >= n || inverse[p] >= 0) throw std::invalid_argument("particle order: not a permutation");
+    inverse[p] = k;
   }
+  return inverse;
 }
 
-// Particle k of the result = particle from[k] of s (from is a permutation); contacts follow.
+// Particle k of the result = particle from[k] of s, and particle p of s = to[p] of the result
+// (to is the inverse of from); contacts follow.
 template <int D>
-State<D> permuted(const State<D>& s, std::span<const int> from) {
+State<D> permuted(const State<D>& s, std::span<const int> from, std::span<const int> to) {
   const int n = s.size();
-  check_order<D>(from, n);
-  std::vector<int> to(n);
-  for (int k = 0; k < n; ++k) to[from[k]] = k;
   State<D> r;
   r.box = s.box;
   r.step = s.step;
@@ -83,7 +75,7 @@ void canonicalize_contacts(std::vector<Contact<D>>& contacts) {
       c.shift = -c.shift;
       c.tangential_force = -c.tangential_force;
     }
-  std::sort(contacts.begin(), contacts.end(), contact_less<D>);
+  std::sort(contacts.begin(), contacts.end(), bond_less<Contact<D>>);
 }
 
 template <int D>
@@ -110,16 +102,12 @@ std::vector<int> spatial_order(const State<D>& s) {
 
 template <int D>
 State<D> renumbered(const State<D>& s, std::span<const int> order) {
-  return permuted<D>(s, order);
+  return permuted<D>(s, order, inverse_of(order, s.size()));
 }
 
 template <int D>
 State<D> restored(const State<D>& r, std::span<const int> order) {
-  const int n = r.size();
-  check_order<D>(order, n);
-  std::vector<int> inverse(n);
-  for (int k = 0; k < n; ++k) inverse[order[k]] = k;
-  return permuted<D>(r, inverse);
+  return permuted<D>(r, inverse_of(order, r.size()), order);
 }
 
 template std::vector<int> spatial_order(const State<2>&);

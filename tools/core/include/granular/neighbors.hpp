@@ -26,14 +26,21 @@ struct Pair {
   double distance = 0.0;
 };
 
+/// Order of bonds (candidate pairs, contacts: anything with i, j and an image shift) by
+/// (i, j, shift), so that bond sets from different sources compare equal.
+template <class Bond>
+bool bond_less(const Bond& a, const Bond& b) {
+  if (a.i != b.i) return a.i < b.i;
+  if (a.j != b.j) return a.j < b.j;
+  for (int k = 0; k < a.shift.size(); ++k)
+    if (a.shift[k] != b.shift[k]) return a.shift[k] < b.shift[k];
+  return false;
+}
+
 /// Sort key so that pair sets from different searches compare equal.
 template <int D>
 bool pair_less(const Pair<D>& a, const Pair<D>& b) {
-  if (a.i != b.i) return a.i < b.i;
-  if (a.j != b.j) return a.j < b.j;
-  for (int k = 0; k < D; ++k)
-    if (a.shift[k] != b.shift[k]) return a.shift[k] < b.shift[k];
-  return false;
+  return bond_less(a, b);
 }
 
 template <int D>

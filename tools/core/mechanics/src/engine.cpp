@@ -474,18 +474,20 @@ struct Workspace<D>::Impl {
       }
       partials[b] = acc;
     }
-#pragma omp parallel for schedule(static) num_threads(threads) if (!scatter)
-    for (int i = 0; i < (scatter ? 0 : n); ++i) {
-      Eigen::Matrix<double, ND, 1> gi = Eigen::Matrix<double, ND, 1>::Zero();
-      std::uint8_t any = 0;
-      for (int k = inc_off[i]; k < inc_off[i + 1]; ++k) {
-        const int code = inc[k];
-        any |= pair_active[code >> 1];
-        gi += Eigen::Map<const Eigen::Matrix<double, ND, 1>>(pair_g.data() + static_cast<std::size_t>(code >> 1) * 2 * ND +
-                                                             (code & 1) * ND);
+    if (!scatter) {
+#pragma omp parallel for schedule(static) num_threads(threads)
+      for (int i = 0; i < n; ++i) {
+        Eigen::Matrix<double, ND, 1> gi = Eigen::Matrix<double, ND, 1>::Zero();
+        std::uint8_t any = 0;
+        for (int k = inc_off[i]; k < inc_off[i + 1]; ++k) {
+          const int code = inc[k];
+          any |= pair_active[code >> 1];
+          gi += Eigen::Map<const Eigen::Matrix<double, ND, 1>>(pair_g.data() + static_cast<std::size_t>(code >> 1) * 2 * ND +
+                                                               (code & 1) * ND);
+        }
+        g.template segment<ND>(static_cast<long>(i) * ND) = gi;
+        connected[i] = any;
       }
-      g.template segment<ND>(static_cast<long>(i) * ND) = gi;
-      connected[i] = any;
     }
     sigmaV.setZero();
     double sum_fn = 0.0, sum_ov = 0.0, noise2 = 0.0;

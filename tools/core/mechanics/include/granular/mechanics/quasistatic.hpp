@@ -177,7 +177,7 @@ struct MechanicsOptions {
   // (granular/spatial_order.hpp) from this many particles on, and give them back in the input's
   // order, so that the contact loops read neighbouring memory. Measured (session 15, triaxial
   // mu 0.5, one thread): no gain at 10^4 spheres within the machine's +-20 % run-to-run noise
-  // (3.0-3.6 ms per FIRE step either way), 7 % less time with 12 % more FIRE steps at 8 x 10^4.
+  // (2.9-3.7 ms per FIRE step either way), 7 % less time with 12 % more FIRE steps at 8 x 10^4.
   // Below the threshold the input order is kept, and with it every smaller run's bits.
   // GRANULAR_ORDER_FROM overrides it, to measure.
   int spatial_order_from = 20000;
