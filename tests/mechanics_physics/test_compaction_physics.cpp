@@ -12,7 +12,8 @@
 //    fluctuation DOFs (one global translation removed) plus 1 volume DOF need N_c >= d (N' - 1) + 1
 //    contacts, so Z' = 2 N_c / N' >= 2d - (2d - 2) / N'; the excess over isostatic grows like
 //    sqrt(p) and is small at 4e-5: Z' <= 2d + 0.25.
-//  - A few percent rattlers (< 10 %).
+//  - A few percent rattlers: on the mean of an ensemble (< 8 %; RattlersAreAFewPercentOnAverage2D),
+//    and any one sample of ~60 particles below 15 % (the count is ~Poisson: 3 +- 1.7 of 60).
 //  - The pressure equals P to the engine's stress tolerance (1e-6 relative), every particle
 //    balanced to its force tolerance.
 #include <gtest/gtest.h>
@@ -46,7 +47,7 @@ void expect_jammed_physics(const State<D>& s, double P, const char* what) {
   EXPECT_GE(m.z_nonrattler, 2.0 * D - (2.0 * D - 2.0) / np - 1e-12) << what << ": hypostatic";
   EXPECT_LE(m.z_nonrattler, 2.0 * D + 0.25) << what;
   EXPECT_LT(m.z, m.z_nonrattler + 1e-12) << what;
-  EXPECT_LE(m.rattlers, 0.1 * m.particles) << what;
+  EXPECT_LE(m.rattlers, 0.15 * m.particles) << what;
   EXPECT_EQ(m.floating_clusters, 0) << what;
 }
 
@@ -93,6 +94,32 @@ TEST_P(CompactSeeds, ReachesPressureAndIsIsostatic3D) {
 // Seeds 5 and 11 currently fail (engine: the pressure-controlled equilibrium after the approach
 // stalls, see the report); seed 3 is the fixture's.
 INSTANTIATE_TEST_SUITE_P(Seeds, CompactSeeds, ::testing::Values(5, 11));
+
+// The rattler fraction is an ensemble property: 16 packings of the jammed2 recipe (60 bidisperse
+// disks) with seeds 1-16. Measured (session 16, the approach that keeps its first carrying packing
+// and settles it at P by the barostat relaxation): 0-8 rattlers, 3.2 on the mean (5.3 %); the
+// earlier bracketing approach gave 0-4, 2.4 on the mean. Large 2D bidisperse packings jammed at
+// p -> 0 have ~5 % (O'Hern et al., PRE 68, 011306, 2003).
+TEST(Compaction, RattlersAreAFewPercentOnAverage2D) {
+  double sum = 0.0;
+  const int seeds = 16;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    PackOptions po = jammed2_recipe();
+    po.seed = static_cast<std::uint64_t>(seed);
+    std::mt19937_64 rng(po.seed);
+    State<2> s = pack<2>(po, rng);
+    CompactOptions co;
+    co.phi_target = 0.9;
+    co.stop_at_jamming = true;
+    const auto r = run_compact(co, s);
+    ASSERT_TRUE(r.jammed && r.converged) << "seed " << seed << ": " << r.note;
+    EXPECT_NEAR(r.pressure, 6e-5, 6e-5 * 1.0001e-6) << "seed " << seed;
+    EXPECT_LE(r.final.rattlers, 0.15 * po.n) << "seed " << seed;
+    sum += static_cast<double>(r.final.rattlers) / po.n;
+  }
+  EXPECT_LT(sum / seeds, 0.08);
+  EXPECT_GT(sum / seeds, 0.0);
+}
 
 // A target below jamming: the state is balanced at the target volume, does not carry P, and the
 // result says so.

@@ -112,16 +112,20 @@ struct Compactor {
     }
   }
 
-  // Frictionless approach by relaxation (FIRE at fixed cell, O(N) per step), the jamming protocol
-  // of O'Hern et al. (PRE 68, 011306, 2003): compress affinely, relax; while the relaxed packing
-  // carries less than fire_jam_fraction x P compress again, when it carries more than
-  // fire_overshoot x P undo and compress less. A relaxation whose pressure falls below half that
-  // fraction stops at once (it will not carry it: no need to relax an unjammed packing to zero
-  // load). The relaxation's residual (1e-3 of the force scale) leaves p ~ 1e-3 P of unbalanced
-  // overlaps in an unjammed state, which is why the fraction is not tiny as in the Newton approach.
-  // Newton then takes the jammed packing to P: the tighter the bracket, the fewer contacts it must
-  // make and break (1000 spheres: 60 Newton iterations from [0.5, 2] P, 240 from [0.25, 4] P).
-  // Returns true if the packing carries about P.
+  // Frictionless approach by relaxation (FIRE at fixed cell, O(N) per step), after the jamming
+  // protocol of O'Hern et al. (PRE 68, 011306, 2003): compress affinely, relax; while the relaxed
+  // packing carries less than fire_jam_fraction x P compress again. A relaxation whose pressure
+  // falls below half that fraction stops at once (it will not carry it: no need to relax an
+  // unjammed packing to zero load). The relaxation's residual (1e-3 of the force scale) leaves
+  // p ~ 1e-3 P of unbalanced overlaps in an unjammed state, which is why the fraction is not tiny
+  // as in the Newton approach. The first packing that carries is kept even when it carries far
+  // more than P (up to fire_overshoot x P): the barostat relaxation at P (settle_by_relaxation)
+  // takes it there. Bisecting towards [P/2, 2 P] instead relaxed every overshooting trial to the
+  // tolerance before undoing it, and near jamming each relaxation is long (1000 spheres, seeds
+  // 1-3: 81 000-181 000 FIRE steps in all, 36 000-78 000 now; at 10^4 the trials at
+  // phi 0.635-0.636 took 41 000 and 54 000 steps each and the bisection had not ended after
+  // 40 min, now the whole compaction takes 220 000 steps, 402 s of CPU). Returns true if the
+  // packing carries about P.
   bool approach_relaxed() {
     double step = o.approach_increment;
     const double carry = o.fire_jam_fraction * P;
@@ -158,9 +162,12 @@ struct Compactor {
   }
 
   // Frictionless packings approached by FIRE are taken to P by FIRE too, with the cell volume as a
-  // barostat degree of freedom (relax_under_control), to the approach tolerance; Newton then only
-  // polishes. From the bracketed packing (P/2 < p < 2 P) Newton alone has to find the enthalpy
-  // minimum through many contact changes.
+  // barostat degree of freedom (relax_under_control), to the full tolerance; Newton then checks
+  // (0 iterations when the relaxation converged) and is the fallback when it did not. Measured at
+  // 1000 spheres (seeds 1-3): the relaxation from 1e-3 to 1e-6 takes 4 000-23 000 FIRE steps
+  // (0.7-4 s), where a Newton polish from 1e-3 took 26-150 iterations (up to 12 s) and failed on
+  // one seed in three (at N = 3000, session 8: 1200 Newton iterations wandering at residuals 0.1-2
+  // through the rearrangement that FIRE went through in 121 534 steps).
   void settle_by_relaxation(const std::string& stage, double tolerance, long long max_steps) {
     const RelaxResult rr =
         relax_under_control(s, StrainControl<D>::isotropic_pressure(P), mech, ws, tolerance, max_steps);
@@ -174,33 +181,10 @@ struct Compactor {
     if (mech.mu > 0) return ramp_to_pressure(stage);
     MechanicsOptions mo = mech;
     mo.max_iterations = std::max(mech.max_iterations, 400);
-    auto solve_at_p = [&](const MechanicsOptions& opt) {
-      ws.substep_fraction = 1.0;
-      const auto r = advance(s, StrainControl<D>::isotropic_pressure(P), opt, ws);
-      account(r);
-      return r;
-    };
-    IncrementResult<D> ir;
-    if (!relaxed()) {
-      ir = solve_at_p(mo);
-    } else {
-      settle_by_relaxation(stage, o.approach_tolerance, mech.relaxation_steps);
-      // Measured at N = 3000 (session 8): from the packing settled to 1e-3, 1200 Newton iterations
-      // and the engine's relaxation fallback (which hands back to Newton at 1e-3) wandered at
-      // residuals 0.1-2 (787 s CPU in all); FIRE to 1e-6 went through the rearrangement (residual
-      // up to 4e-2 on the way) and converged in 121 534 steps (phi 0.63586 -> 0.63595). A failed
-      // advance leaves the state where it started.
-      MechanicsOptions polish = mo;
-      polish.max_iterations = o.polish_iterations;
-      polish.relaxation_steps = 0;
-      ir = solve_at_p(polish);
-      if (!ir.converged) {
-        log(stage + ": Newton polish did not converge in " + std::to_string(ir.iterations) +
-            " iterations: FIRE at P to the full tolerance");
-        settle_by_relaxation(stage, mech.tolerance, o.final_relaxation_steps);
-        ir = solve_at_p(mo);
-      }
-    }
+    if (relaxed()) settle_by_relaxation(stage, mech.tolerance, o.final_relaxation_steps);
+    ws.substep_fraction = 1.0;
+    const auto ir = advance(s, StrainControl<D>::isotropic_pressure(P), mo, ws);
+    account(ir);
     const Measures<D> m = record(stage, ir);
     log(stage + ": " + describe(m) + (ir.converged ? "" : " (not converged: " + ir.message + ")") +
         (o.debug ? " (" + std::to_string(ir.iterations) + " Newton iterations, " + std::to_string(ir.relaxation_steps) +

@@ -46,14 +46,11 @@ struct CompactOptions {
   bool stop_at_jamming = false;       // stop once balanced at P (no shear cycles): the jammed state
                                       // at P, whatever its phi (phi_target then only caps the approach)
   double fire_jam_fraction = 0.5;     // the same, frictionless approach by FIRE (compact.cpp approach_relaxed())
-  double fire_overshoot = 2.0;        // FIRE approach: a relaxed packing above this x P is undone
-  double fire_approach_tolerance = 1e-3;  // FIRE approach: balance of its relaxations (x force scale);
-                                          // the packing then settles at P to approach_tolerance
-  // FIRE path, final stage: Newton polishes the packing settled at P for at most this many
-  // iterations; if it does not converge, FIRE relaxes it at P to the full tolerance (at most
-  // final_relaxation_steps steps) and Newton polishes again. Near jamming at N >= 3000 the settled
-  // packing is often not yet stable at P and must rearrange, which Newton does not get through.
-  int polish_iterations = 150;
+  double fire_overshoot = 100.0;      // FIRE approach: a relaxed packing above this x P is undone
+                                      // (1000 spheres at P = 4e-5 land at 20-35 P and settle from there)
+  double fire_approach_tolerance = 1e-3;  // FIRE approach: balance of its relaxations (x force scale)
+  // FIRE path, final stage: the barostat relaxation at P to the full tolerance takes at most this
+  // many FIRE steps; Newton then checks the result (and takes over if it is not balanced).
   long long final_relaxation_steps = 1000000;
   bool newton_approach = false;       // frictionless approach by Newton (as before FIRE; benchmarks)
   // Frictional compaction: every increment relaxes first (auto, the default; 48 spheres at
