@@ -27,9 +27,10 @@ def test_stop_at_jamming_writes_the_jammed_state_at_p(tmp):
     assert float(p["pressure_carried"]) == pytest.approx(4e-5, rel=1e-5)
     assert 0.55 < float(p["solid_fraction"]) < 0.66
     assert float(p["coordination_nonrattler"]) >= 5.5  # frictionless: isostatic Z = 6 (+ finite-size excess)
-    # the approach relaxes (FIRE steps), Newton only takes the jammed packing to P
+    # the approach relaxes (FIRE steps), so does the barostat that takes the jammed packing to P;
+    # Newton only checks the balance (0 iterations here; a failed relaxation would leave it many)
     assert int(p["increments"]) > 0 and int(p["relaxation_steps"]) >= int(p["increments"])
-    assert int(p["iterations"]) > 0
+    assert 0 <= int(p["iterations"]) < 10
     assert 0 <= float(p["solver_seconds"]) <= float(p["seconds"])
     assert json.loads(prov["options"])["stop_at_jamming"] is True
 

@@ -346,6 +346,7 @@ struct Workspace<D>::Impl {
   // The contacts' tangent stiffness (ContactResponse::k) is only needed to assemble K; FIRE steps
   // (Engine::relax) switch it off (a tenth of their time, measured with perf on 3000 spheres).
   bool need_stiffness = true;
+  bool stale = false;  // the last evaluate() was a lean FIRE step (evaluate() says what it keeps)
 
   void build_incidence(int n) {
     inc_off.assign(static_cast<std::size_t>(n) + 1, 0);
@@ -373,6 +374,15 @@ struct Workspace<D>::Impl {
     // additions in the same order as the gather below, so the same bits, without writing and
     // re-reading pair_g (at 10^4 spheres the gather's reads were a third of a FIRE step).
     const bool scatter = !parallel(np);
+    // A FIRE step (settle, forces only) keeps of each pair only what the next step and the
+    // relaxation's callers read: the active flags, the normal and tangential force and the sliding
+    // flag (accept(), count_changes(), store_contacts()) and the history (settle). The branch, the
+    // displacements and the rest of the response (n, k, overlap) are left stale, and assemble()
+    // refuses to run until a full evaluation (relax() ends with need_stiffness back on, and every
+    // caller evaluates before it assembles). At 10^4 spheres the full record (~260 bytes per pair)
+    // made a step memory-bound.
+    const bool lean = settle && !need_stiffness;
+    stale = lean;
     g.resize(static_cast<long>(n) * ND);
     connected.resize(n);
     if (scatter) {
@@ -392,64 +402,71 @@ struct Workspace<D>::Impl {
         const Pair<D>& pr = pairs[p];
         Eval& e = ev[p];
         double* gp = scatter ? nullptr : pair_g.data() + p * 2 * ND;
-        e.l = branch(s, pr);
+        const Vec<D> l = branch(s, pr);
+        if (!lean) e.l = l;
         const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
         const double sum = Ri + Rj + law.eps;
-        e.active = e.l.squaredNorm() < sum * sum;
+        bool active = l.squaredNorm() < sum * sum;
         Rot<D> rho = Rot<D>::Zero();  // set when active
-        if (e.active) {
+        ContactResponse<D> c;         // the response when active (else unused)
+        if (active) {
           Ref& rf = ref[p];
           rho = rho_of(s, pr.i, pr.j);
           if (!rf.has) {  // a contact born in this increment: its reference is where it was found
             rf.has = true;
             rf.ft.setZero();
-            rf.l = e.l;
+            rf.l = l;
             rf.rho = rho;
           }
           Vec<D> Delta = Vec<D>::Zero();
           if (frictional) {
-            const Vec<D> nn = e.l.normalized();
-            Delta = (e.l - rf.l) - rot_cross<D>(rho - rf.rho, nn);
+            const Vec<D> nn = l.normalized();
+            Delta = (l - rf.l) - rot_cross<D>(rho - rf.rho, nn);
           }
-          e.Delta = Delta;
-          e.drho = rho - rf.rho;
-          e.c = evaluate_contact<D>(law, mu, kt_ratio, e.l, Ri, Rj, rf.ft, Delta, need_stiffness);
+          c = evaluate_contact<D>(law, mu, kt_ratio, l, Ri, Rj, rf.ft, Delta, need_stiffness);
+          if (lean) {  // what accept(), count_changes() and store_contacts() read
+            e.c.fn = c.fn;
+            e.c.ft = c.ft;
+            e.c.sliding = c.sliding;
+          } else {
+            e.Delta = Delta;
+            e.drho = rho - rf.rho;
+            e.c = c;
+          }
           e.c_default = false;
-          if (e.c.fn <= 0.0) e.active = false;
+          if (c.fn <= 0.0) active = false;
         } else if (!e.c_default) {
           // Most candidate pairs are separated, and a FIRE step is memory-bound at 10^4 spheres:
           // rewriting their 200-byte response every step cost as much as evaluating it.
           e.c = ContactResponse<D>{};
           e.c_default = true;
         }
-        pair_active[p] = e.active;
+        e.active = active;
+        pair_active[p] = active;
         if (settle) {
-          e.was_active = e.active;
-          e.fn_prev = e.active ? e.c.fn : 0.0;
+          e.was_active = active;
+          e.fn_prev = active ? c.fn : 0.0;
           if (frictional) {
             Ref& rf = ref[p];
-            if (e.active) {
+            if (active) {
               rf.has = true;
-              rf.ft = e.c.ft;
-              rf.l = e.l;
+              rf.ft = c.ft;
+              rf.l = l;
               rf.rho = rho;
             } else if (rf.has) {  // (a Ref without history is all zeros already)
               rf = Ref{};
             }
           }
         }
-        if (!e.active) {
-          if (!scatter) std::fill(gp, gp + 2 * ND, 0.0);  // the gather adds it: x + 0 is x
-          continue;
-        }
+        if (!active) continue;  // the gather skips it (pair_active), as the scatter does
         ++acc.n_active;
-        acc.sum_fn += e.c.fn;
-        acc.sum_ov += e.c.overlap;
+        acc.sum_fn += c.fn;
+        acc.sum_ov += c.overlap;
         if (!frictional) {
-          acc.energy += law.energy(e.c.overlap);
-          acc.noise2 += e.c.fn * e.c.fn * e.l.squaredNorm();
+          acc.energy += law.energy(c.overlap);
+          acc.noise2 += c.fn * c.fn * l.squaredNorm();
         }
-        const Vec<D> f = e.c.force();
+        const Vec<D> f = c.force();
         // B_i^T f and B_j^T f (bmats) written out: (-f, R_i t) and (f, R_j t) with t = (n x)^T f,
         // the contact's moment arm per unit radius. The dense D x ND products were a fifth of a
         // FIRE step, most of it multiplications by the zeros of B.
@@ -457,7 +474,7 @@ struct Workspace<D>::Impl {
         gi.template head<D>() = -f;
         gj.template head<D>() = f;
         if constexpr (ND > D) {
-          const Rot<D> t = ncross<D>(e.c.n).transpose() * f;
+          const Rot<D> t = ncross<D>(c.n).transpose() * f;
           gi.template tail<R>() = Ri * t;
           gj.template tail<R>() = Rj * t;
         }
@@ -470,7 +487,7 @@ struct Workspace<D>::Impl {
           mi = gi;
           mj = gj;
         }
-        acc.sigmaV += f * e.l.transpose();
+        acc.sigmaV.noalias() += f * l.transpose();  // (no temporary: its partial stores stalled the reload)
       }
       partials[b] = acc;
     }
@@ -481,7 +498,8 @@ struct Workspace<D>::Impl {
         std::uint8_t any = 0;
         for (int k = inc_off[i]; k < inc_off[i + 1]; ++k) {
           const int code = inc[k];
-          any |= pair_active[code >> 1];
+          if (!pair_active[code >> 1]) continue;  // its pair_g is stale: the scatter adds nothing either
+          any = 1;
           gi += Eigen::Map<const Eigen::Matrix<double, ND, 1>>(pair_g.data() + static_cast<std::size_t>(code >> 1) * 2 * ND +
                                                                (code & 1) * ND);
         }
@@ -532,6 +550,7 @@ struct Workspace<D>::Impl {
   // points move back unloads elastically at once (a total-increment return map would first have
   // to undo all the slip accumulated by earlier iterations, where the Newton matrix is wrong).
   void restart_history(const State<D>& s) {
+    if (stale) throw std::logic_error("engine: history restarted after a lean FIRE evaluation");
     for (std::size_t p = 0; p < pairs.size(); ++p) {
       const Eval& e = ev[p];
       Ref& rf = ref[p];
@@ -695,6 +714,7 @@ struct Workspace<D>::Impl {
   template <int ND>
   void assemble(const State<D>& s, const StrainControl<D>& ctl, Eigen::MatrixXd& Kee, double shift_rel,
                 double& shift_abs, bool geometric, bool elastic_sliding = false) {
+    if (stale) throw std::logic_error("engine: K assembled after a lean FIRE evaluation (evaluate() first)");
     const int n = s.size();
     const int m = static_cast<int>(ctl.controlled.size());
     std::fill(K.valuePtr(), K.valuePtr() + K.nonZeros(), 0.0);
