@@ -349,7 +349,7 @@ def main():
     axes[0].set(xlabel="N spheres", ylabel="CPU time of compact [s]", title="whole compaction to P = 4e-5")
     axes[1].set(xlabel="N spheres", ylabel="CPU time [s]", title="approach phi 0.30 -> 0.45 (21 increments)")
     axes[2].set(xlabel="N spheres", ylabel="CPU time per increment [s]",
-                title=f"per increment, first {K} increments (phi 0.30 -> ~0.39)")
+                title=f"per increment, first {K} increments (all of a FIRE run)")
     axes[3].set(xlabel="N spheres", ylabel="peak RSS [MiB] (~20 MiB: binary + libraries)", title="memory")
     save_figure(fig, axes, out)
 

@@ -61,6 +61,32 @@ void add_engine_work(mechanics::IncrementResult<D>& total, const mechanics::Incr
   total.message = ir.message;
 }
 
+// The last resort of a frictionless consolidation that neither Newton path reached: FIRE from the
+// input with the cell's strains as degrees of freedom driven by their stress residuals
+// (relax_under_control, the compaction's barostat), then Newton checks. Measured (60 spheres jammed
+// at P = 1e-3 by the session-16 compaction, consolidated to 1e-6 in stages): at the stage
+// p = 1e-4 Newton stalled at residual 9e-6 for 600 iterations without a contact change, and the
+// stepped path too; the run then started from p = P in the input's cell shape (q/p 0.20).
+template <int D>
+mechanics::IncrementResult<D> consolidate_by_relaxation(const State<D>& input, State<D>& s, double P,
+                                                        const mechanics::MechanicsOptions& m0, mechanics::Workspace<D>& ws,
+                                                        mechanics::IncrementResult<D> total) {
+  s = input;
+  ws = mechanics::Workspace<D>();
+  const auto rr = mechanics::relax_under_control(s, hydrostatic_control<D>(P), m0, ws, m0.tolerance, 1000000);
+  total.relaxation_steps += rr.steps;
+  ws.substep_fraction = 1.0;
+  const auto ir = mechanics::advance(s, hydrostatic_control<D>(P), m0, ws);
+  add_engine_work(total, ir);
+  ++total.substeps;
+  total.converged = ir.converged;
+  if (ir.converged) {
+    total.message.clear();
+    total.fraction_done = 1.0;
+  }
+  return total;
+}
+
 // Bring the input to the hydrostatic stress P I: the targets move from the input's stress to P I
 // in steps of at most 5 % of P per component (a compacted packing at constant cell shape can hold
 // a large deviator), a failing step is halved. With the run's friction and the input's contact
@@ -97,6 +123,7 @@ mechanics::IncrementResult<D> consolidate(State<D>& s, double P, const DeformOpt
   }
   const int n = std::max(1, static_cast<int>(std::ceil(dev / o.consolidation_step)));
   double t = 0.0, dt = 1.0 / n;
+  const State<D> input = s;
   State<D> saved;
   while (t < 1.0 - 1e-12) {
     const double t1 = std::min(1.0, t + dt);
@@ -114,7 +141,8 @@ mechanics::IncrementResult<D> consolidate(State<D>& s, double P, const DeformOpt
       s = saved;
       ++total.cuts;
       dt *= 0.5;
-      if (dt < 1.0 / (64.0 * n)) return total;
+      if (dt < 1.0 / (64.0 * n))
+        return m0.mu > 0.0 ? total : consolidate_by_relaxation<D>(input, s, P, m0, ws, total);
     }
   }
   total.converged = true;
