@@ -157,7 +157,10 @@ def test_deform_far_below_the_input_pressure_consolidates_in_stages(cons, hard3)
     0.6303 -> 0.6313, lateral strains after two increments of 1e-7: -6e-8, 2.6e-7. Before the
     stages (straight to 1e-6): the hydrostatic consolidation failed after 8432 iterations (58 s),
     the run fell back to p = P at the input's cell shape (q/p = 0.37) and the first increment of
-    1e-7 made lateral strains of -0.039 and +0.031."""
+    1e-7 made lateral strains of -0.039 and +0.031. Session 16: the compaction now settles its
+    input by FIRE; from it Newton and the stepped path stall at the stage 1e-4 (residual 9e-6, 600
+    iterations, no contact change) and the barostat relaxation consolidates the stage
+    (deform.cpp consolidate_by_relaxation): 7.6 s, q/p 0.006 after the two increments."""
     fr_in = ph.frame(hard3)
     np.testing.assert_allclose(ph.stress(fr_in)[1], 1e-3, rtol=1e-3)
     out = cons / "s60_at_1e-6.h5"
