@@ -379,8 +379,8 @@ struct Workspace<D>::Impl {
     // flag (accept(), count_changes(), store_contacts()) and the history (settle). The branch, the
     // displacements and the rest of the response (n, k, overlap) are left stale, and assemble()
     // refuses to run until a full evaluation (relax() ends with need_stiffness back on, and every
-    // caller evaluates before it assembles). At 10^4 spheres the full record (~260 bytes per pair)
-    // made a step memory-bound.
+    // caller evaluates before it assembles). Rewriting the full record (~260 bytes per pair) at
+    // every step cost ~6 % of a step at 10^4 frictionless spheres (1.59 -> 1.50 ms).
     const bool lean = settle && !need_stiffness;
     stale = lean;
     g.resize(static_cast<long>(n) * ND);
@@ -487,7 +487,7 @@ struct Workspace<D>::Impl {
           mi = gi;
           mj = gj;
         }
-        acc.sigmaV.noalias() += f * l.transpose();  // (no temporary: its partial stores stalled the reload)
+        acc.sigmaV.noalias() += f * l.transpose();
       }
       partials[b] = acc;
     }
