@@ -91,8 +91,8 @@ TEST_P(CompactSeeds, ReachesPressureAndIsIsostatic3D) {
   if (HasFailure()) std::fprintf(stderr, "%s", log.c_str());
 }
 
-// Seeds 5 and 11 currently fail (engine: the pressure-controlled equilibrium after the approach
-// stalls, see the report); seed 3 is the fixture's.
+// Seeds 5 and 11: the two whose pressure-controlled equilibrium after the approach once stalled
+// (the Newton approach of session 3); seed 3 is the fixture's.
 INSTANTIATE_TEST_SUITE_P(Seeds, CompactSeeds, ::testing::Values(5, 11));
 
 // The rattler fraction is an ensemble property: 16 packings of the jammed2 recipe (60 bidisperse
