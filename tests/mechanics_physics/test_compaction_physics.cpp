@@ -98,8 +98,8 @@ INSTANTIATE_TEST_SUITE_P(Seeds, CompactSeeds, ::testing::Values(5, 11));
 // The rattler fraction is an ensemble property: 16 packings of the jammed2 recipe (60 bidisperse
 // disks) with seeds 1-16. Measured (session 16, the approach that keeps its first carrying packing
 // and settles it at P by the barostat relaxation): 0-8 rattlers, 3.2 on the mean (5.3 %); the
-// earlier bracketing approach gave 0-4, 2.4 on the mean. Large 2D bidisperse packings jammed at
-// p -> 0 have ~5 % (O'Hern et al., PRE 68, 011306, 2003).
+// earlier bracketing approach gave 0-4, 2.4 on the mean. The 1000- and 10^4-sphere packings of
+// docs/performance.md (session 16) have 1.2-2.3 % and 1.4 %: small samples have more.
 TEST(Compaction, RattlersAreAFewPercentOnAverage2D) {
   double sum = 0.0;
   const int seeds = 16;

@@ -67,13 +67,16 @@ void add_engine_work(mechanics::IncrementResult<D>& total, const mechanics::Incr
 // at P = 1e-3 by the session-16 compaction, consolidated to 1e-6 in stages): at the stage
 // p = 1e-4 Newton stalled at residual 9e-6 for 600 iterations without a contact change, and the
 // stepped path too; the run then started from p = P in the input's cell shape (q/p 0.20).
+constexpr long long kConsolidationRelaxationSteps = 1000000;  // as CompactOptions::final_relaxation_steps
+
 template <int D>
 mechanics::IncrementResult<D> consolidate_by_relaxation(const State<D>& input, State<D>& s, double P,
                                                         const mechanics::MechanicsOptions& m0, mechanics::Workspace<D>& ws,
                                                         mechanics::IncrementResult<D> total) {
   s = input;
   ws = mechanics::Workspace<D>();
-  const auto rr = mechanics::relax_under_control(s, hydrostatic_control<D>(P), m0, ws, m0.tolerance, 1000000);
+  const auto rr = mechanics::relax_under_control(s, hydrostatic_control<D>(P), m0, ws, m0.tolerance,
+                                                 kConsolidationRelaxationSteps);
   total.relaxation_steps += rr.steps;
   ws.substep_fraction = 1.0;
   const auto ir = mechanics::advance(s, hydrostatic_control<D>(P), m0, ws);

@@ -164,13 +164,13 @@ struct Compactor {
   // Frictionless packings approached by FIRE are taken to P by FIRE too, with the cell volume as a
   // barostat degree of freedom (relax_under_control), to the full tolerance; Newton then checks
   // (0 iterations when the relaxation converged) and is the fallback when it did not. Measured at
-  // 1000 spheres (seeds 1-3): the relaxation from 1e-3 to 1e-6 takes 4 000-23 000 FIRE steps
-  // (0.7-4 s), where a Newton polish from 1e-3 took 26-150 iterations (up to 12 s) and failed on
-  // one seed in three (at N = 3000, session 8: 1200 Newton iterations wandering at residuals 0.1-2
+  // 1000 spheres (seeds 1-3): the relaxation from 1e-3 to 1e-6 takes 4 000-23 000 FIRE steps,
+  // where a Newton polish from 1e-3 took 26-150 iterations and failed on one seed in three (seed 1
+  // from the kept overshoot: 140 iterations, 18.9 s in all against 6.0 s with FIRE to the end) (at N = 3000, session 8: 1200 Newton iterations wandering at residuals 0.1-2
   // through the rearrangement that FIRE went through in 121 534 steps).
-  void settle_by_relaxation(const std::string& stage, double tolerance, long long max_steps) {
-    const RelaxResult rr =
-        relax_under_control(s, StrainControl<D>::isotropic_pressure(P), mech, ws, tolerance, max_steps);
+  void settle_by_relaxation(const std::string& stage) {
+    const RelaxResult rr = relax_under_control(s, StrainControl<D>::isotropic_pressure(P), mech, ws, mech.tolerance,
+                                               o.final_relaxation_steps);
     r.relaxation_steps += rr.steps;
     if (o.debug)
       log(stage + ": relaxed at P in " + std::to_string(rr.steps) + " steps (residual " + std::to_string(rr.residual) +
@@ -181,7 +181,7 @@ struct Compactor {
     if (mech.mu > 0) return ramp_to_pressure(stage);
     MechanicsOptions mo = mech;
     mo.max_iterations = std::max(mech.max_iterations, 400);
-    if (relaxed()) settle_by_relaxation(stage, mech.tolerance, o.final_relaxation_steps);
+    if (relaxed()) settle_by_relaxation(stage);
     ws.substep_fraction = 1.0;
     const auto ir = advance(s, StrainControl<D>::isotropic_pressure(P), mo, ws);
     account(ir);
