@@ -9,7 +9,7 @@ profile: paper
 deform: {increment: 3.0e-4, tolerance: 1.0e-6, solver: null, snapshot_every: 30}
 # Initial states as in config/config.yaml (prep_mu maps): the density study's phi0 are the loosest
 # states that hold P at mu = 0.15 (the paper's 0.52 and 0.56 do not, see config.yaml), the friction
-# study starts from frictionless jamming. Frictional preparation of 100 spheres takes > 15 min each.
+# study starts from frictionless jamming. Frictional preparation of 100 spheres takes ~2 s each.
 studies:
   autocorrelation: {length: 50, max_shuffles: 20, trials: 10000, seed: 1}
   pictures: {dim: 2, n: 132, phi_loose: 0.43, phi_dense: 0.80, seed: 1}
@@ -30,7 +30,10 @@ studies:
   density:
     {dim: 3, n: 100, phi0: [0.58, 0.60, 0.62], mode: triaxial, strain: 0.20, mu: 0.15, lambda: 0.0,
      dispersity: [mono], realizations: 5, conduct: {law: hertz}}
+  # The sample-size study runs at tolerance 1e-2 at every N, so that N is the only thing that changes
+  # along it: the measured setting for curves at N >= 1000 (see `large`). At 1e-6 its 2000-sphere
+  # runs alone would cost hours of CPU.
   sample_size:
     {dim: 3, n: [48, 100, 200, 500, 1000, 2000], phi0: 0.60, mode: triaxial, strain: 0.20, mu: 0.15,
-     lambda: 0.0, dispersity: [mono], realizations: 5}
+     lambda: 0.0, dispersity: [mono], realizations: 5, tolerance: 1.0e-2}
 monte_carlo: {n: 132, phi: 0.80, seeds: [1, 2, 3, 4], sweeps_equilibrate: 5000, sweeps_sample: 50000, sample_every: 10}
