@@ -1,8 +1,10 @@
 // Issue 7: the engine's results do not depend on the thread count. The residual's per-pair work
 // runs on threads, each particle then sums its pairs in pair order and the scalar sums go block by
-// block (engine.cpp, Impl::evaluate), so the claim tested is the strongest one: the same bits for
-// 1, 2 and 3 threads. The packing is large enough (3000 spheres, > 2 reduction blocks of pairs)
-// that the threaded paths are taken. Newton's steps follow from K and g alone (CHOLMOD with one
+// block (engine.cpp, Impl::evaluate; the FIRE vector passes likewise, Engine::relax), so the claim
+// tested is the strongest one: the same bits for 1, 2, 3 and 5 threads. The packing is large
+// enough (3000 spheres: > 2 reduction blocks of pairs, 3 blocks of particles) that the threaded
+// paths are taken; 3 and 5 threads cut the pairs inside reduction blocks (5: a thread's whole
+// range inside one block), where the block's sum is finished after the loop. Newton's steps follow from K and g alone (CHOLMOD with one
 // BLAS thread, as ctest sets), so equal K and g make equal Newton iterations.
 #include <gtest/gtest.h>
 
@@ -47,14 +49,14 @@ TEST(Threads, FireRelaxationIsTheSameForAnyThreadCount) {
   const State<3> s0 = squeezed();
   std::vector<State<3>> out;
   std::vector<RelaxResult> rr;
-  for (int t : {1, 2, 3}) {
+  for (int t : {1, 2, 3, 5}) {
     State<3> s = s0;
     Workspace<3> ws;
     rr.push_back(relax_fixed_cell(s, with_threads(t, 0.0), ws, 1e-12, 400));
     out.push_back(std::move(s));
   }
   for (std::size_t k = 1; k < out.size(); ++k) {
-    SCOPED_TRACE("threads " + std::to_string(k + 1));
+    SCOPED_TRACE("run " + std::to_string(k));
     EXPECT_EQ(rr[k].steps, rr[0].steps);
     EXPECT_EQ(rr[k].pressure, rr[0].pressure);
     EXPECT_EQ(rr[k].residual, rr[0].residual);
@@ -74,7 +76,7 @@ TEST(Threads, FrictionalResidualAndStiffnessAreTheSameForAnyThreadCount) {
   for (auto& r : s0.rotation) r = Rot<3>(nd(rng), nd(rng), nd(rng));
   std::vector<Eigen::VectorXd> gs;
   std::vector<SparseMatrix> Ks;
-  for (int t : {1, 2, 3}) {
+  for (int t : {1, 2, 3, 5}) {
     State<3> ref = s0;
     Workspace<3> ws;
     const MechanicsOptions o = with_threads(t, 0.5);
@@ -88,7 +90,7 @@ TEST(Threads, FrictionalResidualAndStiffnessAreTheSameForAnyThreadCount) {
   }
   ASSERT_GT(gs[0].size(), 0);
   for (std::size_t k = 1; k < gs.size(); ++k) {
-    SCOPED_TRACE("threads " + std::to_string(k + 1));
+    SCOPED_TRACE("run " + std::to_string(k));
     EXPECT_TRUE(gs[k] == gs[0]);
     ASSERT_EQ(Ks[k].nonZeros(), Ks[0].nonZeros());
     EXPECT_TRUE(std::equal(Ks[k].valuePtr(), Ks[k].valuePtr() + Ks[k].nonZeros(), Ks[0].valuePtr()));

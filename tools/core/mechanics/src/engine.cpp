@@ -3,6 +3,7 @@
 // rebuilds, Newton iterations with a bordered (Schur complement) system for stress control, step
 // caps, line search, sub-stepping and cuts. See docs/engine.md.
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
@@ -200,7 +201,9 @@ struct Workspace<D>::Impl {
     const int n = s.size();
     if (list_valid) {
       const Mat<D> F = s.box.edges().transpose() * H_build.transpose().inverse();
-      double dmax = 0.0;
+      double dmax = 0.0;  // a maximum: the same in any order, so on threads from 2048 particles
+      const int nt = threads > 1 && n >= 2048 ? threads : 1;
+#pragma omp parallel for schedule(static) reduction(max : dmax) num_threads(nt) if (nt > 1)
       for (int i = 0; i < n; ++i) dmax = std::max(dmax, (s.position[i] - F * x_build[i]).norm());
       const double bound = 2.0 * dmax + (F - Mat<D>::Identity()).norm() * (2.0 * max_radius + skin);
       if (bound < 0.5 * skin) return;
@@ -327,21 +330,48 @@ struct Workspace<D>::Impl {
   // Exact residual at the current configuration: g (generalised out-of-balance forces), V sigma,
   // the active set and its change against the last accepted configuration.
   //
-  // Threads (issue 7) without thread-count dependence: each pair's contact is evaluated on its own
-  // (its generalised forces kept in `pair_g`), then every particle sums its pairs in pair order,
-  // as the serial loop did, and the scalar sums (V sigma, mean force, energy) are taken per block
-  // of kReduceBlock pairs and added block by block. The result is the same for any thread count,
-  // and the same bits as one serial pass whenever there is one block (fewer pairs than that).
+  // Threads (issue 7) without thread-count dependence, and the same bits as one serial pass:
+  //  - every particle's forces are added in pair order. Each thread takes a contiguous range of
+  //    pairs; a particle whose pairs all lie in one thread's range is added to directly by that
+  //    thread (as the serial loop does), and only the others (`shared`, a few per cent at 10^4
+  //    spheres) have their pairs' forces written to `pair_g` and gathered after the loop.
+  //  - the scalar sums (V sigma, mean force, energy) are taken per block of kReduceBlock pairs and
+  //    added block by block, whatever the thread count. The thread ranges need not fall on block
+  //    boundaries (with 2 threads and 7 blocks a 4 : 3 split cost a third of the speed-up): the
+  //    pairs of a block that an earlier thread began keep their terms (`tail`), and those are added
+  //    to that block's sum after the loop, in pair order.
   static constexpr std::size_t kReduceBlock = 8192;
+  struct PairTerms {  // one active pair's terms of the scalar sums
+    double fn, overlap, energy, noise2;
+    Vec<D> f, l;
+  };
   struct Partial {
     double sum_fn = 0.0, sum_ov = 0.0, energy = 0.0, noise2 = 0.0;
     int n_active = 0;
     Mat<D> sigmaV = Mat<D>::Zero();
+    void add(const PairTerms& t, bool frictional) {
+      ++n_active;
+      sum_fn += t.fn;
+      sum_ov += t.overlap;
+      if (!frictional) {
+        energy += t.energy;
+        noise2 += t.noise2;
+      }
+      sigmaV.noalias() += t.f * t.l.transpose();
+    }
   };
-  std::vector<double> pair_g;          // per pair: B_i^T f, then B_j^T f (2 ND values)
+  struct Slice {  // one thread's pairs [lo, hi)
+    std::size_t lo = 0, hi = 0;
+    std::vector<PairTerms> tail;  // active pairs of the block begun before lo, in pair order
+  };
+  std::vector<double> pair_g;          // per pair: B_i^T f, then B_j^T f (2 ND values; shared particles' sides)
   std::vector<Partial> partials;
   std::vector<int> inc_off, inc;       // per particle: its pairs, as 2 p + side, in pair order
   std::vector<std::uint8_t> pair_active;  // ev[p].active, packed (the gather reads it per particle)
+  std::vector<Slice> slices;
+  std::vector<std::uint8_t> owned;     // per particle: all its pairs lie in one slice
+  std::vector<int> shared;             // the others
+  int sliced_for = 0;                  // thread count the slices were cut for (0: none)
   int threads = 1;
   // The contacts' tangent stiffness (ContactResponse::k) is only needed to assemble K; FIRE steps
   // (Engine::relax) switch it off (a tenth of their time, measured with perf on 3000 spheres).
@@ -358,6 +388,35 @@ struct Workspace<D>::Impl {
       inc[fill[pairs[p].i]++] = static_cast<int>(2 * p);
       inc[fill[pairs[p].j]++] = static_cast<int>(2 * p + 1);
     }
+    sliced_for = 0;
+  }
+  // Cut the pairs into `nt` equal ranges and find the particles each range owns. The incidence
+  // lists are in pair order, so a particle's first and last pairs say which ranges it touches.
+  void cut_slices(int n, int nt) {
+    const std::size_t np = pairs.size();
+    slices.resize(static_cast<std::size_t>(nt));
+    for (int t = 0; t < nt; ++t) {
+      slices[t].lo = np * static_cast<std::size_t>(t) / static_cast<std::size_t>(nt);
+      slices[t].hi = np * static_cast<std::size_t>(t + 1) / static_cast<std::size_t>(nt);
+      slices[t].tail.reserve(std::min(np, kReduceBlock));
+    }
+    auto slice_of = [&](std::size_t p) {
+      int t = 0;
+      while (p >= slices[t].hi) ++t;
+      return t;
+    };
+    owned.assign(static_cast<std::size_t>(n), 1);
+    shared.clear();
+    for (int i = 0; i < n; ++i) {
+      if (inc_off[i] == inc_off[i + 1]) continue;  // no pairs: zeroed, never added to
+      const std::size_t first = static_cast<std::size_t>(inc[inc_off[i]] >> 1);
+      const std::size_t last = static_cast<std::size_t>(inc[inc_off[i + 1] - 1] >> 1);
+      if (slice_of(first) != slice_of(last)) {
+        owned[i] = 0;
+        shared.push_back(i);
+      }
+    }
+    sliced_for = nt;
   }
   bool parallel(std::size_t work) const { return threads > 1 && work >= 2 * kReduceBlock; }
 
@@ -370,10 +429,8 @@ struct Workspace<D>::Impl {
     const int n = s.size();
     const std::size_t np = pairs.size();
     if (inc_off.size() != static_cast<std::size_t>(n) + 1 || inc.size() != 2 * np) build_incidence(n);
-    // One thread adds each contact's forces to its particles directly, in pair order: the same
-    // additions in the same order as the gather below, so the same bits, without writing and
-    // re-reading pair_g (at 10^4 spheres the gather's reads were a third of a FIRE step).
-    const bool scatter = !parallel(np);
+    const int nt = parallel(np) ? threads : 1;
+    if (sliced_for != nt) cut_slices(n, nt);
     // A FIRE step (settle, forces only) keeps of each pair only what the next step and the
     // relaxation's callers read: the active flags, the normal and tangential force and the sliding
     // flag (accept(), count_changes(), store_contacts()) and the history (settle). The branch, the
@@ -385,127 +442,144 @@ struct Workspace<D>::Impl {
     stale = lean;
     g.resize(static_cast<long>(n) * ND);
     connected.resize(n);
-    if (scatter) {
-      g.setZero();
-      std::fill(connected.begin(), connected.end(), 0);
-    } else {
-      pair_g.resize(np * 2 * ND);
-    }
+    if (nt > 1) pair_g.resize(np * 2 * ND);
     pair_active.resize(np);
     const std::size_t nblocks = (np + kReduceBlock - 1) / kReduceBlock;
     partials.assign(nblocks, Partial{});
-#pragma omp parallel for schedule(static) num_threads(threads) if (!scatter)
-    for (std::size_t b = 0; b < nblocks; ++b) {
-      Partial acc;
-      const std::size_t end = std::min(np, (b + 1) * kReduceBlock);
-      for (std::size_t p = b * kReduceBlock; p < end; ++p) {
-        const Pair<D>& pr = pairs[p];
-        Eval& e = ev[p];
-        double* gp = scatter ? nullptr : pair_g.data() + p * 2 * ND;
-        const Vec<D> l = branch(s, pr);
-        if (!lean) e.l = l;
-        const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
-        const double sum = Ri + Rj + law.eps;
-        bool active = l.squaredNorm() < sum * sum;
-        Rot<D> rho = Rot<D>::Zero();  // set when active
-        ContactResponse<D> c;         // the response when active (else unused)
-        if (active) {
-          Ref& rf = ref[p];
-          rho = rho_of(s, pr.i, pr.j);
-          if (!rf.has) {  // a contact born in this increment: its reference is where it was found
-            rf.has = true;
-            rf.ft.setZero();
-            rf.l = l;
-            rf.rho = rho;
-          }
-          Vec<D> Delta = Vec<D>::Zero();
-          if (frictional) {
-            const Vec<D> nn = l.normalized();
-            Delta = (l - rf.l) - rot_cross<D>(rho - rf.rho, nn);
-          }
-          c = evaluate_contact<D>(law, mu, kt_ratio, l, Ri, Rj, rf.ft, Delta, need_stiffness);
-          if (lean) {  // what accept(), count_changes() and store_contacts() read
-            e.c.fn = c.fn;
-            e.c.ft = c.ft;
-            e.c.sliding = c.sliding;
-          } else {
-            e.Delta = Delta;
-            e.drho = rho - rf.rho;
-            e.c = c;
-          }
-          e.c_default = false;
-          if (c.fn <= 0.0) active = false;
-        } else if (!e.c_default) {
-          // Most candidate pairs are separated, and a FIRE step is memory-bound at 10^4 spheres:
-          // rewriting their 200-byte response every step cost as much as evaluating it.
-          e.c = ContactResponse<D>{};
-          e.c_default = true;
-        }
-        e.active = active;
-        pair_active[p] = active;
-        if (settle) {
-          e.was_active = active;
-          e.fn_prev = active ? c.fn : 0.0;
-          if (frictional) {
+#pragma omp parallel num_threads(nt) if (nt > 1)
+    {
+      const int t = omp_get_thread_num();
+      for (int i = static_cast<int>(static_cast<long>(n) * t / nt); i < static_cast<int>(static_cast<long>(n) * (t + 1) / nt); ++i) {
+        g.template segment<ND>(static_cast<long>(i) * ND).setZero();
+        connected[i] = 0;
+      }
+#pragma omp barrier
+      Slice& sl = slices[t];
+      sl.tail.clear();
+      for (std::size_t p = sl.lo; p < sl.hi;) {
+        const std::size_t b = p / kReduceBlock;
+        const std::size_t end = std::min(sl.hi, (b + 1) * kReduceBlock);
+        const bool begun = p == b * kReduceBlock;  // this thread sums block b (else: its tail)
+        Partial acc;
+        for (; p < end; ++p) {
+          const Pair<D>& pr = pairs[p];
+          Eval& e = ev[p];
+          const Vec<D> l = branch(s, pr);
+          if (!lean) e.l = l;
+          const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
+          const double sum = Ri + Rj + law.eps;
+          bool active = l.squaredNorm() < sum * sum;
+          Rot<D> rho = Rot<D>::Zero();  // set when active
+          ContactResponse<D> c;         // the response when active (else unused)
+          if (active) {
             Ref& rf = ref[p];
-            if (active) {
+            rho = rho_of(s, pr.i, pr.j);
+            if (!rf.has) {  // a contact born in this increment: its reference is where it was found
               rf.has = true;
-              rf.ft = c.ft;
+              rf.ft.setZero();
               rf.l = l;
               rf.rho = rho;
-            } else if (rf.has) {  // (a Ref without history is all zeros already)
-              rf = Ref{};
+            }
+            Vec<D> Delta = Vec<D>::Zero();
+            if (frictional) {
+              const Vec<D> nn = l.normalized();
+              Delta = (l - rf.l) - rot_cross<D>(rho - rf.rho, nn);
+            }
+            c = evaluate_contact<D>(law, mu, kt_ratio, l, Ri, Rj, rf.ft, Delta, need_stiffness);
+            if (lean) {  // what accept(), count_changes() and store_contacts() read
+              e.c.fn = c.fn;
+              e.c.ft = c.ft;
+              e.c.sliding = c.sliding;
+            } else {
+              e.Delta = Delta;
+              e.drho = rho - rf.rho;
+              e.c = c;
+            }
+            e.c_default = false;
+            if (c.fn <= 0.0) active = false;
+          } else if (!e.c_default) {
+            // Most candidate pairs are separated, and a FIRE step is memory-bound at 10^4 spheres:
+            // rewriting their 200-byte response every step cost as much as evaluating it.
+            e.c = ContactResponse<D>{};
+            e.c_default = true;
+          }
+          e.active = active;
+          pair_active[p] = active;
+          if (settle) {
+            e.was_active = active;
+            e.fn_prev = active ? c.fn : 0.0;
+            if (frictional) {
+              Ref& rf = ref[p];
+              if (active) {
+                rf.has = true;
+                rf.ft = c.ft;
+                rf.l = l;
+                rf.rho = rho;
+              } else if (rf.has) {  // (a Ref without history is all zeros already)
+                rf = Ref{};
+              }
             }
           }
+          if (!active) continue;  // the gather skips it (pair_active), as the direct sums do
+          const Vec<D> f = c.force();
+          const PairTerms terms{c.fn, c.overlap, frictional ? 0.0 : law.energy(c.overlap),
+                                frictional ? 0.0 : c.fn * c.fn * l.squaredNorm(), f, l};
+          if (begun) acc.add(terms, frictional);
+          else sl.tail.push_back(terms);
+          // B_i^T f and B_j^T f (bmats) written out: (-f, R_i t) and (f, R_j t) with t = (n x)^T f,
+          // the contact's moment arm per unit radius. The dense D x ND products were a fifth of a
+          // FIRE step, most of it multiplications by the zeros of B.
+          Eigen::Matrix<double, ND, 1> gi, gj;
+          gi.template head<D>() = -f;
+          gj.template head<D>() = f;
+          if constexpr (ND > D) {
+            const Rot<D> tq = ncross<D>(c.n).transpose() * f;
+            gi.template tail<R>() = Ri * tq;
+            gj.template tail<R>() = Rj * tq;
+          }
+          double* gp = nt > 1 ? pair_g.data() + p * 2 * ND : nullptr;
+          if (owned[pr.i]) {
+            g.template segment<ND>(static_cast<long>(pr.i) * ND) += gi;
+            connected[pr.i] = 1;
+          } else {
+            Eigen::Map<Eigen::Matrix<double, ND, 1>> mi(gp);
+            mi = gi;
+          }
+          if (owned[pr.j]) {
+            g.template segment<ND>(static_cast<long>(pr.j) * ND) += gj;
+            connected[pr.j] = 1;
+          } else {
+            Eigen::Map<Eigen::Matrix<double, ND, 1>> mj(gp + ND);
+            mj = gj;
+          }
         }
-        if (!active) continue;  // the gather skips it (pair_active), as the scatter does
-        ++acc.n_active;
-        acc.sum_fn += c.fn;
-        acc.sum_ov += c.overlap;
-        if (!frictional) {
-          acc.energy += law.energy(c.overlap);
-          acc.noise2 += c.fn * c.fn * l.squaredNorm();
-        }
-        const Vec<D> f = c.force();
-        // B_i^T f and B_j^T f (bmats) written out: (-f, R_i t) and (f, R_j t) with t = (n x)^T f,
-        // the contact's moment arm per unit radius. The dense D x ND products were a fifth of a
-        // FIRE step, most of it multiplications by the zeros of B.
-        Eigen::Matrix<double, ND, 1> gi, gj;
-        gi.template head<D>() = -f;
-        gj.template head<D>() = f;
-        if constexpr (ND > D) {
-          const Rot<D> t = ncross<D>(c.n).transpose() * f;
-          gi.template tail<R>() = Ri * t;
-          gj.template tail<R>() = Rj * t;
-        }
-        if (scatter) {
-          g.template segment<ND>(static_cast<long>(pr.i) * ND) += gi;
-          g.template segment<ND>(static_cast<long>(pr.j) * ND) += gj;
-          connected[pr.i] = connected[pr.j] = 1;
-        } else {
-          Eigen::Map<Eigen::Matrix<double, ND, 1>> mi(gp), mj(gp + ND);
-          mi = gi;
-          mj = gj;
-        }
-        acc.sigmaV.noalias() += f * l.transpose();
+        if (begun) partials[b] = acc;
       }
-      partials[b] = acc;
+      if (nt > 1) {
+#pragma omp barrier
+#pragma omp for schedule(static)
+        for (std::size_t k = 0; k < shared.size(); ++k) {
+          const int i = shared[k];
+          Eigen::Matrix<double, ND, 1> gi = Eigen::Matrix<double, ND, 1>::Zero();
+          std::uint8_t any = 0;
+          for (int q = inc_off[i]; q < inc_off[i + 1]; ++q) {
+            const int code = inc[q];
+            if (!pair_active[code >> 1]) continue;  // its pair_g is stale: it adds nothing
+            any = 1;
+            gi += Eigen::Map<const Eigen::Matrix<double, ND, 1>>(pair_g.data() + static_cast<std::size_t>(code >> 1) * 2 * ND +
+                                                                 (code & 1) * ND);
+          }
+          g.template segment<ND>(static_cast<long>(i) * ND) = gi;
+          connected[i] = any;
+        }
+      }
     }
-    if (!scatter) {
-#pragma omp parallel for schedule(static) num_threads(threads)
-      for (int i = 0; i < n; ++i) {
-        Eigen::Matrix<double, ND, 1> gi = Eigen::Matrix<double, ND, 1>::Zero();
-        std::uint8_t any = 0;
-        for (int k = inc_off[i]; k < inc_off[i + 1]; ++k) {
-          const int code = inc[k];
-          if (!pair_active[code >> 1]) continue;  // its pair_g is stale: the scatter adds nothing either
-          any = 1;
-          gi += Eigen::Map<const Eigen::Matrix<double, ND, 1>>(pair_g.data() + static_cast<std::size_t>(code >> 1) * 2 * ND +
-                                                               (code & 1) * ND);
-        }
-        g.template segment<ND>(static_cast<long>(i) * ND) = gi;
-        connected[i] = any;
-      }
+    // The blocks begun by an earlier thread, finished in pair order.
+    for (int t = 1; t < nt; ++t) {
+      const Slice& sl = slices[t];
+      if (sl.lo % kReduceBlock == 0) continue;
+      Partial& acc = partials[sl.lo / kReduceBlock];
+      for (const PairTerms& terms : sl.tail) acc.add(terms, frictional);
     }
     sigmaV.setZero();
     double sum_fn = 0.0, sum_ov = 0.0, noise2 = 0.0;
@@ -875,14 +949,21 @@ struct Engine {
   // Max particle residual (force, torque / R) relative to the force scale.
   template <int ND>
   double residual_norm(double fs) const {
-    double r = 0.0;
-    const int n = s.size();
-    for (int i = 0; i < n; ++i) {
-      r = std::max(r, w.g.template segment<D>(static_cast<long>(i) * ND).norm());
-      if constexpr (ND > D) r = std::max(r, w.g.template segment<ND - D>(static_cast<long>(i) * ND + D).norm() / s.radius[i]);
-    }
-    return r / fs;
+    return particle_max<ND>(w.g, 0, s.size(), true) / fs;
   }
+  // Largest per-particle norm of x over particles [i0, i1): the translational part and, with
+  // `torques`, the rotational part / R (the residual's scaling).
+  template <int ND>
+  double particle_max(const Eigen::VectorXd& x, long i0, long i1, bool torques) const {
+    double r = 0.0;
+    for (long i = i0; i < i1; ++i) {
+      r = std::max(r, x.template segment<D>(i * ND).norm());
+      if constexpr (ND > D)
+        if (torques) r = std::max(r, x.template segment<ND - D>(i * ND + D).norm() / s.radius[i]);
+    }
+    return r;
+  }
+  static constexpr long kVecBlock = 1024;  // particles per block of the FIRE vector passes (relax)
   Eigen::VectorXd stress_residual() const {  // g_e = V (sigma:S - t)
     Eigen::VectorXd ge(m());
     const double V = s.box.volume();
@@ -1040,18 +1121,40 @@ struct Engine {
     const double cap = 0.01 * w.mean_radius;  // largest move per step
     w.need_stiffness = false;  // forces only, until the end of the relaxation
     static const bool trace = std::getenv("GRANULAR_FIRE_DEBUG") && std::string(std::getenv("GRANULAR_FIRE_DEBUG")) == "2";
+    // The vector work of a step in three fused passes over blocks of kVecBlock particles, on
+    // threads (issue 7: serial, its ten passes were an eighth of a 10^4-sphere step and capped the
+    // 2-thread speed-up). Sums are taken per block with Eigen's own reductions and added in block
+    // order, so they do not depend on the thread count, and a single block gives the bits of the
+    // whole-vector expressions. Maxima and element-wise updates are exact in any order.
+    const long nb = (n + kVecBlock - 1) / kVecBlock;
+    const int nt = w.threads > 1 && n >= 2 * kVecBlock ? w.threads : 1;
+    std::vector<std::array<double, 2>> part(static_cast<std::size_t>(nb));
+    std::vector<double> part_max(static_cast<std::size_t>(nb));
+    auto lo_of = [&](long b) { return b * kVecBlock * ND; };
+    auto len_of = [&](long b) { return std::min<long>(n, (b + 1) * kVecBlock) * ND - lo_of(b); };
     for (; step < max_steps; ++step) {
       const Eigen::VectorXd ge = stress_residual();
       const double fs = force_scale();
+      double rmax = 0.0, P = 0.0;  // the residual norm (x fs) and the power g . v
+#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
+      for (long b = 0; b < nb; ++b) {
+        part[b][0] = w.g.segment(lo_of(b), len_of(b)).dot(v.segment(lo_of(b), len_of(b)));
+        part_max[b] = particle_max<ND>(w.g, b * kVecBlock, std::min<long>(n, (b + 1) * kVecBlock), true);
+      }
+      for (long b = 0; b < nb; ++b) {
+        P += part[b][0];
+        rmax = std::max(rmax, part_max[b]);
+      }
+      const double residual = rmax / fs;
       if (trace && step % 10000 == 0)
         std::fprintf(stderr, "fire %lld: residual %.3e, stress error %.3e, p %.6e, dt %.3g, resets %lld\n", step,
-                     residual_norm<ND>(fs), stress_error(ge), w.sigmaV.trace() / (D * s.box.volume()), dt, resets);
-      if (residual_norm<ND>(fs) <= handoff && stress_error(ge) <= stress_handoff) break;
+                     residual, stress_error(ge), w.sigmaV.trace() / (D * s.box.volume()), dt, resets);
+      if (residual <= handoff && stress_error(ge) <= stress_handoff) break;
       if (unloaded_below > 0.0 && w.sigmaV.trace() / (D * s.box.volume()) < unloaded_below) {
         unloaded = true;
         break;
       }
-      const double P = w.g.dot(v) + ge.dot(ve);
+      P += ge.dot(ve);
       if (P > 0.0) {
         if (++npos > 5) {
           dt = std::min(1.1 * dt, dt_max);
@@ -1069,36 +1172,58 @@ struct Engine {
         v.setZero();
         ve.setZero();
       }
-      v += dt * w.g.cwiseQuotient(mass);
-      ve += dt * ge.cwiseQuotient(me);
-      const double vn = std::sqrt(v.cwiseProduct(v).dot(mass) + ve.cwiseProduct(ve).dot(me));
-      const double fn = std::sqrt(w.g.cwiseProduct(w.g).cwiseQuotient(mass).sum() + ge.cwiseProduct(ge).cwiseQuotient(me).sum());
-      if (fn > 0.0) {
-        v = (1.0 - alpha) * v + (alpha * vn / fn) * w.g.cwiseQuotient(mass);
-        ve = (1.0 - alpha) * ve + (alpha * vn / fn) * ge.cwiseQuotient(me);
+      // v += dt M^-1 g, then the sums of |v|_M^2 and |g|_M^-1^2.
+#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
+      for (long b = 0; b < nb; ++b) {
+        auto vb = v.segment(lo_of(b), len_of(b));
+        const auto gb = w.g.segment(lo_of(b), len_of(b));
+        const auto mb = mass.segment(lo_of(b), len_of(b));
+        vb += dt * gb.cwiseQuotient(mb);
+        part[b][0] = vb.cwiseProduct(vb).dot(mb);
+        part[b][1] = gb.cwiseProduct(gb).cwiseQuotient(mb).sum();
       }
-      dq = dt * v;
+      ve += dt * ge.cwiseQuotient(me);
+      double v2 = 0.0, f2 = 0.0;
+      for (long b = 0; b < nb; ++b) v2 += part[b][0], f2 += part[b][1];
+      const double vn = std::sqrt(v2 + ve.cwiseProduct(ve).dot(me));
+      const double fn = std::sqrt(f2 + ge.cwiseProduct(ge).cwiseQuotient(me).sum());
+      // The FIRE mixing, the step dq = dt v and its largest particle move.
+      const double keep = 1.0 - alpha, mix = fn > 0.0 ? alpha * vn / fn : 0.0;
+#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
+      for (long b = 0; b < nb; ++b) {
+        auto vb = v.segment(lo_of(b), len_of(b));
+        if (fn > 0.0) vb = keep * vb + mix * w.g.segment(lo_of(b), len_of(b)).cwiseQuotient(mass.segment(lo_of(b), len_of(b)));
+        dq.segment(lo_of(b), len_of(b)) = dt * vb;
+        part_max[b] = particle_max<ND>(dq, b * kVecBlock, std::min<long>(n, (b + 1) * kVecBlock), false);
+      }
+      if (fn > 0.0) ve = keep * ve + mix * ge.cwiseQuotient(me);
       de = dt * ve;
       double umax = 0.0;
-      for (int i = 0; i < n; ++i) umax = std::max(umax, dq.template segment<D>(static_cast<long>(i) * ND).norm());
+      for (long b = 0; b < nb; ++b) umax = std::max(umax, part_max[b]);
       const double emax = mm ? de.cwiseAbs().maxCoeff() : 0.0;
       double scale = 1.0;
       if (umax > cap) scale = cap / umax;
       if (emax * scale > 1e-3 * o.max_strain_step) scale = 1e-3 * o.max_strain_step / emax;
       if (scale < 1.0) {
         ++capped;
-        dq *= scale;
         de *= scale;
-        v *= scale;
         ve *= scale;
       }
       Mat<D> dE = Mat<D>::Zero();
       for (int k = 0; k < mm; ++k) dE += de[k] * ctl.controlled[k].mode;
       s.box.deform(dE);
       const Rot<D> spin = spin_of<D>(dE);
-      for (int i = 0; i < n; ++i) {
-        s.position[i] = Box<D>::affine(dE, s.position[i]) + dq.template segment<D>(static_cast<long>(i) * ND);
-        if constexpr (ND > D) s.rotation[i] += spin + dq.template segment<ND - D>(static_cast<long>(i) * ND + D);
+#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
+      for (long b = 0; b < nb; ++b) {
+        if (scale < 1.0) {
+          dq.segment(lo_of(b), len_of(b)) *= scale;
+          v.segment(lo_of(b), len_of(b)) *= scale;
+        }
+        const int i1 = static_cast<int>(std::min<long>(n, (b + 1) * kVecBlock));
+        for (int i = static_cast<int>(b * kVecBlock); i < i1; ++i) {
+          s.position[i] = Box<D>::affine(dE, s.position[i]) + dq.template segment<D>(static_cast<long>(i) * ND);
+          if constexpr (ND > D) s.rotation[i] += spin + dq.template segment<ND - D>(static_cast<long>(i) * ND + D);
+        }
       }
       w.ensure_list(s);
       w.template evaluate<ND>(s, /*settle=*/true);  // accept() and restart_history() fused in
