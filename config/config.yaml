@@ -49,6 +49,14 @@ compact:
   extra: {}                  # extra compact options, e.g. {cycles: 20}; passed as --key value
   jamming_cap: {"2": 0.90, "3": 0.75}   # --phi of a --stop-at-jamming compaction (only caps the approach)
 
+# Crystallized starts: monodisperse 48-sphere cells sometimes order during the frictionless
+# compaction (or a frictionless deform's consolidation). A realization whose start of deform has a
+# global Steinhardt Q6 above this is flagged `crystallized` and left out of the ensemble means
+# (drawn dotted, named in the caption). Measured (paper run of 2026-12-18, bonds < 1.2 (R_i + R_j)):
+# random starts 0.02-0.18 (48 spheres 0.05-0.18, 2000 spheres 0.02-0.04), crystallized 48-sphere
+# starts 0.41-0.49; perfect FCC 0.575, HCP 0.485 (docs/workflow.md "Crystallized starts").
+crystal_q6_threshold: 0.3
+
 studies:
   autocorrelation:           # Fig. 3
     length: 50

@@ -1,5 +1,6 @@
-# `paper`: the paper's N and ensemble sizes (FIGURES.md). Hours to a day on a workstation; meant for
-# a cluster: snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml
+# `paper`: the paper's N and ensemble sizes (FIGURES.md). 33 min wall, 51 CPU-min on 2 cores (measured 2026-12-18,
+# README); also runs on a cluster:
+# snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml
 profile: paper
 # Increment 3e-4: at 1000 spheres the stress ratio depends on it (triaxial mu = 0.5 to 10 %, against
 # 1e-4: -0.03 on average at 3e-4, -0.12 at 1e-3; eps_v within 1e-3; docs/deform.md, session 12).

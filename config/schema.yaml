@@ -53,7 +53,7 @@ definitions:
     additionalProperties: false
 required: [profile, bin_dir, results_dir, log_level, tool_threads, first_seed, realizations_by,
            pack_seed, loose_phi, pressure, dispersity, deform, compact, studies, monte_carlo,
-           steel_balls, measured, resources]
+           steel_balls, measured, resources, crystal_q6_threshold]
 additionalProperties: false
 properties:
   render: {type: object}   # keys checked by workflow/rules/render.smk
@@ -64,6 +64,13 @@ properties:
   tool_threads: {type: integer, minimum: 1}
   first_seed: {type: integer, minimum: 0}
   realizations_by: {enum: [shuffle, pack]}
+  crystal_q6_threshold:
+    description: >
+      global Steinhardt Q6 of a deform start above which the realization counts as crystallized and
+      is left out of the ensemble statistics (random packings ~0.02-0.18, FCC 0.575, HCP 0.485)
+    type: number
+    exclusiveMinimum: 0
+    exclusiveMaximum: 1
   pack_seed: {type: integer, minimum: 0}
   loose_phi:
     type: object

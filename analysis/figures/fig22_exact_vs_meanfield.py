@@ -29,18 +29,20 @@ ax.legend(loc="lower right")
 variants = [("K_zz_meanfield", r"own $g_c$ per contact", "s", "C1")]
 if uniform:
     variants.append(("K_zz_meanfield_uniform", r"eq. 17 with $\bar R_c$", "^", "C2"))
+keep = np.nonzero(~gp.excluded(d, {}))[0]  # crystallized starts: hollow markers, not in the means
 for var, lab, mk, col in variants:
     rat = (d[var] / d["K_zz_exact"]).transpose("realization", ...).values
     for k, y in enumerate(rat):
-        axr.plot(x, y, mk, color=col, ms=4, alpha=0.6, label=f"{lab} (each realization)" if k == 0 else None)
-    axr.plot(x, np.exp(np.nanmean(np.log(rat), axis=0)), "-", color=col, lw=1, label=f"{lab}, geometric mean")
+        axr.plot(x, y, mk, color=col, ms=4, alpha=0.6, label=f"{lab} (each realization)" if k == 0 else None,
+                 mfc=None if k in keep else "none")
+    axr.plot(x, np.exp(np.nanmean(np.log(rat[keep]), axis=0)), "-", color=col, lw=1, label=f"{lab}, geometric mean")
 axr.axhline(1, color="k", lw=0.8)
 axr.set_yscale("log")
 axr.set_xlabel(r"axial strain $\varepsilon_{zz}$")
 axr.set_ylabel(r"mean field / exact, $K^{MF}_{zz}/K_{zz}$")
 axr.legend(fontsize=7)
 ratio = d["K_zz_exact"] / d["K_zz_meanfield"]
-r = float(ratio.mean(skipna=True))
+r = float(ratio.isel(realization=keep).mean(skipna=True))
 above = bool((d["K_zz_meanfield"] >= d["K_zz_exact"] * (1 - 1e-9)).where(d["K_zz_exact"].notnull()).fillna(True).all())
 ok = np.isfinite(d["K_zz_exact_mean"].values) & np.isfinite(d["K_zz_meanfield_mean"].values)
 corr = float(np.corrcoef(d["K_zz_exact_mean"].values[ok], d["K_zz_meanfield_mean"].values[ok])[0, 1]) if ok.sum() > 2 else float("nan")
@@ -53,7 +55,7 @@ caption = (f"{PHI0_TEXT} of the density study (the paper's Fig. 22: initial phi 
 finding = (f"Exact/mean-field K_zz = {r:.2f} on average; mean field >= exact everywhere: {above}; the two curves "
            f"correlate with r = {corr:.2f}. Paper: mean field follows the exact solution's pattern, useful qualitatively.")
 if uniform:
-    ru = float((d["K_zz_meanfield_uniform"] / d["K_zz_exact"]).median(skipna=True))
+    ru = float((d["K_zz_meanfield_uniform"] / d["K_zz_exact"]).isel(realization=keep).median(skipna=True))
     finding += (f" Eq. 17 with the number-averaged resistance gives {ru:.2g} of the exact value (median): Rbar_c is "
                 "dominated by the few contacts that carry almost no force (Hertz R_c ~ f^(-1/3)).")
 gp.finish(fig, snakemake, caption, finding, "Fig. 22  Exact vs mean-field conductivity")  # noqa: F821

@@ -21,8 +21,11 @@ x = ds["strain"].values
 fig, ax = plt.subplots(figsize=(6.4, 4.4))
 line = gp.band(ax, x, d["deviator_mean"].values * scale, d["deviator_std"].values * scale,
                label=r"simulation, $\sigma_1-\sigma_3$", n=d["deviator_n"].values if "deviator_n" in d else None)
-for y in d["deviator"].transpose("realization", ...).values * scale:  # thin lines: the realizations
-    ax.plot(x, y, lw=0.5, alpha=0.45, color=line.get_color())
+out = gp.excluded(d, {})  # crystallized starts: dotted, not in the mean
+for y, o in zip(d["deviator"].transpose("realization", ...).values * scale, out):  # thin lines: the realizations
+    gp.realization_line(ax, x, y, line.get_color(), left_out=bool(o))
+if out.any():
+    gp.excluded_legend(ax, ds)
 meas = snakemake.params.measured.get("triaxial")  # noqa: F821
 if meas:
     with open(meas) as fh:

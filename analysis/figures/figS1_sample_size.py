@@ -26,5 +26,5 @@ finding = (f"Late-strain stress ratio vs the largest N: {dev}. Realization sprea
            + ". Measured phi0 by N: " + ", ".join(f"{n}: {v:.3f}" for n, v in phi0s.items())
            + (f" (spread {np.ptp(list(phi0s.values())):.3f}: the same preparation jams at an N-dependent density, so "
               "the N cases do not start at one density)" if np.ptp(list(phi0s.values())) > 0.005 else "")
-           + ". Paper: a fraction of a percent change for N = 48 to 200.")
+           + ". Paper: a fraction of a percent change for N = 48 to 200." + gp.crystal_short(ds))
 gp.finish(fig, snakemake, gp.scene_caption(ds, ["n"]), finding, "Beyond the paper  Effect of N per cell, triaxial")  # noqa: F821

@@ -12,10 +12,15 @@ fig, ax = plt.subplots(figsize=(6.2, 4.6))
 allx, ally = [], []
 for label, sel in gp.case_iter(ds, ["phi0"]):
     d = ds.sel(sel)
-    fx = d["fabric_anisotropy_k"].values.ravel()
-    ky = d["K_anisotropy_exact"].values.ravel()
-    ok = np.isfinite(fx) & np.isfinite(ky)
+    fx = d["fabric_anisotropy_k"].transpose("realization", ...).values
+    ky = d["K_anisotropy_exact"].transpose("realization", ...).values
+    out = np.broadcast_to(gp.excluded(d, {})[:, None], fx.shape).ravel()  # crystallized starts: hollow, not in r
+    fx, ky = fx.ravel(), ky.ravel()
+    ok = np.isfinite(fx) & np.isfinite(ky) & ~out
     sc = ax.scatter(fx[ok], ky[ok], s=12, alpha=0.7, label=label)
+    if (out & np.isfinite(fx) & np.isfinite(ky)).any():
+        m = out & np.isfinite(fx) & np.isfinite(ky)
+        ax.scatter(fx[m], ky[m], s=12, alpha=0.7, facecolors="none", edgecolors=sc.get_facecolor()[0])
     allx += list(fx[ok])
     ally += list(ky[ok])
     ax.plot(d["fabric_anisotropy_k_mean"].values, d["K_anisotropy_exact_mean"].values, "-", color=sc.get_facecolor()[0], lw=1)

@@ -38,5 +38,5 @@ finding = (f"Frictional runs: f ranges over {lo:.3f}..{hi:.3f}, between the geom
            f"first increments it settles near the frictional rigidity value (d+1)/Z_max = {f_fr:.3f}."
            + (f" Frictionless (mu = 0): f = {float(f0.min()):.3f}..{float(f0.max()):.3f}, at the isostatic value "
               f"2d/Z_max = {f_cf:.3f}, as a frictionless jammed packing must be." if f0 is not None else "")
-           + " Paper: f lies between these thresholds.")
+           + " Paper: f lies between these thresholds." + gp.crystal_short(fr, de))
 gp.finish(fig, snakemake, caption, finding, "Beyond the paper  Fraction of active contacts")  # noqa: F821

@@ -3,8 +3,10 @@
 `stack_runs` interpolates each realization's observables onto a common strain grid (linear, no
 extrapolation: a realization that stopped early is NaN beyond its last strain) and stacks them
 along `realization`.  `summarize` reduces that dimension to mean, standard deviation (ddof=1),
-standard error of the mean and count, ignoring NaN.  `combine_cases` puts several parameter cases
-(mu, lambda, phi0, N, ...) on their own dimensions, giving one Dataset per study.
+standard error of the mean and count, ignoring NaN, and optionally leaving out realizations
+(`keep`; `left_out` decides which: flagged ones, unless that would empty a case).  `combine_cases`
+puts several parameter cases (mu, lambda, phi0, N, ...) on their own dimensions, giving one Dataset
+per study.
 """
 from __future__ import annotations
 
@@ -71,13 +73,24 @@ def stack_runs(runs: Sequence[xr.Dataset], x: str = "strain", grid: np.ndarray |
     return xr.Dataset(out, coords=coords)
 
 
-def summarize(ds: xr.Dataset, dim: str = "realization") -> xr.Dataset:
-    """<v>_mean, <v>_std (ddof 1), <v>_sem, <v>_min, <v>_max and n (count) over `dim`."""
+def left_out(flagged: Sequence[bool]) -> np.ndarray:
+    """Which realizations of one case to leave out of its statistics: the flagged ones (e.g.
+    crystallized starts), unless every one is flagged. Then all are kept: a case drawn from
+    atypical states says so in its caption, which NaN means would not."""
+    f = np.asarray(flagged, dtype=bool)
+    return f if not f.all() else np.zeros_like(f)
+
+
+def summarize(ds: xr.Dataset, dim: str = "realization", keep: xr.DataArray | None = None) -> xr.Dataset:
+    """<v>_mean, <v>_std (ddof 1), <v>_sem, <v>_min, <v>_max and n (count) over `dim`; with `keep`
+    (boolean over dim and any case dims) only over the realizations where it is True."""
     out = {}
     for v, da in ds.data_vars.items():
         if dim not in da.dims or da.dtype.kind not in "fiu":
             continue
         da = da.astype(float)
+        if keep is not None:
+            da = da.where(keep.astype(bool))
         n = da.notnull().sum(dim)
         mean = da.mean(dim, skipna=True)
         std = da.std(dim, ddof=1, skipna=True).where(n > 1)
@@ -90,9 +103,10 @@ def summarize(ds: xr.Dataset, dim: str = "realization") -> xr.Dataset:
     return xr.Dataset(out, attrs=ds.attrs)
 
 
-def with_summary(ds: xr.Dataset, dim: str = "realization") -> xr.Dataset:
-    """The stacked data plus its summary variables in one Dataset (what results/data/*.nc hold)."""
-    return xr.merge([ds, summarize(ds, dim)], combine_attrs="override")
+def with_summary(ds: xr.Dataset, dim: str = "realization", keep: xr.DataArray | None = None) -> xr.Dataset:
+    """The stacked data (every realization) plus its summary variables (only those in `keep`) in
+    one Dataset (what results/data/*.nc hold)."""
+    return xr.merge([ds, summarize(ds, dim, keep)], combine_attrs="override")
 
 
 def combine_cases(cases: Mapping[tuple, xr.Dataset], names: Sequence[str]) -> xr.Dataset:

@@ -52,15 +52,21 @@ def synthetic_note(ds_attrs: dict) -> str:
     return " [SYNTHETIC DATA, not tool output]" if "synthetic" in str(tv) else ""
 
 
+CAPTION_LINES = 6  # caption lines a figure holds at its own height; each further line adds:
+CAPTION_LINE_INCH = 0.11  # 7 pt text at matplotlib's line spacing (1.2 x 7 pt = 0.117 in)
+
+
 def finish(fig, snakemake, caption: str, finding: str, title: str | None = None) -> None:
     name = os.path.basename(snakemake.output.png).rsplit(".", 1)[0]
     if title:
         fig.suptitle(title, fontsize=11)
     width_chars = int(fig.get_figwidth() * 19)  # ~7 pt characters per inch
     wrapped = "\n".join(textwrap.wrap(caption, width_chars))
-    fig.text(0.01, 0.005, wrapped, fontsize=7, va="bottom", ha="left", color="0.25")
     nlines = wrapped.count("\n") + 1
-    fig.tight_layout(rect=(0, 0.022 * nlines + 0.01, 1, 0.97 if title else 1))
+    if nlines > CAPTION_LINES:  # a long caption (run notes, crystallized starts) must not squeeze the plot
+        fig.set_figheight(fig.get_figheight() + (nlines - CAPTION_LINES) * CAPTION_LINE_INCH)
+    fig.text(0.01, 0.005, wrapped, fontsize=7, va="bottom", ha="left", color="0.25")
+    fig.tight_layout(rect=(0, (nlines * CAPTION_LINE_INCH + 0.05) / fig.get_figheight(), 1, 0.97 if title else 1))
     fig.savefig(snakemake.output.png)
     fig.savefig(snakemake.output.pdf)
     plt.close(fig)
@@ -161,13 +167,40 @@ def plot_vs_strain(ax, ds: xr.Dataset, var: str, dims: list[str], xdim: str = "s
         line = band(ax, x, mean, std, label=f"{label_prefix}{label}", n=nvar, **st)
         if realizations and var in ds and "realization" in ds[var].dims:
             per = ds[var].sel(sel).transpose("realization", ...).values * scale
+            out = excluded(ds, sel)
             for r, y in enumerate(per):
-                ax.plot(x, y, lw=0.5, alpha=0.45, color=line.get_color(), ls=line.get_linestyle())
+                realization_line(ax, x, y, line.get_color(), line.get_linestyle(), bool(out[r]))
                 ok = np.nonzero(np.isfinite(y))[0]
                 early = ("stopped_early" in ds and float(np.nan_to_num(ds["stopped_early"].sel(sel).values[r])) > 0)
                 if early and ok.size:
                     ax.plot(x[ok[-1]], y[ok[-1]], "x", ms=5, mew=1.2, color=line.get_color())
+    if realizations and "excluded" in ds and bool((ds["excluded"] > 0).any()):
+        excluded_legend(ax, ds)
     return counts
+
+
+def excluded(ds: xr.Dataset, sel: dict) -> np.ndarray:
+    """Per realization of the case `sel`: True if it was left out of the ensemble statistics (the
+    aggregation's `excluded`: a crystallized start); all False for data without the flag."""
+    if "excluded" not in ds:
+        return np.zeros(ds.sizes.get("realization", 0), dtype=bool)
+    e = ds["excluded"].sel({k: v for k, v in sel.items() if k in ds["excluded"].dims})
+    return np.asarray(e.transpose("realization", ...).values).reshape(ds.sizes["realization"], -1).any(axis=1)
+
+
+def realization_line(ax, x, y, color, ls="-", left_out: bool = False):
+    """A thin line of one realization; one left out of the mean (a crystallized start) dotted and
+    fainter, so it stays visible without reading as part of the ensemble."""
+    if left_out:
+        return ax.plot(x, y, lw=0.9, alpha=0.7, color=color, ls=":")[0]
+    return ax.plot(x, y, lw=0.5, alpha=0.45, color=color, ls=ls)[0]
+
+
+def excluded_legend(ax, ds: xr.Dataset) -> None:
+    """One legend entry for the dotted lines (once per axes)."""
+    label = f"crystallized start (Q6 > {float(ds.attrs.get('crystal_q6', float('nan'))):g}), not in the mean"
+    if label not in ax.get_legend_handles_labels()[1]:
+        ax.plot([], [], lw=0.9, ls=":", color="0.3", label=label)
 
 
 def full_ensemble(ds: xr.Dataset, var: str, sel: dict) -> np.ndarray:
@@ -347,27 +380,37 @@ def run_notes(ds: xr.Dataset, dims: list[str]) -> str:
         out.append("Initial states: " + "; ".join(f"nominal {fmt_value(k)}: {v}" for k, v in sorted(preps.items())) + ".")
         pm = ds["phi0_measured"]
         pp = ds["phi_prepared"] if "phi_prepared" in ds else None
+        # the mean as the legends show it (phi0_measured_mean: crystallized starts left out), the
+        # range over every realization
+        ex = (ds["excluded"] > 0) if "excluded" in ds else xr.zeros_like(pm, dtype=bool)
+        ex = ex.broadcast_like(pm).transpose(*pm.dims)
         keys = [d for d in ("phi0", "dispersity", "n") if d in pm.dims]
         per = []
         for combo in itertools.product(*(pm[d].values for d in keys)):
             sel = dict(zip(keys, combo))
             v = pm.sel(sel).values.ravel()
-            v = v[np.isfinite(v)]
-            if not v.size:
+            e = ex.sel(sel).values.ravel()
+            fin = np.isfinite(v)
+            if not fin.any():
                 continue
+            kept = fin & ~e if (fin & ~e).any() else fin
             name = ", ".join(f"{'N' if d == 'n' else d} {fmt_value(x)}" for d, x in sel.items()) or "all"
-            txt = f"{name}: {v.mean():.3f} ({v.min():.3f}-{v.max():.3f})"
+            txt = f"{name}: {v[kept].mean():.3f} ({v[fin].min():.3f}-{v[fin].max():.3f})"
             if pp is not None:
                 w = pp.sel(sel).values.ravel()
-                w = w[np.isfinite(w)]
-                if w.size and abs(w.mean() - v.mean()) > 0.002:
+                w = w[kept & np.isfinite(w)]
+                if w.size and abs(w.mean() - v[kept].mean()) > 0.002:
                     txt += f", as prepared {w.mean():.3f}"
             per.append(txt)
-        out.append("Measured phi0 at the start of deform (mean, range): " + "; ".join(per) + ".")
+        what = "mean without the crystallized starts, range of all" if bool(ex.any()) else "mean, range"
+        out.append(f"Measured phi0 at the start of deform ({what}): " + "; ".join(per) + ".")
         if pp is not None:
             w = moved_phi0(ds)
             if w:
                 out.append(w)
+    c = crystal_note(ds)
+    if c:
+        out.append(c)
     if "stress_ratio_initial" in ds:
         q = ds["stress_ratio_initial"].values
         q = q[np.isfinite(q)]
@@ -394,6 +437,67 @@ def run_notes(ds: xr.Dataset, dims: list[str]) -> str:
     return " ".join(out)
 
 
+def case_name(sel: dict) -> str:
+    """'mono, mu 0' or 'N 48': a case in captions (a dispersity by its value alone)."""
+    return ", ".join(fmt_value(v) if d == "dispersity" else f"{'N' if d == 'n' else d} {fmt_value(v)}"
+                     for d, v in sel.items())
+
+
+def crystal_note(ds: xr.Dataset) -> str:
+    """Caption text on the start structure: the range of Q6 of the random starts and every
+    crystallized one (case #realization, Q6, phi0), left out of the mean or, when a whole case is
+    crystallized, kept and said so. '' for data without q6_initial (2D, older files)."""
+    if "q6_initial" not in ds or not np.isfinite(ds["q6_initial"].values).any():
+        return ""
+    thr = float(ds.attrs.get("crystal_q6", float("nan")))
+    q6 = ds["q6_initial"]
+    keys = [d for d in q6.dims if d != "realization"]
+    crys = (ds["crystallized"] if "crystallized" in ds else q6 > thr).transpose(*q6.dims)
+    out_flag = (ds["excluded"] if "excluded" in ds else crys).transpose(*q6.dims)
+    left, kept, random = [], [], []
+    for combo in itertools.product(*(q6[d].values for d in keys)):
+        sel = dict(zip(keys, combo))
+        qs = q6.sel(sel).values
+        cs = np.asarray(crys.sel(sel).values) > 0
+        os_ = np.asarray(out_flag.sel(sel).values) > 0
+        for r, q in enumerate(qs):
+            if not np.isfinite(q):
+                continue
+            if not cs[r]:
+                random.append(q)
+                continue
+            txt = f"{case_name(sel)} #{r + 1} (Q6 {q:.2f}"
+            if "phi0_measured" in ds:
+                txt += f", phi0 {float(ds['phi0_measured'].sel(sel).values[r]):.3f}"
+            qp = float(ds["q6_prepared"].sel(sel).values[r]) if "q6_prepared" in ds else float("nan")
+            if np.isfinite(qp) and qp <= thr:
+                pp = float(ds["phi_prepared"].sel(sel).values[r]) if "phi_prepared" in ds else float("nan")
+                txt += f"; prepared random, Q6 {qp:.2f} at phi {pp:.3f}: ordered in deform's consolidation"
+            (left if os_[r] else kept).append(txt + ")")
+    parts = []
+    if random:
+        parts.append(f"Start structure (global Steinhardt Q6, bonds < 1.2 (R_i + R_j); FCC 0.575, HCP 0.485): "
+                     f"random starts {min(random):.2f}-{max(random):.2f}.")
+    if left:
+        parts.append(f"Excluded as crystallized (Q6 > {thr:g}) from means, bands and n, drawn apart "
+                     "(dotted lines, hollow markers): " + "; ".join(left) + ".")
+    if kept:
+        parts.append(f"Crystallized (Q6 > {thr:g}) but KEPT in the mean, as every realization of their case is: "
+                     + "; ".join(kept) + ".")
+    return " ".join(parts)
+
+
+def crystal_short(*datasets: xr.Dataset) -> str:
+    """A clause for findings (read alone in results/figures/README.md): how many crystallized
+    starts the means of these studies leave out. '' when none."""
+    with_flag = [d for d in datasets if "excluded" in d]
+    n = sum(int((d["excluded"] > 0).sum()) for d in with_flag)
+    if not n:
+        return ""
+    return (f" (Means leave out {n} crystallized start{'s' if n > 1 else ''}, Q6 > "
+            f"{float(with_flag[0].attrs.get('crystal_q6', float('nan'))):g}: see the caption.)")
+
+
 MOVED_PHI0 = 0.01  # |phi0 measured at row 0 - phi as prepared| beyond which a caption warns
 
 
@@ -415,9 +519,7 @@ def moved_phi0(ds: xr.Dataset, limit: float = MOVED_PHI0) -> str:
                 continue
             total += 1
             if abs(m - q) > limit:
-                name = ", ".join(fmt_value(v) if d == "dispersity" else f"{'N' if d == 'n' else d} {fmt_value(v)}"
-                                 for d, v in sel.items())
-                moved.append(f"{name} #{r + 1}: {q:.3f} -> {m:.3f}")
+                moved.append(f"{case_name(sel)} #{r + 1}: {q:.3f} -> {m:.3f}")
     if not moved:
         return ""
     return (f"WARNING: deform's consolidation to P I (with the run's friction) moved phi0 by more than {limit:g} "
@@ -465,7 +567,7 @@ def mechanics_figure(snakemake, number, var: str, dims: list[str], title: str, f
     if extra:
         extra(ax, ds)
     ax.legend(loc="best", ncol=2 if len(list(case_iter(ds, dims))) > 4 else 1)
-    finish(fig, snakemake, scene_caption(ds, dims), finding_fn(ds), f"Fig. {number}  {title}")
+    finish(fig, snakemake, scene_caption(ds, dims), finding_fn(ds) + crystal_short(ds), f"Fig. {number}  {title}")
 
 
 def trend_text(ds: xr.Dataset, var: str, dim: str, others: dict | None = None, frac: float = 0.2,

@@ -60,3 +60,26 @@ def test_combine_cases():
     np.testing.assert_allclose(ds["y_mean"].sel(dispersity="poly", mu=0.3), x + 0.3 + 1)
     np.testing.assert_allclose(ds["y_mean"].sel(dispersity="mono", mu=0.0), x + 0.5)
     assert int(ds["y_n"].sel(dispersity="mono", mu=0.0).max()) == 2
+
+
+def test_left_out_never_empties_a_case():
+    assert list(ensemble.left_out([False, True, False])) == [False, True, False]
+    assert list(ensemble.left_out([True, True])) == [False, False]  # all crystallized: all kept
+    assert list(ensemble.left_out([False, False])) == [False, False]
+
+
+def test_summary_over_kept_realizations_only():
+    # mu 0: realization 2 (a crystal) is left out of mean, std, n; mu 0.3 keeps both. The stacked
+    # data keep every realization.
+    x = np.linspace(0, 0.1, 3)
+    cases = {(0.0,): ensemble.stack_runs([realization(x, x), realization(x, x + 1), realization(x, x + 10)], grid=x),
+             (0.3,): ensemble.stack_runs([realization(x, x + 2), realization(x, x + 4)], grid=x)}
+    ds = ensemble.combine_cases(cases, ["mu"])
+    keep = xr.DataArray([[True, True, False], [True, True, True]], dims=("mu", "realization"),
+                        coords={"mu": ds["mu"], "realization": ds["realization"]})
+    s = ensemble.with_summary(ds, keep=keep)
+    np.testing.assert_allclose(s["y_mean"].sel(mu=0.0), x + 0.5)
+    np.testing.assert_allclose(s["y_std"].sel(mu=0.0), np.sqrt(0.5))
+    assert int(s["y_n"].sel(mu=0.0).max()) == 2 and int(s["y_n"].sel(mu=0.3).max()) == 2
+    np.testing.assert_allclose(s["y_max"].sel(mu=0.0), x + 1)
+    np.testing.assert_allclose(s["y"].sel(mu=0.0, realization=2), x + 10)  # still in the data

@@ -90,3 +90,44 @@ def test_clip_contact_peak_only_when_it_dwarfs_the_reference():
     fig2, ax2 = plt.subplots()
     assert gp.clip_contact_peak(ax2, r, g, np.full(r.shape, 15.0)) is None
     plt.close("all")
+
+
+def crystal_study():
+    """Two mu cases of 3 realizations as aggregate_mechanics writes them: mu 0 #3 crystallized
+    (left out), mu 0.3 all crystallized (kept)."""
+    dims = ("mu", "realization")
+    ds = xr.Dataset({"q6_initial": (dims, [[0.10, 0.15, 0.49], [0.45, 0.46, 0.47]]),
+                     "q6_prepared": (dims, [[0.10, 0.15, 0.18], [0.45, 0.46, 0.47]]),
+                     "crystallized": (dims, np.array([[0, 0, 1], [1, 1, 1]], np.int8)),
+                     "excluded": (dims, np.array([[0, 0, 1], [0, 0, 0]], np.int8)),
+                     "phi0_measured": (dims, [[0.62, 0.63, 0.741], [0.70, 0.70, 0.70]]),
+                     "phi_prepared": (dims, [[0.62, 0.63, 0.618], [0.70, 0.70, 0.70]])},
+                    coords={"mu": [0.0, 0.3], "realization": [0, 1, 2]}, attrs={"crystal_q6": 0.3})
+    return ds
+
+
+def test_crystal_note_names_every_excluded_and_kept_realization():
+    note = gp.crystal_note(crystal_study())
+    assert "random starts 0.10-0.15" in note
+    assert "Excluded as crystallized (Q6 > 0.3)" in note and "mu 0 #3 (Q6 0.49, phi0 0.741" in note
+    assert "ordered in deform's consolidation" in note  # prepared random (0.18), crystal at the start
+    assert "KEPT" in note and "mu 0.3 #1 (Q6 0.45, phi0 0.700)" in note
+    assert gp.crystal_note(crystal_study().drop_vars(["q6_initial"])) == ""
+    assert "1 crystallized start," in gp.crystal_short(crystal_study())
+    assert gp.crystal_short(crystal_study().assign(excluded=lambda d: d["excluded"] * 0)) == ""
+
+
+def test_excluded_realizations_drawn_dotted():
+    ds = crystal_study()
+    assert list(gp.excluded(ds, {"mu": 0.0})) == [False, False, True]
+    assert not gp.excluded(ds, {"mu": 0.3}).any()
+    s = np.linspace(0, 0.05, 6)
+    st = study({(0.0,): [run(s, s), run(s, 2 * s), run(s, 9 * s)]}, grid=s)
+    st["excluded"] = ds["excluded"].sel(mu=[0.0])
+    st.attrs["crystal_q6"] = 0.3
+    fig, ax = plt.subplots()
+    gp.plot_vs_strain(ax, st, "stress_ratio", ["mu"])
+    dotted = [ln for ln in ax.get_lines() if ln.get_linestyle() == ":" and len(ln.get_xdata())]
+    assert len(dotted) == 1 and np.allclose(dotted[0].get_ydata(), 9 * s)
+    assert any("crystallized start" in lab for lab in ax.get_legend_handles_labels()[1])
+    plt.close(fig)

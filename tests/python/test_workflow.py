@@ -161,3 +161,18 @@ def test_real_run_mechanics_data(test_run):
     assert float(ds["strain"].max()) > 0 and np.isfinite(ds["stress_ratio_mean"].values).any()
     assert "measured phi0" in (res / "figures" / "fig17_dilatancy_density.caption.md").read_text().lower()
     ds.close()
+
+
+def test_real_run_start_structure(test_run):
+    """Every 3D start has its Q6; only crystallized starts are excluded, and never a whole case."""
+    res, _ = test_run
+    for study in ("friction", "density", "sample_size"):
+        ds = xr.open_dataset(res / "data" / f"{study}.nc")
+        q6 = ds["q6_initial"].values
+        assert np.all((q6 > 0) & (q6 < 1)), (study, q6)
+        crys, out = ds["crystallized"].values > 0, ds["excluded"].values > 0
+        assert not (out & ~crys).any() and not out.all(axis=-1).any(), study
+        assert ds.attrs["crystal_q6"] > 0
+        ds.close()
+    caption = (res / "figures" / "fig12_dilatancy_friction.caption.md").read_text()
+    assert "Start structure (global Steinhardt Q6" in caption

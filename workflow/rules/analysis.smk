@@ -63,6 +63,7 @@ rule aggregate_mechanics:
         profile=config["profile"],
         grid_points=101,
         steel=config["steel_balls"],
+        crystal_q6=config["crystal_q6_threshold"],
     script:
         "../scripts/aggregate_mechanics.py"
 

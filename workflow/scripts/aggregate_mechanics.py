@@ -9,7 +9,11 @@ sub-step) are left out before interpolation; a run that stopped early (deform ex
 beyond the strain it reached. Per realization (no strain dim): phi0_measured (solid fraction of
 row 0, after deform's consolidation), stress_ratio_initial (q/p of row 0), strain_reached,
 increments_failed, stopped_early, hydrostatic_start (1: row 0 is at P I; 0: only p = P held),
-phi_prepared (solid fraction of the compacted packing the run started from).
+phi_prepared (solid fraction of the compacted packing the run started from), and its structure
+(3D): q6_initial (global Steinhardt Q6 of the run's start, row 0 = frame 0), q6_prepared (Q6 of
+the compacted packing), crystallized (1: q6_initial > the crystal_q6 param) and excluded (1: left
+out of v_mean, v_std, v_sem, v_min, v_max, v_n: the crystallized ones, unless every realization of
+the case is; docs/workflow.md "Crystallized starts"). The per-realization data keep every run.
 """
 import json
 
@@ -19,25 +23,39 @@ import xarray as xr
 from _common import start, tool_versions
 
 log = start(snakemake)  # noqa: F821
-from granular_analysis import ensemble, io, mechanics  # noqa: E402
+from granular_analysis import ensemble, io, mechanics, structure  # noqa: E402
 
 cases = snakemake.params.cases  # noqa: F821
 n_grid = int(snakemake.params.grid_points)  # noqa: F821
+crystal_q6 = float(snakemake.params.crystal_q6)  # noqa: F821
+STRUCTURE = ["q6_initial", "q6_prepared", "crystallized", "excluded"]  # per realization, not averaged
 names = list(cases[0]["swept"])
 max_strain = max(c["parameters"]["strain"] for c in cases)
 grid = np.linspace(0.0, max_strain, n_grid)
 
-def solid_fraction(path):
-    """phi of the last frame of a state file (the packing deform started from)."""
+def prepared_state(path):
+    """(phi, Q6) of the last frame of a state file (the packing deform started from)."""
     try:
         st = io.load(path)
     except (OSError, ValueError):
-        return np.nan
+        return np.nan, np.nan
     r = st["radius"].values.astype(float)
     h = st["edges"].values[-1]
     d = h.shape[-1]
     vol = np.sum(np.pi * r ** 2) if d == 2 else np.sum(4.0 / 3.0 * np.pi * r ** 3)
-    return float(vol / abs(np.linalg.det(h)))
+    return float(vol / abs(np.linalg.det(h))), structure.q6_of_state(st, -1)
+
+
+def start_q6(run_path, start_path):
+    """Q6 of the state deform started from: the run's frame 0 when it is row 0 (step 0, after the
+    consolidation to P I, which can order a frictionless packing), else the packing it read."""
+    try:
+        st = io.load(run_path)
+        if "position" in st and st.sizes.get("frame", 0) and int(st["frame_step"].values[0]) == 0:
+            return structure.q6_of_state(st, 0)
+        return structure.q6_of_file(start_path, -1) if start_path else np.nan
+    except (OSError, ValueError):
+        return np.nan
 
 
 def run_facts(r):
@@ -67,13 +85,23 @@ for c in cases:
     st = st.assign_coords(realization=("realization", np.arange(len(runs))), seed=("realization", c["seeds"]))
     for name in facts[0][0]:
         st[name] = ("realization", np.array([f[0][name] for f in facts], dtype=float))
-    # phi of the packing as compacted (deform's consolidation at P I may change it: phi0_measured)
-    st["phi_prepared"] = ("realization", np.array([solid_fraction(p) for p in c.get("starts", [])]
-                                                  or [np.nan] * len(runs), dtype=float))
+    # phi and Q6 of the packing as compacted (deform's consolidation at P I may change them:
+    # phi0_measured, q6_initial)
+    starts = c.get("starts") or [None] * len(runs)
+    prep = np.array([prepared_state(s) if s else (np.nan, np.nan) for s in starts], dtype=float).reshape(-1, 2)
+    st["phi_prepared"] = ("realization", prep[:, 0])
+    q6 = np.array([start_q6(p, s) for p, s in zip(c["runs"], starts)], dtype=float)
+    st["q6_initial"] = ("realization", q6)
+    st["q6_prepared"] = ("realization", prep[:, 1])
+    crystal = np.nan_to_num(q6, nan=0.0) > crystal_q6  # NaN: a 2D study (no Q6) or no frame
+    st["crystallized"] = ("realization", crystal.astype(float))
+    st["excluded"] = ("realization", ensemble.left_out(crystal).astype(float))
     mech[key] = st.drop_vars("seed")
-    log.info("case %s: %d realizations, strain reached %s, failed increments %s, status %s", c["case"], len(runs),
-             [f[0]["strain_reached"] for f in facts], [f[0]["increments_failed"] for f in facts],
-             statuses[c["case"]])
+    log.info("case %s: %d realizations, strain reached %s, failed increments %s, status %s, Q6 of the starts %s%s",
+             c["case"], len(runs), [f[0]["strain_reached"] for f in facts], [f[0]["increments_failed"] for f in facts],
+             statuses[c["case"]], np.round(q6, 3).tolist(),
+             "" if not crystal.any() else (" (all crystallized: kept)" if crystal.all() else
+                                           f" (left out: #{', #'.join(str(k + 1) for k in np.nonzero(crystal)[0])})"))
     if c["conductivity"]:
         tabs = [mechanics.conductivity_table(p, r) for p, r in zip(c["conductivity"], raw)]
         loaded += tabs
@@ -91,7 +119,16 @@ if cond:
 ds = ensemble.combine_cases(mech, names)
 if cond:
     ds = xr.merge([ds, ensemble.combine_cases(cond, names)])
-ds = ensemble.with_summary(ds)
+flags = ds[STRUCTURE]
+# padded realizations (a case with fewer runs) are NaN: not excluded, they hold no data anyway
+ds = xr.merge([ensemble.with_summary(ds.drop_vars(STRUCTURE), keep=flags["excluded"] != 1), flags],
+              combine_attrs="override")
+for v in ("crystallized", "excluded"):
+    ds[v] = ds[v].fillna(0).astype(bool)
+ds["q6_initial"].attrs.update({"long_name": "global Steinhardt Q6 of the start of deform (row 0)",
+                               "bond_cutoff": f"{structure.BOND_CUTOFF} x (R_i + R_j)"})
+ds["crystallized"].attrs["long_name"] = f"q6_initial > {crystal_q6:g} (a crystal, not a random packing)"
+ds["excluded"].attrs["long_name"] = "left out of the ensemble statistics (v_mean ... v_n)"
 ds["strain"].attrs["long_name"] = "|control strain| (gamma in simple shear, eps_zz in triaxial)"
 p0 = cases[0]["parameters"]
 ds.attrs.update({
@@ -104,6 +141,8 @@ ds.attrs.update({
     "dim": p0["dim"], "mode": p0["mode"], "n": json.dumps(sorted({c["parameters"]["n"] for c in cases})),
     "spread": "v_std: standard deviation over realizations (ddof 1); v_sem: standard error of the mean",
     "steel_balls": json.dumps(snakemake.params.steel),  # noqa: F821
+    "crystal_q6": crystal_q6,
+    "q6_bond_cutoff": structure.BOND_CUTOFF,
 })
 for v in list(ds.data_vars):  # netCDF cannot hold object/bool
     if ds[v].dtype == bool:
