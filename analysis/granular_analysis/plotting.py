@@ -476,7 +476,8 @@ def crystal_note(ds: xr.Dataset) -> str:
             (left if os_[r] else kept).append(txt + ")")
     parts = []
     if random:
-        parts.append(f"Start structure (global Steinhardt Q6, bonds < 1.2 (R_i + R_j); FCC 0.575, HCP 0.485): "
+        cut = float(ds.attrs.get("q6_bond_cutoff", float("nan")))
+        parts.append(f"Start structure (global Steinhardt Q6, bonds < {cut:g} (R_i + R_j); FCC 0.575, HCP 0.485): "
                      f"random starts {min(random):.2f}-{max(random):.2f}.")
     if left:
         parts.append(f"Excluded as crystallized (Q6 > {thr:g}) from means, bands and n, drawn apart "
