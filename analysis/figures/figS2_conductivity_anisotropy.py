@@ -16,11 +16,11 @@ for label, sel in gp.case_iter(ds, ["phi0"]):
     ky = d["K_anisotropy_exact"].transpose("realization", ...).values
     out = np.broadcast_to(gp.excluded(d, {})[:, None], fx.shape).ravel()  # crystallized starts: hollow, not in r
     fx, ky = fx.ravel(), ky.ravel()
-    ok = np.isfinite(fx) & np.isfinite(ky) & ~out
+    finite = np.isfinite(fx) & np.isfinite(ky)
+    ok, left = finite & ~out, finite & out
     sc = ax.scatter(fx[ok], ky[ok], s=12, alpha=0.7, label=label)
-    if (out & np.isfinite(fx) & np.isfinite(ky)).any():
-        m = out & np.isfinite(fx) & np.isfinite(ky)
-        ax.scatter(fx[m], ky[m], s=12, alpha=0.7, facecolors="none", edgecolors=sc.get_facecolor()[0])
+    if left.any():
+        ax.scatter(fx[left], ky[left], s=12, alpha=0.7, facecolors="none", edgecolors=sc.get_facecolor()[0])
     allx += list(fx[ok])
     ally += list(ky[ok])
     ax.plot(d["fabric_anisotropy_k_mean"].values, d["K_anisotropy_exact_mean"].values, "-", color=sc.get_facecolor()[0], lw=1)

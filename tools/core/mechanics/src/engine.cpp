@@ -201,8 +201,8 @@ struct Workspace<D>::Impl {
     const int n = s.size();
     if (list_valid) {
       const Mat<D> F = s.box.edges().transpose() * H_build.transpose().inverse();
-      double dmax = 0.0;  // a maximum: the same in any order, so on threads from 2048 particles
-      const int nt = threads > 1 && n >= 2048 ? threads : 1;
+      double dmax = 0.0;  // a maximum: the same in any order, so on threads
+      const int nt = particle_threads(n);
 #pragma omp parallel for schedule(static) reduction(max : dmax) num_threads(nt) if (nt > 1)
       for (int i = 0; i < n; ++i) dmax = std::max(dmax, (s.position[i] - F * x_build[i]).norm());
       const double bound = 2.0 * dmax + (F - Mat<D>::Identity()).norm() * (2.0 * max_radius + skin);
@@ -341,6 +341,9 @@ struct Workspace<D>::Impl {
   //    pairs of a block that an earlier thread began keep their terms (`tail`), and those are added
   //    to that block's sum after the loop, in pair order.
   static constexpr std::size_t kReduceBlock = 8192;
+  static constexpr long kVecBlock = 1024;  // particles per block of the particle-wise passes (Engine::relax)
+  // Particle-wise passes go on threads from two blocks of particles.
+  int particle_threads(int n) const { return threads > 1 && n >= 2 * kVecBlock ? threads : 1; }
   struct PairTerms {  // one active pair's terms of the scalar sums
     double fn, overlap, energy, noise2;
     Vec<D> f, l;
@@ -963,7 +966,6 @@ struct Engine {
     }
     return r;
   }
-  static constexpr long kVecBlock = 1024;  // particles per block of the FIRE vector passes (relax)
   Eigen::VectorXd stress_residual() const {  // g_e = V (sigma:S - t)
     Eigen::VectorXd ge(m());
     const double V = s.box.volume();
@@ -1126,12 +1128,15 @@ struct Engine {
     // 2-thread speed-up). Sums are taken per block with Eigen's own reductions and added in block
     // order, so they do not depend on the thread count, and a single block gives the bits of the
     // whole-vector expressions. Maxima and element-wise updates are exact in any order.
+    constexpr long kVecBlock = Impl::kVecBlock;
     const long nb = (n + kVecBlock - 1) / kVecBlock;
-    const int nt = w.threads > 1 && n >= 2 * kVecBlock ? w.threads : 1;
+    const int nt = w.particle_threads(n);
     std::vector<std::array<double, 2>> part(static_cast<std::size_t>(nb));
     std::vector<double> part_max(static_cast<std::size_t>(nb));
-    auto lo_of = [&](long b) { return b * kVecBlock * ND; };
-    auto len_of = [&](long b) { return std::min<long>(n, (b + 1) * kVecBlock) * ND - lo_of(b); };
+    auto first_of = [&](long b) { return b * kVecBlock; };                         // block b's particles
+    auto end_of = [&](long b) { return std::min<long>(n, (b + 1) * kVecBlock); };  // are [first, end)
+    auto lo_of = [&](long b) { return first_of(b) * ND; };                         // and its dofs
+    auto len_of = [&](long b) { return end_of(b) * ND - lo_of(b); };
     for (; step < max_steps; ++step) {
       const Eigen::VectorXd ge = stress_residual();
       const double fs = force_scale();
@@ -1139,7 +1144,7 @@ struct Engine {
 #pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
       for (long b = 0; b < nb; ++b) {
         part[b][0] = w.g.segment(lo_of(b), len_of(b)).dot(v.segment(lo_of(b), len_of(b)));
-        part_max[b] = particle_max<ND>(w.g, b * kVecBlock, std::min<long>(n, (b + 1) * kVecBlock), true);
+        part_max[b] = particle_max<ND>(w.g, first_of(b), end_of(b), true);
       }
       for (long b = 0; b < nb; ++b) {
         P += part[b][0];
@@ -1194,7 +1199,7 @@ struct Engine {
         auto vb = v.segment(lo_of(b), len_of(b));
         if (fn > 0.0) vb = keep * vb + mix * w.g.segment(lo_of(b), len_of(b)).cwiseQuotient(mass.segment(lo_of(b), len_of(b)));
         dq.segment(lo_of(b), len_of(b)) = dt * vb;
-        part_max[b] = particle_max<ND>(dq, b * kVecBlock, std::min<long>(n, (b + 1) * kVecBlock), false);
+        part_max[b] = particle_max<ND>(dq, first_of(b), end_of(b), false);
       }
       if (fn > 0.0) ve = keep * ve + mix * ge.cwiseQuotient(me);
       de = dt * ve;
@@ -1219,8 +1224,7 @@ struct Engine {
           dq.segment(lo_of(b), len_of(b)) *= scale;
           v.segment(lo_of(b), len_of(b)) *= scale;
         }
-        const int i1 = static_cast<int>(std::min<long>(n, (b + 1) * kVecBlock));
-        for (int i = static_cast<int>(b * kVecBlock); i < i1; ++i) {
+        for (long i = first_of(b), i1 = end_of(b); i < i1; ++i) {
           s.position[i] = Box<D>::affine(dE, s.position[i]) + dq.template segment<D>(static_cast<long>(i) * ND);
           if constexpr (ND > D) s.rotation[i] += spin + dq.template segment<ND - D>(static_cast<long>(i) * ND + D);
         }
