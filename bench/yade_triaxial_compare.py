@@ -46,6 +46,12 @@ import yade_compare  # noqa: E402  (gnu_time, the same timing as the compaction 
 # stress by ~P every ~30. Measured at 1000 spheres, I = 1e-3, over 1 % (p / P and lateral / P after
 # the first 0.2 %): mass 640: lateral 0.45-1.54 P; 160: 0.87-1.15; 40: 0.91-1.02; 10: 0.994-1.008.
 CELL_MASS = 10.0
+LEGACY_STRESS_TOLERANCE = 1e-6  # deform's fixed stress tolerance before session 18: such runs keep their names
+
+
+def default_stress_tolerance(tol):
+    """deform's default --stress-tolerance for a force tolerance (DeformOptions::stress_tolerance_used)."""
+    return max(1e-6, tol / 10)
 
 
 def prepare(bin_dir, work, n, seed, P, reuse):
@@ -80,18 +86,21 @@ def our_curves(path):
                     z_nr=o["coordination_nonrattler/value"][()], conv=o["converged/value"][()])
 
 
-def run_ours(bin_dir, dense, work, inc, tol, a, env):
-    name = f"ours-{inc:g}-tol{tol:g}"
+def run_ours(bin_dir, dense, work, inc, tol, stol, a, env):
+    # The stress tolerance is in the name and label only when it is not deform's default.
+    extra = "" if stol == LEGACY_STRESS_TOLERANCE else f"-stol{stol:g}"
+    name = f"ours-{inc:g}-tol{tol:g}{extra}"
     out = work / f"{name}.h5"
     cmd = [bin_dir / "deform", dense, "--mode", "triaxial", "--strain", a.strain, "--mu", a.mu, "--pressure",
-           a.pressure, "--increment", inc, "--tolerance", tol, "--threads", "1", "--log-level", "warn",
-           "--out", out, "--force"]
+           a.pressure, "--increment", inc, "--tolerance", tol, "--stress-tolerance", stol, "--threads", "1",
+           "--log-level", "warn", "--out", out, "--force"]
     rc, wall, cpu, rss, note = timing(cmd, work / f"{name}.log", out, a.reuse, env)
     if rc != 0 or not out.exists():
         print(f"ours at {inc:g} failed (exit {rc}); see {work / f'{name}.log'}", file=sys.stderr)
         return None
     c = our_curves(out)
-    return dict(code="ours", setting=f"Δε {inc:g} tol {tol:g}", increment=inc, tolerance=tol, inertial=np.nan,
+    label = f"Δε {inc:g} tol {tol:g}" + ("" if not extra else f" stress {stol:g}")
+    return dict(code="ours", setting=label, increment=inc, tolerance=tol, stress_tolerance=stol, inertial=np.nan,
                 wall_s=wall, cpu_s=cpu, peak_rss_mib=rss, steps=len(c["strain"]) - 1,
                 nonconverged=int((c["conv"] == 0).sum()), note=note, curves=c)
 
@@ -141,7 +150,7 @@ def cheapest_as_accurate(y, runs):
     return min(ok, key=lambda o: o["cpu_s"])
 
 
-COLUMNS = ["code", "setting", "n", "seed", "increment", "tolerance", "inertial", "cpu_s", "wall_s", "peak_rss_mib", "steps",
+COLUMNS = ["code", "setting", "n", "seed", "increment", "tolerance", "stress_tolerance", "inertial", "cpu_s", "wall_s", "peak_rss_mib", "steps",
            "nonconverged", "strain_reached", "phi0", "phi_end", "z_end", "z_nonrattler_end", "ratio_end", "ev_end",
            "err_ratio_rms", "err_ratio_max", "ratio_mean_diff", "err_ev_rms", "err_ev_max", "ev_mean_diff",
            "unbalanced_median", "lateral_min", "lateral_max", "note", "git"]
@@ -214,7 +223,11 @@ def main():
     ap.add_argument("--pressure", type=float, default=4e-5)
     ap.add_argument("--tolerance", type=float, default=1e-6)
     ap.add_argument("--increments", default="1e-4,3e-4,1e-3,1e-2",
-                    help="ours, INC or INC:TOL (TOL default --tolerance); the first is the reference")
+                    help="ours, INC, INC:TOL or INC:TOL:STRESS_TOL (defaults --tolerance, --stress-tolerance); "
+                         "the first is the reference")
+    ap.add_argument("--stress-tolerance", type=float, default=None,
+                    help="deform's --stress-tolerance (lateral stresses relative to P); default deform's, "
+                         "max(1e-6, tolerance / 10)")
     ap.add_argument("--inertial", default="1e-3,1e-4", help="YADE's inertial numbers")
     ap.add_argument("--cell-mass", type=float, default=CELL_MASS)
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "yade_triaxial.csv"))
@@ -233,10 +246,12 @@ def main():
     dense = prepare(bin_dir, work, n, a.seed, a.pressure, a.reuse)
     runs = []
     for item in a.increments.split(","):
-        inc, _, tol = item.partition(":")
+        inc, tol, stol = (item.split(":") + ["", ""])[:3]
         inc, tol = float(inc), float(tol or a.tolerance)
-        print(f"yade_triaxial_compare: N = {n}: ours, increment {inc:g}, tolerance {tol:g} ...", flush=True)
-        r = run_ours(bin_dir, dense, work, inc, tol, a, env)
+        stol = float(stol) if stol else a.stress_tolerance if a.stress_tolerance is not None else default_stress_tolerance(tol)
+        print(f"yade_triaxial_compare: N = {n}: ours, increment {inc:g}, tolerance {tol:g}, stress tolerance {stol:g} ...",
+              flush=True)
+        r = run_ours(bin_dir, dense, work, inc, tol, stol, a, env)
         if r is None and not runs:
             sys.exit("yade_triaxial_compare: our reference run failed")
         if r:

@@ -28,7 +28,7 @@ namespace {
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 }  // namespace
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr, "usage: bench_solvers STATE.h5 [--tile M] [--mu MU] [--tolerance T] [--budget S] [--solvers a,b]\n");
     return 2;
@@ -118,5 +118,15 @@ int main(int argc, char** argv) {
                 static_cast<long>(K.nonZeros()), std::string(to_string(kind)).c_str(), t1 - t0, t2 - t1, t2 - t0,
                 st.iterations, res, diff, int(fs.ok && st.ok && (!iterative || res <= 1.01 * tol)));
     std::fflush(stdout);
+  }
+}
+
+// A bad file or option is one line and exit 2, never an uncaught exception (--help included).
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_solvers: %s\n", e.what());
+    return 2;
   }
 }

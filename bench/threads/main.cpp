@@ -28,7 +28,7 @@ struct Timer {
 };
 }  // namespace
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr, "usage: bench_threads JAMMED.h5 [--tile M] [--threads 1,2] [--steps K]\n");
     return 2;
@@ -88,5 +88,15 @@ int main(int argc, char** argv) {
       std::printf("assemble_K,%d,%d,%d,%.4f,%.4f,%.2f,%.3f\n", s.size(), t, reps, w, tm.cpu(), 1e6 * w / reps, base_k / w);
     }
     std::fflush(stdout);
+  }
+}
+
+// A bad file or option is one line and exit 2, never an uncaught exception (--help included).
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_threads: %s\n", e.what());
+    return 2;
   }
 }

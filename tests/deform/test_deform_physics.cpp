@@ -65,7 +65,7 @@ void check_rows(const DeformOptions& o, const std::vector<Row<D>>& rows, int n_p
     EXPECT_LE(m.max_force_residual, o.mechanics.tolerance * r.force_scale * (1 + 1e-9));
     EXPECT_LE(m.max_torque_residual, o.mechanics.tolerance * r.force_scale * (1 + 1e-9));
     // Controlled stresses on target.
-    const double st = std::max(10 * o.mechanics.stress_tolerance, 1e-9);
+    const double st = std::max(10 * o.stress_tolerance_used(), 1e-9);
     if (r.step == 0 && hydrostatic_start) {
       for (int a = 0; a < D; ++a) EXPECT_NEAR(m.stress(a, a), P, st * P);  // hydrostatic start
       EXPECT_LT(m.stress_ratio, 10 * st);

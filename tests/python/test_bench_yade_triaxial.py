@@ -44,3 +44,11 @@ def test_cheapest_run_at_equal_or_better_accuracy():
     # Nothing of ours but the reference is as good: the reference is the answer.
     better = dict(code="yade", cpu_s=50, err_ratio_rms=0.01, err_ev_rms=1e-4)
     assert ytc.cheapest_as_accurate(better, runs)["cpu_s"] == 3000
+
+
+def test_stress_tolerance_rule_is_deforms():
+    """The script names and labels runs by deform's default stress tolerance, max(1e-6, tol / 10)
+    (tests/tools/test_deform.py checks deform's own: 1e-3 at tolerance 1e-2, 1e-6 at 1e-6)."""
+    assert ytc.default_stress_tolerance(1e-2) == pytest.approx(1e-3)
+    assert ytc.default_stress_tolerance(1e-6) == pytest.approx(1e-6)
+    assert ytc.default_stress_tolerance(1e-8) == pytest.approx(1e-6)

@@ -131,6 +131,27 @@ def test_run_file_layout(tmp, dense):
     assert check_consistent(out) == (1, 5)
 
 
+def test_stress_tolerance_default_follows_the_force_tolerance(tmp, dense):
+    """The lateral stress of a triaxial test is held to --stress-tolerance, by default
+    max(1e-6, tolerance / 10); checked on the stored stress tensor, not on the engine's own residual."""
+    triax = ["--mode", "triaxial", "--mu", "0.3", "--log-level", "warn", "--threads", "1", "--increment", "5e-4",
+             "--strain", "0.003"]
+    for extra, expected in ((["--tolerance", "1e-2"], 1e-3), (["--tolerance", "1e-2", "--stress-tolerance", "1e-5"], 1e-5),
+                            ([], 1e-6)):
+        out = tmp / f"triax-{expected:g}.h5"
+        run("deform", dense, *triax, *extra, "--out", out)
+        with h5py.File(out) as f:
+            assert float(f["parameters"].attrs["stress_tolerance"]) == pytest.approx(expected, rel=1e-12)
+        obs = observables(out)
+        ok = obs["converged"]["value"] == 1
+        assert ok[1:].all()
+        P, p = 6e-5, obs["pressure"]["value"][ok]
+        lateral = obs["stress"]["value"][ok][:, 0, 0]
+        # the engine's scale: max(|target|, p, P)
+        assert np.all(np.abs(lateral - P) <= expected * np.maximum(p, P) * (1 + 1e-9)), (extra, lateral / P - 1)
+        assert np.all(obs["stress_error"]["value"][ok] <= expected * (1 + 1e-9))
+
+
 def test_resume_of_complete_file_and_option_mismatch(tmp, dense):
     out = tmp / "run.h5"
     run("deform", dense, *SHEAR, "--strain", "0.002", "--out", out)

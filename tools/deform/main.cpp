@@ -170,6 +170,9 @@ int main(int argc, char** argv) {
     app.add_option("--increment", opt.increment, "control strain per increment")->capture_default_str();
     app.add_option("--tolerance", opt.mechanics.tolerance, "force/torque balance relative to the mean contact force")
         ->capture_default_str();
+    app.add_option("--stress-tolerance", opt.stress_tolerance,
+                   "controlled (lateral, normal) stresses relative to max(|target|, p) (default: max(1e-6, "
+                   "tolerance / 10))");
     app.add_option("--solver", solver, solvers)->capture_default_str();
     std::string equilibrate(deform::to_string(opt.equilibrate));
     app.add_option("--equilibrate", equilibrate,

@@ -199,6 +199,7 @@ mechanics::IncrementResult<D> staged(const std::vector<double>& stages, mechanic
 std::string_view to_string(Mode m) { return name_in(kModeNames, m); }
 std::optional<Mode> mode_from_string(std::string_view name) { return value_in(kModeNames, name); }
 double default_pressure(int dim) { return dim == 2 ? 6e-5 : 4e-5; }
+double default_stress_tolerance(double tolerance) { return std::max(1e-6, 0.1 * tolerance); }
 
 DeformOptions::DeformOptions() {
   // The engine's numerics as deform uses them by default (docs/deform.md, "Defaults").
@@ -229,6 +230,8 @@ void DeformOptions::validate() const {
     bad("--lambda", mechanics.lambda, "must be in [0, 1]");
   if (!(std::isfinite(mechanics.tolerance) && mechanics.tolerance > 0.0 && mechanics.tolerance < 1.0))
     bad("--tolerance", mechanics.tolerance, "must be in (0, 1)");
+  if (stress_tolerance && !(std::isfinite(*stress_tolerance) && *stress_tolerance > 0.0 && *stress_tolerance < 1.0))
+    bad("--stress-tolerance", *stress_tolerance, "must be in (0, 1)");
   if (snapshot_every < 1) bad("--snapshot-every", snapshot_every, "must be >= 1");
   if (max_stalled < 1) bad("max_stalled", max_stalled, "must be >= 1");
   if (!(consolidation_factor > 1.0)) bad("consolidation_factor", consolidation_factor, "must be > 1");
@@ -276,6 +279,7 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& user_state, const O
   const auto t0 = Clock::now();
   const double P = o.pressure_for(D);
   mechanics::MechanicsOptions mech = o.mechanics;
+  mech.stress_tolerance = o.stress_tolerance_used();
   mech.reference_pressure = P;
   mech.relaxation_first = relaxes_first(o.equilibrate, mech.mu);
 

@@ -65,7 +65,7 @@ std::map<std::string, std::string> option_parameters(const DeformOptions& o, int
       {"lambda", exact(m.law == mechanics::LawKind::kPower ? m.lambda : 0.0)},
       {"kt_ratio", exact(m.kt_ratio)},
       {"tolerance", exact(m.tolerance)},
-      {"stress_tolerance", exact(m.stress_tolerance)},
+      {"stress_tolerance", exact(o.stress_tolerance_used())},
       {"solver", std::string(mechanics::to_string(m.solver))},
       {"equilibrate", std::string(to_string(o.equilibrate))},
       {"max_iterations", std::to_string(m.max_iterations)},

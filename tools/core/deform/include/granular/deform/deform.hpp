@@ -57,6 +57,11 @@ using mechanics::to_string;
 /// The paper's confining pressure p R / k_n: 4e-5 in 3D, 6e-5 in 2D.
 double default_pressure(int dim);
 
+/// The default stress tolerance for a force tolerance: max(1e-6, tolerance / 10). At the default
+/// tolerance 1e-6 it is 1e-6; at 1e-2 it is 1e-3, where 1000 spheres to 10 % took 57 s instead
+/// of 75 s (held at 1e-6) with curves as close to the reference (docs/performance.md, session 18).
+double default_stress_tolerance(double tolerance);
+
 /// Options of a deform run. Defaults in this one place (docs/deform.md says why).
 struct DeformOptions {
   Mode mode = Mode::kTriaxial;
@@ -70,6 +75,10 @@ struct DeformOptions {
   double consolidation_step = 0.05;  // initial stress path to P I: largest target change per step (x P)
   double consolidation_factor = 10.0;  // an input far from P is consolidated in geometric pressure stages of at most this factor
   mechanics::MechanicsOptions mechanics;  // mu, law/lambda, tolerance, solver, threads
+  // The controlled (lateral, normal) stresses relative to max(|target|, p). Default:
+  // default_stress_tolerance(tolerance), so a loose force balance is not paid for by FIRE steps
+  // that only move the cell (docs/deform.md, "Defaults"). Overrides mechanics.stress_tolerance.
+  std::optional<double> stress_tolerance;
   Equilibrate equilibrate = Equilibrate::kAuto;  // sets mechanics.relaxation_first in run_deform
 
   DeformOptions();
@@ -77,6 +86,8 @@ struct DeformOptions {
   void validate() const;
   /// The confining pressure used in dimension dim.
   double pressure_for(int dim) const { return pressure.value_or(default_pressure(dim)); }
+  /// The stress tolerance the run uses.
+  double stress_tolerance_used() const { return stress_tolerance.value_or(default_stress_tolerance(mechanics.tolerance)); }
 };
 
 /// The initial equilibrium: every normal stress held at P by its own normal strain, every shear
