@@ -96,3 +96,70 @@ TEST(Threads, FrictionalResidualAndStiffnessAreTheSameForAnyThreadCount) {
     EXPECT_TRUE(std::equal(Ks[k].valuePtr(), Ks[k].valuePtr() + Ks[k].nonZeros(), Ks[0].valuePtr()));
   }
 }
+
+// A lean FIRE step (forces only, into the per-pair record `Hot`) must follow the trajectory of full
+// evaluations bit for bit: frictionless (relax_fixed_cell) and with friction (a triaxial increment
+// relaxed first, as deform's are, with sliding contacts), on one thread and on two. (Every caller
+// evaluates fully after a relaxation today, so the copy of `Hot` back into `Eval` at its end is
+// not observable here; a sabotaged copy of f_n or f_t passes.)
+static void expect_same_state(const State<3>& a, const State<3>& b, bool frictional) {
+  ASSERT_EQ(b.contacts.size(), a.contacts.size());
+  ASSERT_GT(a.contacts.size(), 1000u);
+  int sliding = 0;
+  for (std::size_t c = 0; c < a.contacts.size(); ++c) {
+    const auto &x = a.contacts[c], &y = b.contacts[c];
+    ASSERT_EQ(x.i, y.i);
+    ASSERT_EQ(x.j, y.j);
+    ASSERT_EQ(x.normal_force, y.normal_force);
+    ASSERT_EQ(x.tangential_force, y.tangential_force);
+    ASSERT_EQ(x.sliding, y.sliding);
+    sliding += x.sliding;
+  }
+  if (frictional) EXPECT_GT(sliding, 0);  // the sliding flag is exercised
+  ASSERT_EQ(b.box.edges(), a.box.edges());
+  for (int i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(b.position[i], a.position[i]) << "particle " << i;
+    ASSERT_EQ(b.rotation[i], a.rotation[i]) << "particle " << i;
+  }
+}
+
+TEST(Threads, LeanFireStepsGiveTheBitsOfFullEvaluations) {
+  const State<3> s0 = squeezed();
+  State<3> balanced = s0;  // the frictional start: the squeezed packing balanced frictionless
+  double p0 = 0.0;         // ... at this pressure, the triaxial test's lateral stress
+  {
+    Workspace<3> ws;
+    p0 = relax_fixed_cell(balanced, with_threads(1, 0.0), ws, 1e-2, 20000).pressure;
+  }
+  for (int t : {1, 2}) {
+    SCOPED_TRACE("threads " + std::to_string(t));
+    std::vector<State<3>> fixed, triax;
+    std::vector<RelaxResult> rr;
+    std::vector<IncrementResult<3>> ir;
+    for (bool lean : {true, false}) {
+      MechanicsOptions o = with_threads(t, 0.0);
+      o.lean_fire_steps = lean;
+      State<3> s = s0;
+      Workspace<3> ws;
+      rr.push_back(relax_fixed_cell(s, o, ws, 1e-12, 300));
+      fixed.push_back(std::move(s));
+      // friction: one increment relaxed first to 1e-2, no cut (a failed one would be rolled back)
+      o.mu = 0.05;  // low, so that contacts slide within the increment
+      o.relaxation_first = true;
+      o.tolerance = o.stress_tolerance = 1e-2;
+      o.max_cuts = 0;
+      State<3> f = balanced;
+      Workspace<3> wf;
+      ir.push_back(advance(f, StrainControl<3>::triaxial(-1e-3, p0), o, wf));
+      EXPECT_TRUE(ir.back().converged) << ir.back().message;
+      triax.push_back(std::move(f));
+    }
+    EXPECT_EQ(rr[1].steps, rr[0].steps);
+    EXPECT_EQ(rr[1].residual, rr[0].residual);
+    expect_same_state(fixed[0], fixed[1], false);
+    EXPECT_GT(ir[0].relaxation_steps, 20);  // the increment is relaxed by FIRE, not taken as it was
+    EXPECT_EQ(ir[1].relaxation_steps, ir[0].relaxation_steps);
+    EXPECT_EQ(ir[1].residual, ir[0].residual);
+    expect_same_state(triax[0], triax[1], true);
+  }
+}

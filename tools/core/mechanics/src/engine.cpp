@@ -1183,7 +1183,7 @@ struct Engine {
     int npos = 0;
     long long step = 0, resets = 0, capped = 0;
     const double cap = 0.01 * w.mean_radius;  // largest move per step
-    w.need_stiffness = false;  // forces only, until the end of the relaxation
+    w.need_stiffness = !o.lean_fire_steps;  // forces only, until the end of the relaxation
     static const bool trace = std::getenv("GRANULAR_FIRE_DEBUG") && std::string(std::getenv("GRANULAR_FIRE_DEBUG")) == "2";
     // The vector work of a step in three fused passes over blocks of kVecBlock particles, on
     // threads (issue 7: serial, its ten passes were an eighth of a 10^4-sphere step and capped the
