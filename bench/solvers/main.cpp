@@ -20,6 +20,7 @@
 #include "granular/mechanics/quasistatic.hpp"
 #include "granular/mechanics/solvers.hpp"
 #include "../common/tiled.hpp"
+#include "../common/guarded_main.hpp"
 
 using namespace granular;
 using namespace granular::mechanics;
@@ -121,12 +122,4 @@ static int run(int argc, char** argv) {
   }
 }
 
-// A bad file or option is one line and exit 2, never an uncaught exception (--help included).
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "bench_solvers: %s\n", e.what());
-    return 2;
-  }
-}
+int main(int argc, char** argv) { return granular::bench::guarded_main("bench_solvers", run, argc, argv); }

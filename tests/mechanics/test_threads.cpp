@@ -97,11 +97,10 @@ TEST(Threads, FrictionalResidualAndStiffnessAreTheSameForAnyThreadCount) {
   }
 }
 
-// A lean FIRE step (forces only, into the per-pair record `Hot`) must follow the trajectory of full
-// evaluations bit for bit: frictionless (relax_fixed_cell) and with friction (a triaxial increment
-// relaxed first, as deform's are, with sliding contacts), on one thread and on two. (Every caller
-// evaluates fully after a relaxation today, so the copy of `Hot` back into `Eval` at its end is
-// not observable here; a sabotaged copy of f_n or f_t passes.)
+// A lean FIRE step (forces only, writing of each pair only what the next step reads) must follow
+// the trajectory of full evaluations bit for bit: frictionless (relax_fixed_cell) and with friction
+// (a triaxial increment relaxed first, as deform's are, with sliding contacts), on one thread and
+// on two.
 static void expect_same_state(const State<3>& a, const State<3>& b, bool frictional) {
   ASSERT_EQ(b.contacts.size(), a.contacts.size());
   ASSERT_GT(a.contacts.size(), 1000u);

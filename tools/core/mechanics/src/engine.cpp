@@ -96,15 +96,6 @@ struct Workspace<D>::Impl {
     ContactResponse<D> c;
     bool c_default = true;  // c == ContactResponse{}: a separated pair then writes nothing (below)
   };
-  // What a lean FIRE step reads and writes of a pair (evaluate()), in a 48-byte record of its own
-  // while a relaxation runs (begin_lean .. end_lean). At 10^4 spheres a FIRE step streams its
-  // per-pair records from memory, and the ~260-byte Eval record streamed whole although the step
-  // touched a sixth of it.
-  struct Hot {
-    bool active = false, was_active = false, c_default = true, sliding = false;
-    double fn_prev = 0.0, fn = 0.0;
-    Vec<D> ft = Vec<D>::Zero();
-  };
 
   // Options-derived constants.
   NormalLaw law;
@@ -124,36 +115,6 @@ struct Workspace<D>::Impl {
   std::unordered_map<std::uint64_t, int> pair_of_key;
   std::vector<Ref> ref;
   std::vector<Eval> ev;
-  std::vector<Hot> hot;    // the lean fields of ev, authoritative while lean_mode
-  bool lean_mode = false;
-  void begin_lean() {
-    hot.resize(ev.size());
-    for (std::size_t p = 0; p < ev.size(); ++p) {
-      const Eval& e = ev[p];
-      hot[p] = Hot{e.active, e.was_active, e.c_default, e.c.sliding, e.fn_prev, e.c.fn, e.c.ft};
-    }
-    lean_mode = true;
-  }
-  // Back into ev what the lean steps wrote; the rest of ev stays stale until evaluate() (`stale`).
-  void end_lean() {
-    if (!lean_mode) return;
-    for (std::size_t p = 0; p < ev.size(); ++p) {
-      Eval& e = ev[p];
-      const Hot& h = hot[p];
-      e.active = h.active;
-      e.was_active = h.was_active;
-      e.fn_prev = h.fn_prev;
-      if (h.c_default) {
-        if (!e.c_default) e.c = ContactResponse<D>{};
-      } else {
-        e.c.fn = h.fn;
-        e.c.ft = h.ft;
-        e.c.sliding = h.sliding;
-      }
-      e.c_default = h.c_default;
-    }
-    lean_mode = false;
-  }
   // Fingerprint of the state at the end of the last call (to detect a state changed outside).
   std::vector<Vec<D>> x_last;
   Mat<D> H_last = Mat<D>::Zero();
@@ -249,10 +210,9 @@ struct Workspace<D>::Impl {
     }
     // Save references by key.
     std::unordered_map<std::uint64_t, std::pair<Ref, bool>> saved;
-    for (std::size_t p = 0; p < pairs.size(); ++p) {
-      const bool was = lean_mode ? hot[p].was_active : ev[p].was_active;
-      if (ref[p].has || was) saved[key_of<D>(pairs[p].i, pairs[p].j, pairs[p].shift)] = {ref[p], was};
-    }
+    for (std::size_t p = 0; p < pairs.size(); ++p)
+      if (ref[p].has || ev[p].was_active)
+        saved[key_of<D>(pairs[p].i, pairs[p].j, pairs[p].shift)] = {ref[p], ev[p].was_active};
     search.find(s.box, s.position, s.radius, skin, pairs);
     x_build = s.position;
     H_build = s.box.edges();
@@ -260,7 +220,6 @@ struct Workspace<D>::Impl {
     pair_of_key.clear();
     ref.assign(pairs.size(), Ref{});
     ev.assign(pairs.size(), Eval{});
-    if (lean_mode) hot.assign(pairs.size(), Hot{});
     for (std::size_t p = 0; p < pairs.size(); ++p) {
       const auto k = key_of<D>(pairs[p].i, pairs[p].j, pairs[p].shift);
       pair_of_key[k] = static_cast<int>(p);
@@ -268,7 +227,6 @@ struct Workspace<D>::Impl {
       if (it != saved.end()) {
         ref[p] = it->second.first;
         ev[p].was_active = it->second.second;
-        if (lean_mode) hot[p].was_active = it->second.second;
       }
     }
     build_pattern(n);
@@ -484,10 +442,6 @@ struct Workspace<D>::Impl {
     // caller evaluates before it assembles). Rewriting the full record (~260 bytes per pair) at
     // every step cost ~6 % of a step at 10^4 frictionless spheres (1.59 -> 1.50 ms).
     const bool lean = settle && !need_stiffness;
-    if (lean != lean_mode) {  // the lean fields move into `hot` and back (relax() ends the mode too)
-      if (lean) begin_lean();
-      else end_lean();
-    }
     stale = lean;
     g.resize(static_cast<long>(n) * ND);
     connected.resize(n);
@@ -512,8 +466,9 @@ struct Workspace<D>::Impl {
         Partial acc;
         for (; p < end; ++p) {
           const Pair<D>& pr = pairs[p];
+          Eval& e = ev[p];
           const Vec<D> l = branch(s, pr);
-          if (!lean) ev[p].l = l;
+          if (!lean) e.l = l;
           const double Ri = s.radius[pr.i], Rj = s.radius[pr.j];
           const double sum = Ri + Rj + law.eps;
           bool active = l.squaredNorm() < sum * sum;
@@ -535,44 +490,27 @@ struct Workspace<D>::Impl {
             }
             c = evaluate_contact<D>(law, mu, kt_ratio, l, Ri, Rj, rf.ft, Delta, need_stiffness);
             if (lean) {  // what accept(), count_changes() and store_contacts() read
-              Hot& h = hot[p];
-              h.fn = c.fn;
-              h.ft = c.ft;
-              h.sliding = c.sliding;
-              h.c_default = false;
+              e.c.fn = c.fn;
+              e.c.ft = c.ft;
+              e.c.sliding = c.sliding;
             } else {
-              Eval& e = ev[p];
               e.Delta = Delta;
               e.drho = rho - rf.rho;
               e.c = c;
-              e.c_default = false;
             }
+            e.c_default = false;
             if (c.fn <= 0.0) active = false;
-          } else if (lean) {
-            Hot& h = hot[p];
-            if (!h.c_default) {
-              h.fn = 0.0;
-              h.ft.setZero();
-              h.sliding = false;
-              h.c_default = true;
-            }
-          } else if (!ev[p].c_default) {
+          } else if (!e.c_default) {
             // Most candidate pairs are separated, and a FIRE step is memory-bound at 10^4 spheres:
             // rewriting their 200-byte response every step cost as much as evaluating it.
-            ev[p].c = ContactResponse<D>{};
-            ev[p].c_default = true;
+            e.c = ContactResponse<D>{};
+            e.c_default = true;
           }
-          if (lean) hot[p].active = active;
-          else ev[p].active = active;
+          e.active = active;
           pair_active[p] = active;
           if (settle) {
-            if (lean) {
-              hot[p].was_active = active;
-              hot[p].fn_prev = active ? c.fn : 0.0;
-            } else {
-              ev[p].was_active = active;
-              ev[p].fn_prev = active ? c.fn : 0.0;
-            }
+            e.was_active = active;
+            e.fn_prev = active ? c.fn : 0.0;
             if (frictional) {
               Ref& rf = ref[p];
               if (active) {
@@ -1296,7 +1234,6 @@ struct Engine {
       if (!w.g.allFinite()) break;
     }
     w.need_stiffness = true;  // every caller evaluates again before it assembles
-    w.end_lean();             // accept(), count_changes() and store_contacts() read ev
     static const bool debug = std::getenv("GRANULAR_FIRE_DEBUG") != nullptr;
     if (debug)
       std::fprintf(stderr, "fire: %lld steps, %lld resets, %lld capped, dt %.3g, residual %.3e\n", step, resets, capped, dt,

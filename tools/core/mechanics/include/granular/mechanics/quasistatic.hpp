@@ -147,9 +147,9 @@ struct MechanicsOptions {
   // converged, in as many steps. deform keeps 1e-2; compact's frictional relaxations use 0.1
   // (10 000 spheres at mu 0.1 jam in 240 s of CPU, where at 1e-2 they had not after 15 min).
   double relaxation_first_mass_floor = 1e-2;
-  // FIRE steps evaluate forces only, into a lean per-pair record (engine.cpp, Workspace::Impl::Hot).
-  // false: every FIRE step is a full evaluation (forces and stiffness), the same bits, slower;
-  // tests compare the two.
+  // FIRE steps evaluate forces only and keep of each pair what the next step reads (engine.cpp,
+  // Workspace::Impl::evaluate, "lean"). false: every FIRE step is a full evaluation (forces and
+  // stiffness), the same bits, slower; tests compare the two.
   bool lean_fire_steps = true;
   int relaxation_first_rounds = 8;
   // Beyond relaxation_first_rounds, rounds go on (up to this many) while each still cuts the
