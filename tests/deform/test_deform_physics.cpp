@@ -240,6 +240,9 @@ TEST(DeformPhysics, FireCycleFixesMeetTheToleranceInFewerSteps) {
     o.mechanics.tolerance = 1e-4;
     o.mechanics.relaxation_first_mass_floor = c.floor;
     o.mechanics.relaxation_first_cycle_resets = c.resets;
+    // The cycle restart and the floor themselves: the heavier masses of session 19 (deform's
+    // default) leave FIRE too few resets to restart after (tests/mechanics/test_heavier_masses.cpp).
+    o.mechanics.relaxation_heavy_share = 0.0;
     o.strain = 1e-2;
     o.increment = 3e-4;
     State<3> st = s;
@@ -281,9 +284,11 @@ TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
     // The hand-over logic alone, on the FIRE it was built with (session 10): a cycle restart (50
     // resets) inside a 400-step round spends the round's steps accelerating from rest again, and the
     // heavier mass floor of session 14 slows the few light spheres that a 400-step round then
-    // leaves short at any sub-step size: the budget is then not "merely short" but too short.
+    // leaves short at any sub-step size: the budget is then not "merely short" but too short. The
+    // heavier masses of session 19 do the same to the spheres they make heavier.
     o.mechanics.relaxation_first_cycle_resets = 0;
     o.mechanics.relaxation_first_mass_floor = 1e-2;
+    o.mechanics.relaxation_heavy_share = 0.0;
     o.mechanics.relaxation_first_rounds = 1;
     o.mechanics.relaxation_first_max_rounds = c.max_rounds;
     o.mechanics.relaxation_first_newton_after_cuts = c.newton_after;

@@ -13,27 +13,14 @@
 #include "granular/mechanics/quasistatic.hpp"
 #include "granular/mechanics/solvers.hpp"
 #include "granular/pack.hpp"
+#include "squeezed_packing.hpp"
 
 using namespace granular;
 using namespace granular::mechanics;
 
 namespace {
 
-// 3000 spheres packed loose and squeezed affinely to phi 0.66: deep overlaps, far from balance.
-State<3> squeezed() {
-  PackOptions po;
-  po.dim = 3;
-  po.n = 3000;
-  po.phi = 0.30;
-  std::mt19937_64 rng(5);
-  State<3> s = pack<3>(po, rng);
-  const double ev = std::log(0.66 / 0.30);
-  const Mat<3> dE = (std::exp(-ev / 3) - 1.0) * Mat<3>::Identity();
-  s.box.deform(dE);
-  for (auto& x : s.position) x = Box<3>::affine(dE, x);
-  s.rotation.assign(s.size(), Rot<3>::Zero());
-  return s;
-}
+State<3> squeezed() { return squeezed_packing(3000, 5); }
 
 MechanicsOptions with_threads(int t, double mu) {
   MechanicsOptions o;

@@ -213,6 +213,9 @@ DeformOptions::DeformOptions() {
   mechanics.relax_frictionless = true;
   // ... and converge rattlers' zero-force contacts in one step (engine.cpp flag_touch_release).
   mechanics.touch_release = true;
+  // ... and make heavier the spheres whose overshoot resets FIRE (engine.cpp Engine::make_heavier):
+  // 1.5x (1000 spheres) to 2.7x (10^4) fewer FIRE steps in triaxial tests at the default mass floor.
+  mechanics.relaxation_heavy_share = 0.05;
 }
 
 void DeformOptions::validate() const {

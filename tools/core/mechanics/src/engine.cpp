@@ -1087,11 +1087,45 @@ struct Engine {
   // time step fits all). It stops once the residual is below `handoff` of the force scale, and
   // Newton then converges the last digits. Returns the FIRE steps taken. `stress_handoff` (< 0:
   // the same as `handoff`) is the stop for the controlled stresses' relative error.
+  // FIRE's masses, adapted at its resets (the power g . v turned negative): the particles that each
+  // carry more than `share` of the negative power (and kHeavyOverAverage times the average) get
+  // kHeavyFactor heavier, up to kHeavyCap times
+  // their starting mass. A reset zeroes the velocities, so nothing else changes. With the stiffness
+  // diagonal as masses, a sphere with no or weak contacts when the relaxation starts is massed at
+  // the floor, and once it touches a neighbour it is unstable at dt_max (omega^2 = k / m ~ 100
+  // against (2 / dt)^2 = 16, Session 14): its overshoot resets FIRE for the whole packing, again
+  // and again, and halves dt each time. A heavier floor for everyone cured that but stalled one
+  // 48-sphere test; this makes heavier only the spheres that overshoot. Returns how many.
+  // In a small packing 5 % is no more than a sphere's fair share: the share must also be this many
+  // times the average (48 spheres, DeformPhysics.FireCycleFixesMeetTheToleranceInFewerSteps's run:
+  // 13 458 FIRE steps with fixed masses, 19 360 at a share of 0.05, 30 125 at 0.1, 14 841 at 0.2).
+  static constexpr double kHeavyOverAverage = 10.0;
+  static constexpr double kHeavyFactor = 4.0;
+  static constexpr double kHeavyCap = 64.0;
+  template <int ND>
+  long make_heavier(const Eigen::VectorXd& v, double share, Eigen::VectorXd& mass, const Eigen::VectorXd& mass0) const {
+    const int n = s.size();
+    auto power = [&](int i) {
+      return w.g.template segment<ND>(static_cast<long>(i) * ND).dot(v.template segment<ND>(static_cast<long>(i) * ND));
+    };
+    double negative = 0.0;
+    for (int i = 0; i < n; ++i) negative += std::min(power(i), 0.0);
+    const double over = std::max(share, kHeavyOverAverage / n) * negative;
+    long made = 0;
+    for (int i = 0; i < n; ++i) {
+      if (!(power(i) < over)) continue;
+      for (long d = static_cast<long>(i) * ND; d < static_cast<long>(i + 1) * ND; ++d)
+        mass[d] = std::min(kHeavyFactor * mass[d], kHeavyCap * mass0[d]);
+      ++made;
+    }
+    return made;
+  }
+
   bool unloaded = false;  // relax stopped because p fell below `unloaded_below`
   bool cycled = false;    // relax stopped after `cycle_resets` restarts (a cycle: start again from rest)
   template <int ND>
   long long relax(long long max_steps, double handoff, double unloaded_below = 0.0, double mass_floor = 1e-2,
-                  double stress_handoff = -1.0, long long cycle_resets = 0) {
+                  double stress_handoff = -1.0, long long cycle_resets = 0, double heavy_share = 0.0) {
     cycled = false;
     if (stress_handoff < 0.0) stress_handoff = handoff;
     const int n = s.size();
@@ -1114,6 +1148,8 @@ struct Engine {
     const double floor = mass_floor * (dc ? dsum / dc : 1.0);
     for (long d = 0; d < mass.size(); ++d) mass[d] = std::max(mass[d], floor);
     for (int k = 0; k < mm; ++k) me[k] = std::max(Kee(k, k), 1e-12);
+    const Eigen::VectorXd mass0 = heavy_share > 0.0 ? mass : Eigen::VectorXd();  // the masses the growth is capped against
+    long heavier = 0;
     Eigen::VectorXd v = Eigen::VectorXd::Zero(mass.size()), ve = Eigen::VectorXd::Zero(mm);
     Eigen::VectorXd dq(mass.size()), de(mm);  // the step, allocated once (6 N doubles: no mmap per step)
     const double dt_max = 0.5, alpha0 = 0.1;
@@ -1123,6 +1159,7 @@ struct Engine {
     const double cap = 0.01 * w.mean_radius;  // largest move per step
     w.need_stiffness = !o.lean_fire_steps;  // forces only, until the end of the relaxation
     static const bool trace = std::getenv("GRANULAR_FIRE_DEBUG") && std::string(std::getenv("GRANULAR_FIRE_DEBUG")) == "2";
+    static const bool trace_tail = std::getenv("GRANULAR_FIRE_DEBUG") && std::string(std::getenv("GRANULAR_FIRE_DEBUG")) == "3";
     // The vector work of a step in three fused passes over blocks of kVecBlock particles, on
     // threads (issue 7: serial, its ten passes were an eighth of a 10^4-sphere step and capped the
     // 2-thread speed-up). Sums are taken per block with Eigen's own reductions and added in block
@@ -1154,6 +1191,17 @@ struct Engine {
       if (trace && step % 10000 == 0)
         std::fprintf(stderr, "fire %lld: residual %.3e, stress error %.3e, p %.6e, dt %.3g, resets %lld\n", step,
                      residual, stress_error(ge), w.sigmaV.trace() / (D * s.box.volume()), dt, resets);
+      if (trace_tail && step % 25 == 0) {  // how many particles still miss the tolerance
+        long above = 0;
+        double ss = 0.0;
+        for (int i = 0; i < n; ++i) {
+          const double r = particle_max<ND>(w.g, i, i + 1, true) / fs;
+          ss += r * r;
+          if (r > handoff) ++above;
+        }
+        std::fprintf(stderr, "fire %lld: residual %.3e, RMS %.3e, %ld above the tolerance, dt %.3g\n", step, residual,
+                     std::sqrt(ss / n), above, dt);
+      }
       if (residual <= handoff && stress_error(ge) <= stress_handoff) break;
       if (unloaded_below > 0.0 && w.sigmaV.trace() / (D * s.box.volume()) < unloaded_below) {
         unloaded = true;
@@ -1171,6 +1219,7 @@ struct Engine {
           break;
         }
         ++resets;
+        if (heavy_share > 0.0) heavier += make_heavier<ND>(v, heavy_share, mass, mass0);
         npos = 0;
         dt *= 0.5;
         alpha = alpha0;
@@ -1236,8 +1285,8 @@ struct Engine {
     w.need_stiffness = true;  // every caller evaluates again before it assembles
     static const bool debug = std::getenv("GRANULAR_FIRE_DEBUG") != nullptr;
     if (debug)
-      std::fprintf(stderr, "fire: %lld steps, %lld resets, %lld capped, dt %.3g, residual %.3e\n", step, resets, capped, dt,
-                   residual_norm<ND>(force_scale()));
+      std::fprintf(stderr, "fire: %lld steps, %lld resets, %lld capped, dt %.3g, residual %.3e, %ld made heavier\n", step, resets,
+                   capped, dt, residual_norm<ND>(force_scale()), heavier);
     return step;
   }
 
@@ -1308,10 +1357,12 @@ struct Engine {
         const long long cycle_resets = cycle_env >= 0 ? cycle_env : o.relaxation_first_cycle_resets;
         static const double floor_env = std::getenv("GRANULAR_FIRE_FLOOR") ? std::atof(std::getenv("GRANULAR_FIRE_FLOOR")) : -1.0;
         const double mass_floor = floor_env > 0.0 ? floor_env : o.relaxation_first_mass_floor;
+        static const double heavy_env = std::getenv("GRANULAR_FIRE_HEAVY") ? std::atof(std::getenv("GRANULAR_FIRE_HEAVY")) : -1.0;
+        const double heavy_share = heavy_env >= 0.0 ? heavy_env : o.relaxation_heavy_share;
         long long in_round = 0;
         for (int round = 0; !relaxed; ++round) {
           const long long st = relax<ND>(o.relaxation_first_steps - in_round, o.tolerance, 0.0, mass_floor,
-                                         o.stress_tolerance, cycle_resets);
+                                         o.stress_tolerance, cycle_resets, heavy_share);
           res.relaxation_steps += st;
           in_round += st;
           const double miss = std::max(residual_norm<ND>(force_scale()) / o.tolerance,

@@ -147,6 +147,13 @@ struct MechanicsOptions {
   // converged, in as many steps. deform keeps 1e-2; compact's frictional relaxations use 0.1
   // (10 000 spheres at mu 0.1 jam in 240 s of CPU, where at 1e-2 they had not after 15 min).
   double relaxation_first_mass_floor = 1e-2;
+  // At each reset of a relaxation-first FIRE round, the particles that each carry more than this
+  // share of the negative power (those whose overshoot made FIRE reset) get 4x heavier, up to 64x
+  // their starting mass (engine.cpp Engine::make_heavier; the fallback relaxation keeps fixed
+  // masses). 0: fixed masses. deform sets 0.05: 10^4 spheres, triaxial,
+  // 10 increments at 3e-4 and tol 1e-2: 25 071 -> 9 388 FIRE steps (floor 1e-2); shares 0.005 to 0.2
+  // and factors 2 to 10 gave the same within 10 % (1000 spheres). (GRANULAR_FIRE_HEAVY overrides it.)
+  double relaxation_heavy_share = 0.0;
   // FIRE steps evaluate forces only and keep of each pair what the next step reads (engine.cpp,
   // Workspace::Impl::evaluate, "lean"). false: every FIRE step is a full evaluation (forces and
   // stiffness), the same bits, slower; tests compare the two.
