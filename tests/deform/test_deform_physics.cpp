@@ -241,7 +241,7 @@ TEST(DeformPhysics, FireCycleFixesMeetTheToleranceInFewerSteps) {
     o.mechanics.relaxation_first_mass_floor = c.floor;
     o.mechanics.relaxation_first_cycle_resets = c.resets;
     // The cycle restart and the floor themselves: the heavier masses of session 19 (deform's
-    // default) leave FIRE too few resets to restart after (tests/mechanics/test_heavier_masses.cpp).
+    // default) leave FIRE too few resets to restart after (tests/mechanics_physics/test_heavier_masses.cpp).
     o.mechanics.relaxation_heavy_share = 0.0;
     o.strain = 1e-2;
     o.increment = 3e-4;

@@ -1,7 +1,7 @@
 # Mechanics: contact laws, stiffness, solvers, the increment, compaction physics (issue 3).
 granular_test(test_mechanics test_contact.cpp test_engine.cpp)
 # Thread-count independence of the engine (issue 7): one BLAS thread, so that CHOLMOD rounds the same.
-add_executable(test_threads test_threads.cpp test_heavier_masses.cpp)
+add_executable(test_threads test_threads.cpp)
 target_link_libraries(test_threads PRIVATE granular_mechanics granular_core GTest::gtest_main)
 gtest_discover_tests(test_threads DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine ENVIRONMENT "OPENBLAS_NUM_THREADS=1")
 target_link_libraries(test_mechanics PRIVATE granular_mechanics granular_core)

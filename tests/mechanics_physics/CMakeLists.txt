@@ -10,6 +10,9 @@ add_executable(test_mechanics_physics
   test_lattice_elasticity.cpp
   test_equilibrium.cpp
   test_compaction_physics.cpp
+  test_heavier_masses.cpp
   helpers.cpp)
 target_link_libraries(test_mechanics_physics PRIVATE granular_mechanics granular_core GTest::gtest_main)
-gtest_discover_tests(test_mechanics_physics DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine TIMEOUT 600)
+# One BLAS thread, so that CHOLMOD rounds the same (the thread-count test in test_heavier_masses.cpp).
+gtest_discover_tests(test_mechanics_physics DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine TIMEOUT 600
+                     ENVIRONMENT "OPENBLAS_NUM_THREADS=1")

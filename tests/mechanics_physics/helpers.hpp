@@ -13,6 +13,7 @@
 //    coupling of a strain mode to the fluctuations.
 // Lattices and planted packings are generated here; nothing is read from files.
 #include <Eigen/Dense>
+#include <algorithm>
 #include <Eigen/Sparse>
 #include <cmath>
 #include <functional>
@@ -103,6 +104,18 @@ double mean_fn(const State<D>& s) {
       ++n;
     }
   return n ? sum / n : 0.0;
+}
+
+/// Largest out-of-balance force or torque / R on a particle, from the stored contacts, relative
+/// to the engine's force scale max(mean f_n, f_ref): the quantity `tolerance` bounds.
+template <int D>
+double max_particle_residual(const State<D>& s, const MechanicsOptions& o) {
+  const auto b = balance(s);
+  const double fs = std::max(mean_fn(s), reference_force(o, D, 1.0));
+  double worst = 0.0;
+  for (int i = 0; i < s.size(); ++i)
+    worst = std::max({worst, b.force[i].norm(), b.torque[i].norm() / s.radius[i]});
+  return worst / fs;
 }
 
 /// Elastic energy of the normal springs of a linear law (k_n = 1): sum f_n^2 / 2.
@@ -253,6 +266,10 @@ inline State<3> fcc(int n, double L, double R = 1.0) {
 const State<3>& jammed3();
 /// Same for 2D: 60 bidisperse disks (radii 1 and 1.4, 30 each), P = 6e-5.
 const State<2>& jammed2();
+/// 1000 spheres jammed at P = 4e-5 with a preparation friction of 0.1 (`compact --stop-at-jamming
+/// --mu 0.1`, as bench/scaling_triaxial.py prepares its triaxial tests): near isostatic, with
+/// weakly held spheres. Computed once (~5 s).
+const State<3>& jammed3_frictional();
 /// The loose packing jammed2() is made from: 60 disks, 30 of R = 1.4 and 30 of R = 1, phi 0.45.
 PackOptions jammed2_recipe();
 

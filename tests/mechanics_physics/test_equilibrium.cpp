@@ -15,14 +15,7 @@ using namespace mphys;
 // balance makes sum_c l x f = -sum_c delta_c n x f_t, tiny), the engine's stress equal to ours.
 template <int D>
 void expect_balanced(const State<D>& s, const MechanicsOptions& o, double P, const char* what) {
-  const auto b = balance(s);
-  const double f_ref = reference_force(o, D, 1.0);
-  const double fs = std::max(mean_fn(s), f_ref);
-  const double tol = o.tolerance * fs * (1.0 + 1e-9);
-  for (int i = 0; i < s.size(); ++i) {
-    EXPECT_LE(b.force[i].norm(), tol) << what << " particle " << i;
-    EXPECT_LE(b.torque[i].norm() / s.radius[i], tol) << what << " particle " << i;
-  }
+  EXPECT_LE(max_particle_residual(s, o), o.tolerance * (1.0 + 1e-9)) << what;
   int sliding = 0;
   for (const auto& c : s.contacts) {
     EXPECT_GT(c.normal_force, 0.0);

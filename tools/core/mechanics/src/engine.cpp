@@ -1077,27 +1077,17 @@ struct Engine {
     }
   }
 
-  // Relaxation fallback (FIRE: Bitzek et al., PRL 97, 170201, 2006). When Newton finds no
-  // equilibrium near the current configuration (a plastic instability: the packing must
-  // rearrange, and the equilibrium it reaches lies far along a path Newton's local model cannot
-  // follow), the configuration is relaxed by damped pseudo-dynamics driven by the residual itself:
-  // the controlled strains move with their stress residuals, the tangential history is restarted
-  // after every step (the friction law integrates along the relaxation path, as in DEM), and the
-  // masses are the diagonal of the stiffness (Jacobi scaling: every mode has omega <= ~2, so one
-  // time step fits all). It stops once the residual is below `handoff` of the force scale, and
-  // Newton then converges the last digits. Returns the FIRE steps taken. `stress_handoff` (< 0:
-  // the same as `handoff`) is the stop for the controlled stresses' relative error.
   // FIRE's masses, adapted at its resets (the power g . v turned negative): the particles that each
   // carry more than `share` of the negative power (and kHeavyOverAverage times the average) get
-  // kHeavyFactor heavier, up to kHeavyCap times
-  // their starting mass. A reset zeroes the velocities, so nothing else changes. With the stiffness
-  // diagonal as masses, a sphere with no or weak contacts when the relaxation starts is massed at
-  // the floor, and once it touches a neighbour it is unstable at dt_max (omega^2 = k / m ~ 100
-  // against (2 / dt)^2 = 16, Session 14): its overshoot resets FIRE for the whole packing, again
-  // and again, and halves dt each time. A heavier floor for everyone cured that but stalled one
-  // 48-sphere test; this makes heavier only the spheres that overshoot. Returns how many.
-  // In a small packing 5 % is no more than a sphere's fair share: the share must also be this many
-  // times the average (48 spheres, DeformPhysics.FireCycleFixesMeetTheToleranceInFewerSteps's run:
+  // kHeavyFactor heavier, up to kHeavyCap times their starting mass. A reset zeroes the
+  // velocities, so nothing else changes. With the stiffness diagonal as masses, a sphere with no
+  // or weak contacts when the relaxation starts is massed at the floor, and once it touches a
+  // neighbour it is unstable at dt_max (omega^2 = k / m ~ 100 against (2 / dt)^2 = 16, Session
+  // 14): its overshoot resets FIRE for the whole packing, again and again, and halves dt each time.
+  // A heavier floor for everyone cured that but stalled one 48-sphere test; this makes heavier
+  // only the spheres that overshoot. Returns how many.
+  // In a small packing 5 % is no more than a sphere's fair share, so the share must also be
+  // kHeavyOverAverage times the average (48 spheres, DeformPhysics.FireCycleFixesMeetTheToleranceInFewerSteps's run:
   // 13 458 FIRE steps with fixed masses, 19 360 at a share of 0.05, 30 125 at 0.1, 14 841 at 0.2).
   static constexpr double kHeavyOverAverage = 10.0;
   static constexpr double kHeavyFactor = 4.0;
@@ -1121,6 +1111,16 @@ struct Engine {
     return made;
   }
 
+  // Relaxation fallback (FIRE: Bitzek et al., PRL 97, 170201, 2006). When Newton finds no
+  // equilibrium near the current configuration (a plastic instability: the packing must
+  // rearrange, and the equilibrium it reaches lies far along a path Newton's local model cannot
+  // follow), the configuration is relaxed by damped pseudo-dynamics driven by the residual itself:
+  // the controlled strains move with their stress residuals, the tangential history is restarted
+  // after every step (the friction law integrates along the relaxation path, as in DEM), and the
+  // masses are the diagonal of the stiffness (Jacobi scaling: every mode has omega <= ~2, so one
+  // time step fits all). It stops once the residual is below `handoff` of the force scale, and
+  // Newton then converges the last digits. Returns the FIRE steps taken. `stress_handoff` (< 0:
+  // the same as `handoff`) is the stop for the controlled stresses' relative error.
   bool unloaded = false;  // relax stopped because p fell below `unloaded_below`
   bool cycled = false;    // relax stopped after `cycle_resets` restarts (a cycle: start again from rest)
   template <int ND>
