@@ -142,6 +142,21 @@ TEST(RunFile, OptionsMismatchNamesTheFlag) {
   b.snapshot_every = 7;
   EXPECT_NE(options_mismatch(option_parameters(a, 3), option_parameters(b, 3)).find("--snapshot-every"),
             std::string::npos);
+  b = a;
+  b.mechanics.predictor = 0.25;
+  EXPECT_NE(options_mismatch(option_parameters(a, 3), option_parameters(b, 3)).find("--predictor"), std::string::npos);
+}
+
+// A file written before --predictor existed ran with the affine start: it resumes with
+// --predictor 0, and names the flag otherwise.
+TEST(RunFile, OptionsAddedLaterMatchTheirValueBefore) {
+  DeformOptions a;
+  auto stored = option_parameters(a, 3);
+  stored.erase("predictor");
+  DeformOptions b = a;
+  b.mechanics.predictor = 0.0;
+  EXPECT_EQ(options_mismatch(stored, option_parameters(b, 3)), "");
+  EXPECT_NE(options_mismatch(stored, option_parameters(a, 3)).find("--predictor: not recorded"), std::string::npos);
 }
 
 TEST(DeformOptions, ValidateNamesTheOption) {

@@ -180,6 +180,10 @@ int main(int argc, char** argv) {
                    "to the tolerance, Newton only if it stops short; newton: Newton iterations from the affine start (the "
                    "paper's Fig. 1 loop), FIRE only after cuts. auto: relaxation with friction, newton without")
         ->capture_default_str();
+    app.add_option("--predictor", opt.mechanics.predictor,
+                   "start each relaxation-first increment (--equilibrate) from the affine motion plus this share of "
+                   "the last increment's non-affine motion (0: the affine start, the paper's)")
+        ->capture_default_str();
     app.add_option("--snapshot-every", opt.snapshot_every, "a snapshot (frame + checkpoint) every K increments")
         ->capture_default_str();
     app.add_flag("--resume", cmd.resume, "continue an interrupted run from the last snapshot in --out");

@@ -216,6 +216,9 @@ DeformOptions::DeformOptions() {
   // ... and make heavier the spheres whose overshoot resets FIRE (engine.cpp Engine::make_heavier):
   // 1.5x (1000 spheres) to 2.7x (10^4) fewer FIRE steps in triaxial tests at the default mass floor.
   mechanics.relaxation_heavy_share = 0.05;
+  // ... and start each relaxation-first increment from the affine motion plus half the last one's
+  // non-affine motion (engine.cpp advance, MechanicsOptions::predictor).
+  mechanics.predictor = 0.5;
 }
 
 void DeformOptions::validate() const {
@@ -235,6 +238,7 @@ void DeformOptions::validate() const {
     bad("--tolerance", mechanics.tolerance, "must be in (0, 1)");
   if (stress_tolerance && !(std::isfinite(*stress_tolerance) && *stress_tolerance > 0.0 && *stress_tolerance < 1.0))
     bad("--stress-tolerance", *stress_tolerance, "must be in (0, 1)");
+  if (!(mechanics.predictor >= 0.0 && mechanics.predictor <= 1.0)) bad("--predictor", mechanics.predictor, "must be in [0, 1]");
   if (snapshot_every < 1) bad("--snapshot-every", snapshot_every, "must be >= 1");
   if (max_stalled < 1) bad("max_stalled", max_stalled, "must be >= 1");
   if (!(consolidation_factor > 1.0)) bad("consolidation_factor", consolidation_factor, "must be > 1");

@@ -65,6 +65,7 @@ std::map<std::string, std::string> option_parameters(const DeformOptions& o, int
       {"lambda", exact(m.law == mechanics::LawKind::kPower ? m.lambda : 0.0)},
       {"kt_ratio", exact(m.kt_ratio)},
       {"tolerance", exact(m.tolerance)},
+      {"predictor", exact(m.predictor)},
       {"stress_tolerance", exact(o.stress_tolerance_used())},
       {"solver", std::string(mechanics::to_string(m.solver))},
       {"equilibrate", std::string(to_string(o.equilibrate))},
@@ -87,6 +88,9 @@ std::string options_mismatch(const std::map<std::string, std::string>& stored,
         if (ch == '_') ch = '-';
       return s;
     }();
+    // Options added later: a file written before them ran at the value given here.
+    static const std::map<std::string, std::string> kBefore = {{"predictor", exact(0.0)}};
+    if (it == stored.end() && kBefore.count(k) && kBefore.at(k) == v) continue;
     if (it == stored.end()) return flag + ": not recorded in the file";
     if (it->second != v) return flag + ": file has " + it->second + ", command line " + v;
   }

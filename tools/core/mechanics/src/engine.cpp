@@ -118,6 +118,12 @@ struct Workspace<D>::Impl {
   // Fingerprint of the state at the end of the last call (to detect a state changed outside).
   std::vector<Vec<D>> x_last;
   Mat<D> H_last = Mat<D>::Zero();
+  // The last whole increment's imposed strain and each particle's non-affine displacement and
+  // rotation in it (advance's predictor).
+  bool motion_valid = false;
+  Mat<D> motion_imposed = Mat<D>::Zero();
+  std::vector<Vec<D>> motion_u;
+  std::vector<Rot<D>> motion_rot;
 
   // Matrix with a fixed pattern between rebuilds.
   SparseMatrix K;
@@ -1732,6 +1738,19 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
   SubResult last;
   State<D> saved;
   const bool zero_imposed = control.imposed.isZero(0.0);
+  // The predictor (MechanicsOptions::predictor): the first sub-step of a relaxation-first
+  // increment starts from the affine increment plus a share of the last increment's non-affine
+  // motion, if this increment repeats that one's imposed strain from where it ended (a state
+  // changed outside, a renumbering or a fresh workspace has no memory: the affine start). Newton-
+  // first increments keep the affine start: it is not measured there, and in 2D frictionless shear
+  // it moved where the rotated copy's path parts (DeformPhysics.RigidRotationChangesNoInvariant).
+  static const double predict_env = std::getenv("GRANULAR_PREDICT") ? std::atof(std::getenv("GRANULAR_PREDICT")) : -1.0;
+  const double predict = !options.relaxation_first ? 0.0 : predict_env >= 0.0 ? predict_env : options.predictor;
+  const bool predicted = predict > 0.0 && w.motion_valid && !zero_imposed && w.motion_imposed == control.imposed &&
+                         static_cast<int>(w.motion_u.size()) == n && static_cast<int>(w.x_last.size()) == n &&
+                         w.H_last == H0 && w.x_last == state.position;
+  const std::vector<Vec<D>> x0 = predict > 0.0 ? state.position : std::vector<Vec<D>>();  // to measure this
+  const std::vector<Rot<D>> rot0 = predict > 0.0 ? state.rotation : std::vector<Rot<D>>();  // one's motion
   while (done < 1.0 - 1e-12) {
     const double f = zero_imposed ? 1.0 : std::min(frac, 1.0 - done);
     saved.box = state.box;
@@ -1750,6 +1769,11 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
         const Rot<D> spin = spin_of<D>(dE);
         for (auto& t : state.rotation) t += spin;
       }
+    }
+    if (predicted && done == 0.0 && f == 1.0 && cuts == 0) {
+      for (int i = 0; i < n; ++i) state.position[i] += predict * w.motion_u[i];
+      if (w.frictional && static_cast<int>(w.motion_rot.size()) == n)
+        for (int i = 0; i < n; ++i) state.rotation[i] += predict * w.motion_rot[i];
     }
     // The tangential references are the contact geometry BEFORE the imposed strain: the affine
     // motion is part of the relative displacement a frictional contact must feel.
@@ -1835,6 +1859,21 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
   r.contacts_broken = static_cast<int>(diff.size());
   // Applied strain: F = H1^T H0^{-T} = I + applied.
   r.applied = state.box.edges().transpose() * H0.transpose().inverse() - Mat<D>::Identity();
+  // Record this increment's non-affine motion (beyond the applied strain, imposed and controlled)
+  // for the next one's predictor: only a whole increment, converged without cuts.
+  w.motion_valid = predict > 0.0 && r.converged && cuts == 0 && r.kept == 0 && !zero_imposed;
+  if (w.motion_valid) {
+    w.motion_imposed = control.imposed;
+    const Mat<D> F = Mat<D>::Identity() + r.applied;
+    w.motion_u.resize(n);
+    for (int i = 0; i < n; ++i) w.motion_u[i] = state.box.minimum_image(state.position[i] - F * x0[i]);
+    w.motion_rot.clear();
+    if (w.frictional && static_cast<int>(rot0.size()) == n) {
+      const Rot<D> spin = spin_of<D>(r.applied);
+      w.motion_rot.resize(n);
+      for (int i = 0; i < n; ++i) w.motion_rot[i] = state.rotation[i] - rot0[i] - spin;
+    }
+  }
   r.seconds = since(t0);
   return r;
 }

@@ -154,6 +154,11 @@ struct MechanicsOptions {
   // 10 increments at 3e-4 and tol 1e-2: 25 071 -> 9 388 FIRE steps (floor 1e-2); shares 0.005 to 0.2
   // and factors 2 to 10 gave the same within 10 % (1000 spheres). (GRANULAR_FIRE_HEAVY overrides it.)
   double relaxation_heavy_share = 0.0;
+  // A relaxation-first increment that repeats the last one's imposed strain from where it ended
+  // starts from the affine motion plus this share of the last increment's non-affine motion (the
+  // particles' displacements and rotations; not the controlled strains). 0: the affine start.
+  // deform sets 0.5 (docs/deform.md "The predictor"). (GRANULAR_PREDICT overrides it.)
+  double predictor = 0.0;
   // FIRE steps evaluate forces only and keep of each pair what the next step reads (engine.cpp,
   // Workspace::Impl::evaluate, "lean"). false: every FIRE step is a full evaluation (forces and
   // stiffness), the same bits, slower; tests compare the two.
