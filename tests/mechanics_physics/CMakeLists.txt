@@ -12,6 +12,7 @@ add_executable(test_mechanics_physics
   test_compaction_physics.cpp
   test_heavier_masses.cpp
   test_predictor.cpp
+  triaxial_runs.cpp
   helpers.cpp)
 target_link_libraries(test_mechanics_physics PRIVATE granular_mechanics granular_core GTest::gtest_main)
 # One BLAS thread, so that CHOLMOD rounds the same (the thread-count test in test_heavier_masses.cpp).

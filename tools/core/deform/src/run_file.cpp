@@ -77,6 +77,8 @@ std::map<std::string, std::string> option_parameters(const DeformOptions& o, int
 std::string options_mismatch(const std::map<std::string, std::string>& stored,
                              const std::map<std::string, std::string>& now) {
   static const char* const kFree[] = {"strain", "strict"};
+  // Options added later: a file written before them ran at the value given here.
+  static const std::map<std::string, std::string> kBefore = {{"predictor", exact(0.0)}};
   for (const auto& [k, v] : now) {
     bool free = false;
     for (const char* f : kFree) free = free || k == f;
@@ -88,8 +90,6 @@ std::string options_mismatch(const std::map<std::string, std::string>& stored,
         if (ch == '_') ch = '-';
       return s;
     }();
-    // Options added later: a file written before them ran at the value given here.
-    static const std::map<std::string, std::string> kBefore = {{"predictor", exact(0.0)}};
     if (it == stored.end() && kBefore.count(k) && kBefore.at(k) == v) continue;
     if (it == stored.end()) return flag + ": not recorded in the file";
     if (it->second != v) return flag + ": file has " + it->second + ", command line " + v;

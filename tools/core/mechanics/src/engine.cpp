@@ -1746,8 +1746,8 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
   // it moved where the rotated copy's path parts (DeformPhysics.RigidRotationChangesNoInvariant).
   static const double predict_env = std::getenv("GRANULAR_PREDICT") ? std::atof(std::getenv("GRANULAR_PREDICT")) : -1.0;
   const double predict = !options.relaxation_first ? 0.0 : predict_env >= 0.0 ? predict_env : options.predictor;
+  // (x_last is where the recorded increment ended, with motion_u's size: equal positions mean the same particles.)
   const bool predicted = predict > 0.0 && w.motion_valid && !zero_imposed && w.motion_imposed == control.imposed &&
-                         static_cast<int>(w.motion_u.size()) == n && static_cast<int>(w.x_last.size()) == n &&
                          w.H_last == H0 && w.x_last == state.position;
   const std::vector<Vec<D>> x0 = predict > 0.0 ? state.position : std::vector<Vec<D>>();  // to measure this
   const std::vector<Rot<D>> rot0 = predict > 0.0 ? state.rotation : std::vector<Rot<D>>();  // one's motion
@@ -1908,6 +1908,7 @@ RelaxResult relax_under_control(State<D>& state, const StrainControl<D>& control
   wrap_state(state, w);
   w.x_last = state.position;
   w.H_last = state.box.edges();
+  w.motion_valid = false;  // the particles moved since the last increment: nothing for advance to repeat
   return r;
 }
 
