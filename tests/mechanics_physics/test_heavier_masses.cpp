@@ -10,10 +10,15 @@
 namespace {
 using namespace mphys;
 
-// Ten triaxial increments of 3e-4 (mu 0.5, tolerance 1e-2).
+// Ten triaxial increments of 3e-4 (mu 0.5, tolerance 1e-2), at the light mass floor (1e-2 of the
+// mean stiffness diagonal) the heavier masses were made for: a light sphere that touches a
+// neighbour overshoots. Since session 21 deform's floor is 0.25, which does much of the same: there
+// the heavier masses gain 4 % at 10^4 spheres (33 722 -> 32 261 FIRE steps over 50 increments) and
+// nothing here (3 091 -> 3 275; 1000 spheres to 5 %: 78 611 -> 79 873), docs/performance.md "Session 21".
 TriaxialRun triaxial(double heavy_share, int threads) {
   MechanicsOptions o = frictional_triaxial_options();
   o.threads = threads;
+  o.relaxation_first_mass_floor = 1e-2;
   o.relaxation_heavy_share = heavy_share;
   return triaxial_from_jammed3_frictional(o, -3e-4);
 }

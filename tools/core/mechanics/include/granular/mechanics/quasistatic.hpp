@@ -144,9 +144,14 @@ struct MechanicsOptions {
   // 48.7 k / 45.5 k. But at 0.1 one of six 48-sphere triaxial tests (seed 2, 1e-4 at 1e-6) stalls
   // at 5.3 % (residual 4e-4 after every cut and Newton, also when the cut sub-steps were relaxed at
   // 1e-2: the state reached is the hard one), where at 1e-2 all six reach 10 % with every increment
-  // converged, in as many steps. deform keeps 1e-2; compact's frictional relaxations use 0.1
-  // (10 000 spheres at mu 0.1 jam in 240 s of CPU, where at 1e-2 they had not after 15 min).
-  double relaxation_first_mass_floor = 1e-2;
+  // converged, in as many steps. compact's frictional relaxations use 0.1 (10 000 spheres at mu 0.1
+  // jam in 240 s of CPU, where at 1e-2 they had not after 15 min).
+  // Session 21, with the heavier masses and the predictor below: 0.25, the floor of the frictionless
+  // relaxations (relax_under_control). Triaxial mu 0.5, 3e-4 at 1e-2, to 5 %, FIRE steps per
+  // increment at 10^3 / 10^4 spheres, floor 1e-2 / 0.1 / 0.25 / 0.5: 515 / 459 / 478 / 463 and
+  // 1 234 / 944 / 801 / 782, so N^0.38 -> N^0.22 (docs/performance.md "Session 21"); the six
+  // 48-sphere tests at 1e-4, 1e-6 all reach 10 % at 1e-2, 0.1 and 0.25 (3.43 M / 3.63 M / 3.65 M steps).
+  double relaxation_first_mass_floor = 0.25;
   // At each reset of a relaxation-first FIRE round, the particles that each carry more than this
   // share of the negative power (those whose overshoot made FIRE reset) get 4x heavier, up to 64x
   // their starting mass (engine.cpp Engine::make_heavier; the fallback relaxation keeps fixed
