@@ -37,7 +37,7 @@ bool same_bits(const State<3>& a, const State<3>& b) {
 // packing rearranges, so the last increment's motion is only a partial guide. What must hold is
 // that every increment still ends balanced, at the same stress and volume. (The step counts are
 // recorded: over ten increments they scatter by +-15 %; over 34, 16 743 -> 13 783 FIRE steps,
-// and 9 243 -> 6 335 at 10^4 spheres over ten, docs/performance.md "Session 20".)
+// and 9 243 -> 6 335 at 10^4 spheres over ten, at the mass floor 1e-2, docs/performance.md "Session 20".)
 TEST(Predictor, TriaxialIncrementsEndInBalanceAtTheSameStressAndVolume) {
   const TriaxialRun affine = triaxial(0.0), predicted = triaxial(0.5);
   RecordProperty("fire_steps_affine", std::to_string(affine.fire_steps));
@@ -47,14 +47,21 @@ TEST(Predictor, TriaxialIncrementsEndInBalanceAtTheSameStressAndVolume) {
 
 // Small increments (1e-5 at tolerance 1e-4): the response is nearly linear, so each increment's
 // non-affine motion nearly repeats the last one's and the predicted start is closer to balance.
-// Measured at the mass floor 1e-2: 2 037 -> 1 517 FIRE steps over ten increments (1 519 with the
-// whole last motion, predictor 1: what is left is the last motion's own error at the tolerance, not
-// its share). At deform's floor since session 21 (0.25): 1 887 -> 1 616.
+// Measured at the mass floor 1e-2, where the predictor was made and is tested: 2 037 -> 1 517 FIRE
+// steps over ten increments (1 519 with the whole last motion, predictor 1: what is left is the
+// last motion's own error at the tolerance, not its share). At deform's floor since session 21
+// (0.25), which shortens the same tails, 1 887 -> 1 616 here; over a 10^4-sphere triaxial test to
+// 5 % the predictor still saves 10 % there (docs/performance.md "Session 21").
 TEST(Predictor, NearlyLinearIncrementsRelaxInFewerFireSteps) {
-  const TriaxialRun affine = triaxial(0.0, -1e-5, 1e-4), predicted = triaxial(0.5, -1e-5, 1e-4);
+  auto at_light_floor = [](double predictor) {
+    MechanicsOptions o = triaxial_options(predictor, 1e-4);
+    o.relaxation_first_mass_floor = 1e-2;
+    return triaxial_from_jammed3_frictional(o, -1e-5);
+  };
+  const TriaxialRun affine = at_light_floor(0.0), predicted = at_light_floor(0.5);
   RecordProperty("fire_steps_affine", std::to_string(affine.fire_steps));
   RecordProperty("fire_steps_predicted", std::to_string(predicted.fire_steps));
-  EXPECT_LT(predicted.fire_steps, 0.9 * affine.fire_steps);
+  EXPECT_LT(predicted.fire_steps, 0.85 * affine.fire_steps);
 }
 
 // Without a last increment to repeat there is nothing to predict from: the first increment, one
