@@ -121,6 +121,46 @@ TEST(Compaction, RattlersAreAFewPercentOnAverage2D) {
   EXPECT_GT(sum / seeds, 0.0);
 }
 
+// The barostat ladder (CompactOptions::barostat_ladder_ratio): the first carrying packing of a
+// 200-sphere compaction lands at 10-70 P; coming down to P a factor 3 at a time must end in the
+// same kind of state as straight to P: at P to the full tolerance (the rungs' looser tolerance
+// must not leak into the result), isostatic, and as dense within the scatter between jammed
+// packings of 200 spheres (phi 0.627-0.633 over seeds 1-3). Whether it is faster is measured by
+// bench/scaling_compact.py, not here.
+TEST(Compaction, BarostatLadderEndsInTheSameJammedState) {
+  for (const int seed : {1, 3}) {
+    PackOptions po;
+    po.dim = 3;
+    po.n = 200;
+    po.phi = 0.3;
+    po.seed = static_cast<std::uint64_t>(seed);
+    std::mt19937_64 rng(po.seed);
+    const State<3> loose = pack<3>(po, rng);
+    double phi[2] = {0, 0}, z[2] = {0, 0};
+    for (const bool ladder : {false, true}) {
+      State<3> s = loose;
+      CompactOptions co;
+      co.phi_target = 0.70;
+      co.stop_at_jamming = true;
+      co.barostat_ladder_ratio = ladder ? 3.0 : 0.0;
+      co.debug = true;
+      int rungs = 0;
+      co.log = [&](const std::string& l) { rungs += l.find("relaxed at p/P") != std::string::npos; };
+      const auto r = run_compact(co, s);
+      const std::string what = "seed " + std::to_string(seed) + (ladder ? ", ladder" : ", straight");
+      ASSERT_TRUE(r.jammed && r.converged) << what << ": " << r.note;
+      if (ladder) EXPECT_GE(rungs, 2) << what << ": the carrying packing should start well above 3 P";
+      else EXPECT_EQ(rungs, 0) << what;
+      expect_jammed_physics(s, 4e-5, what.c_str());
+      phi[ladder] = r.phi;
+      z[ladder] = r.final.z_nonrattler;
+    }
+    EXPECT_NEAR(phi[1], phi[0], 3e-3) << "seed " << seed;
+    EXPECT_NEAR(z[1], z[0], 0.1) << "seed " << seed;
+    std::printf("seed %d: phi %.5f straight, %.5f ladder; Z' %.4f / %.4f\n", seed, phi[0], phi[1], z[0], z[1]);
+  }
+}
+
 // A target below jamming: the state is balanced at the target volume, does not carry P, and the
 // result says so.
 TEST(Compaction, BelowJammingIsRecordedNotJammed) {

@@ -52,6 +52,10 @@ struct CompactOptions {
   // FIRE path, final stage: the barostat relaxation at P to the full tolerance takes at most this
   // many FIRE steps; Newton then checks the result (and takes over if it is not balanced).
   long long final_relaxation_steps = 1000000;
+  // FIRE path: a packing that carries more than this x P comes down to P through barostat targets a
+  // factor this apart, each relaxed to fire_approach_tolerance, the last (P) to the full tolerance
+  // (compact.cpp settle_by_relaxation says why); <= 1: straight to P.
+  double barostat_ladder_ratio = 3.0;
   bool newton_approach = false;       // frictionless approach by Newton (as before FIRE; benchmarks)
   // Frictional compaction: every increment relaxes first (auto, the default; 48 spheres at
   // mu 0.15: 0.14 s against 10.5 s Newton first, and looser, phi 0.572 against 0.589: the friction
