@@ -131,13 +131,19 @@ def test_friction_keeps_the_monodisperse_packing_amorphous(cons, mono40):
 
 
 def test_bidisperse_disks_stay_amorphous_in_the_same_consolidation(cons, bi40):
-    """Frictionless, shape-free, as the crystallising case: a bidisperse packing stays amorphous.
-    Measured phi 0.8135 -> 0.8153, psi6 0.05 -> 0.02, cell distortion 0.019."""
+    """Frictionless, shape-free, as the crystallising case: a bidisperse packing stays amorphous:
+    no bond order, and no densification towards an ordered packing (the monodisperse one reaches
+    HEX = 0.9069). It may flow and densify a little as it sheds its deviator: over seeds 1-8 of this
+    recipe (session 22) phi rises by 0.0002-0.0205 (seed 6: 0.8167 -> 0.8371, the cell distorted by
+    15 %) to at most 0.841, with psi6 <= 0.31, with the compaction of session 21 and of session 22
+    alike; seed 3 (this fixture): phi 0.8134 -> 0.8277 (session 21's compaction: -> 0.8167), psi6
+    0.07 -> 0.13, cell distortion 0.055."""
     fr_in = ph.frame(bi40)
     out = cons / "bi40_mu0.h5"
     deform(bi40, out, "--mu", 0)
     fr = check_hydrostatic(out, P2)
-    assert abs(phi(fr) - phi(fr_in)) < 5e-3, (phi(fr_in), phi(fr))
+    assert abs(phi(fr) - phi(fr_in)) < 0.03, (phi(fr_in), phi(fr))
+    assert phi(fr) < 0.86, phi(fr)  # the monodisperse test's bound: denser only when ordered
     assert psi6(fr) < 0.3, psi6(fr)
 
 

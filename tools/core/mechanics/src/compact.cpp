@@ -176,7 +176,8 @@ struct Compactor {
   // 38 100 (32 700-42 800) with the ladder; ratio 1.5 / 2 / 5 / 10: 44 800 / 42 800 / 37 800 /
   // 52 200. 10^4 spheres: the stage from the carrying packing to P took 130 600 -> 78 700 steps
   // (seed 1) and 126 000 -> 81 800 (seed 2); ratio 5 on seed 1: 170 000. The state at P is as
-  // before (phi and Z within 1e-4 and 0.02).
+  // before (phi and Z within 1e-4 and 0.02). The last rung can land just above P (40 disks: 3.06 P ->
+  // 1.02 P): it is short, and it is what these figures measured.
   void settle_by_relaxation(const std::string& stage) {
     if (o.barostat_ladder_ratio > 1.0) {
       for (double p = measure(s, mech).pressure; p > o.barostat_ladder_ratio * P; p /= o.barostat_ladder_ratio) {
