@@ -125,8 +125,9 @@ TEST(Compaction, RattlersAreAFewPercentOnAverage2D) {
 // 200-sphere compaction lands at 10-70 P; coming down to P a factor 3 at a time must end in the
 // same kind of state as straight to P: at P to the full tolerance (the rungs' looser tolerance
 // must not leak into the result), isostatic, and as dense within the scatter between jammed
-// packings of 200 spheres (phi 0.627-0.633 over seeds 1-3). Whether it is faster is measured by
-// bench/scaling_compact.py, not here.
+// packings of 200 spheres (phi 0.627-0.633 over seeds 1-3). Measured (session 22): phi 0.63333 /
+// 0.63340 and Z' 6.030 / 6.071 (seed 1, straight / ladder), 0.62974 / 0.62973 and 6.050 / 6.070
+// (seed 3). Whether it is faster is measured by bench/scaling_compact.py, not here.
 TEST(Compaction, BarostatLadderEndsInTheSameJammedState) {
   for (const int seed : {1, 3}) {
     PackOptions po;
@@ -157,7 +158,6 @@ TEST(Compaction, BarostatLadderEndsInTheSameJammedState) {
     }
     EXPECT_NEAR(phi[1], phi[0], 3e-3) << "seed " << seed;
     EXPECT_NEAR(z[1], z[0], 0.1) << "seed " << seed;
-    std::printf("seed %d: phi %.5f straight, %.5f ladder; Z' %.4f / %.4f\n", seed, phi[0], phi[1], z[0], z[1]);
   }
 }
 

@@ -176,19 +176,17 @@ struct Compactor {
   // 1-6, 47 700 on the mean (27 000-78 000) straight, 38 100 (32 700-42 800) with the ladder;
   // ratio 1.5 / 2 / 5 / 10: 44 800 / 42 800 / 37 800 / 52 200. 10^4 spheres: the stage from the
   // carrying packing to P took 130 600 -> 78 700 steps (seed 1) and 126 000 -> 81 800 (seed 2);
-  // ratio 5 on seed 1: 170 000. The state at P is as before (phi and Z within 1e-4 and 0.02). The
+  // ratio 5 on seed 1: 164 400. The state at P is as before (phi and Z within 1e-4 and 0.02). The
   // last rung can land just above P (40 disks: 3.06 P -> 1.02 P): it is short, and it is what
   // these figures measured.
   void settle_by_relaxation(const std::string& stage) {
-    if (o.barostat_ladder_ratio > 1.0) {
-      for (double p = measure(s, mech).pressure; p > o.barostat_ladder_ratio * P; p /= o.barostat_ladder_ratio) {
-        const double target = p / o.barostat_ladder_ratio;
-        const RelaxResult lr = relax_under_control(s, StrainControl<D>::isotropic_pressure(target), mech, ws,
-                                                   o.fire_approach_tolerance, o.final_relaxation_steps);
-        r.relaxation_steps += lr.steps;
-        if (o.debug)
-          log(stage + ": relaxed at p/P " + std::to_string(target / P) + " in " + std::to_string(lr.steps) + " steps");
-      }
+    const double ratio = o.barostat_ladder_ratio;
+    for (double target = ratio > 1.0 ? measure(s, mech).pressure / ratio : 0.0; target > P; target /= ratio) {
+      const RelaxResult lr = relax_under_control(s, StrainControl<D>::isotropic_pressure(target), mech, ws,
+                                                 o.fire_approach_tolerance, o.final_relaxation_steps);
+      r.relaxation_steps += lr.steps;
+      if (o.debug)
+        log(stage + ": relaxed at p/P " + std::to_string(target / P) + " in " + std::to_string(lr.steps) + " steps");
     }
     const RelaxResult rr = relax_under_control(s, StrainControl<D>::isotropic_pressure(P), mech, ws, mech.tolerance,
                                                o.final_relaxation_steps);
