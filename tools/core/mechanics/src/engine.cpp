@@ -112,7 +112,6 @@ struct Workspace<D>::Impl {
   std::vector<Vec<D>> x_build;
   Mat<D> H_build = Mat<D>::Identity();
   bool list_valid = false;
-  std::unordered_map<std::uint64_t, int> pair_of_key;
   std::vector<Ref> ref;
   std::vector<Eval> ev;
   // Fingerprint of the state at the end of the last call (to detect a state changed outside).
@@ -139,6 +138,7 @@ struct Workspace<D>::Impl {
   bool newton_after_relaxation = true;  // relaxation first: Newton may finish what FIRE left
   bool long_relaxation = false;  // all relaxation-first rounds, steady or not (advance: after two cuts)
   SolverKind solver_kind = SolverKind::kCholmod;
+  long solver_dofs = -1;  // the unknowns `solver` and the list were configured for
   bool analyzed = false;
 
   // Per-iteration vectors (reused).
@@ -175,7 +175,8 @@ struct Workspace<D>::Impl {
     law = make_normal_law(o, D, mean_radius);
     f_ref = reference_force(o, D, mean_radius);
     threads = o.threads > 0 ? o.threads : omp_get_max_threads();
-    if (!solver || solver_kind != o.solver || K.rows() != static_cast<long>(n) * ndof) {
+    if (!solver || solver_kind != o.solver || solver_dofs != static_cast<long>(n) * ndof) {
+      solver_dofs = static_cast<long>(n) * ndof;
       SolverSettings ss;
       ss.tolerance = o.solver_tolerance;
       ss.max_iterations = o.solver_max_iterations;
@@ -207,40 +208,64 @@ struct Workspace<D>::Impl {
     const int n = s.size();
     if (list_valid) {
       const Mat<D> F = s.box.edges().transpose() * H_build.transpose().inverse();
-      double dmax = 0.0;  // a maximum: the same in any order, so on threads
+      double dmax2 = 0.0;  // a maximum: the same in any order, so on threads
       const int nt = particle_threads(n);
-#pragma omp parallel for schedule(static) reduction(max : dmax) num_threads(nt) if (nt > 1)
-      for (int i = 0; i < n; ++i) dmax = std::max(dmax, (s.position[i] - F * x_build[i]).norm());
+      // Squared: one square root per check instead of one per particle (the same bits, sqrt is
+      // monotonic); the check runs at every FIRE step.
+#pragma omp parallel for schedule(static) reduction(max : dmax2) num_threads(nt) if (nt > 1)
+      for (int i = 0; i < n; ++i) dmax2 = std::max(dmax2, (s.position[i] - F * x_build[i]).squaredNorm());
+      const double dmax = std::sqrt(dmax2);
       const double bound = 2.0 * dmax + (F - Mat<D>::Identity()).norm() * (2.0 * max_radius + skin);
       if (bound < 0.5 * skin) return;
     }
-    // Save references by key.
-    std::unordered_map<std::uint64_t, std::pair<Ref, bool>> saved;
+    // The references of the old list's pairs, carried over to the same (i, j, shift) in the new
+    // one. Found through the new list's incidence, not a hash map of every pair: at 10^5 spheres
+    // refilling that map took 0.3 s per rebuild, 80 % of the rebuild and most of compact's
+    // approach (~1 M pairs, a node allocation each).
+    std::vector<Carried> saved;
     for (std::size_t p = 0; p < pairs.size(); ++p)
-      if (ref[p].has || ev[p].was_active)
-        saved[key_of<D>(pairs[p].i, pairs[p].j, pairs[p].shift)] = {ref[p], ev[p].was_active};
+      if (ref[p].has || ev[p].was_active) saved.push_back({pairs[p], ref[p], ev[p].was_active});
     search.find(s.box, s.position, s.radius, skin, pairs);
     x_build = s.position;
     H_build = s.box.edges();
     list_valid = true;
-    pair_of_key.clear();
     ref.assign(pairs.size(), Ref{});
     ev.assign(pairs.size(), Eval{});
-    for (std::size_t p = 0; p < pairs.size(); ++p) {
-      const auto k = key_of<D>(pairs[p].i, pairs[p].j, pairs[p].shift);
-      pair_of_key[k] = static_cast<int>(p);
-      auto it = saved.find(k);
-      if (it != saved.end()) {
-        ref[p] = it->second.first;
-        ev[p].was_active = it->second.second;
-      }
-    }
-    build_pattern(n);
     build_incidence(n);
+    for (const auto& c : saved) {
+      const int p = pair_index(c.pair.i, c.pair.j, c.pair.shift);
+      if (p < 0) continue;
+      ref[p] = c.ref;
+      ev[p].was_active = c.was_active;
+    }
+    // The matrix pattern waits for the next assemble(): FIRE's steps rebuild the list without
+    // reading K, and at 10^5 spheres building it (triplets, compression, block offsets) was ~40 %
+    // of compact's approach (perf).
+    pattern_valid = false;
     lu_analyzed = false;
   }
 
+  struct Carried {
+    Pair<D> pair;
+    Ref ref;
+    bool was_active;
+  };
+  // The list's index of the pair (i, j, shift) in that orientation, -1 if it has none: a scan of
+  // i's incidence (a few pairs), the list's own lookup since there is no map of keys.
+  int pair_index(int i, int j, const IVec<D>& shift) const {
+    if (i < 0 || static_cast<std::size_t>(i) + 1 >= inc_off.size()) return -1;
+    for (int q = inc_off[i]; q < inc_off[i + 1]; ++q) {
+      if (inc[q] & 1) continue;  // i is that pair's j
+      const Pair<D>& pr = pairs[static_cast<std::size_t>(inc[q] >> 1)];
+      if (pr.j == j && pr.shift == shift) return inc[q] >> 1;
+    }
+    return -1;
+  }
+
+  bool pattern_valid = false;  // K's pattern and block offsets match `pairs` (ensure_list resets it)
+
   void build_pattern(int n) {
+    pattern_valid = true;
     const int nd = ndof;
     std::vector<Eigen::Triplet<double, int>> trip;
     trip.reserve(static_cast<std::size_t>(n + 2 * pairs.size()) * nd * nd);
@@ -306,9 +331,8 @@ struct Workspace<D>::Impl {
       e.fn_prev = 0.0;
     }
     for (const auto& c : s.contacts) {
-      auto it = pair_of_key.find(key_of<D>(c.i, c.j, c.shift));
-      if (it == pair_of_key.end()) continue;
-      const int p = it->second;
+      const int p = pair_index(c.i, c.j, c.shift);
+      if (p < 0) continue;
       ref[p].has = true;
       ref[p].ft = frictional ? c.tangential_force : Vec<D>::Zero();
       ref[p].l = branch(b, pairs[p]);
@@ -794,13 +818,24 @@ struct Workspace<D>::Impl {
   }
 
   // Stiffness values on the fixed pattern, plus the strain couplings of the controlled modes.
+  // With `diagonal`, only K's diagonal, into *diagonal (the same sums in the same order: the same
+  // bits as K.coeff(d, d)), with no pattern: FIRE's masses (relax) need no more, and building the
+  // pattern for them was most of a short relaxation's cost at 10^5 spheres.
   template <int ND>
   void assemble(const State<D>& s, const StrainControl<D>& ctl, Eigen::MatrixXd& Kee, double shift_rel,
-                double& shift_abs, bool geometric, bool elastic_sliding = false) {
+                double& shift_abs, bool geometric, bool elastic_sliding = false, Eigen::VectorXd* diagonal = nullptr) {
     if (stale) throw std::logic_error("engine: K assembled after a lean FIRE evaluation (evaluate() first)");
     const int n = s.size();
     const int m = static_cast<int>(ctl.controlled.size());
-    std::fill(K.valuePtr(), K.valuePtr() + K.nonZeros(), 0.0);
+    if (diagonal) {
+      diagonal->setZero(static_cast<long>(n) * ND);
+    } else {
+      if (!pattern_valid) build_pattern(n);
+      std::fill(K.valuePtr(), K.valuePtr() + K.nonZeros(), 0.0);
+    }
+    auto add_diagonal = [&](int i, const Eigen::Matrix<double, ND, ND>& blk) {
+      for (int c = 0; c < ND; ++c) (*diagonal)[static_cast<long>(i) * ND + c] += blk(c, c);
+    };
     nonsymmetric = false;
     Kxe.setZero(static_cast<long>(n) * ND, m);
     Kex.setZero(static_cast<long>(n) * ND, m);
@@ -833,7 +868,17 @@ struct Workspace<D>::Impl {
       if (geo_c) geometric_blocks<ND>(e, Ri, Rj, sticky, Bi, Bj, Gf, Ci, Cj);
       if (pr.i == pr.j) {
         const Eigen::Matrix<double, D, ND> B = Bi + Bj;
-        add_to_block(diag_block[pr.i], (B.transpose() * k * B).eval());
+        const Eigen::Matrix<double, ND, ND> kii = B.transpose() * k * B;
+        if (diagonal) add_diagonal(pr.i, kii);
+        else add_to_block(diag_block[pr.i], kii);
+      } else if (diagonal) {
+        Eigen::Matrix<double, ND, ND> kii = BiTk * Bi, kjj = BjTk * Bj;
+        if (geo_c) {
+          kii.template leftCols<D>() += Ci;
+          kjj.template leftCols<D>() -= Cj;
+        }
+        add_diagonal(pr.i, kii);
+        add_diagonal(pr.j, kjj);
       } else {
         Eigen::Matrix<double, ND, ND> kii = BiTk * Bi, kjj = BjTk * Bj, kij = BiTk * Bj, kji = BjTk * Bi;
         if (geo_c) {
@@ -892,6 +937,10 @@ struct Workspace<D>::Impl {
       for (int c = 0; c < m; ++c)
         for (int r = 0; r < m; ++r)
           Kee(r, c) += ctl.controlled[r].target * s.box.volume() * ctl.controlled[c].mode.trace();
+    if (diagonal) {  // no shift: the caller floors its masses itself
+      shift_abs = 0.0;
+      return;
+    }
     // Diagonal shift for floppy modes (rattlers, clusters, the rigid translations).
     double dsum = 0.0;
     int dcount = 0;
@@ -1140,14 +1189,12 @@ struct Engine {
     double shift_abs = 0.0;
     w.ensure_list(s);
     w.template evaluate<ND>(s);
-    w.template assemble<ND>(s, ctl, Kee, 0.0, shift_abs, false, true);
-    Eigen::VectorXd mass(static_cast<long>(n) * ND), me(mm);
+    Eigen::VectorXd mass, me(mm);
+    w.template assemble<ND>(s, ctl, Kee, 0.0, shift_abs, false, true, &mass);
     double dsum = 0.0;
     int dc = 0;
-    for (long d = 0; d < mass.size(); ++d) {
-      mass[d] = w.K.coeff(d, d);
+    for (long d = 0; d < mass.size(); ++d)
       if (mass[d] > 0.0) dsum += mass[d], ++dc;
-    }
     // The masses are fixed for the whole relaxation. `mass_floor` (x mean diagonal) is the mass of
     // a particle without contacts at the start: where contacts keep forming (compaction), one that
     // touches another later must still be stable at dt_max (omega^2 = k / m < (2 / dt)^2 = 16).
@@ -1663,9 +1710,6 @@ void wrap_state(State<D>& s, typename Workspace<D>::Impl& w) {
   if (w.list_valid) {
     for (auto& p : w.pairs) p.shift = p.shift - wraps[p.j] + wraps[p.i];
     for (int i = 0; i < n; ++i) w.x_build[i] += w.H_build.transpose() * wraps[i].template cast<double>();
-    w.pair_of_key.clear();
-    for (std::size_t p = 0; p < w.pairs.size(); ++p)
-      w.pair_of_key[key_of<D>(w.pairs[p].i, w.pairs[p].j, w.pairs[p].shift)] = static_cast<int>(p);
   }
 }
 
