@@ -26,6 +26,7 @@ rm -rf "$tmp"
 #   bench/deform_tradeoff.sh   deform increments: speed vs accuracy (issue 4)
 #   bench/scaling_compact.sh   compaction time / memory vs N and solver, fitted exponents (issue 7)
 #   bench/yade_compare.sh      compaction against YADE, speed ratio (issue 7; installs yade if missing)
+#   bench/yade_triaxial_ensemble.sh  the triaxial test against YADE over an ensemble of packings (issue 7)
 #   bench/solvers.sh           relaxation / CG / LDLT / CHOLMOD on compacted packings, N = 100 ... 27 000 (issue 3)
 #   bench/threads.sh           2-thread speed-up of FIRE steps and K assembly (issue 7)
 # The issue-7 sizes are set by GRANULAR_SCALING_N and GRANULAR_YADE_N (docs/performance.md).

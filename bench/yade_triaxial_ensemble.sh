@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Triaxial test against YADE over an ensemble of packings (issue 7's goal: curves that agree within
+# the ensemble scatter): bench/results/yade_triaxial_ensemble.{csv,png}.
+# Usage: bench/yade_triaxial_ensemble.sh BIN_DIR [--quick]
+#   GRANULAR_YADE_N (default 200, 4 packings: ~10 CPU-min; --quick: 100 spheres, 3 packings, to 2 %,
+#   ~1 min; the issue's job is GRANULAR_YADE_N=1000: ~35 CPU-min, docs/performance.md session 23).
+set -euo pipefail
+bin=${1:-build/bin}
+root=$(cd "$(dirname "$0")/.." && pwd)
+command -v yade >/dev/null || "$root/scripts/install-deps.sh" bench
+if [ -n "${2:-}" ]; then
+  exec /usr/bin/python3 "$root/bench/yade_triaxial_ensemble.py" --bin "$bin" --n 100 --seeds 3 --strain 0.02 \
+    --increments 3e-4:1e-2,1e-3:1e-1 --inertial 1e-3 --out "$root/bench/results/yade_triaxial_ensemble_quick.csv"
+fi
+exec /usr/bin/python3 "$root/bench/yade_triaxial_ensemble.py" --bin "$bin" --n "${GRANULAR_YADE_N:-200}"
