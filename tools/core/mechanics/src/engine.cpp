@@ -202,12 +202,18 @@ struct Workspace<D>::Impl {
     return s.position[p.j] + s.box.shift_vector(p.shift) - s.position[p.i];
   }
 
-  // Rebuild the neighbour list and the matrix pattern if the motion since the last build could
-  // have brought a pair from outside the skin into contact. Carries references by key.
-  void ensure_list(const State<D>& s) {
+  // Rebuild the neighbour list if the motion since the last build could have brought a pair from
+  // outside the skin into contact. Carries the contacts' references over.
+  // `moved` (FIRE's steps): the caller's upper bound on every particle's distance from its
+  // strained place at the build, kept up to date from its own step sizes. While that bound cannot
+  // fail the test the O(N) distance check is skipped (it would decide the same: its distances are
+  // below the bound); a check sets *moved to the measured maximum, a rebuild to 0.
+  void ensure_list(const State<D>& s, double* moved = nullptr) {
     const int n = s.size();
     if (list_valid) {
       const Mat<D> F = s.box.edges().transpose() * H_build.transpose().inverse();
+      const double strained = (F - Mat<D>::Identity()).norm() * (2.0 * max_radius + skin);
+      if (moved && 2.0 * *moved + strained < 0.5 * skin) return;
       double dmax2 = 0.0;  // a maximum: the same in any order, so on threads
       const int nt = particle_threads(n);
       // Squared: one square root per check instead of one per particle (the same bits, sqrt is
@@ -215,9 +221,11 @@ struct Workspace<D>::Impl {
 #pragma omp parallel for schedule(static) reduction(max : dmax2) num_threads(nt) if (nt > 1)
       for (int i = 0; i < n; ++i) dmax2 = std::max(dmax2, (s.position[i] - F * x_build[i]).squaredNorm());
       const double dmax = std::sqrt(dmax2);
-      const double bound = 2.0 * dmax + (F - Mat<D>::Identity()).norm() * (2.0 * max_radius + skin);
+      const double bound = 2.0 * dmax + strained;
+      if (moved) *moved = dmax;
       if (bound < 0.5 * skin) return;
     }
+    if (moved) *moved = 0.0;
     // The references of the old list's pairs, carried over to the same (i, j, shift) in the new
     // one. Found through the new list's incidence, not a hash map of every pair: at 10^5 spheres
     // refilling that map took 0.3 s per rebuild, 80 % of the rebuild and most of compact's
@@ -1210,6 +1218,11 @@ struct Engine {
     int npos = 0;
     long long step = 0, resets = 0, capped = 0;
     const double cap = 0.01 * w.mean_radius;  // largest move per step
+    // The list's displacement bound (ensure_list's `moved`): unknown until the first check. Each
+    // step adds its largest particle move, after the strain step's stretch of what was there; the
+    // relative and absolute margins cover the round-off of the positions (|x| <~ the cell's size).
+    double moved = std::numeric_limits<double>::infinity();
+    const double extent = 2.0 * s.box.edges().cwiseAbs().sum() + 2.0 * w.max_radius;
     w.need_stiffness = !o.lean_fire_steps;  // forces only, until the end of the relaxation
     static const bool trace = std::getenv("GRANULAR_FIRE_DEBUG") && std::string(std::getenv("GRANULAR_FIRE_DEBUG")) == "2";
     static const bool trace_tail = std::getenv("GRANULAR_FIRE_DEBUG") && std::string(std::getenv("GRANULAR_FIRE_DEBUG")) == "3";
@@ -1331,7 +1344,8 @@ struct Engine {
           if constexpr (ND > D) s.rotation[i] += spin + dq.template segment<ND - D>(static_cast<long>(i) * ND + D);
         }
       }
-      w.ensure_list(s);
+      moved = (moved * (1.0 + dE.norm()) + umax * std::min(scale, 1.0)) * (1.0 + 1e-12) + 1e-12 * extent;
+      w.ensure_list(s, &moved);
       w.template evaluate<ND>(s, /*settle=*/true);  // accept() and restart_history() fused in
       if (!w.g.allFinite()) break;
     }
