@@ -54,6 +54,28 @@ def default_stress_tolerance(tol):
     return max(1e-6, tol / 10)
 
 
+def add_job_arguments(ap, n):
+    """The options of the triaxial job both comparisons share (this script and yade_triaxial_ensemble.py)."""
+    ap.add_argument("--bin", default=str(ROOT / "build" / "bin"))
+    ap.add_argument("--n", type=int, default=n)
+    ap.add_argument("--strain", type=float, default=0.10)
+    ap.add_argument("--mu", type=float, default=0.5)
+    ap.add_argument("--pressure", type=float, default=4e-5)
+    ap.add_argument("--cell-mass", type=float, default=CELL_MASS)
+    ap.add_argument("--keep", default=None, help="keep the work files in this folder")
+    ap.add_argument("--reuse", action="store_true", help="with --keep: reuse finished runs found there")
+
+
+def parse_setting(item, tolerance, stress_tolerance=None):
+    """(increment, tolerance, stress tolerance) of one of our settings, INC[:TOL[:STRESS_TOL]]: the
+    missing fields take `tolerance` and then `stress_tolerance`, else deform's default."""
+    inc, tol, stol = (item.split(":") + ["", ""])[:3]
+    tol = float(tol or tolerance)
+    if stol:
+        return float(inc), tol, float(stol)
+    return float(inc), tol, stress_tolerance if stress_tolerance is not None else default_stress_tolerance(tol)
+
+
 def prepare(bin_dir, work, n, seed, P, reuse):
     loose, dense = work / f"loose-{seed}.h5", work / f"dense-{seed}.h5"
     if not (reuse and dense.exists()):
@@ -215,12 +237,8 @@ def plot(runs, path, n, mu, strain):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bin", default=str(ROOT / "build" / "bin"))
-    ap.add_argument("--n", type=int, default=200)
+    add_job_arguments(ap, n=200)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--strain", type=float, default=0.10)
-    ap.add_argument("--mu", type=float, default=0.5)
-    ap.add_argument("--pressure", type=float, default=4e-5)
     ap.add_argument("--tolerance", type=float, default=1e-6)
     ap.add_argument("--increments", default="1e-4,3e-4,1e-3,1e-2",
                     help="ours, INC, INC:TOL or INC:TOL:STRESS_TOL (defaults --tolerance, --stress-tolerance); "
@@ -229,10 +247,7 @@ def main():
                     help="deform's --stress-tolerance (lateral stresses relative to P); default deform's, "
                          "max(1e-6, tolerance / 10)")
     ap.add_argument("--inertial", default="1e-3,1e-4", help="YADE's inertial numbers")
-    ap.add_argument("--cell-mass", type=float, default=CELL_MASS)
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "yade_triaxial.csv"))
-    ap.add_argument("--keep", default=None, help="keep the work files in this folder")
-    ap.add_argument("--reuse", action="store_true", help="with --keep: reuse finished runs found there")
     a = ap.parse_args()
     n = int(os.environ.get("GRANULAR_YADE_N", a.n))
     bin_dir = Path(a.bin).resolve()
@@ -246,9 +261,7 @@ def main():
     dense = prepare(bin_dir, work, n, a.seed, a.pressure, a.reuse)
     runs = []
     for item in a.increments.split(","):
-        inc, tol, stol = (item.split(":") + ["", ""])[:3]
-        inc, tol = float(inc), float(tol or a.tolerance)
-        stol = float(stol) if stol else a.stress_tolerance if a.stress_tolerance is not None else default_stress_tolerance(tol)
+        inc, tol, stol = parse_setting(item, a.tolerance, a.stress_tolerance)
         print(f"yade_triaxial_compare: N = {n}: ours, increment {inc:g}, tolerance {tol:g}, stress tolerance {stol:g} ...",
               flush=True)
         r = run_ours(bin_dir, dense, work, inc, tol, stol, a, env)

@@ -67,10 +67,11 @@ def compare(ours, yade, x):
     same packing i. Returns, per curve, scatter, difference, paired and stderr (module docstring)."""
     if len(ours) != len(yade) or len(ours) < 2:
         raise ValueError("an ensemble comparison needs the same packings, at least two, in both")
+    ours_x, yade_x = [sampled(r, x) for r in ours], [sampled(r, x) for r in yade]
     out = {}
     for k in KEYS:
-        a = np.array([sampled(r, x)[k] for r in ours])
-        b = np.array([sampled(r, x)[k] for r in yade])
+        a = np.array([c[k] for c in ours_x])
+        b = np.array([c[k] for c in yade_x])
         pooled = 0.5 * (a.var(axis=0, ddof=1) + b.var(axis=0, ddof=1))
         d = a - b
         out[f"{k}_scatter"] = float(np.sqrt(pooled.mean()))
@@ -82,7 +83,7 @@ def compare(ours, yade, x):
     return out
 
 
-COLUMNS = ["setting", "yade_setting", "n", "seeds", "cpu_s", "yade_cpu_s", "speed_ratio", "agrees",
+COLUMNS = ["code", "setting", "yade_setting", "n", "seeds", "cpu_s", "yade_cpu_s", "speed_ratio", "agrees",
            "ratio_difference", "ratio_scatter", "ratio_stderr", "ratio_paired", "ratio_mean_difference",
            "ev_difference", "ev_scatter", "ev_stderr", "ev_paired", "ev_mean_difference",
            "nonconverged", "git"]
@@ -98,8 +99,8 @@ def reference_pairing(rows):
     agree with our reference's within the ensemble scatter (the reference itself always does);
     (ours, yade) rows, yade None when no YADE setting agrees."""
     ok = [r for r in rows if r["agrees"]]
-    ours = min((r for r in ok if not r["setting"].startswith("YADE")), key=lambda r: r["cpu_s"])
-    yade = [r for r in ok if r["setting"].startswith("YADE")]
+    ours = min((r for r in ok if r["code"] == "ours"), key=lambda r: r["cpu_s"])
+    yade = [r for r in ok if r["code"] == "yade"]
     return ours, (min(yade, key=lambda r: r["cpu_s"]) if yade else None)
 
 
@@ -165,22 +166,15 @@ def plot(ours, yade, x, rows, path, n, mu, strain, reference=None):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bin", default=str(ROOT / "build" / "bin"))
-    ap.add_argument("--n", type=int, default=1000)
-    ap.add_argument("--seeds", type=int, default=4, help="packings: seeds 1 .. SEEDS")
-    ap.add_argument("--strain", type=float, default=0.10)
-    ap.add_argument("--mu", type=float, default=0.5)
-    ap.add_argument("--pressure", type=float, default=4e-5)
+    ytc.add_job_arguments(ap, n=1000)
+    ap.add_argument("--seeds", type=int, default=4, help="packings: seeds 1 .. SEEDS (one --keep sub-folder each)")
     ap.add_argument("--increments", default="3e-4:1e-2,3e-4:3e-2,1e-3:3e-2,1e-3:1e-1",
                     help="our settings, INC:TOL (stress tolerance deform's default, tol / 10)")
     ap.add_argument("--inertial", default="1e-3,3e-4,1e-4", help="YADE's inertial numbers")
     ap.add_argument("--reference", default=None,
                     help="INC:TOL of our run taken as the quasi-static limit (e.g. 1e-4:1e-2, ~2x the CPU of "
                          "YADE at I = 1e-3): every setting of both codes is also compared with it")
-    ap.add_argument("--cell-mass", type=float, default=ytc.CELL_MASS)
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "yade_triaxial_ensemble.csv"))
-    ap.add_argument("--keep", default=None, help="keep the work files in this folder (one sub-folder per seed)")
-    ap.add_argument("--reuse", action="store_true", help="with --keep: reuse finished runs found there")
     a = ap.parse_args()
     if a.seeds < 2:
         sys.exit(f"yade_triaxial_ensemble: --seeds {a.seeds}: an ensemble needs at least 2 packings")
@@ -191,17 +185,10 @@ def main():
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     git = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"], capture_output=True,
                          text=True).stdout.strip()
-    settings = []
-    for item in a.increments.split(","):
-        inc, tol = (item.split(":") + [""])[:2]
-        tol = float(tol or 1e-2)
-        settings.append((float(inc), tol, ytc.default_stress_tolerance(tol)))
+    settings = [ytc.parse_setting(item, 1e-2) for item in a.increments.split(",")]
     inertials = [float(v) for v in a.inertial.split(",")]
-    reference = None
-    if a.reference:
-        inc, tol = (a.reference.split(":") + [""])[:2]
-        tol = float(tol or 1e-2)
-        reference = (float(inc), tol, ytc.default_stress_tolerance(tol))
+    reference = ytc.parse_setting(a.reference, 1e-2) if a.reference else None
+    if reference:
         settings.append(reference)
     ours = {f"Δε {inc:g} tol {tol:g}": [] for inc, tol, _ in settings}
     yade = {f"YADE I = {i:g}": [] for i in inertials}
@@ -225,25 +212,20 @@ def main():
     everything = list(ours.values()) + list(yade.values()) + ([ref_runs] if ref_runs else [])
     reach = min(r["curves"]["strain"][-1] for runs in everything for r in runs)
     x = np.linspace(0.0, reach, 201)[1:]
-    rows = []
-    for ylabel, yruns in yade.items():
-        yade_cpu = sum(r["cpu_s"] for r in yruns)
-        for label, runs in ours.items():
-            cpu = sum(r["cpu_s"] for r in runs)
-            rows.append(dict(setting=label, yade_setting=ylabel, n=a.n, seeds=a.seeds, cpu_s=cpu, yade_cpu_s=yade_cpu,
-                             speed_ratio=yade_cpu / cpu, nonconverged=sum(r["nonconverged"] for r in runs), git=git,
-                             **compare(runs, yruns, x)))
+    def row(code, label, runs, against_label, against):
+        """One setting's runs compared with another's (YADE's, or our reference)."""
+        cpu, against_cpu = sum(r["cpu_s"] for r in runs), sum(r["cpu_s"] for r in against)
+        return dict(code=code, setting=label, yade_setting=against_label, n=a.n, seeds=a.seeds, cpu_s=cpu,
+                    yade_cpu_s=against_cpu, speed_ratio=against_cpu / cpu,
+                    nonconverged=sum(r["nonconverged"] for r in runs), git=git, **compare(runs, against, x))
+
+    rows = [row("ours", label, runs, ylabel, yruns) for ylabel, yruns in yade.items() for label, runs in ours.items()]
     ref_rows = []
     if ref_runs:
         ref_label = f"ours Δε {reference[0]:g} tol {reference[1]:g} (reference)"
-        ref_cpu = sum(r["cpu_s"] for r in ref_runs)
-        for label, runs in list(ours.items()) + list(yade.items()) + [("Δε reference itself", ref_runs)]:
-            cpu = sum(r["cpu_s"] for r in runs)
-            ref_rows.append(dict(setting=label if label.startswith("YADE") else f"ours {label}", yade_setting=ref_label,
-                                 n=a.n, seeds=a.seeds, cpu_s=cpu, yade_cpu_s=ref_cpu, speed_ratio=ref_cpu / cpu,
-                                 nonconverged=sum(r.get("nonconverged", 0) for r in runs), git=git,
-                                 **compare(runs, ref_runs, x)))
-        ref_rows[-1]["setting"] = ref_label
+        ref_rows = [row("ours", f"ours {label}", runs, ref_label, ref_runs) for label, runs in ours.items()]
+        ref_rows += [row("yade", label, runs, ref_label, ref_runs) for label, runs in yade.items()]
+        ref_rows.append(row("ours", ref_label, ref_runs, ref_label, ref_runs))
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with open(out, "w", newline="") as fh:
@@ -269,7 +251,7 @@ def main():
                   f"{r['ev_difference']:8.1e} {r['ev_scatter']:8.1e} | {'yes' if r['agrees'] else 'no'}")
         mine, theirs = reference_pairing(ref_rows)
         if theirs:
-            print(f"at equal accuracy against the reference: YADE {theirs['setting']} ({theirs['cpu_s']:.0f} s) against "
+            print(f"at equal accuracy against the reference: {theirs['setting']} ({theirs['cpu_s']:.0f} s) against "
                   f"{mine['setting']} ({mine['cpu_s']:.0f} s): {theirs['cpu_s'] / mine['cpu_s']:.2f}x faster")
         else:
             print(f"no YADE setting agrees with our reference; ours cheapest that does: {mine['setting']} "

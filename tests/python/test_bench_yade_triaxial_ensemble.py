@@ -64,7 +64,8 @@ def test_an_ensemble_needs_the_same_packings_and_at_least_two():
 
 
 def row(setting, yade_setting, cpu, yade_cpu, agrees):
-    return dict(setting=setting, yade_setting=yade_setting, cpu_s=cpu, yade_cpu_s=yade_cpu, agrees=agrees)
+    code = "yade" if setting.startswith("YADE") else "ours"
+    return dict(code=code, setting=setting, yade_setting=yade_setting, cpu_s=cpu, yade_cpu_s=yade_cpu, agrees=agrees)
 
 
 def test_goal_pairing_takes_yades_cheapest_agreeing_setting_then_ours():
@@ -92,3 +93,11 @@ def test_reference_pairing_is_each_codes_cheapest_setting_that_matches_the_refer
     # Nothing of ours but the reference agrees with it, and no YADE setting does.
     ours, yade = yte.reference_pairing([dict(r, agrees=r["setting"] == ref) for r in rows])
     assert ours["setting"] == ref and yade is None
+
+
+def test_our_setting_syntax_is_the_comparison_scripts_own():
+    """INC[:TOL[:STRESS_TOL]] with deform's default stress tolerance, tol / 10 (yade_triaxial_compare)."""
+    assert yte.ytc.parse_setting("3e-4", 1e-2) == (3e-4, 1e-2, pytest.approx(1e-3))
+    assert yte.ytc.parse_setting("1e-3:1e-1", 1e-2) == (1e-3, 1e-1, pytest.approx(1e-2))
+    assert yte.ytc.parse_setting("1e-3:1e-2:5e-3", 1e-6) == (1e-3, 1e-2, 5e-3)
+    assert yte.ytc.parse_setting("1e-4", 1e-6, 1e-4) == (1e-4, 1e-6, 1e-4)

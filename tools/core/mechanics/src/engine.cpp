@@ -1344,7 +1344,7 @@ struct Engine {
           if constexpr (ND > D) s.rotation[i] += spin + dq.template segment<ND - D>(static_cast<long>(i) * ND + D);
         }
       }
-      moved = (moved * (1.0 + dE.norm()) + umax * std::min(scale, 1.0)) * (1.0 + 1e-12) + 1e-12 * extent;
+      moved = (moved * (1.0 + dE.norm()) + umax * scale) * (1.0 + 1e-12) + 1e-12 * extent;
       w.ensure_list(s, &moved);
       w.template evaluate<ND>(s, /*settle=*/true);  // accept() and restart_history() fused in
       if (!w.g.allFinite()) break;
