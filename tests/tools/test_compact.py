@@ -2,11 +2,15 @@
 
 Frictionless, so it does not need the frictional engine (not a `physics` test)."""
 import json
+import os
+import signal
+import subprocess
 
 import h5py
+import numpy as np
 import pytest
 
-from conftest import run
+from conftest import run, tool
 
 
 def attrs(path):
@@ -61,3 +65,115 @@ def test_an_unconverged_final_equilibrium_is_written_flagged_and_exits_1(tmp):
     run("compact", tmp / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--threads", "1", "--out", tmp / "ok.h5")
     p, _ = attrs(tmp / "ok.h5")
     assert p["converged"] == "1" and p["status"] == "done"
+
+
+# --- Checkpoints and --resume (issue 7: a 10^5-sphere compaction takes hours) ---------------------
+
+def kill_after_checkpoints(args, out, count, phase=""):
+    """Start compact --resume and SIGKILL it right after its `count`-th checkpoint line (in
+    `phase`, if given). Returns True if it was killed (False: it ended first)."""
+    p = subprocess.Popen([tool("compact"), *map(str, args), "--out", str(out), "--resume"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    seen = 0
+    for line in p.stderr:
+        if line.startswith("compact: checkpoint in phase " + phase):
+            seen += 1
+            if seen == count:
+                os.kill(p.pid, signal.SIGKILL)
+                break
+    p.wait()
+    p.stderr.close()
+    return p.returncode == -signal.SIGKILL
+
+
+def same_result(ref, got):
+    with h5py.File(ref) as a, h5py.File(got) as b:
+        for ds in ["particles/trajectory/position/value", "particles/trajectory/box/edges/value",
+                   "connectivity/contacts/normal_force", "connectivity/contacts/i", "connectivity/contacts/j"]:
+            assert np.array_equal(a[ds][()], b[ds][()]), ds
+        for name in a["observables"]:
+            for k in ("step", "value"):
+                assert np.array_equal(a["observables"][name][k][()], b["observables"][name][k][()]), (name, k)
+        pa, pb = dict(a["parameters"].attrs), dict(b["parameters"].attrs)
+        for k in set(pa) | set(pb):
+            if k in ("seconds", "solver_seconds", "resume_count", "resume_command_lines"):
+                continue
+            assert pa.get(k) == pb.get(k), k
+        assert int(a.attrs["complete"]) == 1 and int(b.attrs["complete"]) == 1
+        return int(pb["resume_count"])
+
+
+def test_sigkill_and_resume_give_the_uninterrupted_result(tmp, monkeypatch):
+    """Killed at random moments and resumed each time, a compaction with checkpoints ends in the
+    uninterrupted run's state bit for bit. The working order is re-chosen at every checkpoint, so
+    it is switched on here for 200 spheres (GRANULAR_ORDER_FROM) to be part of what is checked."""
+    monkeypatch.setenv("GRANULAR_ORDER_FROM", "100")
+    run("pack", "--dim", "3", "--n", "200", "--phi", "0.30", "--seed", "1", "--out", tmp / "loose.h5")
+    args = [tmp / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--threads", "1", "--checkpoint-every", "500"]
+    run("compact", *args, "--out", tmp / "ref.h5")
+    out = tmp / "killed.h5"
+    kills = 0
+    for count in (1, 2, 3, 2, 3):  # checkpoints to pass before each kill
+        if not kill_after_checkpoints(args, out, count):
+            break
+        kills += 1
+        # at any moment the output path holds the last checkpoint, a complete readable file
+        with h5py.File(out) as f:
+            assert int(f.attrs["complete"]) == 0
+            assert f["parameters"].attrs["status"].startswith("checkpoint (phase ")
+    assert kills >= 3
+    r = run("compact", *args, "--out", out, "--resume")
+    assert not list(tmp.glob(".killed.h5.tmp.*"))
+    assert same_result(tmp / "ref.h5", out) >= kills
+    # without checkpoints the same job jams in a packing of the same ensemble: the chunks restart
+    # FIRE from rest and the order is re-chosen, so the path is another one (not the same bits).
+    # At 200 spheres phi scatters by 0.003 (std.) over seeds 1-6 (0.6269-0.6354); measured here:
+    # 0.6300 without, 0.6325 with checkpoints (and without the reordering: 0.63340 both ways)
+    run("compact", *args[:-2], "--out", tmp / "plain.h5")
+    pa, _ = attrs(tmp / "plain.h5")
+    pr, _ = attrs(tmp / "ref.h5")
+    assert float(pr["solid_fraction"]) == pytest.approx(float(pa["solid_fraction"]), abs=6e-3)
+    assert pr["converged"] == "1" and pr["jammed"] == "1"
+
+
+def test_a_resumed_shear_cycle_compaction_repeats_the_uninterrupted_one(tmp):
+    """The other path: jammed at P, then shear cycles (Newton increments) until the target."""
+    run("pack", "--dim", "3", "--n", "60", "--phi", "0.30", "--seed", "2", "--out", tmp / "loose.h5")
+    args = [tmp / "loose.h5", "--phi", "0.634", "--threads", "1", "--checkpoint-every", "100"]
+    run("compact", *args, "--out", tmp / "ref.h5")
+    p, _ = attrs(tmp / "ref.h5")
+    assert int(p["cycles"]) >= 2
+    out = tmp / "killed.h5"
+    assert kill_after_checkpoints(args, out, 2, phase="cycles")
+    with h5py.File(out) as f:
+        assert f["parameters"].attrs["checkpoint_phase"] == "cycles"
+    run("compact", *args, "--out", out, "--resume")
+    assert same_result(tmp / "ref.h5", out) == 1
+
+
+def test_resume_refuses_other_options_and_leaves_a_complete_file_alone(tmp):
+    run("pack", "--dim", "3", "--n", "100", "--phi", "0.30", "--seed", "4", "--out", tmp / "loose.h5")
+    args = [tmp / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--threads", "1", "--checkpoint-every", "500"]
+    out = tmp / "dense.h5"
+    assert kill_after_checkpoints(args, out, 2)
+    before = out.read_bytes()
+    # another pressure is another run: refused, naming the options, and the checkpoint is kept
+    r = run("compact", *args, "--pressure", "1e-4", "--out", out, "--resume", check=False)
+    assert r.returncode == 2 and "options differ" in r.stderr and "pressure" in r.stderr
+    assert out.read_bytes() == before
+    # without --resume an existing checkpoint is not overwritten either
+    r = run("compact", *args, "--out", out, check=False)
+    assert r.returncode != 0 and out.read_bytes() == before
+    # --threads may change
+    run("compact", *args[:-4], "--threads", "2", *args[-2:], "--out", out, "--resume")
+    p, _ = attrs(out)
+    assert p["status"] == "done" and p["resume_count"] == "1"
+    done = out.read_bytes()
+    r = run("compact", *args, "--out", out, "--resume")
+    assert "nothing to resume" in r.stderr and out.read_bytes() == done
+    # bad interval
+    r = run("compact", *args[:-1], "-5", "--out", tmp / "x.h5", check=False)
+    assert r.returncode == 2 and "--checkpoint-every -5" in r.stderr
+    # a file compact did not write is not resumed
+    r = run("compact", *args, "--out", tmp / "loose.h5", "--resume", check=False)
+    assert r.returncode == 2 and "not a file compact wrote" in r.stderr

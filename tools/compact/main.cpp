@@ -1,6 +1,8 @@
 // compact: dense random packing by frictionless compaction under isotropic pressure with cyclic
 // shear (paper Sec. V). Parses, reads, calls run_compact, writes.
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -10,6 +12,7 @@
 
 using namespace granular;
 namespace mech = granular::mechanics;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -20,30 +23,169 @@ std::string num(double v) {
   return os.str();
 }
 
-template <int D>
-io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const io::Provenance& prov,
-                            std::string& failure) {
-  mech::CompactResult<D> r;
+// Doubles the cursor needs back exactly (a resumed run repeats the uninterrupted one bit for bit).
+std::string exact(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%a", v);
+  return buf;
+}
+double parse_double(const std::map<std::string, std::string>& p, const std::string& key, const std::string& file) {
+  auto it = p.find(key);
+  if (it == p.end()) throw io::InputError(file + ": checkpoint has no '" + key + "'");
   try {
-    r = mech::run_compact<D>(opt, s);
-  } catch (const mech::CompactFailed& e) {
-    throw cli::RunFailed(e.what());
+    return std::stod(it->second);  // reads %a (hexadecimal) as well as decimal
+  } catch (const std::exception&) {
+    throw io::InputError(file + ": checkpoint '" + key + "' = '" + it->second + "' is not a number");
   }
-  const bool frictional = opt.mechanics.mu > 0;
-  io::FileModel m = io::model_from_state(s, "state", prov, frictional);
-  // The compaction history, one row per increment (time = increment index).
+}
+long long parse_count(const std::map<std::string, std::string>& p, const std::string& key, const std::string& file) {
+  const double v = parse_double(p, key, file);
+  if (!(v >= 0) || v != std::floor(v)) throw io::InputError(file + ": checkpoint '" + key + "' is not a count");
+  return static_cast<long long>(v);
+}
+
+const char* const kHistory[] = {"solid_fraction", "pressure", "coordination", "coordination_nonrattler",
+                                "rattlers", "iterations", "converged"};
+
+// The compaction history (one row per increment, time = increment index) and the run's counters.
+template <int D>
+void add_history(io::FileModel& m, const mech::CompactResult<D>& r) {
   auto series = [&](const std::string& name, auto get) {
     io::Series sr;
     for (const auto& h : r.history) sr.append(h.increment, static_cast<double>(h.increment), {get(h)});
     m.observables["compaction_" + name] = sr;
   };
-  series("solid_fraction", [](const mech::CompactRecord& h) { return h.phi; });
-  series("pressure", [](const mech::CompactRecord& h) { return h.pressure; });
-  series("coordination", [](const mech::CompactRecord& h) { return h.z; });
-  series("coordination_nonrattler", [](const mech::CompactRecord& h) { return h.z_nonrattler; });
-  series("rattlers", [](const mech::CompactRecord& h) { return double(h.rattlers); });
-  series("iterations", [](const mech::CompactRecord& h) { return double(h.iterations); });
-  series("converged", [](const mech::CompactRecord& h) { return h.converged ? 1.0 : 0.0; });
+  series(kHistory[0], [](const mech::CompactRecord& h) { return h.phi; });
+  series(kHistory[1], [](const mech::CompactRecord& h) { return h.pressure; });
+  series(kHistory[2], [](const mech::CompactRecord& h) { return h.z; });
+  series(kHistory[3], [](const mech::CompactRecord& h) { return h.z_nonrattler; });
+  series(kHistory[4], [](const mech::CompactRecord& h) { return double(h.rattlers); });
+  series(kHistory[5], [](const mech::CompactRecord& h) { return double(h.iterations); });
+  series(kHistory[6], [](const mech::CompactRecord& h) { return h.converged ? 1.0 : 0.0; });
+  m.parameters["cycles"] = std::to_string(r.cycles);
+  m.parameters["increments"] = std::to_string(r.increments);
+  m.parameters["seconds"] = num(r.seconds);
+  m.parameters["iterations"] = std::to_string(r.iterations);
+  m.parameters["relaxation_steps"] = std::to_string(r.relaxation_steps);
+  m.parameters["solver_iterations"] = std::to_string(r.solver_iterations);
+  m.parameters["solver_seconds"] = num(r.solver_seconds);
+  m.parameters["cuts"] = std::to_string(r.cuts);
+}
+
+// What a checkpoint holds besides its state: the history and counters, the cursor.
+template <int D>
+mech::CompactResume<D> resume_of(const io::FileModel& m, const std::string& file) {
+  mech::CompactResume<D> rs;
+  auto& r = rs.so_far;
+  const auto& p = m.parameters;
+  r.cycles = static_cast<int>(parse_count(p, "cycles", file));
+  r.increments = static_cast<int>(parse_count(p, "increments", file));
+  r.seconds = parse_double(p, "seconds", file);
+  r.iterations = parse_count(p, "iterations", file);
+  r.relaxation_steps = parse_count(p, "relaxation_steps", file);
+  r.solver_iterations = parse_count(p, "solver_iterations", file);
+  r.solver_seconds = parse_double(p, "solver_seconds", file);
+  r.cuts = static_cast<int>(parse_count(p, "cuts", file));
+  std::vector<const io::Series*> cols;
+  for (const char* name : kHistory) {
+    auto it = m.observables.find(std::string("compaction_") + name);
+    if (it == m.observables.end()) throw io::InputError(file + ": checkpoint has no compaction_" + name);
+    if (!cols.empty() && it->second.rows() != cols[0]->rows())
+      throw io::InputError(file + ": checkpoint's compaction history has columns of different lengths");
+    cols.push_back(&it->second);
+  }
+  for (std::size_t k = 0; k < cols[0]->rows(); ++k) {
+    mech::CompactRecord h;
+    h.increment = cols[0]->step[k];
+    h.phi = cols[0]->value[k];
+    h.pressure = cols[1]->value[k];
+    h.z = cols[2]->value[k];
+    h.z_nonrattler = cols[3]->value[k];
+    h.rattlers = static_cast<int>(cols[4]->value[k]);
+    h.iterations = static_cast<int>(cols[5]->value[k]);
+    h.converged = cols[6]->value[k] != 0.0;
+    r.history.push_back(h);
+  }
+  auto& c = rs.cursor;
+  auto phase = p.find("checkpoint_phase");
+  if (phase == p.end()) throw io::InputError(file + ": checkpoint has no 'checkpoint_phase'");
+  c.phase = phase->second;
+  if (c.phase != "approach" && c.phase != "equilibrate" && c.phase != "cycles" && c.phase != "final")
+    throw io::InputError(file + ": checkpoint phase '" + c.phase + "' is not approach|equilibrate|cycles|final");
+  c.approach_step = parse_double(p, "checkpoint_approach_step", file);
+  c.approach_attempts = parse_count(p, "checkpoint_approach_attempts", file);
+  c.rung_target = parse_double(p, "checkpoint_rung_target", file);
+  c.rung_steps = parse_count(p, "checkpoint_rung_steps", file);
+  c.since_best = static_cast<int>(parse_count(p, "checkpoint_since_best", file));
+  c.best_phi = parse_double(p, "checkpoint_best_phi", file);
+  c.records = parse_count(p, "checkpoint_records", file);
+  if (c.records != static_cast<long long>(r.history.size()))
+    throw io::InputError(file + ": checkpoint's cursor and history disagree");
+  return rs;
+}
+
+template <int D>
+void add_cursor(io::FileModel& m, const mech::CompactCursor& c) {
+  m.parameters["checkpoint_phase"] = c.phase;
+  m.parameters["checkpoint_approach_step"] = exact(c.approach_step);
+  m.parameters["checkpoint_approach_attempts"] = std::to_string(c.approach_attempts);
+  m.parameters["checkpoint_rung_target"] = exact(c.rung_target);
+  m.parameters["checkpoint_rung_steps"] = std::to_string(c.rung_steps);
+  m.parameters["checkpoint_since_best"] = std::to_string(c.since_best);
+  m.parameters["checkpoint_best_phi"] = exact(c.best_phi);
+  m.parameters["checkpoint_records"] = std::to_string(c.records);
+}
+
+// How the run was asked for, as a checkpoint records it: a resume must ask for the same run.
+// --threads and --log-level may change (the result does not depend on them), and so may the input
+// path (the checkpoint holds the state).
+struct Run {
+  io::Provenance prov;
+  std::string options;                               // the effective options (JSON) that must match
+  std::map<std::string, std::string> resume_params;  // resume_count, resume_command_lines
+  const mech::CompactResume<2>* resume2 = nullptr;
+  const mech::CompactResume<3>* resume3 = nullptr;
+  fs::path out;
+  bool force = false;
+};
+
+template <int D>
+io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const Run& run, std::string& failure) {
+  const bool frictional = opt.mechanics.mu > 0;
+  auto stamp = [&](io::FileModel& m) {
+    m.parameters["compact_options"] = run.options;
+    for (const auto& [k, v] : run.resume_params) m.parameters[k] = v;
+  };
+  // Each checkpoint replaces the last one at the output path, atomically, with complete = 0.
+  bool checkpointed = run.resume2 || run.resume3;  // the output path holds our checkpoint
+  const mech::CompactCheckpoint<D> checkpoint = [&](const State<D>& user, const mech::CompactCursor& c,
+                                                    const mech::CompactResult<D>& so_far) {
+    io::FileModel m = io::model_from_state(user, "state", run.prov, frictional);
+    m.complete = false;
+    add_history(m, so_far);
+    add_cursor<D>(m, c);
+    stamp(m);
+    m.parameters["status"] = "checkpoint (phase " + c.phase + "): continue with --resume";
+    io::write_file(run.out, m, {run.force, /*replace_incomplete=*/true});
+    checkpointed = true;
+    cli::log(cli::LogLevel::kInfo, "checkpoint in phase " + c.phase + " after " + std::to_string(so_far.relaxation_steps) +
+                                       " FIRE steps: " + run.out.string());
+  };
+  const mech::CompactResume<D>* resume = nullptr;
+  if constexpr (D == 2) resume = run.resume2;
+  else resume = run.resume3;
+  mech::CompactResult<D> r;
+  try {
+    r = mech::run_compact<D>(opt, s, checkpoint, resume);
+  } catch (const mech::CompactFailed& e) {
+    // A checkpoint of a run that cannot reach its target would only fail again: it goes.
+    std::error_code ec;
+    if (checkpointed) fs::remove(run.out, ec);
+    throw cli::RunFailed(e.what());
+  }
+  io::FileModel m = io::model_from_state(s, "state", run.prov, frictional);
+  add_history(m, r);
+  stamp(m);
   const auto& f = r.final;
   m.parameters["solid_fraction"] = num(r.phi);
   m.parameters["pressure"] = num(r.pressure_target);
@@ -56,14 +198,6 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
   m.parameters["mean_overlap"] = num(f.mean_overlap);
   m.parameters["compaction_mu"] = num(opt.mechanics.mu);
   m.parameters["compaction_equilibrate"] = std::string(mech::to_string(opt.equilibrate));
-  m.parameters["cycles"] = std::to_string(r.cycles);
-  m.parameters["increments"] = std::to_string(r.increments);
-  m.parameters["seconds"] = num(r.seconds);
-  m.parameters["iterations"] = std::to_string(r.iterations);
-  m.parameters["relaxation_steps"] = std::to_string(r.relaxation_steps);
-  m.parameters["solver_iterations"] = std::to_string(r.solver_iterations);
-  m.parameters["solver_seconds"] = num(r.solver_seconds);
-  m.parameters["cuts"] = std::to_string(r.cuts);
   if (!r.note.empty()) m.parameters["note"] = r.note;
   std::ostringstream os;
   os << "phi = " << num(r.phi) << ", p = " << num(r.pressure) << " (target " << num(r.pressure_target) << ")"
@@ -122,6 +256,12 @@ int main(int argc, char** argv) {
                    ways + ": how a frictional increment reaches equilibrium (auto: relaxation first with "
                           "friction, as deform; newton: the paper's Newton loop)")
         ->capture_default_str();
+    app.add_option("--checkpoint-every", opt.checkpoint_every,
+                   "a checkpoint (the state so far, in --out with complete = 0) every K FIRE steps; 0: none. "
+                   "Relaxations then run in chunks of K steps, in a resumed run alike")
+        ->capture_default_str();
+    bool resume = false;
+    app.add_flag("--resume", resume, "continue an interrupted run from the checkpoint in --out (same options)");
     cli::add_common(app, common, /*seed=*/false, /*threads=*/true);
     cli::parse(app, argc, argv);
     cli::set_log_level(common.log_level);
@@ -144,7 +284,8 @@ int main(int argc, char** argv) {
     if (!(opt.shear_amplitude > 0 && opt.shear_amplitude < 0.5))
       throw cli::UsageError("--shear-amplitude " + num(opt.shear_amplitude) + ": must be in (0, 0.5)");
     if (opt.max_cycles < 0) throw cli::UsageError("--cycles must be >= 0");
-    io::check_output_path(common.out, {common.force});
+    if (opt.checkpoint_every < 0)
+      throw cli::UsageError("--checkpoint-every " + std::to_string(opt.checkpoint_every) + ": must be >= 0");
 
     io::FileModel in = io::read_file(input);
     AnyState any = io::state_from_model(in, input);
@@ -163,16 +304,58 @@ int main(int argc, char** argv) {
         },
         any);
 
-    nlohmann::json j = {{"input", input},           {"phi", opt.phi_target},  {"pressure", *opt.pressure},
+    // The options that decide the result (a resume must repeat them), then the provenance's.
+    nlohmann::json j = {{"phi", opt.phi_target},  {"pressure", *opt.pressure},
                         {"mu", opt.mechanics.mu},   {"solver", solver},       {"tolerance", opt.mechanics.tolerance},
                         {"shear_amplitude", opt.shear_amplitude}, {"cycles", opt.max_cycles},
                         {"stop_at_jamming", opt.stop_at_jamming}, {"approach", approach},
-                        {"threads", opt.mechanics.threads}};
-    const io::Provenance prov =
-        cli::make_provenance("compact", argc, argv, j.dump(), {input}, {cli::provenance_json(in.provenance)});
+                        {"equilibrate", equilibrate}, {"checkpoint_every", opt.checkpoint_every}};
+    Run run;
+    run.options = j.dump();
+    run.out = common.out;
+    run.force = common.force;
+    j["input"] = input;
+    j["threads"] = opt.mechanics.threads;
+    run.prov = cli::make_provenance("compact", argc, argv, j.dump(), {input}, {cli::provenance_json(in.provenance)});
+    run.resume_params = {{"resume_count", "0"}, {"resume_command_lines", ""}};
+
+    // --resume: the checkpoint in --out, if there is one, replaces the input.
+    std::optional<mech::CompactResume<2>> resume2;
+    std::optional<mech::CompactResume<3>> resume3;
+    if (resume) cli::remove_stale_temporaries(common.out);
+    if (resume && fs::exists(common.out)) {
+      io::FileModel prev = io::read_file(common.out);
+      auto opts = prev.parameters.find("compact_options");
+      if (opts == prev.parameters.end())
+        throw cli::UsageError("--resume " + common.out.string() + ": not a file compact wrote");
+      if (opts->second != run.options)
+        throw cli::UsageError("--resume " + common.out.string() + ": options differ (the file's: " + opts->second +
+                              "; asked: " + run.options + ")");
+      if (prev.complete) {
+        auto st = prev.parameters.find("status");
+        if (st != prev.parameters.end() && st->second != "done")
+          throw cli::RunFailed(common.out.string() + ": the run already ended: " + st->second);
+        cli::log(cli::LogLevel::kInfo, common.out.string() + " is complete: nothing to resume");
+        return 0;
+      }
+      any = io::state_from_model(prev, common.out.string());
+      if (std::visit([](auto& s) { return std::decay_t<decltype(s.box)>::kDim; }, any) != dim)
+        throw cli::UsageError("--resume " + common.out.string() + ": the checkpoint's dimension is not the input's");
+      if (dim == 2) resume2 = resume_of<2>(prev, common.out.string());
+      else resume3 = resume_of<3>(prev, common.out.string());
+      run.prov = prev.provenance;
+      const std::string lines = prev.parameters["resume_command_lines"];
+      run.resume_params["resume_count"] = std::to_string(parse_count(prev.parameters, "resume_count", common.out.string()) + 1);
+      run.resume_params["resume_command_lines"] =
+          (lines.empty() ? "" : lines + "\n") + cli::make_provenance("compact", argc, argv, "", {}).command_line;
+      run.resume2 = resume2 ? &*resume2 : nullptr;
+      run.resume3 = resume3 ? &*resume3 : nullptr;
+    } else {
+      io::check_output_path(common.out, {common.force});
+    }
     std::string failure;
-    io::FileModel out = std::visit([&](auto& s) { return compact_state(s, opt, prov, failure); }, any);
-    io::write_file(common.out, out, {common.force});
+    io::FileModel out = std::visit([&](auto& s) { return compact_state(s, opt, run, failure); }, any);
+    io::write_file(common.out, out, {common.force, /*replace_incomplete=*/opt.checkpoint_every > 0 || resume});
     if (!failure.empty()) throw cli::RunFailed(common.out.string() + ": " + failure);
     return 0;
   });

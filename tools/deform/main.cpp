@@ -21,20 +21,6 @@ std::string num(double v) {
   return os.str();
 }
 
-// Temporary files `.NAME.tmp.PID` that a killed writer left next to `out` (its PID is gone).
-void remove_stale_temporaries(const fs::path& out) {
-  const fs::path dir = out.parent_path().empty() ? fs::path(".") : out.parent_path();
-  const std::string prefix = "." + out.filename().string() + ".tmp.";
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(dir, ec)) {
-    const std::string name = e.path().filename().string();
-    if (name.rfind(prefix, 0) != 0) continue;
-    const std::string pid = name.substr(prefix.size());
-    if (pid.empty() || pid.find_first_not_of("0123456789") != std::string::npos) continue;
-    if (!fs::exists("/proc/" + pid, ec)) fs::remove(e.path(), ec);
-  }
-}
-
 struct Cmd {
   std::string input;
   deform::DeformOptions opt;
@@ -52,7 +38,7 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
 
   // Resume point, if asked and there is something to resume.
   std::optional<deform::ResumePoint<D>> rp;
-  if (cmd.resume) remove_stale_temporaries(out);
+  if (cmd.resume) cli::remove_stale_temporaries(out);
   if (cmd.resume && fs::exists(out)) {
     io::FileModel prev = io::read_file(out);
     const std::string why = deform::options_mismatch(prev.parameters, params);

@@ -126,6 +126,20 @@ std::string provenance_json(const io::Provenance& p) {
   return j.dump();
 }
 
+void remove_stale_temporaries(const std::filesystem::path& out) {
+  namespace fs = std::filesystem;
+  const fs::path dir = out.parent_path().empty() ? fs::path(".") : out.parent_path();
+  const std::string prefix = "." + out.filename().string() + ".tmp.";
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const std::string pid = name.substr(prefix.size());
+    if (pid.empty() || pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    if (!fs::exists("/proc/" + pid, ec)) fs::remove(e.path(), ec);
+  }
+}
+
 int set_threads(int requested) {
   if (requested < 0) throw UsageError("--threads " + std::to_string(requested) + ": must be >= 0");
   if (requested > 0) omp_set_num_threads(requested);

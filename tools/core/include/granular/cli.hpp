@@ -65,6 +65,10 @@ std::string provenance_json(const io::Provenance& p);
 const std::string& version();
 const std::string& git_describe();
 
+/// Remove the temporary files `.NAME.tmp.PID` that a killed writer (its PID gone) left next to
+/// `out` (io::write_file's), before a --resume writes there again.
+void remove_stale_temporaries(const std::filesystem::path& out);
+
 /// Apply --threads (OpenMP); returns the count in use.
 int set_threads(int requested);
 

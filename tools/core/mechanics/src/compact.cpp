@@ -23,6 +23,46 @@ struct Compactor {
   Workspace<D> ws;
   double P = 0.0;
   long long inc = 0;
+  // Checkpoints (CompactOptions::checkpoint_every). At each one the state goes back to the caller's
+  // numbering for the callback and comes back in a working order chosen afresh from it, and the
+  // workspace (neighbour list, pair order, factorisation) is rebuilt: exactly what a run resumed
+  // from the written state does, so the two continue with the same bits. A relaxation is cut into
+  // chunks of checkpoint_every FIRE steps, each starting FIRE from rest, in both runs alike.
+  WorkingOrder<D>* order = nullptr;
+  const CompactCheckpoint<D>* checkpoint_fn = nullptr;
+  const CompactCursor* resume = nullptr;  // consumed by the phase it names
+  long long work_at_checkpoint = 0;
+  Clock::time_point t0 = Clock::now();
+  double seconds_before = 0.0;  // of the runs before a resume
+
+  long long work() const { return r.relaxation_steps + r.iterations; }
+  bool checkpointing() const { return o.checkpoint_every > 0 && checkpoint_fn && *checkpoint_fn; }
+  void checkpoint_now(CompactCursor c) {
+    if (!checkpointing()) return;
+    c.records = inc;
+    r.seconds = seconds_before + std::chrono::duration<double>(Clock::now() - t0).count();
+    const State<D> user = order->leave(s);
+    (*checkpoint_fn)(user, c, r);
+    s = order->enter(user);
+    ws = Workspace<D>();
+    work_at_checkpoint = work();
+  }
+  // A safe point: a checkpoint once checkpoint_every of work has been done since the last one.
+  void safe_point(const CompactCursor& c) {
+    if (checkpointing() && work() - work_at_checkpoint >= o.checkpoint_every) checkpoint_now(c);
+  }
+  // The resume cursor if it is for `phase` (then used up), else null.
+  const CompactCursor* resuming(const std::string& phase) {
+    if (!resume || resume->phase != phase) return nullptr;
+    const CompactCursor* c = resume;
+    resume = nullptr;
+    return c;
+  }
+  static CompactCursor at_phase(const std::string& phase) {
+    CompactCursor c;
+    c.phase = phase;
+    return c;
+  }
 
   void log(const std::string& line) const {
     if (o.log) o.log(line);
@@ -75,8 +115,13 @@ struct Compactor {
     const double carry = mech.mu > 0 ? o.frictional_jam_fraction : o.jam_fraction;
     const double overshoot = mech.mu > 0 ? 1.5 : 4.0;
     State<D> saved;
-    int attempts = 0;
+    long long attempts = 0;
+    if (const CompactCursor* c = resuming("approach")) step = c->approach_step, attempts = c->approach_attempts;
     while (true) {
+      CompactCursor here = at_phase("approach");
+      here.approach_step = step;
+      here.approach_attempts = attempts;
+      safe_point(here);
       const double phi = s.solid_fraction();
       const double room = std::log(o.phi_target / phi);  // volumetric strain left to the target
       if (room <= 1e-12) return false;
@@ -130,7 +175,13 @@ struct Compactor {
     double step = o.approach_increment;
     const double carry = o.fire_jam_fraction * P;
     State<D> saved;
-    for (int attempts = 0;; ++attempts) {
+    long long attempts = 0;
+    if (const CompactCursor* c = resuming("approach")) step = c->approach_step, attempts = c->approach_attempts;
+    for (;; ++attempts) {
+      CompactCursor here = at_phase("approach");
+      here.approach_step = step;
+      here.approach_attempts = attempts;
+      safe_point(here);
       const double phi = s.solid_fraction();
       const double room = std::log(o.phi_target / phi);
       if (room <= 1e-12) return false;
@@ -179,28 +230,51 @@ struct Compactor {
   // ratio 5 on seed 1: 164 400. The state at P is as before (phi and Z within 1e-4 and 0.02). The
   // last rung can land just above P (40 disks: 3.06 P -> 1.02 P): it is short, and it is what
   // these figures measured.
-  void settle_by_relaxation(const std::string& stage) {
+  void settle_by_relaxation(const std::string& stage, const CompactCursor* from) {
     const double ratio = o.barostat_ladder_ratio;
-    for (double target = ratio > 1.0 ? measure(s, mech).pressure / ratio : 0.0; target > P; target /= ratio) {
-      const RelaxResult lr = relax_under_control(s, StrainControl<D>::isotropic_pressure(target), mech, ws,
-                                                 o.fire_approach_tolerance, o.final_relaxation_steps);
-      r.relaxation_steps += lr.steps;
+    double target = ratio > 1.0 ? measure(s, mech).pressure / ratio : 0.0;
+    long long done = 0;
+    if (from && from->rung_target > 0.0) target = from->rung_target, done = from->rung_steps;
+    for (; target > P; target /= ratio, done = 0) {
+      const RelaxResult lr = relax_rung(stage, target, o.fire_approach_tolerance, done);
       if (o.debug)
         log(stage + ": relaxed at p/P " + std::to_string(target / P) + " in " + std::to_string(lr.steps) + " steps");
     }
-    const RelaxResult rr = relax_under_control(s, StrainControl<D>::isotropic_pressure(P), mech, ws, mech.tolerance,
-                                               o.final_relaxation_steps);
-    r.relaxation_steps += rr.steps;
+    const RelaxResult rr = relax_rung(stage, P, mech.tolerance, done);
     if (o.debug)
       log(stage + ": relaxed at P in " + std::to_string(rr.steps) + " steps (residual " + std::to_string(rr.residual) +
           ", p/P " + std::to_string(rr.pressure / P) + ")");
   }
 
+  // One rung of the barostat ladder, `done` of its FIRE steps already spent (a resumed rung), in
+  // chunks of checkpoint_every steps with a checkpoint between them. Returns the last chunk's
+  // result with the rung's steps.
+  RelaxResult relax_rung(const std::string& stage, double target, double tolerance, long long done) {
+    const auto control = StrainControl<D>::isotropic_pressure(target);
+    RelaxResult rr;
+    while (true) {
+      long long chunk = std::max(0LL, o.final_relaxation_steps - done);
+      if (checkpointing()) chunk = std::min(chunk, o.checkpoint_every);
+      rr = relax_under_control(s, control, mech, ws, tolerance, chunk);
+      r.relaxation_steps += rr.steps;
+      done += rr.steps;
+      if (rr.balanced || rr.steps < chunk || done >= o.final_relaxation_steps || !checkpointing()) break;
+      CompactCursor here = at_phase(stage);
+      here.rung_target = target;
+      here.rung_steps = done;
+      checkpoint_now(here);
+    }
+    rr.steps = done;
+    return rr;
+  }
+
   bool at_pressure(const std::string& stage) {
+    const CompactCursor* from = resuming(stage);
+    if (!from) safe_point(at_phase(stage));
     if (mech.mu > 0) return ramp_to_pressure(stage);
     MechanicsOptions mo = mech;
     mo.max_iterations = std::max(mech.max_iterations, 400);
-    if (relaxed()) settle_by_relaxation(stage);
+    if (relaxed()) settle_by_relaxation(stage, from);
     ws.substep_fraction = 1.0;
     const auto ir = advance(s, StrainControl<D>::isotropic_pressure(P), mo, ws);
     account(ir);
@@ -274,8 +348,19 @@ struct Compactor {
 
   void run() {
     const double phi0 = s.solid_fraction();
-    log("start: phi " + std::to_string(phi0) + ", " + std::to_string(s.contacts.size()) + " contacts");
+    log((resume ? "resumed in phase " + resume->phase + ": phi " : "start: phi ") + std::to_string(phi0) + ", " +
+        std::to_string(s.contacts.size()) + " contacts");
     const bool relaxed = this->relaxed();
+    // A resumed run skips the phases its checkpoint had finished.
+    const std::string from = resume ? resume->phase : "approach";
+    if (from == "final") {
+      finish_at_pressure();
+      return;
+    }
+    if (from == "equilibrate" || from == "cycles") {
+      shear_to_target();
+      return;
+    }
     bool carries = phi0 < o.phi_target && (relaxed ? approach_relaxed() : approach());
     if (!carries) {
       // Target reached before the packing carries P: balanced at the target volume (relaxed to the
@@ -305,19 +390,34 @@ struct Compactor {
       return;
     }
     if (o.stop_at_jamming) {  // compaction to the pressure P: the balanced state at P is the result
-      r.converged = at_pressure("final");
-      r.final = measure(s, mech);
-      r.jammed = r.final.pressure >= 0.5 * P;
+      finish_at_pressure();
       return;
     }
-    at_pressure("equilibrate");
+    shear_to_target();
+  }
+
+  void finish_at_pressure() {
+    r.converged = at_pressure("final");
+    r.final = measure(s, mech);
+    r.jammed = o.stop_at_jamming ? r.final.pressure >= 0.5 * P : true;
+  }
+
+  // Stages 2-4 of a packing that carries: at P, shear cycles until the target, final equilibrium.
+  void shear_to_target() {
+    const CompactCursor* cycling = resuming("cycles");
+    if (!cycling) at_pressure("equilibrate");
     // Cyclic shear until the target.
     std::vector<std::pair<int, int>> planes;
     if constexpr (D == 2) planes = {{0, 1}};
     else planes = {{0, 1}, {1, 2}, {0, 2}};
     double best = s.solid_fraction();
     int since_best = 0;
+    if (cycling) best = cycling->best_phi, since_best = cycling->since_best;
     while (s.solid_fraction() < o.phi_target) {
+      CompactCursor here = at_phase("cycles");
+      here.best_phi = best;
+      here.since_best = since_best;
+      safe_point(here);
       if (r.cycles >= o.max_cycles || since_best >= o.stall_cycles) {
         // Short of the target by no more than phi_tolerance: reached (the jammed state at P).
         if (s.solid_fraction() >= o.phi_target - o.phi_tolerance) break;
@@ -342,9 +442,7 @@ struct Compactor {
       }
       log("cycle " + std::to_string(r.cycles) + ": " + describe(measure(s, mech)));
     }
-    r.converged = at_pressure("final");
-    r.final = measure(s, mech);
-    r.jammed = true;
+    finish_at_pressure();
   }
 };
 
@@ -353,16 +451,28 @@ struct Compactor {
 double default_compact_pressure(int dim) { return dim == 2 ? 6e-5 : 4e-5; }
 
 template <int D>
-CompactResult<D> run_compact(const CompactOptions& options, State<D>& state) {
+CompactResult<D> run_compact(const CompactOptions& options, State<D>& state, const CompactCheckpoint<D>& checkpoint,
+                             const CompactResume<D>* resume) {
   const auto t0 = Clock::now();
   if (!(options.phi_target > 0.0 && options.phi_target < 1.0))
     throw std::invalid_argument("target solid fraction must be in (0, 1)");
+  if (options.checkpoint_every < 0) throw std::invalid_argument("checkpoint interval must be >= 0");
   CompactResult<D> r;
+  if (resume) r = resume->so_far;
   // The compaction works on a copy in space-filling order (spatial_order.hpp: memory locality at
   // large N); the caller gets its own numbering back, also with a CompactFailed.
   WorkingOrder<D> order(spatial_order_from(options.mechanics));
   State<D> work = order.enter(state);
   Compactor<D> c{options, work, r, options.mechanics};
+  c.order = &order;
+  c.checkpoint_fn = &checkpoint;
+  c.t0 = t0;
+  if (resume) {
+    c.resume = &resume->cursor;
+    c.inc = resume->cursor.records;
+    c.seconds_before = resume->so_far.seconds;
+    c.work_at_checkpoint = c.work();
+  }
   c.P = options.pressure.value_or(default_compact_pressure(D));
   if (!(c.P > 0.0) || !std::isfinite(c.P)) throw std::invalid_argument("pressure must be > 0");
   c.mech.reference_pressure = c.P;
@@ -385,11 +495,13 @@ CompactResult<D> run_compact(const CompactOptions& options, State<D>& state) {
     os << "jammed at P = " << c.P << ": phi " << r.phi << ", p/P = " << r.pressure / c.P;
     r.note = os.str();
   }
-  r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  r.seconds = c.seconds_before + std::chrono::duration<double>(Clock::now() - t0).count();
   return r;
 }
 
-template CompactResult<2> run_compact(const CompactOptions&, State<2>&);
-template CompactResult<3> run_compact(const CompactOptions&, State<3>&);
+template CompactResult<2> run_compact(const CompactOptions&, State<2>&, const CompactCheckpoint<2>&,
+                                      const CompactResume<2>*);
+template CompactResult<3> run_compact(const CompactOptions&, State<3>&, const CompactCheckpoint<3>&,
+                                      const CompactResume<3>*);
 
 }  // namespace granular::mechanics

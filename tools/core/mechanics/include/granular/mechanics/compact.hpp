@@ -63,6 +63,25 @@ struct CompactOptions {
   Equilibrate equilibrate = Equilibrate::kAuto;
   std::function<void(const std::string&)> log;  // progress lines (nullptr = silent)
   bool debug = false;                 // also log every increment
+  // Checkpoints (run_compact's `checkpoint`): every this many FIRE steps within a relaxation, and at
+  // the first safe point after this much work (FIRE steps + Newton iterations) otherwise; 0: none.
+  // A relaxation is then done in chunks of this many steps (each starts FIRE from rest), and at
+  // every checkpoint the working order and the engine's workspace are rebuilt from the state, so a
+  // run resumed from a checkpoint repeats the uninterrupted one bit for bit (compact.cpp says how).
+  long long checkpoint_every = 0;
+};
+
+/// Where a checkpointed compaction stands: the phase and the loop variables of its safe point.
+/// Everything else the run needs is in the state itself and in the result so far.
+struct CompactCursor {
+  std::string phase = "approach";   // "approach", "equilibrate", "cycles" or "final"
+  double approach_step = 0.0;       // approach: volumetric strain of its next increment
+  long long approach_attempts = 0;  // approach: increments tried so far
+  double rung_target = 0.0;         // equilibrate / final: the barostat rung under way (0: not begun)
+  long long rung_steps = 0;         // FIRE steps already spent on that rung
+  int since_best = 0;               // cycles: cycles without progress
+  double best_phi = 0.0;            // cycles: densest solid fraction so far
+  long long records = 0;            // history records so far (the next one's increment index - 1)
 };
 
 /// One record of the compaction history.
@@ -106,10 +125,25 @@ struct CompactFailed : std::runtime_error {
   CompactFailed(const std::string& what, double phi) : std::runtime_error(what), phi_reached(phi) {}
 };
 
+/// Called at each checkpoint with the state (the caller's numbering), the cursor and the result so
+/// far (counters and history; `final`, `phi`, `pressure` not yet set).
+template <int D>
+using CompactCheckpoint = std::function<void(const State<D>&, const CompactCursor&, const CompactResult<D>&)>;
+
+/// A checkpoint to continue from: its state goes in as run_compact's `state`.
+template <int D>
+struct CompactResume {
+  CompactCursor cursor;
+  CompactResult<D> so_far;  // counters and history as the checkpoint recorded them
+};
+
 /// Compact `state` in place. Throws CompactFailed when the target is unreachable (state then holds
 /// the densest state reached; the caller writes nothing), std::invalid_argument on bad options.
+/// With options.checkpoint_every > 0, `checkpoint` is called at each checkpoint; with `resume`,
+/// the run continues from a checkpoint's cursor (state = the checkpoint's state).
 template <int D>
-CompactResult<D> run_compact(const CompactOptions& options, State<D>& state);
+CompactResult<D> run_compact(const CompactOptions& options, State<D>& state, const CompactCheckpoint<D>& checkpoint = {},
+                             const CompactResume<D>* resume = nullptr);
 
 /// The default pressure of a dimension (4e-5 in 3D, 6e-5 in 2D).
 double default_compact_pressure(int dim);
