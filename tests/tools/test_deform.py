@@ -217,3 +217,27 @@ def test_sigkill_and_resume_give_the_uninterrupted_result(tmp, dense):
             assert np.array_equal(a[ds][()], b[ds][()]), ds
         assert b["parameters"].attrs["status"] == "done"
         assert int(b["parameters"].attrs["resume_count"]) >= 1
+
+
+def test_the_snapshot_interval_does_not_change_the_run(tmp):
+    """A snapshot rebuilds the engine's workspace (for an exact resume), and until session 24 it also
+    dropped the predictor's memory: the increment after each snapshot started from the affine motion
+    alone, and in a 1000-sphere triaxial test at tolerance 0.1 q/p fell by 0.1-0.3 after every
+    100th increment. The memory is carried over (and written with the checkpoint), so the run does
+    not depend on where its snapshots fall, to the bit (200 spheres: below the size at which the
+    working order is re-chosen at each snapshot). Before: q/p differed from the 7th increment on,
+    by up to 0.13."""
+    run("pack", "--dim", "3", "--n", "200", "--phi", "0.30", "--seed", "1", "--out", tmp / "loose.h5")
+    run("compact", tmp / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--threads", "1", "--out", tmp / "dense.h5")
+    args = [tmp / "dense.h5", "--mode", "triaxial", "--mu", "0.5", "--increment", "3e-4", "--strain", "0.009",
+            "--tolerance", "0.03", "--threads", "1", "--log-level", "warn"]
+    run("deform", *args, "--snapshot-every", "4", "--out", tmp / "often.h5")
+    run("deform", *args, "--snapshot-every", "1000", "--out", tmp / "once.h5")
+    a, b = observables(tmp / "often.h5"), observables(tmp / "once.h5")
+    assert len(a["stress_ratio"]["value"]) == 31
+    for name in OBSERVABLES:
+        assert np.array_equal(a[name]["value"], b[name]["value"]), name
+    with h5py.File(tmp / "often.h5") as f, h5py.File(tmp / "once.h5") as g:
+        assert np.array_equal(f["particles/trajectory/position/value"][-1], g["particles/trajectory/position/value"][-1])
+        # the checkpoint's predictor memory: one row per particle
+        assert f["tables/resume_predictor/u0"].shape == (200,)

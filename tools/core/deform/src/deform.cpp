@@ -296,6 +296,10 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& user_state, const O
   auto fresh_workspace = [&](mechanics::Workspace<D>& ws) {
     ws = mechanics::Workspace<D>();
     ws.substep_fraction = cur.substep_fraction;
+    mechanics::PredictorMemory<D> pm = cur.predictor;
+    pm.u = order.enter_values(pm.u);
+    pm.rot = order.enter_values(pm.rot);
+    ws.set_predictor_memory(pm, state);
   };
   mechanics::Workspace<D> ws;
   auto emit = [&](const mechanics::IncrementResult<D>& ir) {
@@ -308,6 +312,9 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& user_state, const O
   };
   auto snapshot = [&](SnapshotKind kind) {
     cur.substep_fraction = ws.substep_fraction;
+    cur.predictor = ws.predictor_memory();
+    cur.predictor.u = order.leave_values(cur.predictor.u);
+    cur.predictor.rot = order.leave_values(cur.predictor.rot);
     user_state = order.leave(state);
     if (observer.snapshot) observer.snapshot(user_state, cur, kind);
     state = order.enter(user_state);

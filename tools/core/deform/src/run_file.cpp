@@ -39,6 +39,8 @@ const char* const kCursorNonconv = "resume_nonconverged";
 const char* const kCursorStalled = "resume_stalled";
 const char* const kVolume0 = "volume0";
 const char* const kInitial = "initial_state";  // hydrostatic | isotropic-pressure
+const char* const kPredictorImposed = "resume_predictor_imposed";  // D*D, with the table below
+const char* const kPredictorTable = "resume_predictor";  // columns u0.., rot0.. (caller's numbering)
 
 }  // namespace
 
@@ -153,6 +155,23 @@ void RunRecorder<D>::add_snapshot(const State<D>& s, const Cursor<D>& c) {
   p[kCursorStalled] = std::to_string(c.stalled);
   p[kVolume0] = exact(c.volume0);
   p[kInitial] = c.consolidated ? "hydrostatic" : "isotropic-pressure";
+  // The predictor memory of the last snapshot only (a resume starts from there).
+  model_.tables.erase(kPredictorTable);
+  p.erase(kPredictorImposed);
+  if (!c.predictor.u.empty()) {
+    std::string im;
+    for (double v : flat<D>(c.predictor.imposed)) im += (im.empty() ? "" : " ") + exact(v);
+    p[kPredictorImposed] = im;
+    auto& t = model_.tables[kPredictorTable];
+    for (int a = 0; a < D; ++a) {
+      auto& col = t["u" + std::to_string(a)];
+      for (const auto& u : c.predictor.u) col.push_back(u[a]);
+    }
+    for (int a = 0; !c.predictor.rot.empty() && a < static_cast<int>(Rot<D>::RowsAtCompileTime); ++a) {
+      auto& col = t["rot" + std::to_string(a)];
+      for (const auto& r : c.predictor.rot) col.push_back(r[a]);
+    }
+  }
 }
 
 template <int D>
@@ -181,6 +200,36 @@ ResumePoint<D> resume_point(io::FileModel m, const std::string& name) {
   c.stalled = p.count(kCursorStalled) ? std::stoi(p.at(kCursorStalled)) : 0;
   c.volume0 = parse_double(p.at(kVolume0), kVolume0);
   c.consolidated = p.count(kInitial) && p.at(kInitial) == "hydrostatic";
+  if (p.count(kPredictorImposed)) {  // (files of runs before session 24 have none: the affine start)
+    std::istringstream is(p.at(kPredictorImposed));
+    std::string tok;
+    for (int r = 0; r < D; ++r)
+      for (int k = 0; k < D; ++k) {
+        if (!(is >> tok)) throw io::InputError(name + ": resume predictor strain has fewer than D*D values");
+        c.predictor.imposed(r, k) = parse_double(tok, kPredictorImposed);
+      }
+    auto t = m.tables.find(kPredictorTable);
+    const std::size_t n = m.radius.size();
+    auto column = [&](const std::string& col) -> const std::vector<double>* {
+      if (t == m.tables.end()) return nullptr;
+      auto it = t->second.find(col);
+      return it != t->second.end() && it->second.size() == n ? &it->second : nullptr;
+    };
+    c.predictor.u.assign(n, Vec<D>::Zero());
+    for (int a = 0; a < D; ++a) {
+      const auto* col = column("u" + std::to_string(a));
+      if (!col) throw io::InputError(name + ": resume predictor table misses column u" + std::to_string(a));
+      for (std::size_t i = 0; i < n; ++i) c.predictor.u[i][a] = (*col)[i];
+    }
+    if (column("rot0")) {
+      c.predictor.rot.assign(n, Rot<D>::Zero());
+      for (int a = 0; a < static_cast<int>(Rot<D>::RowsAtCompileTime); ++a) {
+        const auto* col = column("rot" + std::to_string(a));
+        if (!col) throw io::InputError(name + ": resume predictor table misses column rot" + std::to_string(a));
+        for (std::size_t i = 0; i < n; ++i) c.predictor.rot[i][a] = (*col)[i];
+      }
+    }
+  }
   if (m.frames.back().step != c.step)
     throw io::InputError(name + ": last snapshot (step " + std::to_string(m.frames.back().step) +
                          ") does not match the resume point (step " + std::to_string(c.step) + ")");

@@ -48,6 +48,21 @@ class WorkingOrder {
   }
   /// `work` in the numbering of the state last given to enter().
   State<D> leave(const State<D>& work) const { return active_ ? restored(work, order_) : work; }
+  /// Per-particle values (one per particle, or none) between the two numberings.
+  template <class T>
+  std::vector<T> enter_values(const std::vector<T>& user) const {
+    if (!active_ || user.empty()) return user;
+    std::vector<T> work(user.size());
+    for (std::size_t k = 0; k < order_.size(); ++k) work[k] = user[static_cast<std::size_t>(order_[k])];
+    return work;
+  }
+  template <class T>
+  std::vector<T> leave_values(const std::vector<T>& work) const {
+    if (!active_ || work.empty()) return work;
+    std::vector<T> user(work.size());
+    for (std::size_t k = 0; k < order_.size(); ++k) user[static_cast<std::size_t>(order_[k])] = work[k];
+    return user;
+  }
   bool active() const { return active_; }
 
  private:

@@ -970,6 +970,30 @@ struct Workspace<D>::Impl {
 
 template <int D>
 Workspace<D>::Workspace() : impl(std::make_unique<Impl>()) {}
+
+template <int D>
+PredictorMemory<D> Workspace<D>::predictor_memory() const {
+  PredictorMemory<D> m;
+  if (!impl->motion_valid) return m;
+  m.imposed = impl->motion_imposed;
+  m.u = impl->motion_u;
+  m.rot = impl->motion_rot;
+  return m;
+}
+
+template <int D>
+void Workspace<D>::set_predictor_memory(const PredictorMemory<D>& m, const State<D>& ended_at) {
+  Impl& w = *impl;
+  w.motion_valid = !m.u.empty() && static_cast<int>(m.u.size()) == ended_at.size();
+  if (!w.motion_valid) return;
+  w.motion_imposed = m.imposed;
+  w.motion_u = m.u;
+  w.motion_rot = m.rot;
+  // What advance compares with the state to know it continues from where the increment ended.
+  // (A fresh workspace has no list, so configure() does not read these for anything else.)
+  w.x_last = ended_at.position;
+  w.H_last = ended_at.box.edges();
+}
 template <int D>
 Workspace<D>::~Workspace() = default;
 template <int D>

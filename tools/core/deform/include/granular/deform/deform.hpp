@@ -132,6 +132,9 @@ struct Cursor {
   int nonconverged = 0;           // increments that did not converge so far
   int stalled = 0;                // consecutive increments without progress
   bool consolidated = false;      // the initial state is hydrostatic (P I), else p = P only
+  // The engine's predictor memory, in the caller's numbering (Workspace::predictor_memory): the
+  // increment after a snapshot starts as it would have without one.
+  mechanics::PredictorMemory<D> predictor;
 };
 
 /// When a snapshot is taken.

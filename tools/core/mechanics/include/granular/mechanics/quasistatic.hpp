@@ -354,6 +354,15 @@ Measures<D> measure(const State<D>& state, const MechanicsOptions& options);
 template <int D>
 Classification classify(const State<D>& state, const MechanicsOptions& options);
 
+/// advance's predictor memory (MechanicsOptions::predictor): the imposed strain of the last whole
+/// increment and each particle's non-affine displacement and rotation in it. Empty `u`: none.
+template <int D>
+struct PredictorMemory {
+  Mat<D> imposed = Mat<D>::Zero();
+  std::vector<Vec<D>> u;
+  std::vector<Rot<D>> rot;  // empty when frictionless
+};
+
 /// Reusable buffers, neighbour list, factorisation and step-size memory of the engine. One per
 /// running simulation; not thread-safe; cheap to construct.
 template <int D>
@@ -366,6 +375,13 @@ class Workspace {
   /// Sub-step size memory of `advance`, as a fraction of the requested increment (1 = whole).
   /// Halved on a cut, grown back (x2) after sub-steps that converge easily.
   double substep_fraction = 1.0;
+  /// The predictor memory, to carry over a fresh workspace (a deform snapshot): without it the
+  /// next increment starts from the affine motion alone, and a run's path depended on where its
+  /// snapshots fell.
+  PredictorMemory<D> predictor_memory() const;
+  /// Restore it for `ended_at`, the state its increment ended in (the next increment predicts only
+  /// from there).
+  void set_predictor_memory(const PredictorMemory<D>& memory, const State<D>& ended_at);
   struct Impl;
   std::unique_ptr<Impl> impl;
 };
