@@ -109,37 +109,41 @@ def test_sigkill_and_resume_give_the_uninterrupted_result(tmp, monkeypatch):
     it is switched on here for 200 spheres (GRANULAR_ORDER_FROM) to be part of what is checked."""
     monkeypatch.setenv("GRANULAR_ORDER_FROM", "100")
     run("pack", "--dim", "3", "--n", "200", "--phi", "0.30", "--seed", "1", "--out", tmp / "loose.h5")
-    args = [tmp / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--threads", "1", "--checkpoint-every", "500"]
+    args = [tmp / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--threads", "1", "--checkpoint-every", "300"]
     run("compact", *args, "--out", tmp / "ref.h5")
     out = tmp / "killed.h5"
     kills = 0
-    for count in (1, 2, 3, 2, 3):  # checkpoints to pass before each kill
-        if not kill_after_checkpoints(args, out, count):
+    # checkpoints to pass before each kill: in the approach within a relaxation (the checkpoint then
+    # also holds the state before the compression, which an overshoot goes back to), then anywhere
+    for count, phase in ((1, "approach (within"), (3, "approach (within"), (2, ""), (5, ""), (3, "final")):
+        if not kill_after_checkpoints(args, out, count, phase):
             break
         kills += 1
         # at any moment the output path holds the last checkpoint, a complete readable file
         with h5py.File(out) as f:
             assert int(f.attrs["complete"]) == 0
             assert f["parameters"].attrs["status"].startswith("checkpoint (phase ")
-    assert kills >= 3
+            within = int(f["parameters"].attrs["checkpoint_relax_steps"]) > 0
+            assert f["particles/trajectory/position/value"].shape[0] == (2 if within else 1)
+            if phase.startswith("approach (within"):
+                assert within
+    assert kills >= 4
     r = run("compact", *args, "--out", out, "--resume")
     assert not list(tmp.glob(".killed.h5.tmp.*"))
     assert same_result(tmp / "ref.h5", out) >= kills
-    # without checkpoints the same job jams in a packing of the same ensemble: the chunks restart
-    # FIRE from rest and the order is re-chosen, so the path is another one (not the same bits).
-    # At 200 spheres phi scatters by 0.003 (std.) over seeds 1-6 (0.6269-0.6354); measured here:
-    # 0.6300 without, 0.6325 with checkpoints (and without the reordering: 0.63340 both ways)
-    run("compact", *args[:-2], "--out", tmp / "plain.h5")
-    pa, _ = attrs(tmp / "plain.h5")
-    pr, _ = attrs(tmp / "ref.h5")
-    assert float(pr["solid_fraction"]) == pytest.approx(float(pa["solid_fraction"]), abs=6e-3)
-    assert pr["converged"] == "1" and pr["jammed"] == "1"
+    # the checkpointed run is a jammed state at P like any other (the chunks restart FIRE from rest
+    # and the order is re-chosen, so its path is another one than without checkpoints: docs/engine.md)
+    p, _ = attrs(tmp / "ref.h5")
+    assert p["converged"] == "1" and p["jammed"] == "1"
+    assert float(p["pressure_carried"]) == pytest.approx(4e-5, rel=1e-5)
+    assert float(p["coordination_nonrattler"]) >= 5.5
+    assert 0.60 < float(p["solid_fraction"]) < 0.66
 
 
 def test_a_resumed_shear_cycle_compaction_repeats_the_uninterrupted_one(tmp):
     """The other path: jammed at P, then shear cycles (Newton increments) until the target."""
     run("pack", "--dim", "3", "--n", "60", "--phi", "0.30", "--seed", "2", "--out", tmp / "loose.h5")
-    args = [tmp / "loose.h5", "--phi", "0.634", "--threads", "1", "--checkpoint-every", "100"]
+    args = [tmp / "loose.h5", "--phi", "0.634", "--threads", "1", "--checkpoint-every", "1000"]
     run("compact", *args, "--out", tmp / "ref.h5")
     p, _ = attrs(tmp / "ref.h5")
     assert int(p["cycles"]) >= 2

@@ -114,6 +114,13 @@ mech::CompactResume<D> resume_of(const io::FileModel& m, const std::string& file
     throw io::InputError(file + ": checkpoint phase '" + c.phase + "' is not approach|equilibrate|cycles|final");
   c.approach_step = parse_double(p, "checkpoint_approach_step", file);
   c.approach_attempts = parse_count(p, "checkpoint_approach_attempts", file);
+  c.relax_steps = parse_count(p, "checkpoint_relax_steps", file);
+  if (c.relax_steps > 0) {
+    if (m.frames.size() != 2) throw io::InputError(file + ": checkpoint within a relaxation without the state before it");
+    rs.before = std::get<State<D>>(io::state_from_model(m, file + " (state before the compression)", 0));
+  } else if (m.frames.size() != 1) {
+    throw io::InputError(file + ": checkpoint has " + std::to_string(m.frames.size()) + " frames, expected 1");
+  }
   c.rung_target = parse_double(p, "checkpoint_rung_target", file);
   c.rung_steps = parse_count(p, "checkpoint_rung_steps", file);
   c.since_best = static_cast<int>(parse_count(p, "checkpoint_since_best", file));
@@ -129,6 +136,7 @@ void add_cursor(io::FileModel& m, const mech::CompactCursor& c) {
   m.parameters["checkpoint_phase"] = c.phase;
   m.parameters["checkpoint_approach_step"] = exact(c.approach_step);
   m.parameters["checkpoint_approach_attempts"] = std::to_string(c.approach_attempts);
+  m.parameters["checkpoint_relax_steps"] = std::to_string(c.relax_steps);
   m.parameters["checkpoint_rung_target"] = exact(c.rung_target);
   m.parameters["checkpoint_rung_steps"] = std::to_string(c.rung_steps);
   m.parameters["checkpoint_since_best"] = std::to_string(c.since_best);
@@ -159,8 +167,10 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
   // Each checkpoint replaces the last one at the output path, atomically, with complete = 0.
   bool checkpointed = run.resume2 || run.resume3;  // the output path holds our checkpoint
   const mech::CompactCheckpoint<D> checkpoint = [&](const State<D>& user, const mech::CompactCursor& c,
-                                                    const mech::CompactResult<D>& so_far) {
+                                                    const mech::CompactResult<D>& so_far, const State<D>* before) {
     io::FileModel m = io::model_from_state(user, "state", run.prov, frictional);
+    // Within an approach relaxation the first frame is the state before its compression.
+    if (before) m.frames.insert(m.frames.begin(), io::to_frame(*before, frictional));
     m.complete = false;
     add_history(m, so_far);
     add_cursor<D>(m, c);
@@ -168,8 +178,9 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
     m.parameters["status"] = "checkpoint (phase " + c.phase + "): continue with --resume";
     io::write_file(run.out, m, {run.force, /*replace_incomplete=*/true});
     checkpointed = true;
-    cli::log(cli::LogLevel::kInfo, "checkpoint in phase " + c.phase + " after " + std::to_string(so_far.relaxation_steps) +
-                                       " FIRE steps: " + run.out.string());
+    cli::log(cli::LogLevel::kInfo, "checkpoint in phase " + c.phase +
+                                       (before ? " (within a relaxation: " + std::to_string(c.relax_steps) + " steps)" : "") +
+                                       " after " + std::to_string(so_far.relaxation_steps) + " FIRE steps: " + run.out.string());
   };
   const mech::CompactResume<D>* resume = nullptr;
   if constexpr (D == 2) resume = run.resume2;

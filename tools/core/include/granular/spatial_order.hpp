@@ -48,6 +48,9 @@ class WorkingOrder {
   }
   /// `work` in the numbering of the state last given to enter().
   State<D> leave(const State<D>& work) const { return active_ ? restored(work, order_) : work; }
+  /// Another state of the same particles in the current working numbering (enter() without
+  /// choosing a new order).
+  State<D> apply(const State<D>& user) const { return active_ ? renumbered(user, order_) : user; }
   /// Per-particle values (one per particle, or none) between the two numberings.
   template <class T>
   std::vector<T> enter_values(const std::vector<T>& user) const {

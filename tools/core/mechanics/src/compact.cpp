@@ -31,21 +31,45 @@ struct Compactor {
   WorkingOrder<D>* order = nullptr;
   const CompactCheckpoint<D>* checkpoint_fn = nullptr;
   const CompactCursor* resume = nullptr;  // consumed by the phase it names
+  const State<D>* resume_before = nullptr;  // with it (CompactResume::before)
   long long work_at_checkpoint = 0;
   Clock::time_point t0 = Clock::now();
   double seconds_before = 0.0;  // of the runs before a resume
 
   long long work() const { return r.relaxation_steps + r.iterations; }
   bool checkpointing() const { return o.checkpoint_every > 0 && checkpoint_fn && *checkpoint_fn; }
-  void checkpoint_now(CompactCursor c) {
+  // `before` (the state an approach increment's overshoot goes back to) is renumbered with the state.
+  void checkpoint_now(CompactCursor c, State<D>* before = nullptr) {
     if (!checkpointing()) return;
     c.records = inc;
     r.seconds = seconds_before + std::chrono::duration<double>(Clock::now() - t0).count();
     const State<D> user = order->leave(s);
-    (*checkpoint_fn)(user, c, r);
+    const State<D> user_before = before ? order->leave(*before) : State<D>();
+    (*checkpoint_fn)(user, c, r, before ? &user_before : nullptr);
     s = order->enter(user);
+    if (before) *before = order->apply(user_before);
     ws = Workspace<D>();
     work_at_checkpoint = work();
+  }
+  // A relaxation in chunks of checkpoint_every FIRE steps (all at once without checkpoints), with a
+  // checkpoint after each chunk that leaves it unfinished; `done` of its steps were spent before a
+  // resume. Adds the steps to r.relaxation_steps; returns the last chunk's result with all its steps.
+  RelaxResult relax_in_chunks(const StrainControl<D>& control, double tolerance, long long budget, double unloaded_below,
+                              long long done, CompactCursor here, State<D>* before = nullptr) {
+    RelaxResult rr;
+    while (true) {
+      long long chunk = std::max(0LL, budget - done);
+      if (checkpointing()) chunk = std::min(chunk, o.checkpoint_every);
+      rr = relax_under_control(s, control, mech, ws, tolerance, chunk, unloaded_below);
+      r.relaxation_steps += rr.steps;
+      done += rr.steps;
+      if (rr.balanced || rr.unloaded || rr.steps < chunk || done >= budget || !checkpointing()) break;
+      if (before) here.relax_steps = done;
+      else here.rung_steps = done;
+      checkpoint_now(here, before);
+    }
+    rr.steps = done;
+    return rr;
   }
   // A safe point: a checkpoint once checkpoint_every of work has been done since the last one.
   void safe_point(const CompactCursor& c) {
@@ -175,28 +199,38 @@ struct Compactor {
     double step = o.approach_increment;
     const double carry = o.fire_jam_fraction * P;
     State<D> saved;
-    long long attempts = 0;
-    if (const CompactCursor* c = resuming("approach")) step = c->approach_step, attempts = c->approach_attempts;
+    long long attempts = 0, done = 0;  // done: FIRE steps of a relaxation resumed mid-way
+    if (const CompactCursor* c = resuming("approach")) {
+      step = c->approach_step, attempts = c->approach_attempts, done = c->relax_steps;
+      if (done > 0) saved = order->apply(*resume_before);
+    }
     for (;; ++attempts) {
       CompactCursor here = at_phase("approach");
       here.approach_step = step;
       here.approach_attempts = attempts;
-      safe_point(here);
-      const double phi = s.solid_fraction();
-      const double room = std::log(o.phi_target / phi);
-      if (room <= 1e-12) return false;
-      if (attempts > 2000) throw CompactFailed("approach did not settle (too many increments)", phi);
-      const double ev = std::min(step, room);
-      saved = s;
-      const Mat<D> dE = (std::exp(-ev / D) - 1.0) * Mat<D>::Identity();
-      s.box.deform(dE);
-      for (auto& x : s.position) x = Box<D>::affine(dE, x);
-      const RelaxResult rr = relax_fixed_cell(s, mech, ws, o.fire_approach_tolerance, mech.relaxation_steps, 0.5 * carry);
+      double ev = 0.0;
+      if (done > 0) {  // resumed within the relaxation: the compression was done before
+        ev = std::min(step, std::log(o.phi_target / saved.solid_fraction()));
+      } else {
+        safe_point(here);
+        const double phi = s.solid_fraction();
+        const double room = std::log(o.phi_target / phi);
+        if (room <= 1e-12) return false;
+        if (attempts > 2000) throw CompactFailed("approach did not settle (too many increments)", phi);
+        ev = std::min(step, room);
+        saved = s;
+        const Mat<D> dE = (std::exp(-ev / D) - 1.0) * Mat<D>::Identity();
+        s.box.deform(dE);
+        for (auto& x : s.position) x = Box<D>::affine(dE, x);
+      }
+      // The first packing that carries relaxes for long at fixed cell (10^4 spheres: 93 000 steps).
+      const RelaxResult rr = relax_in_chunks(StrainControl<D>::fixed(), o.fire_approach_tolerance, mech.relaxation_steps,
+                                             0.5 * carry, done, here, &saved);
+      done = 0;
       IncrementResult<D> ir;
       ir.converged = rr.balanced;
       ir.relaxation_steps = rr.steps;
       account(ir);
-      r.relaxation_steps += rr.steps;
       if (rr.pressure > o.fire_overshoot * P && ev > 1e-7) {  // overshoot: undo and compress less
         s = saved;
         step = ev * 0.25;
@@ -246,26 +280,12 @@ struct Compactor {
           ", p/P " + std::to_string(rr.pressure / P) + ")");
   }
 
-  // One rung of the barostat ladder, `done` of its FIRE steps already spent (a resumed rung), in
-  // chunks of checkpoint_every steps with a checkpoint between them. Returns the last chunk's
-  // result with the rung's steps.
+  // One rung of the barostat ladder, `done` of its FIRE steps already spent (a resumed rung).
   RelaxResult relax_rung(const std::string& stage, double target, double tolerance, long long done) {
-    const auto control = StrainControl<D>::isotropic_pressure(target);
-    RelaxResult rr;
-    while (true) {
-      long long chunk = std::max(0LL, o.final_relaxation_steps - done);
-      if (checkpointing()) chunk = std::min(chunk, o.checkpoint_every);
-      rr = relax_under_control(s, control, mech, ws, tolerance, chunk);
-      r.relaxation_steps += rr.steps;
-      done += rr.steps;
-      if (rr.balanced || rr.steps < chunk || done >= o.final_relaxation_steps || !checkpointing()) break;
-      CompactCursor here = at_phase(stage);
-      here.rung_target = target;
-      here.rung_steps = done;
-      checkpoint_now(here);
-    }
-    rr.steps = done;
-    return rr;
+    CompactCursor here = at_phase(stage);
+    here.rung_target = target;
+    return relax_in_chunks(StrainControl<D>::isotropic_pressure(target), tolerance, o.final_relaxation_steps, 0.0, done,
+                           here);
   }
 
   bool at_pressure(const std::string& stage) {
@@ -469,6 +489,7 @@ CompactResult<D> run_compact(const CompactOptions& options, State<D>& state, con
   c.t0 = t0;
   if (resume) {
     c.resume = &resume->cursor;
+    c.resume_before = &resume->before;
     c.inc = resume->cursor.records;
     c.seconds_before = resume->so_far.seconds;
     c.work_at_checkpoint = c.work();

@@ -77,6 +77,9 @@ struct CompactCursor {
   std::string phase = "approach";   // "approach", "equilibrate", "cycles" or "final"
   double approach_step = 0.0;       // approach: volumetric strain of its next increment
   long long approach_attempts = 0;  // approach: increments tried so far
+  long long relax_steps = 0;        // approach: FIRE steps spent on the relaxation under way (0:
+                                    // none; then the checkpoint also holds the state before the
+                                    // increment's compression, which an overshoot goes back to)
   double rung_target = 0.0;         // equilibrate / final: the barostat rung under way (0: not begun)
   long long rung_steps = 0;         // FIRE steps already spent on that rung
   int since_best = 0;               // cycles: cycles without progress
@@ -125,16 +128,19 @@ struct CompactFailed : std::runtime_error {
   CompactFailed(const std::string& what, double phi) : std::runtime_error(what), phi_reached(phi) {}
 };
 
-/// Called at each checkpoint with the state (the caller's numbering), the cursor and the result so
-/// far (counters and history; `final`, `phi`, `pressure` not yet set).
+/// Called at each checkpoint with the state (the caller's numbering), the cursor, the result so
+/// far (counters and history; `final`, `phi`, `pressure` not yet set) and, within an approach
+/// relaxation (cursor.relax_steps > 0), the state before that increment's compression (else null).
 template <int D>
-using CompactCheckpoint = std::function<void(const State<D>&, const CompactCursor&, const CompactResult<D>&)>;
+using CompactCheckpoint =
+    std::function<void(const State<D>&, const CompactCursor&, const CompactResult<D>&, const State<D>* before)>;
 
 /// A checkpoint to continue from: its state goes in as run_compact's `state`.
 template <int D>
 struct CompactResume {
   CompactCursor cursor;
   CompactResult<D> so_far;  // counters and history as the checkpoint recorded them
+  State<D> before;          // the state before the compression, when cursor.relax_steps > 0
 };
 
 /// Compact `state` in place. Throws CompactFailed when the target is unreachable (state then holds
