@@ -148,6 +148,27 @@ TYPED_TEST(SpatialOrder, RenumberingKeepsEveryContactAndRestoringIsExact) {
   expect_identical(restored(r, order), s);
 }
 
+// Per-particle values and a second state of the same particles follow the working numbering
+// (deform's predictor memory, compact's state before a compression, across a checkpoint).
+TYPED_TEST(SpatialOrder, ValuesAndOtherStatesFollowTheWorkingOrder) {
+  constexpr int D = TypeParam::value;
+  const State<D> s = make_state<D>(200, 5);
+  WorkingOrder<D> order(100);
+  const State<D> work = order.enter(s);
+  ASSERT_TRUE(order.active());
+  std::vector<Vec<D>> user_values(s.position);  // values that name their particle
+  const auto work_values = order.enter_values(user_values);
+  for (int k = 0; k < work.size(); ++k) EXPECT_EQ(work_values[k], work.position[k]) << k;
+  EXPECT_EQ(order.leave_values(work_values), user_values);
+  expect_identical(order.apply(s), work);
+  EXPECT_TRUE(order.enter_values(std::vector<double>()).empty());
+  // below the threshold nothing is renumbered
+  WorkingOrder<D> small(1000);
+  small.enter(s);
+  EXPECT_FALSE(small.active());
+  EXPECT_EQ(small.enter_values(user_values), user_values);
+}
+
 TYPED_TEST(SpatialOrder, RejectsAnOrderThatIsNotAPermutation) {
   constexpr int D = TypeParam::value;
   const State<D> s = make_state<D>(10, 4);
