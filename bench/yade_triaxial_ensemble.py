@@ -94,6 +94,13 @@ def worst(row):
     return max(row[f"{k}_difference"] / row[f"{k}_scatter"] for k in KEYS)
 
 
+def setting_label(inc, tol, stol):
+    """Our setting's name; the stress tolerance is in it when it is not the default for its tolerance
+    (two settings that differ only there must not share a name: they would share their runs)."""
+    extra = "" if np.isclose(stol, ytc.default_stress_tolerance(tol), rtol=1e-9, atol=0.0) else f" stress {stol:g}"
+    return f"Δε {inc:g} tol {tol:g}{extra}"
+
+
 def reference_pairing(rows):
     """Equal accuracy against the quasi-static limit: the cheapest setting of each code whose curves
     agree with our reference's within the ensemble scatter (the reference itself always does);
@@ -167,7 +174,10 @@ def plot(ours, yade, x, rows, path, n, mu, strain, reference=None):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ytc.add_job_arguments(ap, n=1000)
-    ap.add_argument("--seeds", type=int, default=4, help="packings: seeds 1 .. SEEDS (one --keep sub-folder each)")
+    ap.add_argument("--seeds", type=int, default=4,
+                    help="packings: seeds FIRST .. FIRST + SEEDS - 1 (one --keep sub-folder each)")
+    ap.add_argument("--first-seed", type=int, default=1,
+                    help="the first packing's seed (e.g. 7: check on packings a setting was not chosen on)")
     ap.add_argument("--increments", default="3e-4:1e-2,3e-4:3e-2,1e-3:3e-2,1e-3:1e-1",
                     help="our settings, INC:TOL (stress tolerance deform's default, tol / 10)")
     ap.add_argument("--inertial", default="1e-3,3e-4,1e-4", help="YADE's inertial numbers")
@@ -187,17 +197,21 @@ def main():
                          text=True).stdout.strip()
     settings = [ytc.parse_setting(item, 1e-2) for item in a.increments.split(",")]
     inertials = [float(v) for v in a.inertial.split(",")]
+    labels = [setting_label(*st) for st in settings]
+    if len(set(labels)) != len(labels):
+        sys.exit(f"yade_triaxial_ensemble: a setting is given twice in --increments: {', '.join(labels)}")
     reference = ytc.parse_setting(a.reference, 1e-2) if a.reference else None
-    if reference:
-        settings.append(reference)
-    ours = {f"Δε {inc:g} tol {tol:g}": [] for inc, tol, _ in settings}
+    ref_name = setting_label(*reference) if reference else None
+    if reference and ref_name not in labels:
+        settings.append(reference)  # run it too (it is one of --increments: run once)
+    ours = {setting_label(*st): [] for st in settings}
     yade = {f"YADE I = {i:g}": [] for i in inertials}
-    for seed in range(1, a.seeds + 1):
+    for seed in range(a.first_seed, a.first_seed + a.seeds):
         work = keep / f"seed-{seed}"
         work.mkdir(parents=True, exist_ok=True)
         dense = ytc.prepare(bin_dir, work, a.n, seed, a.pressure, a.reuse)
         for (inc, tol, stol), runs in zip(settings, ours.values()):
-            print(f"yade_triaxial_ensemble: seed {seed}: ours, Δε {inc:g}, tolerance {tol:g} ...", flush=True)
+            print(f"yade_triaxial_ensemble: seed {seed}: ours, {setting_label(inc, tol, stol)} ...", flush=True)
             r = ytc.run_ours(bin_dir, dense, work, inc, tol, stol, a, env)
             if r is None:
                 sys.exit(f"yade_triaxial_ensemble: our run failed (seed {seed}, {inc:g}:{tol:g})")
@@ -208,7 +222,7 @@ def main():
             if y is None:
                 sys.exit(f"yade_triaxial_ensemble: YADE failed (seed {seed}, I = {inertial:g})")
             runs.append(y)
-    ref_runs = ours.pop(f"Δε {reference[0]:g} tol {reference[1]:g}") if reference else None
+    ref_runs = (list(ours[ref_name]) if ref_name in labels else ours.pop(ref_name)) if reference else None
     everything = list(ours.values()) + list(yade.values()) + ([ref_runs] if ref_runs else [])
     reach = min(r["curves"]["strain"][-1] for runs in everything for r in runs)
     x = np.linspace(0.0, reach, 201)[1:]
@@ -222,7 +236,7 @@ def main():
     rows = [row("ours", label, runs, ylabel, yruns) for ylabel, yruns in yade.items() for label, runs in ours.items()]
     ref_rows = []
     if ref_runs:
-        ref_label = f"ours Δε {reference[0]:g} tol {reference[1]:g} (reference)"
+        ref_label = f"ours {ref_name} (reference)"
         ref_rows = [row("ours", f"ours {label}", runs, ref_label, ref_runs) for label, runs in ours.items()]
         ref_rows += [row("yade", label, runs, ref_label, ref_runs) for label, runs in yade.items()]
         ref_rows.append(row("ours", ref_label, ref_runs, ref_label, ref_runs))
@@ -234,7 +248,7 @@ def main():
         for r in rows + ref_rows:
             w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
     plot(ours, yade, x, rows, out.with_suffix(".png"), a.n, a.mu, a.strain,
-         (f"Δε {reference[0]:g} tol {reference[1]:g}", ref_runs) if ref_runs else None)
+         (ref_name, ref_runs) if ref_runs else None)
     print(f"{'ours':20} {'against':16} {'CPU s':>7} {'YADE s':>7} {'ratio':>7} | {'q/p diff':>8} {'scatter':>8} "
           f"{'stderr':>7} | {'ε_v diff':>8} {'scatter':>8} {'stderr':>7} | agrees")
     for r in rows:

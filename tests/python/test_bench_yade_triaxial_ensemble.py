@@ -101,3 +101,11 @@ def test_our_setting_syntax_is_the_comparison_scripts_own():
     assert yte.ytc.parse_setting("1e-3:1e-1", 1e-2) == (1e-3, 1e-1, pytest.approx(1e-2))
     assert yte.ytc.parse_setting("1e-3:1e-2:5e-3", 1e-6) == (1e-3, 1e-2, 5e-3)
     assert yte.ytc.parse_setting("1e-4", 1e-6, 1e-4) == (1e-4, 1e-6, 1e-4)
+
+
+def test_settings_that_differ_only_in_the_stress_tolerance_have_different_names():
+    """Session 24: two such settings shared one name, so the runs were filed under the wrong
+    settings (and the reference under another's)."""
+    a = yte.setting_label(*yte.ytc.parse_setting("5e-4:1e-1", 1e-2))
+    b = yte.setting_label(*yte.ytc.parse_setting("5e-4:1e-1:1e-3", 1e-2))
+    assert a == "Δε 0.0005 tol 0.1" and b == "Δε 0.0005 tol 0.1 stress 0.001"
