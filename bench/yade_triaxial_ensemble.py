@@ -178,7 +178,7 @@ def main():
                     help="packings: seeds FIRST .. FIRST + SEEDS - 1 (one --keep sub-folder each)")
     ap.add_argument("--first-seed", type=int, default=1,
                     help="the first packing's seed (e.g. 7: check on packings a setting was not chosen on)")
-    ap.add_argument("--increments", default="3e-4:1e-2,3e-4:3e-2,1e-3:3e-2,1e-3:1e-1",
+    ap.add_argument("--increments", default="3e-4:1e-2,3e-4:3e-2,4e-4:5e-2,1e-3:3e-2,1e-3:1e-1",
                     help="our settings, INC:TOL (stress tolerance deform's default, tol / 10)")
     ap.add_argument("--inertial", default="1e-3,3e-4,1e-4", help="YADE's inertial numbers")
     ap.add_argument("--reference", default=None,

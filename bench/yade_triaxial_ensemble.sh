@@ -4,7 +4,7 @@
 # Usage: bench/yade_triaxial_ensemble.sh BIN_DIR [--quick]
 #   GRANULAR_YADE_N (default 200, 4 packings: ~10 CPU-min, estimated from the per-run costs;
 #   --quick: 100 spheres, 3 packings, to 2 %, 14 s measured; the issue's job is GRANULAR_YADE_N=1000:
-#   ~35 CPU-min, docs/performance.md session 23).
+#   ~35 CPU-min, docs/performance.md sessions 23-24; --first-seed 7 checks a choice on other packings).
 set -euo pipefail
 bin=${1:-build/bin}
 root=$(cd "$(dirname "$0")/.." && pwd)
