@@ -21,6 +21,11 @@ if(GRANULAR_HAS_JCC_PADDING)
   add_compile_options(-Wa,-mbranches-within-32B-boundaries)
 endif()
 
+# Falling off the end of a non-void function is undefined behaviour that GCC at -O3 turns into
+# a jump into whatever code follows: two benchmarks' run() ended that way and destroyed their
+# workspace twice ("double free or corruption" after the last table row).
+add_compile_options(-Werror=return-type)
+
 option(GRANULAR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 if(GRANULAR_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

@@ -120,6 +120,7 @@ static int run(int argc, char** argv) {
                 st.iterations, res, diff, int(fs.ok && st.ok && (!iterative || res <= 1.01 * tol)));
     std::fflush(stdout);
   }
+  return 0;
 }
 
 int main(int argc, char** argv) { return granular::bench::guarded_main("bench_solvers", run, argc, argv); }

@@ -4,6 +4,7 @@
 //  - the assembly of K (stiffness_matrix: residual, then the matrix values, serial today),
 // each timed at every thread count. CSV on stdout: stage,n,threads,repeats,wall_s,cpu_s,per_call_us,speedup.
 // Usage: bench_threads JAMMED.h5 [--tile M] [--threads 1,2] [--steps K]
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -11,7 +12,10 @@
 #include <string>
 #include <vector>
 
+#include <omp.h>
+
 #include "granular/io.hpp"
+#include "granular/spatial_order.hpp"
 #include "granular/mechanics/quasistatic.hpp"
 #include "granular/mechanics/solvers.hpp"
 #include "../common/tiled.hpp"
@@ -27,6 +31,33 @@ struct Timer {
   double wall() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - w).count(); }
   double cpu() const { return double(std::clock() - c) / CLOCKS_PER_SEC; }
 };
+
+// The time for a cache line to go from one thread to the other and back, spinning on a shared
+// flag. The 2-thread speed-up of a FIRE step follows it: the threads exchange the particles and
+// forces at their slices' borders every step. Seen on this machine's host: ~450 ns in the hours
+// when 2 threads ran no faster than 1, against a step that scaled 1.96x minutes earlier
+// (docs/performance.md, session 25).
+double cache_line_round_trip_ns() {
+  alignas(64) std::atomic<long> flag{0};
+  const long rounds = 100000;
+  double t0 = 0.0, t1 = 0.0;
+#pragma omp parallel num_threads(2)
+  {
+    const int t = omp_get_thread_num();
+    if (omp_get_num_threads() == 2) {
+#pragma omp barrier
+      if (t == 0) t0 = omp_get_wtime();
+      for (long r = 0; r < rounds; ++r) {
+        const long want = 2 * r + t;
+        while (flag.load(std::memory_order_acquire) != want) {
+        }
+        flag.store(want + 1, std::memory_order_release);
+      }
+      if (t == 0) t1 = omp_get_wtime();
+    }
+  }
+  return 1e9 * (t1 - t0) / rounds;
+}
 }  // namespace
 
 static int run(int argc, char** argv) {
@@ -58,7 +89,14 @@ static int run(int argc, char** argv) {
     std::fprintf(stderr, "bench_threads: %s is not a 3D state\n", argv[1]);
     return 2;
   }
-  const State<3> s0 = bench::tiled(std::get<State<3>>(any), tile);
+  // Renumbered in space, as the tools work: a tiled state lists its copies one after the other, so
+  // the pair list (in microcell order) and the particle blocks of FIRE's vector passes split it
+  // differently, and half of each thread's pairs read particles the other thread had just moved.
+  // That made 2 threads slower than 1 at 8 000 spheres on some hosts (docs/performance.md,
+  // session 25), where `compact` on a packed state of the same size has ~5 % such pairs.
+  WorkingOrder<3> order(0);
+  const State<3> s0 = order.enter(bench::tiled(std::get<State<3>>(any), tile));
+  std::fprintf(stderr, "bench_threads: cache-line round trip between 2 threads: %.0f ns\n", cache_line_round_trip_ns());
   std::printf("stage,n,threads,repeats,wall_s,cpu_s,per_call_us,speedup\n");
   double base_fire = 0.0, base_k = 0.0;
   for (int t : threads) {
@@ -90,6 +128,7 @@ static int run(int argc, char** argv) {
     }
     std::fflush(stdout);
   }
+  return 0;
 }
 
 int main(int argc, char** argv) { return granular::bench::guarded_main("bench_threads", run, argc, argv); }

@@ -1371,7 +1371,14 @@ struct Engine {
       moved = (moved * (1.0 + dE.norm()) + umax * scale) * (1.0 + 1e-12) + 1e-12 * extent;
       w.ensure_list(s, &moved);
       w.template evaluate<ND>(s, /*settle=*/true);  // accept() and restart_history() fused in
-      if (!w.g.allFinite()) break;
+      // Block by block, on the threads whose blocks they are (the same decision as one scan of g).
+      // Serial, the scan read every cache line of g the other thread had just written: ~200 ns each
+      // when the host put the two cores far apart, and the 2-thread FIRE step at 8 000 spheres
+      // became slower than the 1-thread one (docs/performance.md, session 25).
+      bool finite = true;
+#pragma omp parallel for schedule(static) reduction(&& : finite) num_threads(nt) if (nt > 1)
+      for (long b = 0; b < nb; ++b) finite = finite && w.g.segment(lo_of(b), len_of(b)).allFinite();
+      if (!finite) break;
     }
     w.need_stiffness = true;  // every caller evaluates again before it assembles
     static const bool debug = std::getenv("GRANULAR_FIRE_DEBUG") != nullptr;

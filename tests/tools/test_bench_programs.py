@@ -1,0 +1,43 @@
+"""The C++ benchmark programs behind `make bench` run to a clean exit on a small jammed packing.
+
+`make bench` itself is not part of `make test`; this only checks the programs end as they should.
+Both once fell off the end of `int run()`, which GCC at -O3 compiled into a second destruction of
+their workspace: every row was printed, then "double free or corruption" and SIGABRT, so a
+benchmark script under `set -e` stopped after its first table. The build now refuses that
+(-Werror=return-type); these tests keep the programs' own exits honest."""
+import csv
+import io
+
+import pytest
+
+from conftest import run
+
+
+@pytest.fixture(scope="module")
+def jammed(tmp_path_factory):
+    d = tmp_path_factory.mktemp("bench")
+    run("pack", "--dim", "3", "--n", "60", "--phi", "0.30", "--seed", "2", "--out", d / "loose.h5")
+    run("compact", d / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--pressure", "4e-5", "--threads", "1",
+        "--out", d / "jammed.h5")
+    return d / "jammed.h5"
+
+
+def rows(text):
+    return list(csv.DictReader(io.StringIO(text)))
+
+
+def test_bench_threads_times_every_stage_at_every_thread_count_and_exits_0(jammed):
+    p = run("bench_threads", jammed, "--tile", "2", "--threads", "1,2", "--steps", "5")
+    r = rows(p.stdout)
+    assert [(x["stage"], x["threads"]) for x in r] == [("fire_step", "1"), ("assemble_K", "1"),
+                                                        ("fire_step", "2"), ("assemble_K", "2")]
+    assert all(x["n"] == str(8 * 60) for x in r)  # tiled 2 x 2 x 2
+    assert all(float(x["per_call_us"]) > 0 for x in r)
+
+
+def test_bench_solvers_solves_with_each_solver_and_exits_0(jammed):
+    p = run("bench_solvers", jammed, "--tile", "1", "--budget", "5", "--solvers", "cholmod,cg,relaxation")
+    r = rows(p.stdout)
+    assert {x["solver"] for x in r} == {"cholmod", "cg", "relaxation"}
+    # every solver reaches the direct solution's energy norm within the iterative tolerance
+    assert all(x["ok"] == "1" for x in r), p.stdout
