@@ -513,27 +513,35 @@ struct Workspace<D>::Impl {
           Rot<D> rho = Rot<D>::Zero();  // set when active
           ContactResponse<D> c;         // the response when active (else unused)
           if (active) {
-            Ref& rf = ref[p];
             rho = rho_of(s, pr.i, pr.j);
-            if (!rf.has) {  // a contact born in this increment: its reference is where it was found
-              rf.has = true;
-              rf.ft.setZero();
-              rf.l = l;
-              rf.rho = rho;
-            }
             Vec<D> Delta = Vec<D>::Zero();
+            Vec<D> ft_ref = Vec<D>::Zero();
+            Rot<D> rho_ref = Rot<D>::Zero();
+            // Without friction nothing reads a contact's reference (the force is the normal one
+            // alone, rho is zero, and every call reloads the references from the state's
+            // contacts), so the pair's Ref is not touched: at 125 000 spheres a frictionless FIRE
+            // step waited on that load for about a tenth of this loop's time (perf, session 25).
             if (frictional) {
+              Ref& rf = ref[p];
+              if (!rf.has) {  // a contact born in this increment: its reference is where it was found
+                rf.has = true;
+                rf.ft.setZero();
+                rf.l = l;
+                rf.rho = rho;
+              }
               const Vec<D> nn = l.normalized();
               Delta = (l - rf.l) - rot_cross<D>(rho - rf.rho, nn);
+              ft_ref = rf.ft;
+              rho_ref = rf.rho;
             }
-            c = evaluate_contact<D>(law, mu, kt_ratio, l, Ri, Rj, rf.ft, Delta, need_stiffness);
+            c = evaluate_contact<D>(law, mu, kt_ratio, l, Ri, Rj, ft_ref, Delta, need_stiffness);
             if (lean) {  // what accept(), count_changes() and store_contacts() read
               e.c.fn = c.fn;
               e.c.ft = c.ft;
               e.c.sliding = c.sliding;
             } else {
               e.Delta = Delta;
-              e.drho = rho - rf.rho;
+              e.drho = rho - rho_ref;
               e.c = c;
             }
             e.c_default = false;
