@@ -33,10 +33,9 @@ struct Timer {
 };
 
 // The time for a cache line to go from one thread to the other and back, spinning on a shared
-// flag. The 2-thread speed-up of a FIRE step follows it: the threads exchange the particles and
-// forces at their slices' borders every step. Seen on this machine's host: ~450 ns in the hours
-// when 2 threads ran no faster than 1, against a step that scaled 1.96x minutes earlier
-// (docs/performance.md, session 25).
+// flag: the threads exchange the particles and forces at their slices' borders every step, so a
+// long round trip costs the 2-thread speed-up. Seen on this machine's host: 400-520 ns in the
+// windows where 2 threads ran little or no faster than 1 (docs/performance.md, session 25).
 double cache_line_round_trip_ns() {
   alignas(64) std::atomic<long> flag{0};
   const long rounds = 100000;
@@ -91,9 +90,8 @@ static int run(int argc, char** argv) {
   }
   // Renumbered in space, as the tools work: a tiled state lists its copies one after the other, so
   // the pair list (in microcell order) and the particle blocks of FIRE's vector passes split it
-  // differently, and half of each thread's pairs read particles the other thread had just moved.
-  // That made 2 threads slower than 1 at 8 000 spheres on some hosts (docs/performance.md,
-  // session 25), where `compact` on a packed state of the same size has ~5 % such pairs.
+  // differently, and half of each thread's pair ends were particles the other thread had just
+  // moved, against ~5 % in `compact` on a packed state of 10^4 (docs/performance.md, session 25).
   WorkingOrder<3> order(0);
   const State<3> s0 = order.enter(bench::tiled(std::get<State<3>>(any), tile));
   std::fprintf(stderr, "bench_threads: cache-line round trip between 2 threads: %.0f ns\n", cache_line_round_trip_ns());

@@ -1380,9 +1380,9 @@ struct Engine {
       w.ensure_list(s, &moved);
       w.template evaluate<ND>(s, /*settle=*/true);  // accept() and restart_history() fused in
       // Block by block, on the threads whose blocks they are (the same decision as one scan of g).
-      // Serial, the scan read every cache line of g the other thread had just written: ~200 ns each
-      // when the host put the two cores far apart, and the 2-thread FIRE step at 8 000 spheres
-      // became slower than the 1-thread one (docs/performance.md, session 25).
+      // Serial, the scan read every cache line of g the other thread had just written, which costs
+      // when the host's cores are far apart: ~3 % of a 2-thread step at 8 000 spheres there
+      // (docs/performance.md, session 25).
       bool finite = true;
 #pragma omp parallel for schedule(static) reduction(&& : finite) num_threads(nt) if (nt > 1)
       for (long b = 0; b < nb; ++b) finite = finite && w.g.segment(lo_of(b), len_of(b)).allFinite();
