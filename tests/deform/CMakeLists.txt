@@ -21,8 +21,11 @@ target_link_libraries(test_deform_physics PRIVATE granular_deform GTest::gtest_m
 # where every cut of one increment leaves Newton at a residual of 1.17e-6 and the run gives up,
 # "no progress in 3 increments". HEAD before session 9 failed there the same way; the machine it
 # was written on reached 5 %. The fragility is the frictional Newton's (docs/performance.md, Session 9).
+# FireCycleFixesMeetTheToleranceInFewerSteps is in `make test` since session 26 (4 s): it had failed in
+# `physics` unseen since deform's predictor (session 20) left its run without a FIRE cycle to restart;
+# it now starts from the affine motion, as it was written for.
 set(GRANULAR_DEFORM_PASSING
-    "DeformPhysics/EquilibrateWays.*:DeformPhysics.PowerLawContactsAndMeanPressureTriaxial:DeformPhysics.ResumeFromCheckpointIsBitForBit:DeformPhysics.EveryConvergedIncrementIsInEquilibrium2DShear:DeformPhysics.FrictionalConsolidationKeepsThePreparedDensity:DeformPhysics.StepIsObjectiveResidualStiffnessAndStress:DeformPhysics.RigidRotationChangesNoInvariant:DeformPhysics.DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens:DeformPhysics.FrictionDilatancyStrengthAndCoordination:DeformPhysics.LooserToleranceRelaxesLessAndIsMet:DeformPhysics.ShortRelaxationIsCutBeforeNewtonTakesOver:DeformPhysics.NearMissThatCuttingCannotCureIsKeptAndFlagged:DeformPhysics.LooseContractsAndHardensDenseDilatesAndSoftensToOneCriticalState")
+    "DeformPhysics/EquilibrateWays.*:DeformPhysics.PowerLawContactsAndMeanPressureTriaxial:DeformPhysics.ResumeFromCheckpointIsBitForBit:DeformPhysics.EveryConvergedIncrementIsInEquilibrium2DShear:DeformPhysics.FrictionalConsolidationKeepsThePreparedDensity:DeformPhysics.StepIsObjectiveResidualStiffnessAndStress:DeformPhysics.RigidRotationChangesNoInvariant:DeformPhysics.DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens:DeformPhysics.FrictionDilatancyStrengthAndCoordination:DeformPhysics.LooserToleranceRelaxesLessAndIsMet:DeformPhysics.ShortRelaxationIsCutBeforeNewtonTakesOver:DeformPhysics.NearMissThatCuttingCannotCureIsKeptAndFlagged:DeformPhysics.LooseContractsAndHardensDenseDilatesAndSoftensToOneCriticalState:DeformPhysics.FireCycleFixesMeetTheToleranceInFewerSteps")
 # One BLAS thread: CHOLMOD's supernodal factorisation rounds differently with more, and these runs
 # follow round-off into different rearrangements (measured with 2 OpenBLAS threads: the mu_prep = 0.3
 # packing of seed 1 jams at phi 0.5471 instead of 0.5396 and consolidates to 0.5619, failing the

@@ -222,7 +222,7 @@ TEST(DeformPhysics, LooserToleranceRelaxesLessAndIsMet) {
 // stiffness diagonal: a light sphere that touches a neighbour during the round is unstable at
 // dt_max; deform keeps it, compact floors at 0.1) and since session 14 a round starts again from
 // rest after 50 resets. Each fix alone and both together must meet the tolerance at every increment in
-// fewer FIRE steps than the session-10 FIRE (here 26 711 -> 13 588 with the restart alone; in the
+// fewer FIRE steps than the session-10 FIRE (here 22 254 -> 13 458 with the restart alone; in the
 // benchmarks 2.6x fewer at 1000 spheres, increments 3e-4, tolerance 1e-2; docs/performance.md,
 // Session 14).
 TEST(DeformPhysics, FireCycleFixesMeetTheToleranceInFewerSteps) {
@@ -243,6 +243,10 @@ TEST(DeformPhysics, FireCycleFixesMeetTheToleranceInFewerSteps) {
     // The cycle restart and the floor themselves: the heavier masses of session 19 (deform's
     // default) leave FIRE too few resets to restart after (tests/mechanics_physics/test_heavier_masses.cpp).
     o.mechanics.relaxation_heavy_share = 0.0;
+    // And the affine start the fixes were made for: from deform's predictor (session 20) no round of
+    // this run reaches 50 resets, so the restart changes nothing (12 343 FIRE steps with it and
+    // without; 11 860 at floor 0.1) and the test would measure nothing (session 26).
+    o.mechanics.predictor = 0.0;
     o.strain = 1e-2;
     o.increment = 3e-4;
     State<3> st = s;
