@@ -11,6 +11,14 @@ PYTEST ?= /usr/bin/python3 -m pytest
 SNAKEMAKE ?= /usr/bin/snakemake
 PROFILE ?= quick
 PYTEST_DIRS = $(wildcard tests/tools tests/python tests/viz tests/robustness tests/slurm)
+# The tests follow CHOLMOD's round-off into their frictional paths, so their expected values are for
+# the BLAS under it being Debian's reference one (libblas3, liblapack3: scripts/install-deps.sh core).
+# yade, which `make bench` installs, brings OpenBLAS and makes it the system's libblas.so.3, and then
+# some of those paths went elsewhere (DeformPhysics.ShortRelaxationIsCutBeforeNewtonTakesOver: 33
+# cuts instead of 12 and two sub-steps kept unconverged; session 26). The tests load the reference
+# BLAS first, whatever the system's alternative is; the tools themselves use the system's.
+MULTIARCH := $(shell gcc -print-multiarch 2>/dev/null || echo x86_64-linux-gnu)
+TEST_ENV = LD_LIBRARY_PATH=/usr/lib/$(MULTIARCH)/blas:/usr/lib/$(MULTIARCH)/lapack$(if $(LD_LIBRARY_PATH),:$(LD_LIBRARY_PATH))
 
 .PHONY: all deps build test test-physics test-cpp figures bench sanitize clean
 
@@ -30,23 +38,23 @@ build: deps
 # with the real tools (about 2 min on 2 cores).
 test: build
 	@scripts/install-deps.sh test
-	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) -LE physics
+	cd $(BUILD) && $(TEST_ENV) ctest --output-on-failure -j $(JOBS) -LE physics
 	@# one pytest per suite: each has its own conftest.py helpers (same module name)
 	@fail=0; for d in $(PYTEST_DIRS); do \
 	  echo "== pytest $$d"; \
-	  GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q -m "not physics" $$d || fail=1; \
+	  GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(TEST_ENV) $(PYTEST) -q -m "not physics" $$d || fail=1; \
 	done; exit $$fail
 
 test-physics: build
 	@scripts/install-deps.sh test
-	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) -L physics
+	cd $(BUILD) && $(TEST_ENV) ctest --output-on-failure -j $(JOBS) -L physics
 	@fail=0; for d in $(PYTEST_DIRS); do \
-	  GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(PYTEST) -q -m physics $$d; rc=$$?; \
+	  GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(TEST_ENV) $(PYTEST) -q -m physics $$d; rc=$$?; \
 	  [ $$rc -eq 0 ] || [ $$rc -eq 5 ] || fail=1; \
 	done; exit $$fail
 
 test-cpp: build
-	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+	cd $(BUILD) && $(TEST_ENV) ctest --output-on-failure -j $(JOBS)
 
 figures: build
 	@scripts/install-deps.sh figures
@@ -66,7 +74,7 @@ SANITIZE_ENV = ASAN_OPTIONS=detect_leaks=1:halt_on_error=1:abort_on_error=1:dete
 sanitize: deps
 	@cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-g -O1" -DGRANULAR_SANITIZE=ON -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
 	@cmake --build build-asan -j $(JOBS)
-	cd build-asan && $(SANITIZE_ENV) ctest --output-on-failure -j $(JOBS) -L unit
+	cd build-asan && $(SANITIZE_ENV) $(TEST_ENV) ctest --output-on-failure -j $(JOBS) -L unit
 
 clean:
 	rm -rf $(BUILD) build-asan

@@ -5,7 +5,8 @@
 set -euo pipefail
 
 core=(cmake g++ make pkg-config libeigen3-dev libhdf5-dev hdf5-tools libcli11-dev
-      libgtest-dev libgmock-dev libsuitesparse-dev nlohmann-json3-dev)
+      libgtest-dev libgmock-dev libsuitesparse-dev nlohmann-json3-dev
+      libblas3 liblapack3)  # the reference BLAS the tests load first (Makefile TEST_ENV)
 python=(python3-numpy python3-h5py python3-xarray python3-netcdf4 python3-matplotlib
         python3-scipy python3-pytest python3-yaml python3-jsonschema snakemake)
 test_extra=(python3-mdanalysis python3-pil)

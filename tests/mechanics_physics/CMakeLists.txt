@@ -12,6 +12,7 @@ add_executable(test_mechanics_physics
   test_compaction_physics.cpp
   test_heavier_masses.cpp
   test_predictor.cpp
+  test_fire_time_step.cpp
   triaxial_runs.cpp
   helpers.cpp)
 target_link_libraries(test_mechanics_physics PRIVATE granular_mechanics granular_core GTest::gtest_main)

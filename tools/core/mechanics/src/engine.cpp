@@ -517,6 +517,9 @@ struct Workspace<D>::Impl {
             Vec<D> Delta = Vec<D>::Zero();
             Vec<D> ft_ref = Vec<D>::Zero();
             Rot<D> rho_ref = Rot<D>::Zero();
+            // The normal as evaluate_contact takes it (l / |l|: the bits of l.normalized()), once.
+            const double r = l.norm();
+            const Vec<D> nn = l / r;
             // Without friction nothing reads a contact's reference (the force is the normal one
             // alone, rho is zero, and every call reloads the references from the state's
             // contacts), so the pair's Ref is not touched: at 125 000 spheres a frictionless FIRE
@@ -529,12 +532,11 @@ struct Workspace<D>::Impl {
                 rf.l = l;
                 rf.rho = rho;
               }
-              const Vec<D> nn = l.normalized();
               Delta = (l - rf.l) - rot_cross<D>(rho - rf.rho, nn);
               ft_ref = rf.ft;
               rho_ref = rf.rho;
             }
-            c = evaluate_contact<D>(law, mu, kt_ratio, l, Ri, Rj, ft_ref, Delta, need_stiffness);
+            c = evaluate_contact_along<D>(law, mu, kt_ratio, r, nn, Ri, Rj, ft_ref, Delta, need_stiffness);
             if (lean) {  // what accept(), count_changes() and store_contacts() read
               e.c.fn = c.fn;
               e.c.ft = c.ft;
@@ -1220,7 +1222,8 @@ struct Engine {
   bool cycled = false;    // relax stopped after `cycle_resets` restarts (a cycle: start again from rest)
   template <int ND>
   long long relax(long long max_steps, double handoff, double unloaded_below = 0.0, double mass_floor = 1e-2,
-                  double stress_handoff = -1.0, long long cycle_resets = 0, double heavy_share = 0.0) {
+                  double stress_handoff = -1.0, long long cycle_resets = 0, double heavy_share = 0.0,
+                  double dt_max = 0.5, double dt_start = 0.1) {
     cycled = false;
     if (stress_handoff < 0.0) stress_handoff = handoff;
     const int n = s.size();
@@ -1245,8 +1248,8 @@ struct Engine {
     long heavier = 0;
     Eigen::VectorXd v = Eigen::VectorXd::Zero(mass.size()), ve = Eigen::VectorXd::Zero(mm);
     Eigen::VectorXd dq(mass.size()), de(mm);  // the step, allocated once (6 N doubles: no mmap per step)
-    const double dt_max = 0.5, alpha0 = 0.1;
-    double dt = 0.1, alpha = alpha0;
+    const double alpha0 = 0.1;
+    double dt = std::min(dt_start, dt_max), alpha = alpha0;
     int npos = 0;
     long long step = 0, resets = 0, capped = 0;
     const double cap = 0.01 * w.mean_radius;  // largest move per step
@@ -1465,10 +1468,14 @@ struct Engine {
         const double mass_floor = floor_env > 0.0 ? floor_env : o.relaxation_first_mass_floor;
         static const double heavy_env = std::getenv("GRANULAR_FIRE_HEAVY") ? std::atof(std::getenv("GRANULAR_FIRE_HEAVY")) : -1.0;
         const double heavy_share = heavy_env >= 0.0 ? heavy_env : o.relaxation_heavy_share;
+        static const double dt_env = std::getenv("GRANULAR_FIRE_DT_MAX") ? std::atof(std::getenv("GRANULAR_FIRE_DT_MAX")) : -1.0;
+        const double dt_max = dt_env > 0.0 ? dt_env : o.relaxation_first_dt_max;
+        static const double dt0_env = std::getenv("GRANULAR_FIRE_DT0") ? std::atof(std::getenv("GRANULAR_FIRE_DT0")) : -1.0;
+        const double dt_start = dt0_env > 0.0 ? dt0_env : o.relaxation_first_dt_start;
         long long in_round = 0;
         for (int round = 0; !relaxed; ++round) {
           const long long st = relax<ND>(o.relaxation_first_steps - in_round, o.tolerance, 0.0, mass_floor,
-                                         o.stress_tolerance, cycle_resets, heavy_share);
+                                         o.stress_tolerance, cycle_resets, heavy_share, dt_max, dt_start);
           res.relaxation_steps += st;
           in_round += st;
           const double miss = std::max(residual_norm<ND>(force_scale()) / o.tolerance,

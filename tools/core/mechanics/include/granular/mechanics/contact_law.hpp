@@ -222,13 +222,14 @@ inline Rot<D> cross_rot(const Vec<D>& n, const Vec<D>& f) {
 /// Evaluate a contact from its branch vector l, radii, the reference tangential force (force on j
 /// at the reference) and the relative contact-point displacement Delta since the reference.
 /// `with_stiffness` false leaves the tangent k at zero (force-only callers: FIRE).
+/// The same from the branch's length r and unit normal n = l / r, for a caller that has them already
+/// (the engine's frictional pairs need n for Delta: a square root and three divisions less per contact).
 template <int D>
-inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, double kt_ratio, const Vec<D>& l,
-                                           double Ri, double Rj, const Vec<D>& ft_ref, const Vec<D>& Delta,
-                                           bool with_stiffness = true) {
+inline ContactResponse<D> evaluate_contact_along(const NormalLaw& law, double mu, double kt_ratio, double r,
+                                                 const Vec<D>& n, double Ri, double Rj, const Vec<D>& ft_ref,
+                                                 const Vec<D>& Delta, bool with_stiffness = true) {
   ContactResponse<D> c;
-  const double r = l.norm();
-  c.n = l / r;
+  c.n = n;
   c.overlap = Ri + Rj - r;
   law.evaluate(c.overlap, c.fn, c.kn);
   if (c.fn <= 0.0) return c;
@@ -269,6 +270,14 @@ inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, doub
     if (with_stiffness) c.k += c.kt * (Mat<D>::Identity() - nn);
   }
   return c;
+}
+
+template <int D>
+inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, double kt_ratio, const Vec<D>& l,
+                                           double Ri, double Rj, const Vec<D>& ft_ref, const Vec<D>& Delta,
+                                           bool with_stiffness = true) {
+  const double r = l.norm();
+  return evaluate_contact_along<D>(law, mu, kt_ratio, r, Vec<D>(l / r), Ri, Rj, ft_ref, Delta, with_stiffness);
 }
 
 }  // namespace granular::mechanics

@@ -159,6 +159,19 @@ struct MechanicsOptions {
   // 10 increments at 3e-4 and tol 1e-2: 25 071 -> 9 388 FIRE steps (floor 1e-2); shares 0.005 to 0.2
   // and factors 2 to 10 gave the same within 10 % (1000 spheres). (GRANULAR_FIRE_HEAVY overrides it.)
   double relaxation_heavy_share = 0.0;
+  // FIRE's largest and first time steps in the relaxation-first rounds, in units where the masses
+  // are the stiffness diagonal (Jacobi). A contact network's modes then have omega^2 <= 2 without
+  // friction and <= 4 with it (a tangential mode moves both spheres and both rotations, each at
+  // omega^2 = 1 in these units), and FIRE's semi-implicit Euler step is stable for omega dt < 2:
+  // dt < 1 with friction. Measured, 1000 spheres, triaxial mu 0.5: resets grow from dt_max 1.0
+  // (148 against 109 at 0.5) and FIRE diverges into resets at 1.2 (1580). 0.8 from 0.48 takes
+  // 28-40 % fewer FIRE steps than 0.5 from 0.1, but with friction the relaxation's path shapes the
+  // result: over 12 packings to 10 % the volumetric strain strays further from the quasi-static
+  // reference (1.2e-3 -> 1.9e-3 at 4e-4, tol 5e-2), and at equal accuracy nothing is gained
+  // (docs/performance.md, session 26). So every caller keeps FIRE's classic 0.5 from 0.1.
+  // (GRANULAR_FIRE_DT_MAX and GRANULAR_FIRE_DT0 override them.)
+  double relaxation_first_dt_max = 0.5;
+  double relaxation_first_dt_start = 0.1;
   // A relaxation-first increment that repeats the last one's imposed strain from where it ended
   // starts from the affine motion plus this share of the last increment's non-affine motion (the
   // particles' displacements and rotations; not the controlled strains). 0: the affine start.
