@@ -6,8 +6,9 @@
 // where it must (every increment balanced from the stored contacts alone, triaxial_runs.hpp, at the
 // same stress and volume), that a larger step (0.8 from 0.48) takes fewer FIRE steps than FIRE's
 // classic one (0.5 from 0.1, every caller's), and that past the bound the larger step stops paying.
-// (Fewer steps are not more accuracy per second: over 12 packings the larger step's volumetric strain
-// strays further from the quasi-static reference, docs/performance.md, session 26.)
+// (Fewer steps are not robustly more accuracy per second: over 12 packings the larger step's curves
+// come closer to our quasi-static reference at one setting and stray from YADE's at another,
+// docs/performance.md, session 26.)
 #include <gtest/gtest.h>
 
 #include "triaxial_runs.hpp"

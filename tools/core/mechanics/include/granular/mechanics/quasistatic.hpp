@@ -166,9 +166,10 @@ struct MechanicsOptions {
   // dt < 1 with friction. Measured, 1000 spheres, triaxial mu 0.5: resets grow from dt_max 1.0
   // (148 against 109 at 0.5) and FIRE diverges into resets at 1.2 (1580). 0.8 from 0.48 takes
   // 28-40 % fewer FIRE steps than 0.5 from 0.1, but with friction the relaxation's path shapes the
-  // result: over 12 packings to 10 % the volumetric strain strays further from the quasi-static
-  // reference (1.2e-3 -> 1.9e-3 at 4e-4, tol 5e-2), and at equal accuracy nothing is gained
-  // (docs/performance.md, session 26). So every caller keeps FIRE's classic 0.5 from 0.1.
+  // result: over 12 packings to 10 % the cheapest setting that agrees with our quasi-static
+  // reference gets 1.6x cheaper, and the cheapest that agrees with YADE's curves 1.2x dearer
+  // (docs/performance.md, session 26). That is no robust gain, so every caller keeps FIRE's classic
+  // 0.5 from 0.1.
   // (GRANULAR_FIRE_DT_MAX and GRANULAR_FIRE_DT0 override them.)
   double relaxation_first_dt_max = 0.5;
   double relaxation_first_dt_start = 0.1;
