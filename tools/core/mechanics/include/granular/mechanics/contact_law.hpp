@@ -219,11 +219,11 @@ inline Rot<D> cross_rot(const Vec<D>& n, const Vec<D>& f) {
   return t;
 }
 
-/// Evaluate a contact from its branch vector l, radii, the reference tangential force (force on j
-/// at the reference) and the relative contact-point displacement Delta since the reference.
-/// `with_stiffness` false leaves the tangent k at zero (force-only callers: FIRE).
-/// The same from the branch's length r and unit normal n = l / r, for a caller that has them already
-/// (the engine's frictional pairs need n for Delta: a square root and three divisions less per contact).
+/// Evaluate a contact from its branch's length r and unit normal n = l / r, radii, the reference
+/// tangential force (force on j at the reference) and the relative contact-point displacement Delta
+/// since the reference. `with_stiffness` false leaves the tangent k at zero (force-only callers: FIRE).
+/// For a caller that has r and n already: the engine's frictional pairs need n for Delta, and
+/// computing it once saves a square root and three divisions per contact.
 template <int D>
 inline ContactResponse<D> evaluate_contact_along(const NormalLaw& law, double mu, double kt_ratio, double r,
                                                  const Vec<D>& n, double Ri, double Rj, const Vec<D>& ft_ref,
@@ -272,6 +272,7 @@ inline ContactResponse<D> evaluate_contact_along(const NormalLaw& law, double mu
   return c;
 }
 
+/// The same from the branch vector l itself.
 template <int D>
 inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, double kt_ratio, const Vec<D>& l,
                                            double Ri, double Rj, const Vec<D>& ft_ref, const Vec<D>& Delta,
