@@ -28,6 +28,13 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
+// A study's override of an option (GRANULAR_FIRE_FLOOR and the like): the number in the
+// environment variable `name`, or -1 when it is not set. Callers keep it in a static (read once).
+double env_number(const char* name) {
+  const char* v = std::getenv(name);
+  return v ? std::atof(v) : -1.0;
+}
+
 // Key of a contact: (i, j, shift) packed into one integer (shifts are small).
 template <int D>
 std::uint64_t key_of(int i, int j, const IVec<D>& s) {
@@ -1462,15 +1469,15 @@ struct Engine {
         // relaxation_first_max_rounds, while each round cuts the residual by a third.
         bool relaxed = false;
         double before = std::numeric_limits<double>::infinity();
-        static const long long cycle_env = std::getenv("GRANULAR_FIRE_CYCLE") ? std::atoll(std::getenv("GRANULAR_FIRE_CYCLE")) : -1;
+        static const long long cycle_env = static_cast<long long>(env_number("GRANULAR_FIRE_CYCLE"));
         const long long cycle_resets = cycle_env >= 0 ? cycle_env : o.relaxation_first_cycle_resets;
-        static const double floor_env = std::getenv("GRANULAR_FIRE_FLOOR") ? std::atof(std::getenv("GRANULAR_FIRE_FLOOR")) : -1.0;
+        static const double floor_env = env_number("GRANULAR_FIRE_FLOOR");
         const double mass_floor = floor_env > 0.0 ? floor_env : o.relaxation_first_mass_floor;
-        static const double heavy_env = std::getenv("GRANULAR_FIRE_HEAVY") ? std::atof(std::getenv("GRANULAR_FIRE_HEAVY")) : -1.0;
+        static const double heavy_env = env_number("GRANULAR_FIRE_HEAVY");
         const double heavy_share = heavy_env >= 0.0 ? heavy_env : o.relaxation_heavy_share;
-        static const double dt_env = std::getenv("GRANULAR_FIRE_DT_MAX") ? std::atof(std::getenv("GRANULAR_FIRE_DT_MAX")) : -1.0;
+        static const double dt_env = env_number("GRANULAR_FIRE_DT_MAX");
         const double dt_max = dt_env > 0.0 ? dt_env : o.relaxation_first_dt_max;
-        static const double dt0_env = std::getenv("GRANULAR_FIRE_DT0") ? std::atof(std::getenv("GRANULAR_FIRE_DT0")) : -1.0;
+        static const double dt0_env = env_number("GRANULAR_FIRE_DT0");
         const double dt_start = dt0_env > 0.0 ? dt0_env : o.relaxation_first_dt_start;
         long long in_round = 0;
         for (int round = 0; !relaxed; ++round) {
@@ -1848,7 +1855,7 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
   // changed outside, a renumbering or a fresh workspace has no memory: the affine start). Newton-
   // first increments keep the affine start: it is not measured there, and in 2D frictionless shear
   // it moved where the rotated copy's path parts (DeformPhysics.RigidRotationChangesNoInvariant).
-  static const double predict_env = std::getenv("GRANULAR_PREDICT") ? std::atof(std::getenv("GRANULAR_PREDICT")) : -1.0;
+  static const double predict_env = env_number("GRANULAR_PREDICT");
   const double predict = !options.relaxation_first ? 0.0 : predict_env >= 0.0 ? predict_env : options.predictor;
   // (x_last is where the recorded increment ended, with motion_u's size: equal positions mean the same particles.)
   const bool predicted = predict > 0.0 && w.motion_valid && !zero_imposed && w.motion_imposed == control.imposed &&
