@@ -18,11 +18,13 @@ using namespace mphys;
 
 // Ten increments of 3e-4 at tolerance 1e-2 from the 1000-sphere jammed packing, deform's FIRE
 // otherwise (mass floor 0.25, heavier masses 0.05).
-TriaxialRun triaxial(double dt_max, double dt_start) {
+TriaxialRun triaxial(double dt_max, double dt_start, double alpha_start = 0.1, int delay = 5) {
   MechanicsOptions o = frictional_triaxial_options();
   o.relaxation_heavy_share = 0.05;
   o.relaxation_first_dt_max = dt_max;
   o.relaxation_first_dt_start = dt_start;
+  o.relaxation_first_alpha_start = alpha_start;
+  o.relaxation_first_delay = delay;
   return triaxial_from_jammed3_frictional(o, -3e-4);
 }
 
@@ -46,4 +48,24 @@ TEST(FireTimeStep, PastTheStabilityBoundTheLargerStepStopsPaying) {
   const TriaxialRun inside = triaxial(0.8, 0.48), past = triaxial(1.6, 0.48);
   std::printf("FIRE steps: dt_max 0.8: %lld; 1.6: %lld\n", inside.fire_steps, past.fire_steps);
   EXPECT_GT(past.fire_steps, inside.fire_steps);
+}
+
+// FIRE 2.0's mixing (alpha_start 0.25 for 0.1) and its delay (N_delay 20 for 5) shape the path too:
+// it must still end every increment balanced at the same stress and volume. Over ten increments
+// from the jammed packing alpha_start 0.25 saves little (3 275 -> 3 189 FIRE steps); in deform's
+// triaxial tests of 1000 spheres to 10 % it saves a third (48 851 -> 35 678), while N_delay 20
+// costs steps in both (3 275 -> 3 509 here, 48 851 -> 62 183 there): docs/performance.md, session 27.
+TEST(FireMixing, Fire2AlphaStartEndsInBalance) {
+  const TriaxialRun classic = triaxial(0.5, 0.1), mixed = triaxial(0.5, 0.1, 0.25);
+  std::printf("FIRE steps: alpha_start 0.1: %lld; 0.25: %lld\n", classic.fire_steps, mixed.fire_steps);
+  EXPECT_NE(mixed.fire_steps, classic.fire_steps);  // the option reaches FIRE
+  EXPECT_LE(mixed.fire_steps, classic.fire_steps);
+  expect_same_stress_and_volume(mixed.state, classic.state);
+}
+
+TEST(FireMixing, Fire2DelayEndsInBalanceAndCostsSteps) {
+  const TriaxialRun classic = triaxial(0.5, 0.1), delayed = triaxial(0.5, 0.1, 0.1, 20);
+  std::printf("FIRE steps: N_delay 5: %lld; 20: %lld\n", classic.fire_steps, delayed.fire_steps);
+  EXPECT_GT(delayed.fire_steps, classic.fire_steps);
+  expect_same_stress_and_volume(delayed.state, classic.state);
 }

@@ -20,7 +20,7 @@ struct Compactor {
   State<D>& s;
   CompactResult<D>& r;
   MechanicsOptions mech;
-  Workspace<D> ws;
+  Workspace<D> ws{};
   double P = 0.0;
   long long inc = 0;
   // Checkpoints (CompactOptions::checkpoint_every). At each one the state goes back to the caller's

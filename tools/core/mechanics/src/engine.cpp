@@ -1094,7 +1094,7 @@ struct Engine {
   // direction for it, so the line search on Pi cannot be fooled into an unstable equilibrium the
   // way a residual-norm search can near jamming.
   bool potential = false;
-  std::vector<double> work_coef;
+  std::vector<double> work_coef{};
   void setup_potential() {
     potential = !w.frictional;
     work_coef.assign(m(), 0.0);
@@ -1230,7 +1230,7 @@ struct Engine {
   template <int ND>
   long long relax(long long max_steps, double handoff, double unloaded_below = 0.0, double mass_floor = 1e-2,
                   double stress_handoff = -1.0, long long cycle_resets = 0, double heavy_share = 0.0,
-                  double dt_max = 0.5, double dt_start = 0.1) {
+                  double dt_max = 0.5, double dt_start = 0.1, double alpha0 = 0.1, int n_delay = 5) {
     cycled = false;
     if (stress_handoff < 0.0) stress_handoff = handoff;
     const int n = s.size();
@@ -1255,7 +1255,9 @@ struct Engine {
     long heavier = 0;
     Eigen::VectorXd v = Eigen::VectorXd::Zero(mass.size()), ve = Eigen::VectorXd::Zero(mm);
     Eigen::VectorXd dq(mass.size()), de(mm);  // the step, allocated once (6 N doubles: no mmap per step)
-    const double alpha0 = 0.1;
+    // FIRE 2.0's third change (Guenole et al. 2020), half a step back when the power turns negative,
+    // took more steps here (1000-sphere triaxial, 48 851 -> 50 711) and is not used
+    // (docs/performance.md, session 27).
     double dt = std::min(dt_start, dt_max), alpha = alpha0;
     int npos = 0;
     long long step = 0, resets = 0, capped = 0;
@@ -1317,7 +1319,7 @@ struct Engine {
       }
       P += ge.dot(ve);
       if (P > 0.0) {
-        if (++npos > 5) {
+        if (++npos > n_delay) {
           dt = std::min(1.1 * dt, dt_max);
           alpha *= 0.99;
         }
@@ -1479,10 +1481,15 @@ struct Engine {
         const double dt_max = dt_env > 0.0 ? dt_env : o.relaxation_first_dt_max;
         static const double dt0_env = env_number("GRANULAR_FIRE_DT0");
         const double dt_start = dt0_env > 0.0 ? dt0_env : o.relaxation_first_dt_start;
+        static const double alpha_env = env_number("GRANULAR_FIRE_ALPHA0");
+        const double alpha_start = alpha_env > 0.0 ? alpha_env : o.relaxation_first_alpha_start;
+        static const double delay_env = env_number("GRANULAR_FIRE_NDELAY");
+        const int delay = delay_env >= 0.0 ? static_cast<int>(delay_env) : o.relaxation_first_delay;
         long long in_round = 0;
         for (int round = 0; !relaxed; ++round) {
           const long long st = relax<ND>(o.relaxation_first_steps - in_round, o.tolerance, 0.0, mass_floor,
-                                         o.stress_tolerance, cycle_resets, heavy_share, dt_max, dt_start);
+                                         o.stress_tolerance, cycle_resets, heavy_share, dt_max, dt_start,
+                                         alpha_start, delay);
           res.relaxation_steps += st;
           in_round += st;
           const double miss = std::max(residual_norm<ND>(force_scale()) / o.tolerance,

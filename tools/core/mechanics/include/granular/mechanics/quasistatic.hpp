@@ -173,6 +173,16 @@ struct MechanicsOptions {
   // (GRANULAR_FIRE_DT_MAX and GRANULAR_FIRE_DT0 override them.)
   double relaxation_first_dt_max = 0.5;
   double relaxation_first_dt_start = 0.1;
+  // FIRE's mixing after a restart (alpha_start) and the steps it waits before dt grows again
+  // (N_delay), in the relaxation-first rounds. FIRE 2.0 (Guenole et al. 2020) uses 0.25 and 20.
+  // Measured, 1000 spheres, triaxial mu 0.5: alpha_start 0.2-0.25 takes a third fewer FIRE steps
+  // (48 851 -> 35 678), N_delay 20 a quarter more; with dt_max 0.8 the two gains do not add. Over
+  // 12 packings to 10 % alpha_start 0.25 makes the packings dilate further from the quasi-static
+  // limit (eps_v 1.6e-3 -> 3.4e-3 at 4e-4 / 5e-2, scatter 2.1e-3): more momentum, more sliding
+  // (docs/performance.md, session 27). Every caller keeps 0.1 and 5.
+  // (GRANULAR_FIRE_ALPHA0 and GRANULAR_FIRE_NDELAY override them.)
+  double relaxation_first_alpha_start = 0.1;
+  int relaxation_first_delay = 5;
   // A relaxation-first increment that repeats the last one's imposed strain from where it ended
   // starts from the affine motion plus this share of the last increment's non-affine motion (the
   // particles' displacements and rotations; not the controlled strains). 0: the affine start.
