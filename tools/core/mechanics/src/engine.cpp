@@ -587,28 +587,31 @@ struct Workspace<D>::Impl {
           // B_i^T f and B_j^T f (bmats) written out: (-f, R_i t) and (f, R_j t) with t = (n x)^T f,
           // the contact's moment arm per unit radius. The dense D x ND products were a fifth of a
           // FIRE step, most of it multiplications by the zeros of B.
-          Eigen::Matrix<double, ND, 1> gi, gj;
-          gi.template head<D>() = -f;
-          gj.template head<D>() = f;
-          if constexpr (ND > D) {
-            const Rot<D> tq = ncross<D>(c.n).transpose() * f;
-            gi.template tail<R>() = Ri * tq;
-            gj.template tail<R>() = Rj * tq;
-          }
+          // Added to g in its two parts: a whole 6-vector assembled on the stack from a 3-vector and
+          // a 3-vector was read back in 16-byte halves straddling the two writes, which the CPU
+          // cannot forward from its store buffer (perf; the same sums: g + (-f) is g - f).
+          Rot<D> tq;
+          if constexpr (ND > D) tq = cross_rot<D>(f, c.n);  // (n x)^T f = f x n, without the matrix's zeros
           double* gp = nt > 1 ? pair_g.data() + p * 2 * ND : nullptr;
           if (owned[pr.i]) {
-            g.template segment<ND>(static_cast<long>(pr.i) * ND) += gi;
+            auto gs = g.template segment<ND>(static_cast<long>(pr.i) * ND);
+            gs.template head<D>() -= f;
+            if constexpr (ND > D) gs.template tail<R>() += Ri * tq;
             connected[pr.i] = 1;
           } else {
             Eigen::Map<Eigen::Matrix<double, ND, 1>> mi(gp);
-            mi = gi;
+            mi.template head<D>() = -f;
+            if constexpr (ND > D) mi.template tail<R>() = Ri * tq;
           }
           if (owned[pr.j]) {
-            g.template segment<ND>(static_cast<long>(pr.j) * ND) += gj;
+            auto gs = g.template segment<ND>(static_cast<long>(pr.j) * ND);
+            gs.template head<D>() += f;
+            if constexpr (ND > D) gs.template tail<R>() += Rj * tq;
             connected[pr.j] = 1;
           } else {
             Eigen::Map<Eigen::Matrix<double, ND, 1>> mj(gp + ND);
-            mj = gj;
+            mj.template head<D>() = f;
+            if constexpr (ND > D) mj.template tail<R>() = Rj * tq;
           }
         }
         if (begun) partials[b] = acc;
