@@ -584,14 +584,14 @@ struct Workspace<D>::Impl {
                                 frictional ? 0.0 : c.fn * c.fn * l.squaredNorm(), f, l};
           if (begun) acc.add(terms, frictional);
           else sl.tail.push_back(terms);
-          // B_i^T f and B_j^T f (bmats) written out: (-f, R_i t) and (f, R_j t) with t = (n x)^T f,
-          // the contact's moment arm per unit radius. The dense D x ND products were a fifth of a
-          // FIRE step, most of it multiplications by the zeros of B.
-          // Added to g in its two parts: a whole 6-vector assembled on the stack from a 3-vector and
-          // a 3-vector was read back in 16-byte halves straddling the two writes, which the CPU
-          // cannot forward from its store buffer (perf; the same sums: g + (-f) is g - f).
-          Rot<D> tq;
-          if constexpr (ND > D) tq = cross_rot<D>(f, c.n);  // (n x)^T f = f x n, without the matrix's zeros
+          // B_i^T f and B_j^T f (bmats) written out: (-f, R_i t) and (f, R_j t) with t = (n x)^T f = f x n,
+          // the contact's moment arm per unit radius (the dense D x ND products were a fifth of a FIRE
+          // step, most of it multiplications by the zeros of B). Each goes into g in its force and its
+          // torque part: a 6-vector assembled on the stack from two 3-vectors was read back in 16-byte
+          // halves straddling both writes, which the CPU cannot forward from its store buffer (perf,
+          // session 27; g + (-f) is g - f, the same bits).
+          Rot<D> tq;  // (set and read only with rotations)
+          if constexpr (ND > D) tq = cross_rot<D>(f, c.n);
           double* gp = nt > 1 ? pair_g.data() + p * 2 * ND : nullptr;
           if (owned[pr.i]) {
             auto gs = g.template segment<ND>(static_cast<long>(pr.i) * ND);
