@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <omp.h>
@@ -39,6 +40,7 @@ struct Timer {
 double cache_line_round_trip_ns() {
   alignas(64) std::atomic<long> flag{0};
   const long rounds = 100000;
+  constexpr long kSpinsBeforeYield = 10000;  // ~10 us: far beyond a round trip between two CPUs
   double t0 = 0.0, t1 = 0.0;
 #pragma omp parallel num_threads(2)
   {
@@ -48,8 +50,10 @@ double cache_line_round_trip_ns() {
       if (t == 0) t0 = omp_get_wtime();
       for (long r = 0; r < rounds; ++r) {
         const long want = 2 * r + t;
-        while (flag.load(std::memory_order_acquire) != want) {
-        }
+        // Past a long spin the other thread is not running (both on one CPU: `taskset -c 0`), and
+        // only yielding lets it: spinning on, each round waited a whole time slice (> 10 min).
+        for (long spin = 0; flag.load(std::memory_order_acquire) != want; ++spin)
+          if (spin > kSpinsBeforeYield) std::this_thread::yield();
         flag.store(want + 1, std::memory_order_release);
       }
       if (t == 0) t1 = omp_get_wtime();

@@ -84,10 +84,11 @@ TEST(Threads, FrictionalResidualAndStiffnessAreTheSameForAnyThreadCount) {
   }
 }
 
-// A lean FIRE step (forces only, writing of each pair only what the next step reads) must follow
-// the trajectory of full evaluations bit for bit: frictionless (relax_fixed_cell) and with friction
-// (a triaxial increment relaxed first, as deform's are, with sliding contacts), on one thread and
-// on two.
+// A lean FIRE step (forces only, writing of each pair only what the next step reads; frictionless:
+// nothing, and the relaxation rewrites the records once when it stops) must follow the trajectory of
+// full evaluations bit for bit: frictionless (relax_fixed_cell, and a triaxial increment relaxed
+// first, whose Newton check reads the contact set the relaxation accepted) and with friction (the
+// same increment with sliding contacts), on one thread and on two.
 static void expect_same_state(const State<3>& a, const State<3>& b, bool frictional) {
   ASSERT_EQ(b.contacts.size(), a.contacts.size());
   ASSERT_GT(a.contacts.size(), 1000u);
@@ -119,9 +120,9 @@ TEST(Threads, LeanFireStepsGiveTheBitsOfFullEvaluations) {
   }
   for (int t : {1, 2}) {
     SCOPED_TRACE("threads " + std::to_string(t));
-    std::vector<State<3>> fixed, triax;
+    std::vector<State<3>> fixed, triax, smooth;
     std::vector<RelaxResult> rr;
-    std::vector<IncrementResult<3>> ir;
+    std::vector<IncrementResult<3>> ir, irs;
     for (bool lean : {true, false}) {
       MechanicsOptions o = with_threads(t, 0.0);
       o.lean_fire_steps = lean;
@@ -129,11 +130,17 @@ TEST(Threads, LeanFireStepsGiveTheBitsOfFullEvaluations) {
       Workspace<3> ws;
       rr.push_back(relax_fixed_cell(s, o, ws, 1e-12, 300));
       fixed.push_back(std::move(s));
-      // friction: one increment relaxed first to 1e-2, no cut (a failed one would be rolled back)
-      o.mu = 0.05;  // low, so that contacts slide within the increment
+      // one increment relaxed first to 1e-2, no cut (a failed one would be rolled back)
       o.relaxation_first = true;
       o.tolerance = o.stress_tolerance = 1e-2;
       o.max_cuts = 0;
+      State<3> fs = balanced;
+      Workspace<3> wfs;
+      irs.push_back(advance(fs, StrainControl<3>::triaxial(-1e-3, p0), o, wfs));
+      EXPECT_TRUE(irs.back().converged) << irs.back().message;
+      smooth.push_back(std::move(fs));
+      // friction
+      o.mu = 0.05;  // low, so that contacts slide within the increment
       State<3> f = balanced;
       Workspace<3> wf;
       ir.push_back(advance(f, StrainControl<3>::triaxial(-1e-3, p0), o, wf));
@@ -143,6 +150,11 @@ TEST(Threads, LeanFireStepsGiveTheBitsOfFullEvaluations) {
     EXPECT_EQ(rr[1].steps, rr[0].steps);
     EXPECT_EQ(rr[1].residual, rr[0].residual);
     expect_same_state(fixed[0], fixed[1], false);
+    EXPECT_GT(irs[0].relaxation_steps, 20);
+    EXPECT_EQ(irs[1].relaxation_steps, irs[0].relaxation_steps);
+    EXPECT_EQ(irs[1].iterations, irs[0].iterations);
+    EXPECT_EQ(irs[1].residual, irs[0].residual);
+    expect_same_state(smooth[0], smooth[1], false);
     EXPECT_GT(ir[0].relaxation_steps, 20);  // the increment is relaxed by FIRE, not taken as it was
     EXPECT_EQ(ir[1].relaxation_steps, ir[0].relaxation_steps);
     EXPECT_EQ(ir[1].residual, ir[0].residual);

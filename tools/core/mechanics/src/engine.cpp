@@ -425,6 +425,9 @@ struct Workspace<D>::Impl {
   // (Engine::relax) switch it off (a tenth of their time, measured with perf on 3000 spheres).
   bool need_stiffness = true;
   bool stale = false;  // the last evaluate() was a lean FIRE step (evaluate() says what it keeps)
+  // Frictionless FIRE steps write no per-pair record at all (Engine::relax sets it and settles the
+  // last step's records with one lean evaluation when it stops): nothing reads them between steps.
+  bool bare_fire_steps = false;
 
   void build_incidence(int n) {
     inc_off.assign(static_cast<std::size_t>(n) + 1, 0);
@@ -488,6 +491,12 @@ struct Workspace<D>::Impl {
     // every step cost ~6 % of a step at 10^4 frictionless spheres (1.59 -> 1.50 ms).
     const bool lean = settle && !need_stiffness;
     stale = lean;
+    // A bare step (frictionless FIRE, bare_fire_steps) computes g, the sums and pair_active from the
+    // pairs and the positions alone and leaves every Eval record as it was: at 10^5 spheres the
+    // records (~260 bytes, ~6 x 10^5 pairs) streamed through memory at every step, and writing none
+    // made a step 13-17 % cheaper (session 28). Without friction nothing else carries from step to
+    // step (no history), and relax() rewrites the records from its final positions.
+    const bool bare = lean && !frictional && bare_fire_steps;
     g.resize(static_cast<long>(n) * ND);
     connected.resize(n);
     if (nt > 1) pair_g.resize(np * 2 * ND);
@@ -544,7 +553,8 @@ struct Workspace<D>::Impl {
               rho_ref = rf.rho;
             }
             c = evaluate_contact_along<D>(law, mu, kt_ratio, r, nn, Ri, Rj, ft_ref, Delta, need_stiffness);
-            if (lean) {  // what accept(), count_changes() and store_contacts() read
+            if (bare) {
+            } else if (lean) {  // what accept(), count_changes() and store_contacts() read
               e.c.fn = c.fn;
               e.c.ft = c.ft;
               e.c.sliding = c.sliding;
@@ -553,17 +563,17 @@ struct Workspace<D>::Impl {
               e.drho = rho - rho_ref;
               e.c = c;
             }
-            e.c_default = false;
+            if (!bare) e.c_default = false;
             if (c.fn <= 0.0) active = false;
-          } else if (!e.c_default) {
+          } else if (!bare && !e.c_default) {
             // Most candidate pairs are separated, and a FIRE step is memory-bound at 10^4 spheres:
             // rewriting their 200-byte response every step cost as much as evaluating it.
             e.c = ContactResponse<D>{};
             e.c_default = true;
           }
-          e.active = active;
+          if (!bare) e.active = active;
           pair_active[p] = active;
-          if (settle) {
+          if (settle && !bare) {
             e.was_active = active;
             e.fn_prev = active ? c.fn : 0.0;
             if (frictional) {
@@ -1271,6 +1281,8 @@ struct Engine {
     double moved = std::numeric_limits<double>::infinity();
     const double extent = 2.0 * s.box.edges().cwiseAbs().sum() + 2.0 * w.max_radius;
     w.need_stiffness = !o.lean_fire_steps;  // forces only, until the end of the relaxation
+    w.bare_fire_steps = !w.frictional && !w.need_stiffness;  // and no per-pair records (evaluate())
+    bool bare_records = false;  // the last evaluation was a bare step
     static const bool trace = std::getenv("GRANULAR_FIRE_DEBUG") && std::string(std::getenv("GRANULAR_FIRE_DEBUG")) == "2";
     static const bool trace_tail = std::getenv("GRANULAR_FIRE_DEBUG") && std::string(std::getenv("GRANULAR_FIRE_DEBUG")) == "3";
     // The vector work of a step in three fused passes over blocks of kVecBlock particles, on
@@ -1394,6 +1406,7 @@ struct Engine {
       moved = (moved * (1.0 + dE.norm()) + umax * scale) * (1.0 + 1e-12) + 1e-12 * extent;
       w.ensure_list(s, &moved);
       w.template evaluate<ND>(s, /*settle=*/true);  // accept() and restart_history() fused in
+      bare_records = w.bare_fire_steps;
       // Block by block, on the threads whose blocks they are (the same decision as one scan of g).
       // Serial, the scan read every cache line of g the other thread had just written, which costs
       // when the host's cores are far apart: ~3 % of a 2-thread step at 8 000 spheres there
@@ -1403,6 +1416,11 @@ struct Engine {
       for (long b = 0; b < nb; ++b) finite = finite && w.g.segment(lo_of(b), len_of(b)).allFinite();
       if (!finite) break;
     }
+    // The records of the last bare step: the same lean evaluation at the same positions writes what
+    // the steps used to (the active flags, the forces, the accepted set), so what follows the
+    // relaxation (count_changes, store_contacts, a list rebuild's carried contacts) sees the same bits.
+    w.bare_fire_steps = false;
+    if (bare_records) w.template evaluate<ND>(s, /*settle=*/true);
     w.need_stiffness = true;  // every caller evaluates again before it assembles
     static const bool debug = std::getenv("GRANULAR_FIRE_DEBUG") != nullptr;
     if (debug)
