@@ -494,7 +494,7 @@ struct Workspace<D>::Impl {
     // A bare step (frictionless FIRE, bare_fire_steps) computes g, the sums and pair_active from the
     // pairs and the positions alone and leaves every Eval record as it was: at 10^5 spheres the
     // records (~260 bytes, ~6 x 10^5 pairs) streamed through memory at every step, and writing none
-    // made a step 13-17 % cheaper (session 28). Without friction nothing else carries from step to
+    // made a step 11-18 % cheaper (session 28). Without friction nothing else carries from step to
     // step (no history), and relax() rewrites the records from its final positions.
     const bool bare = lean && !frictional && bare_fire_steps;
     g.resize(static_cast<long>(n) * ND);
@@ -553,17 +553,18 @@ struct Workspace<D>::Impl {
               rho_ref = rf.rho;
             }
             c = evaluate_contact_along<D>(law, mu, kt_ratio, r, nn, Ri, Rj, ft_ref, Delta, need_stiffness);
-            if (bare) {
-            } else if (lean) {  // what accept(), count_changes() and store_contacts() read
-              e.c.fn = c.fn;
-              e.c.ft = c.ft;
-              e.c.sliding = c.sliding;
-            } else {
-              e.Delta = Delta;
-              e.drho = rho - rho_ref;
-              e.c = c;
+            if (!bare) {
+              if (lean) {  // what accept(), count_changes() and store_contacts() read
+                e.c.fn = c.fn;
+                e.c.ft = c.ft;
+                e.c.sliding = c.sliding;
+              } else {
+                e.Delta = Delta;
+                e.drho = rho - rho_ref;
+                e.c = c;
+              }
+              e.c_default = false;
             }
-            if (!bare) e.c_default = false;
             if (c.fn <= 0.0) active = false;
           } else if (!bare && !e.c_default) {
             // Most candidate pairs are separated, and a FIRE step is memory-bound at 10^4 spheres:
