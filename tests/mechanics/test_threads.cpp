@@ -2,13 +2,17 @@
 // runs on threads, each particle then sums its pairs in pair order and the scalar sums go block by
 // block (engine.cpp, Impl::evaluate; the FIRE vector passes likewise, Engine::relax), so the claim
 // tested is the strongest one: the same bits for 1, 2, 3 and 5 threads. The packing is large
-// enough (3000 spheres: > 2 reduction blocks of pairs, 3 blocks of particles) that the threaded
-// paths are taken; 3 and 5 threads cut the pairs inside reduction blocks (5: a thread's whole
+// enough (8000 spheres: ~34 000 pairs, > 2 reduction blocks of 8 192; 5000 in the slower tests,
+// ~21 000) that the threaded paths are taken (checked with a print in cut_slices, session 29:
+// the 3000 spheres used before gave ~13 000 pairs, and the evaluation ran on one thread in every
+// test); 3 and 5 threads cut the pairs inside reduction blocks (5: a thread's whole
 // range inside one block), where the block's sum is finished after the loop. Newton's steps follow from K and g alone (CHOLMOD with one
 // BLAS thread, as ctest sets), so equal K and g make equal Newton iterations.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <random>
+#include <string>
 
 #include "granular/mechanics/quasistatic.hpp"
 #include "granular/mechanics/solvers.hpp"
@@ -20,7 +24,10 @@ using namespace granular::mechanics;
 
 namespace {
 
-State<3> squeezed() { return squeezed_packing(3000, 5); }
+// The evaluation runs on threads from 2 reduction blocks of pairs on (engine.cpp, 16 384 pairs): 8000
+// spheres give ~34 000 pairs, 5000 ~21 000 (3000, this file's size until session 29, gave ~13 000,
+// and every evaluation ran on one thread).
+State<3> squeezed(int n = 8000) { return squeezed_packing(n, 5); }
 
 MechanicsOptions with_threads(int t, double mu) {
   MechanicsOptions o;
@@ -111,7 +118,7 @@ static void expect_same_state(const State<3>& a, const State<3>& b, bool frictio
 }
 
 TEST(Threads, LeanFireStepsGiveTheBitsOfFullEvaluations) {
-  const State<3> s0 = squeezed();
+  const State<3> s0 = squeezed(5000);
   State<3> balanced = s0;  // the frictional start: the squeezed packing balanced frictionless
   double p0 = 0.0;         // ... at this pressure, the triaxial test's lateral stress
   {
@@ -159,5 +166,54 @@ TEST(Threads, LeanFireStepsGiveTheBitsOfFullEvaluations) {
     EXPECT_EQ(ir[1].relaxation_steps, ir[0].relaxation_steps);
     EXPECT_EQ(ir[1].residual, ir[0].residual);
     expect_same_state(triax[0], triax[1], true);
+  }
+}
+
+// On 2 threads the pairs are cut where each thread's share of the time is even, and the cut moves
+// as FIRE steps measure it (engine.cpp, rebalance_slices), so the cut differs from run to run.
+// The bits must not: each particle sums its pairs in pair order and the blocks' sums go in block
+// order wherever the cut falls. GRANULAR_SLICE_CUT pins the cut (far from even, and inside
+// reduction blocks); the runs with the timed cut (not pinned) are the other tests of this file.
+TEST(Threads, WhereThePairsAreCutDoesNotChangeTheBits) {
+  const State<3> s0 = squeezed(5000);
+  State<3> balanced = s0;
+  double p0 = 0.0;
+  {
+    Workspace<3> ws;
+    p0 = relax_fixed_cell(balanced, with_threads(1, 0.0), ws, 1e-2, 20000).pressure;
+  }
+  std::vector<State<3>> fixed, triax;
+  std::vector<RelaxResult> rr;
+  std::vector<IncrementResult<3>> ir;
+  for (const char* cut : {"", "0.13", "0.5", "0.871"}) {
+    SCOPED_TRACE(std::string("cut ") + cut);
+    const bool serial = *cut == '\0';
+    if (!serial) setenv("GRANULAR_SLICE_CUT", cut, 1);
+    MechanicsOptions o = with_threads(serial ? 1 : 2, 0.0);
+    State<3> s = s0;
+    Workspace<3> ws;
+    rr.push_back(relax_fixed_cell(s, o, ws, 1e-12, 300));
+    fixed.push_back(std::move(s));
+    o.mu = 0.05;  // a frictional increment relaxed first: lean frictional FIRE steps, then Newton
+    o.relaxation_first = true;
+    o.tolerance = o.stress_tolerance = 1e-2;
+    o.max_cuts = 0;
+    State<3> f = balanced;
+    Workspace<3> wf;
+    ir.push_back(advance(f, StrainControl<3>::triaxial(-1e-3, p0), o, wf));
+    EXPECT_TRUE(ir.back().converged) << ir.back().message;
+    triax.push_back(std::move(f));
+    unsetenv("GRANULAR_SLICE_CUT");
+  }
+  for (std::size_t k = 1; k < rr.size(); ++k) {
+    SCOPED_TRACE("run " + std::to_string(k));
+    EXPECT_EQ(rr[k].steps, rr[0].steps);
+    EXPECT_EQ(rr[k].residual, rr[0].residual);
+    expect_same_state(fixed[0], fixed[k], false);
+    EXPECT_GT(ir[k].relaxation_steps, 20);
+    EXPECT_EQ(ir[k].relaxation_steps, ir[0].relaxation_steps);
+    EXPECT_EQ(ir[k].iterations, ir[0].iterations);
+    EXPECT_EQ(ir[k].residual, ir[0].residual);
+    expect_same_state(triax[0], triax[k], true);
   }
 }

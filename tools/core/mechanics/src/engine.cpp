@@ -420,6 +420,22 @@ struct Workspace<D>::Impl {
   std::vector<std::uint8_t> owned;     // per particle: all its pairs lie in one slice
   std::vector<int> shared;             // the others
   int sliced_for = 0;                  // thread count the slices were cut for (0: none)
+  // Where the slices are cut, as fractions of the pair list (threads + 1 values from 0 to 1), moved
+  // by the time each thread spends on its pairs (rebalance_slices). At 10^4 spheres on 2 threads,
+  // in the host's windows where a cache line takes 300-460 ns between the two vCPUs, the second
+  // half of the pair list took 1.4x as long as the first whichever vCPU ran it (840 us against
+  // 620 us per step), and the first thread waited that difference at every step. The fastest
+  // fixed cut there was 0.54-0.56 of the pairs (940 us per step against 1 044 us at 0.5); the
+  // timed cut settles at 0.53-0.54 (950 us). In the fast windows every cut from 0.47 to 0.53 is
+  // as fast (655-690 us). Why the halves differ was not measured (session 29). The cuts do not
+  // change the bits: each particle sums its pairs in pair order, and the blocks' sums go in block
+  // order, wherever the cuts fall (test_threads.cpp).
+  std::vector<double> cut_at;
+  std::vector<double> slice_seconds;  // per thread: time in its pairs since the last rebalance
+  int timed_evaluations = 0;
+  bool cuts_pinned = false;  // GRANULAR_SLICE_CUT (cut_slices)
+  static constexpr int kBalanceEvery = 32;       // lean evaluations between two rebalances
+  static constexpr double kBalanceSlack = 0.03;  // the slowest thread's excess over the mean it tolerates
   int threads = 1;
   // The contacts' tangent stiffness (ContactResponse::k) is only needed to assemble K; FIRE steps
   // (Engine::relax) switch it off (a tenth of their time, measured with perf on 3000 spheres).
@@ -441,14 +457,31 @@ struct Workspace<D>::Impl {
     }
     sliced_for = 0;
   }
-  // Cut the pairs into `nt` equal ranges and find the particles each range owns. The incidence
-  // lists are in pair order, so a particle's first and last pairs say which ranges it touches.
+  // Cut the pairs into `nt` ranges at cut_at (equal ranges to begin with) and find the particles
+  // each range owns. The incidence lists are in pair order, so a particle's first and last pairs
+  // say which ranges it touches.
   void cut_slices(int n, int nt) {
     const std::size_t np = pairs.size();
+    if (cut_at.size() != static_cast<std::size_t>(nt) + 1) {
+      cut_at.resize(static_cast<std::size_t>(nt) + 1);
+      for (int t = 0; t <= nt; ++t) cut_at[t] = static_cast<double>(t) / nt;
+      // GRANULAR_SLICE_CUT pins the cut of 2 threads where it says (a fraction of the pairs), for
+      // the test that the cuts do not change the bits (test_threads.cpp).
+      const char* pin = std::getenv("GRANULAR_SLICE_CUT");
+      cuts_pinned = pin && nt == 2;
+      if (cuts_pinned) cut_at[1] = std::clamp(std::atof(pin), 0.0, 1.0);
+      slice_seconds.assign(static_cast<std::size_t>(nt), 0.0);
+      timed_evaluations = 0;
+    }
     slices.resize(static_cast<std::size_t>(nt));
+    auto cut = [&](int t) {
+      if (t == 0) return std::size_t{0};
+      if (t == nt) return np;
+      return std::min(np, static_cast<std::size_t>(std::llround(cut_at[t] * static_cast<double>(np))));
+    };
     for (int t = 0; t < nt; ++t) {
-      slices[t].lo = np * static_cast<std::size_t>(t) / static_cast<std::size_t>(nt);
-      slices[t].hi = np * static_cast<std::size_t>(t + 1) / static_cast<std::size_t>(nt);
+      slices[t].lo = cut(t);
+      slices[t].hi = std::max(slices[t].lo, cut(t + 1));
       slices[t].tail.reserve(std::min(np, kReduceBlock));
     }
     auto slice_of = [&](std::size_t p) {
@@ -468,6 +501,30 @@ struct Workspace<D>::Impl {
       }
     }
     sliced_for = nt;
+  }
+  // Move the cuts so that each thread would have taken the mean time, the cost per pair taken as
+  // even within each slice, and halfway there (it is not even: the cut moves the border's pairs).
+  void rebalance_slices(int nt) {
+    double total = 0.0, worst = 0.0;
+    for (int t = 0; t < nt; ++t) total += slice_seconds[t], worst = std::max(worst, slice_seconds[t]);
+    const double mean = total / nt;
+    if (!cuts_pinned && mean > 0.0 && worst > (1.0 + kBalanceSlack) * mean) {
+      std::vector<double> next(cut_at);
+      double before = 0.0;  // the time of the slices before t
+      int t = 0;
+      for (int k = 1; k < nt; ++k) {
+        const double target = k * mean;
+        while (t < nt - 1 && before + slice_seconds[t] < target) before += slice_seconds[t++];
+        const double share = slice_seconds[t] > 0.0 ? std::clamp((target - before) / slice_seconds[t], 0.0, 1.0) : 0.5;
+        const double even = cut_at[t] + share * (cut_at[t + 1] - cut_at[t]);
+        next[k] = cut_at[k] + 0.5 * (even - cut_at[k]);
+      }
+      for (int k = 1; k < nt; ++k) next[k] = std::clamp(next[k], next[k - 1], 1.0);
+      cut_at = next;
+      sliced_for = 0;  // cut again at the next evaluation
+    }
+    std::fill(slice_seconds.begin(), slice_seconds.end(), 0.0);
+    timed_evaluations = 0;
   }
   bool parallel(std::size_t work) const { return threads > 1 && work >= 2 * kReduceBlock; }
 
@@ -503,6 +560,8 @@ struct Workspace<D>::Impl {
     pair_active.resize(np);
     const std::size_t nblocks = (np + kReduceBlock - 1) / kReduceBlock;
     partials.assign(nblocks, Partial{});
+    // FIRE's steps time their slices (the same evaluation thousands of times); the others do not.
+    const bool timed = nt > 1 && lean;
 #pragma omp parallel num_threads(nt) if (nt > 1)
     {
       const int t = omp_get_thread_num();
@@ -511,6 +570,7 @@ struct Workspace<D>::Impl {
         connected[i] = 0;
       }
 #pragma omp barrier
+      const double started = timed ? omp_get_wtime() : 0.0;
       Slice& sl = slices[t];
       sl.tail.clear();
       for (std::size_t p = sl.lo; p < sl.hi;) {
@@ -627,6 +687,7 @@ struct Workspace<D>::Impl {
         }
         if (begun) partials[b] = acc;
       }
+      if (timed) slice_seconds[t] += omp_get_wtime() - started;
       if (nt > 1) {
 #pragma omp barrier
 #pragma omp for schedule(static)
@@ -646,6 +707,7 @@ struct Workspace<D>::Impl {
         }
       }
     }
+    if (timed && ++timed_evaluations >= kBalanceEvery) rebalance_slices(nt);
     // The blocks begun by an earlier thread, finished in pair order.
     for (int t = 1; t < nt; ++t) {
       const Slice& sl = slices[t];
