@@ -117,14 +117,43 @@ static void expect_same_state(const State<3>& a, const State<3>& b, bool frictio
   }
 }
 
+// The start of the triaxial increments: the squeezed packing balanced frictionless, and the
+// pressure it carries (the increment's lateral stress).
+struct Balanced {
+  State<3> state;
+  double pressure = 0.0;
+};
+static Balanced balanced_from(const State<3>& s0) {
+  Balanced b{s0};
+  Workspace<3> ws;
+  b.pressure = relax_fixed_cell(b.state, with_threads(1, 0.0), ws, 1e-2, 20000).pressure;
+  return b;
+}
+
+// One triaxial increment relaxed first to 1e-2, no cut (a failed one would be rolled back); the
+// state it ends in goes to `out`.
+static IncrementResult<3> relaxed_increment(const Balanced& from, MechanicsOptions o, std::vector<State<3>>& out) {
+  o.relaxation_first = true;
+  o.tolerance = o.stress_tolerance = 1e-2;
+  o.max_cuts = 0;
+  State<3> s = from.state;
+  Workspace<3> ws;
+  const IncrementResult<3> ir = advance(s, StrainControl<3>::triaxial(-1e-3, from.pressure), o, ws);
+  EXPECT_TRUE(ir.converged) << ir.message;
+  out.push_back(std::move(s));
+  return ir;
+}
+
+static void expect_same_increment(const IncrementResult<3>& a, const IncrementResult<3>& b) {
+  EXPECT_GT(a.relaxation_steps, 20);  // the increment is relaxed by FIRE, not taken as it was
+  EXPECT_EQ(b.relaxation_steps, a.relaxation_steps);
+  EXPECT_EQ(b.iterations, a.iterations);
+  EXPECT_EQ(b.residual, a.residual);
+}
+
 TEST(Threads, LeanFireStepsGiveTheBitsOfFullEvaluations) {
   const State<3> s0 = squeezed(5000);
-  State<3> balanced = s0;  // the frictional start: the squeezed packing balanced frictionless
-  double p0 = 0.0;         // ... at this pressure, the triaxial test's lateral stress
-  {
-    Workspace<3> ws;
-    p0 = relax_fixed_cell(balanced, with_threads(1, 0.0), ws, 1e-2, 20000).pressure;
-  }
+  const Balanced balanced = balanced_from(s0);
   for (int t : {1, 2}) {
     SCOPED_TRACE("threads " + std::to_string(t));
     std::vector<State<3>> fixed, triax, smooth;
@@ -137,34 +166,16 @@ TEST(Threads, LeanFireStepsGiveTheBitsOfFullEvaluations) {
       Workspace<3> ws;
       rr.push_back(relax_fixed_cell(s, o, ws, 1e-12, 300));
       fixed.push_back(std::move(s));
-      // one increment relaxed first to 1e-2, no cut (a failed one would be rolled back)
-      o.relaxation_first = true;
-      o.tolerance = o.stress_tolerance = 1e-2;
-      o.max_cuts = 0;
-      State<3> fs = balanced;
-      Workspace<3> wfs;
-      irs.push_back(advance(fs, StrainControl<3>::triaxial(-1e-3, p0), o, wfs));
-      EXPECT_TRUE(irs.back().converged) << irs.back().message;
-      smooth.push_back(std::move(fs));
-      // friction
+      irs.push_back(relaxed_increment(balanced, o, smooth));
       o.mu = 0.05;  // low, so that contacts slide within the increment
-      State<3> f = balanced;
-      Workspace<3> wf;
-      ir.push_back(advance(f, StrainControl<3>::triaxial(-1e-3, p0), o, wf));
-      EXPECT_TRUE(ir.back().converged) << ir.back().message;
-      triax.push_back(std::move(f));
+      ir.push_back(relaxed_increment(balanced, o, triax));
     }
     EXPECT_EQ(rr[1].steps, rr[0].steps);
     EXPECT_EQ(rr[1].residual, rr[0].residual);
     expect_same_state(fixed[0], fixed[1], false);
-    EXPECT_GT(irs[0].relaxation_steps, 20);
-    EXPECT_EQ(irs[1].relaxation_steps, irs[0].relaxation_steps);
-    EXPECT_EQ(irs[1].iterations, irs[0].iterations);
-    EXPECT_EQ(irs[1].residual, irs[0].residual);
+    expect_same_increment(irs[0], irs[1]);
     expect_same_state(smooth[0], smooth[1], false);
-    EXPECT_GT(ir[0].relaxation_steps, 20);  // the increment is relaxed by FIRE, not taken as it was
-    EXPECT_EQ(ir[1].relaxation_steps, ir[0].relaxation_steps);
-    EXPECT_EQ(ir[1].residual, ir[0].residual);
+    expect_same_increment(ir[0], ir[1]);
     expect_same_state(triax[0], triax[1], true);
   }
 }
@@ -176,12 +187,7 @@ TEST(Threads, LeanFireStepsGiveTheBitsOfFullEvaluations) {
 // reduction blocks); the runs with the timed cut (not pinned) are the other tests of this file.
 TEST(Threads, WhereThePairsAreCutDoesNotChangeTheBits) {
   const State<3> s0 = squeezed(5000);
-  State<3> balanced = s0;
-  double p0 = 0.0;
-  {
-    Workspace<3> ws;
-    p0 = relax_fixed_cell(balanced, with_threads(1, 0.0), ws, 1e-2, 20000).pressure;
-  }
+  const Balanced balanced = balanced_from(s0);
   std::vector<State<3>> fixed, triax;
   std::vector<RelaxResult> rr;
   std::vector<IncrementResult<3>> ir;
@@ -195,14 +201,7 @@ TEST(Threads, WhereThePairsAreCutDoesNotChangeTheBits) {
     rr.push_back(relax_fixed_cell(s, o, ws, 1e-12, 300));
     fixed.push_back(std::move(s));
     o.mu = 0.05;  // a frictional increment relaxed first: lean frictional FIRE steps, then Newton
-    o.relaxation_first = true;
-    o.tolerance = o.stress_tolerance = 1e-2;
-    o.max_cuts = 0;
-    State<3> f = balanced;
-    Workspace<3> wf;
-    ir.push_back(advance(f, StrainControl<3>::triaxial(-1e-3, p0), o, wf));
-    EXPECT_TRUE(ir.back().converged) << ir.back().message;
-    triax.push_back(std::move(f));
+    ir.push_back(relaxed_increment(balanced, o, triax));
     unsetenv("GRANULAR_SLICE_CUT");
   }
   for (std::size_t k = 1; k < rr.size(); ++k) {
@@ -210,10 +209,7 @@ TEST(Threads, WhereThePairsAreCutDoesNotChangeTheBits) {
     EXPECT_EQ(rr[k].steps, rr[0].steps);
     EXPECT_EQ(rr[k].residual, rr[0].residual);
     expect_same_state(fixed[0], fixed[k], false);
-    EXPECT_GT(ir[k].relaxation_steps, 20);
-    EXPECT_EQ(ir[k].relaxation_steps, ir[0].relaxation_steps);
-    EXPECT_EQ(ir[k].iterations, ir[0].iterations);
-    EXPECT_EQ(ir[k].residual, ir[0].residual);
+    expect_same_increment(ir[0], ir[k]);
     expect_same_state(triax[0], triax[k], true);
   }
 }
