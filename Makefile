@@ -10,7 +10,7 @@ CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=/usr/bin/python3
 PYTEST ?= /usr/bin/python3 -m pytest
 SNAKEMAKE ?= /usr/bin/snakemake
 PROFILE ?= quick
-PYTEST_DIRS = $(wildcard tests/tools tests/python tests/viz tests/robustness tests/slurm)
+PYTEST_DIRS = $(wildcard tests/golden tests/tools tests/python tests/viz tests/robustness tests/slurm)
 # The tests follow CHOLMOD's round-off into their frictional paths, so their expected values are for
 # the BLAS under it being Debian's reference one (libblas3, liblapack3: scripts/install-deps.sh core).
 # yade, which `make bench` installs, brings OpenBLAS and makes it the system's libblas.so.3, and then
