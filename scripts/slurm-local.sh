@@ -14,7 +14,9 @@
 # Nothing is written to /etc: clients find the cluster through SLURM_CONF (see `env`), munge talks
 # over the state dir's socket (AuthInfo=socket=...), and the ports are picked free at start, so it
 # never collides with a real /etc/slurm or another developer's test cluster on the same machine.
-# Runs as root (SlurmUser=root), as CI does; no cgroups (proctrack/linuxproc, task/none).
+# Runs as root (SlurmUser=root), as CI does. No cgroups are used, so it runs in containers and
+# chroots where /sys/fs/cgroup is not mounted: proctrack/linuxproc, task/none, jobacct_gather/none,
+# and cgroup.conf's CgroupPlugin=cgroup/v1 (see write_config).
 #
 # Environment: SLURM_LOCAL_DIR, SLURM_LOCAL_CPUS (default min(2, nproc)),
 #              SLURM_LOCAL_MEM_MB (default half of MemTotal, at most 8000, at least 2000),
@@ -59,6 +61,16 @@ for s in socks:
     s.bind(("127.0.0.1", 0))
 print(" ".join(str(s.getsockname()[1]) for s in socks))
 EOF
+}
+
+tails() {  # tails DAEMON...: the last 20 lines of each daemon's log file and of its stdout/stderr
+  local d f any=0
+  for d in "$@"; do
+    for f in "$S/log/$d.log" "$S/log/$d.out"; do
+      [ -s "$f" ] && { echo "==> $f <=="; tail -n 20 "$f"; any=1; }
+    done
+  done
+  [ $any -eq 1 ] || echo "(no $* log written in $S/log)"
 }
 
 pid_of() { [ -s "$1" ] && cat "$1" 2>/dev/null || true; }
@@ -113,8 +125,15 @@ Waittime=0
 NodeName=$HOST NodeAddr=127.0.0.1 NodeHostname=$HOST CPUs=$cpus RealMemory=$mem State=UNKNOWN
 PartitionName=debug Nodes=$HOST Default=YES MaxTime=INFINITE State=UP
 EOF
+  # slurmd (22.05) loads a cgroup plugin at start whatever ProctrackType and
+  # TaskPlugin say. The default, CgroupPlugin=autodetect, stats /sys/fs/cgroup and fails where it
+  # is not mounted ("No filesystem mounted on /sys/fs/cgroup", slurmd exits). cgroup/v1 is loaded
+  # without touching the file system, and nothing here calls it: it works on hosts with cgroup v1,
+  # v2 or none.
   cat >"$S/cgroup.conf" <<EOF
-# Not enforced: slurm.conf uses proctrack/linuxproc and task/none (no cgroup plugin is loaded).
+# Written by scripts/slurm-local.sh. No cgroup is used (proctrack/linuxproc, task/none,
+# jobacct_gather/none); cgroup/v1 only keeps slurmd from probing /sys/fs/cgroup at start.
+CgroupPlugin=cgroup/v1
 CgroupAutomount=no
 ConstrainCores=no
 ConstrainRAMSpace=no
@@ -127,12 +146,12 @@ wait_idle() {
   for ((i = 0; i < t * 2; i++)); do
     state=$(SLURM_CONF=$CONF sinfo -h -N -n "$HOST" -o '%T' 2>/dev/null || true)
     [ "$state" = idle ] && return 0
-    alive "$S/slurmctld.pid" || die "slurmctld died; see $S/log/slurmctld.log:$(echo; tail -20 "$S/log/slurmctld.log" 2>/dev/null)"
+    alive "$S/slurmctld.pid" || die "slurmctld died; its log's last lines:$(echo; tails slurmctld)"
     # slurmd writes its pid file only once it is up; until then the pid is the one we recorded.
-    alive "$S/slurmd.launch.pid" || alive "$S/slurmd.pid" || die "slurmd died; see $S/log/slurmd.log:$(echo; tail -20 "$S/log/slurmd.log" "$S/log/slurmd.out" 2>/dev/null)"
+    alive "$S/slurmd.launch.pid" || alive "$S/slurmd.pid" || die "slurmd died; its log's last lines:$(echo; tails slurmd)"
     sleep 0.5
   done
-  die "node $HOST not idle after ${t}s (state '${state}'); logs in $S/log"
+  die "node $HOST not idle after ${t}s (state '${state}'); the logs' last lines:$(echo; tails slurmctld slurmd)"
 }
 
 start() {
@@ -153,7 +172,7 @@ start() {
   chmod 400 "$S/munge/munge.key"
   munged --force --key-file="$S/munge/munge.key" --socket="$S/munge/munge.socket" \
     --pid-file="$S/munge/munged.pid" --log-file="$S/munge/munged.log" --seed-file="$S/munge/munged.seed" \
-    || die "munged failed to start: $(tail -5 "$S/munge/munged.log" 2>/dev/null)"
+    || die "munged failed to start: $(tail -n 5 "$S/munge/munged.log" 2>/dev/null)"
   local i
   for ((i = 0; i < 50; i++)); do [ -S "$S/munge/munge.socket" ] && break; sleep 0.1; done
   munge -S "$S/munge/munge.socket" -n | unmunge -S "$S/munge/munge.socket" >/dev/null ||

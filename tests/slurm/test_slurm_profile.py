@@ -1,6 +1,6 @@
 """The SLURM profile (workflow/profiles/slurm), tested for real against a throwaway cluster.
 
-`slurm_cluster` starts a single-node SLURM (munged + slurmctld + slurmd on 127.0.0.1, Debian's
+`slurm_cluster()` starts a single-node SLURM (munged + slurmctld + slurmd on 127.0.0.1, Debian's
 slurm-wlm and munge, installed if missing) with scripts/slurm-local.sh in a temporary state dir,
 and always stops it. `test_quick_study_through_sbatch` then runs the quick profile's smallest
 studies through the profile's `--slurm` executor, every job one `sbatch`:
@@ -10,10 +10,15 @@ and checks that slurmctld ran every job (its job-completion log, log/jobcomp.txt
 .snakemake/slurm_logs/rule_<rule>/<jobid>.log per job; there is no slurmdbd, so no sacct) and that
 the outputs exist and hold finite numbers. The dry-run tests need no cluster.
 
-  /usr/bin/pytest tests/slurm            # ~3 min on 2 cores, most of it Snakemake start-up per job
-  GRANULAR_SLURM_TEST=0 ...              # skip the real cluster run (dry runs still run)
+The cluster uses no cgroups, so the test runs in containers and chroots without /sys/fs/cgroup.
+Where it cannot run (not root, no Debian archive to install from, a daemon that does not start),
+it fails, with the reason and the last lines of the slurmctld, slurmd and munged logs.
+
+  /usr/bin/pytest tests/slurm                    # ~3 min on 2 cores, most of it Snakemake start-up per job
+  /usr/bin/pytest tests/slurm -k "not sbatch"    # the dry runs only (no cluster)
 Binaries: $GRANULAR_BIN or build/bin (pack, shuffle, rdf are built there if missing).
 """
+import contextlib
 import csv
 import glob
 import math
@@ -21,6 +26,7 @@ import os
 import pwd
 import re
 import subprocess
+import sys
 import time
 
 import h5py
@@ -116,26 +122,54 @@ def _tool_dir():
     return d
 
 
-@pytest.fixture(scope="module")
-def slurm_cluster(tmp_path_factory):
-    if os.environ.get("GRANULAR_SLURM_TEST") == "0":
-        pytest.skip("GRANULAR_SLURM_TEST=0")
+LOGS = ("log/slurmctld.log", "log/slurmctld.out", "log/slurmd.log", "log/slurmd.out",
+        "munge/munged.log")
+
+
+def log_tails(state, lines=20):
+    """The last lines of each daemon's log in the cluster's state dir, for failure messages."""
+    out = []
+    for rel in LOGS:
+        path = os.path.join(state, rel)
+        try:
+            with open(path, errors="replace") as f:
+                tail = f.read().splitlines()[-lines:]
+        except OSError as e:
+            out.append(f"==> {path}: {e.strerror}")
+            continue
+        out.append(f"==> {path} <==")
+        out.extend(tail or ["(empty)"])
+    return "\n".join(out)
+
+
+@contextlib.contextmanager
+def slurm_cluster(state):
+    """A running cluster with its state in `state`, stopped on exit (no daemon may survive).
+    Not a fixture: where the cluster cannot start, the test that needs it fails (never skips)."""
     if os.geteuid() != 0:
-        pytest.skip("the local SLURM cluster runs its daemons as root (SlurmUser=root)")
-    state = str(tmp_path_factory.mktemp("slurm-state"))
+        pytest.fail("the local SLURM cluster runs its daemons as root (SlurmUser=root, as in CI); "
+                    f"this is uid {os.geteuid()}: run tests/slurm as root", pytrace=False)
+    os.makedirs(state, exist_ok=True)
     env = dict(os.environ, SLURM_LOCAL_DIR=state)
     try:
         t0 = time.monotonic()
-        up = subprocess.run([SCRIPT, "start"], env=env, capture_output=True, text=True, timeout=900)
-        assert up.returncode == 0, f"slurm-local.sh start failed:\n{up.stdout}\n{up.stderr}"
+        try:
+            up = subprocess.run([SCRIPT, "start"], env=env, capture_output=True, text=True, timeout=900)
+        except subprocess.TimeoutExpired as e:
+            pytest.fail(f"slurm-local.sh start did not finish in {e.timeout:.0f} s\n{log_tails(state)}",
+                        pytrace=False)
+        if up.returncode != 0:
+            pytest.fail(f"slurm-local.sh start failed (exit {up.returncode}):\n{up.stdout}{up.stderr}\n"
+                        f"{log_tails(state)}", pytrace=False)
         print(f"\nslurm-local: up in {time.monotonic() - t0:.1f} s ({state})")
         yield {"state": state, "conf": os.path.join(state, "slurm.conf")}
     finally:
         down = subprocess.run([SCRIPT, "stop"], env=env, capture_output=True, text=True, timeout=120)
         print(down.stderr)
-        assert down.returncode == 0, down.stderr
-        assert subprocess.run([SCRIPT, "status"], env=env, capture_output=True).returncode != 0, \
-            "daemons still running after stop"
+        stopped = subprocess.run([SCRIPT, "status"], env=env, capture_output=True).returncode != 0
+        if sys.exc_info()[0] is None:  # a failure's message is not replaced by the stop's
+            assert down.returncode == 0, down.stderr
+            assert stopped, "daemons still running after stop"
 
 
 def _finite_h5(path):
@@ -158,8 +192,13 @@ def _finite_csv(path, skip=()):
     return rows
 
 
-def test_quick_study_through_sbatch(slurm_cluster, tmp_path):
-    wd = workdir_for(str(tmp_path / "wf"))
+def test_quick_study_through_sbatch(tmp_path):
+    with slurm_cluster(str(tmp_path / "slurm-state")) as cluster:
+        run_quick_study(cluster, str(tmp_path / "wf"))
+
+
+def run_quick_study(slurm_cluster, workdir):
+    wd = workdir_for(workdir)
     env = {"SLURM_CONF": slurm_cluster["conf"], "GRANULAR_BIN": _tool_dir(),
            # 7.21's --slurm executor reads $USER (KeyError when unset, e.g. in containers)
            "USER": os.environ.get("USER") or pwd.getpwuid(os.getuid()).pw_name}
@@ -168,7 +207,7 @@ def test_quick_study_through_sbatch(slurm_cluster, tmp_path):
     elapsed = time.monotonic() - t0
     text = out.stdout + out.stderr
     print(f"\nworkflow through SLURM: {elapsed:.0f} s")
-    assert out.returncode == 0, text[-5000:]
+    assert out.returncode == 0, f"{text[-5000:]}\n{log_tails(slurm_cluster['state'])}"
 
     # Every job went through sbatch: Snakemake's submission lines, one per job ...
     subs = re.findall(r"submitted with SLURM jobid (\d+) \(log: (\S+)\)", text)
