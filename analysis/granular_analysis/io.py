@@ -1,12 +1,31 @@
 """The one Python module that knows the layout of our HDF5 files (the twin of tools/core io.cpp).
 
 Every state, run, conductivity and rdf file written by the C++ tools is H5MD 1.1 with our
-additions (README "File format").  `load(path)` maps any of them to one `xarray.Dataset`;
+additions (README "File format"):
+  /                     attrs granular_schema, granular_kind, complete
+  /particles/trajectory/box            attrs dimension D, boundary
+  /particles/trajectory/box/edges/{step,time,value[T][D][D]}   rows = cell vectors (lower-triangular)
+  /particles/trajectory/position/{step,time,value[T][N][D]}
+  /particles/trajectory/rotation/{step,time,value[T][N][R]}    optional
+  /particles/trajectory/radius[N]
+  /particles/trajectory/<field>/{step,time,value[T][N]}        per-particle fields ("potential")
+  /connectivity/contacts/{offset[T+1],step[T],time[T],i[M],j[M],shift[M][D],normal_force[M],
+                          tangential_force[M][D],sliding[M],<field>[M]}
+  /observables/<name>/{step,time,value[T...]}
+  /tables/<name>/<column>
+  /parameters (attrs), /parameters/provenance (attrs)
+  frame t's contacts are rows offset[t]..offset[t+1]; branch vector l = x_j + shift.H - x_i.
+
+Two ways to read them, over the same paths (the constants below):
+  `load(path)`       the whole file as one `xarray.Dataset` (analysis, figures, workflow scripts);
+  `StateFile(path)`  an open file whose frames are read one at a time, `Frame` by `Frame`
+                     (granular_viz: the renderers and the XDMF writer, which must not hold a long
+                     run in memory).
 `write(path, model)` writes the same layout from a plain dict (used by the tests and by
 synthetic demos, never by the workflow, whose files come from the tools).
 
-Dataset conventions of the returned Dataset
--------------------------------------------
+Dataset conventions of `load`'s Dataset
+---------------------------------------
 dims      frame (snapshots), particle, axis (x, y[, z]), cell_vector (a, b[, c]), rot (rotation
           components), contact (all frames' contacts concatenated; `contact_frame` says which),
           row (one row per observable sample; observables sharing their `step` share `row`),
@@ -24,6 +43,7 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -36,19 +56,39 @@ AXES = ("x", "y", "z")
 CELL_VECTORS = ("a", "b", "c")
 
 # Paths inside the file: the only place these strings appear in Python.
-_TRAJ = "particles/trajectory"
-_BOX = _TRAJ + "/box"
-_EDGES = _BOX + "/edges"
-_POSITION = _TRAJ + "/position"
-_ROTATION = _TRAJ + "/rotation"
-_RADIUS = _TRAJ + "/radius"
-_CONTACTS = "connectivity/contacts"
-_OBS = "observables"
-_PARAMS = "parameters"
-_PROV = "parameters/provenance"
-_TABLES = "tables"
-_TIME_ELEMENTS = {"box", "position", "rotation", "radius"}
-_CONTACT_CORE = {"offset", "step", "time", "i", "j", "shift", "normal_force", "tangential_force", "sliding"}
+TRAJ = "particles/trajectory"
+BOX = TRAJ + "/box"
+EDGES = BOX + "/edges"                # group: step, time, value
+POSITION = TRAJ + "/position"         # group: step, time, value
+ROTATION = TRAJ + "/rotation"         # group: step, time, value
+RADIUS = TRAJ + "/radius"             # dataset [N]
+EDGES_VALUE = EDGES + "/value"        # [T][D][D]
+POSITION_VALUE = POSITION + "/value"  # [T][N][D]
+ROTATION_VALUE = ROTATION + "/value"  # [T][N][R]
+CONTACTS = "connectivity/contacts"
+OBSERVABLES = "observables"
+PARAMETERS = "parameters"
+PROVENANCE = "parameters/provenance"
+TABLES = "tables"
+# Members of the trajectory group that are not per-particle fields.
+TRAJ_RESERVED = {"box", "position", "rotation", "radius"}
+# Members of the contacts group that are not extra per-contact fields.
+CONTACT_RESERVED = {"offset", "step", "time", "i", "j", "shift", "normal_force", "tangential_force", "sliding"}
+
+
+def particle_field_path(name: str) -> str:
+    """Dataset path of a per-particle field's values [T][N]."""
+    return f"{TRAJ}/{name}/value"
+
+
+def contact_field_path(name: str) -> str:
+    """Dataset path of a per-contact dataset [M] (the core ones and the extra fields)."""
+    return f"{CONTACTS}/{name}"
+
+
+def observable_path(name: str) -> str:
+    """Group path of an observable (step, time, value)."""
+    return f"{OBSERVABLES}/{name}"
 
 # Observable names the analysis uses, mapped to what the tools write.  If a tool names an
 # observable differently, adapt it HERE (left: analysis name, right: candidates in the file).
@@ -127,39 +167,39 @@ def load(path: str | os.PathLike, require_complete: bool = True) -> xr.Dataset:
         coords: dict[str, Any] = {}
         data: dict[str, Any] = {}
         dim = None
-        if _BOX in f:
-            dim = int(_attr(f[_BOX], "dimension"))
-        elif _POSITION in f:
-            dim = f[_POSITION + "/value"].shape[-1]
+        if BOX in f:
+            dim = int(_attr(f[BOX], "dimension"))
+        elif POSITION in f:
+            dim = f[POSITION + "/value"].shape[-1]
         if dim is not None:
             attrs["dim"] = dim
             axes = list(AXES[:dim])
             coords["axis"] = axes
             coords["axis2"] = axes
             coords["cell_vector"] = list(CELL_VECTORS[:dim])
-        if _EDGES in f:
-            step, time, value = _series(f[_EDGES])
+        if EDGES in f:
+            step, time, value = _series(f[EDGES])
             coords["frame_step"] = ("frame", step)
             coords["frame_time"] = ("frame", time)
             data["edges"] = (("frame", "cell_vector", "axis"), value.astype(float))
-        if _POSITION in f:
-            _, _, value = _series(f[_POSITION])
+        if POSITION in f:
+            _, _, value = _series(f[POSITION])
             data["position"] = (("frame", "particle", "axis"), value.astype(float))
-        if _ROTATION in f:
-            _, _, value = _series(f[_ROTATION])
+        if ROTATION in f:
+            _, _, value = _series(f[ROTATION])
             data["rotation"] = (("frame", "particle", "rot"), value.astype(float))
-        if _RADIUS in f:
-            r = f[_RADIUS]
+        if RADIUS in f:
+            r = f[RADIUS]
             value = r["value"][()] if isinstance(r, h5py.Group) else r[()]
             data["radius"] = (("particle",), np.asarray(value, dtype=float).reshape(-1))
-        if _TRAJ in f:
-            for name, g in f[_TRAJ].items():
-                if name in _TIME_ELEMENTS or not isinstance(g, h5py.Group) or "value" not in g:
+        if TRAJ in f:
+            for name, g in f[TRAJ].items():
+                if name in TRAJ_RESERVED or not isinstance(g, h5py.Group) or "value" not in g:
                     continue
                 _, _, value = _series(g)
                 data[name] = (("frame", "particle"), value.astype(float))
-        if _CONTACTS in f:
-            g = f[_CONTACTS]
+        if CONTACTS in f:
+            g = f[CONTACTS]
             offset = np.asarray(g["offset"][()], dtype=np.int64)
             m = int(offset[-1]) if offset.size else 0
             frame_of = np.repeat(np.arange(offset.size - 1), np.diff(offset))
@@ -175,23 +215,23 @@ def load(path: str | os.PathLike, require_complete: bool = True) -> xr.Dataset:
                                         np.asarray(g["tangential_force"][()], dtype=float).reshape(m, d))
             data["sliding"] = (("contact",), np.asarray(g["sliding"][()], dtype=np.uint8))
             for name, ds in g.items():
-                if name in _CONTACT_CORE or not isinstance(ds, h5py.Dataset):
+                if name in CONTACT_RESERVED or not isinstance(ds, h5py.Dataset):
                     continue
                 data["contact_" + name] = (("contact",), np.asarray(ds[()], dtype=float))
-        if _OBS in f:
-            _read_observables(f[_OBS], data, coords)
-        if _TABLES in f:
-            for tname, tg in f[_TABLES].items():
+        if OBSERVABLES in f:
+            _read_observables(f[OBSERVABLES], data, coords)
+        if TABLES in f:
+            for tname, tg in f[TABLES].items():
                 for col, ds in tg.items():
                     data[f"{tname}_{col}"] = ((f"{tname}_row",), np.asarray(ds[()]))
-        if _PARAMS in f:
-            for k, v in f[_PARAMS].attrs.items():
+        if PARAMETERS in f:
+            for k, v in f[PARAMETERS].attrs.items():
                 if k == "rng_state":  # long generator state: only say it is there
                     attrs["has_rng_state"] = int(bool(_text(v)))
                     continue
                 attrs["param_" + k] = _text(v)
-        if _PROV in f:
-            for k, v in f[_PROV].attrs.items():
+        if PROVENANCE in f:
+            for k, v in f[PROVENANCE].attrs.items():
                 attrs["provenance_" + k] = _text(v)
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
@@ -280,6 +320,149 @@ def run_table(path: str | os.PathLike, names: tuple[str, ...] | None = None) -> 
 
 
 # --------------------------------------------------------------------------------------------
+# Frame by frame (granular_viz): the file stays open, each frame is read when asked for
+# --------------------------------------------------------------------------------------------
+
+@dataclass
+class Frame:
+    """One snapshot. Arrays are plain numpy; contact arrays are this frame's rows only."""
+
+    index: int
+    step: int
+    time: float
+    edges: np.ndarray          # [D][D], rows = cell vectors
+    position: np.ndarray       # [N][D]
+    radius: np.ndarray         # [N]
+    i: np.ndarray              # [M]
+    j: np.ndarray              # [M]
+    shift: np.ndarray          # [M][D] int
+    normal_force: np.ndarray   # [M]
+    tangential_force: np.ndarray  # [M][D]
+    sliding: np.ndarray        # [M] bool
+    row0: int                  # first contact row of this frame in the file
+    particle_fields: dict = field(default_factory=dict)  # name -> [N]
+    contact_fields: dict = field(default_factory=dict)   # name -> [M]
+
+    @property
+    def dim(self) -> int:
+        return self.position.shape[1]
+
+    @property
+    def n_contacts(self) -> int:
+        return len(self.i)
+
+    def branch(self) -> np.ndarray:
+        """Branch vectors l = x_j + shift.H - x_i, [M][D]."""
+        return self.position[self.j] + self.shift @ self.edges - self.position[self.i]
+
+
+class StateFile:
+    """Read-only view of one state/run/conductivity file; frames are read on demand.
+
+    `h5` is the open h5py.File (for the dataset paths above); per-particle fields are the
+    trajectory groups with a value[T][N], extra contact fields the 1-D contact datasets."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = os.path.abspath(os.fspath(path))
+        if not os.path.isfile(self.path):
+            raise FileNotFoundError(f"{self.path}: no such file")
+        if not h5py.is_hdf5(self.path):
+            raise ValueError(f"{self.path}: not an HDF5 file")
+        self.h5 = h5py.File(self.path, "r")
+        f = self.h5
+        if POSITION_VALUE not in f:
+            raise ValueError(f"{self.path}: no particle trajectory ({POSITION_VALUE} missing; kind "
+                             f"{f.attrs.get('granular_kind', '?')})")
+        self.kind = _text(f.attrs.get("granular_kind", ""))
+        self.complete = bool(int(f.attrs.get("complete", 1)))
+        self.dim = int(f[BOX].attrs["dimension"])
+        self.n_frames, self.n_particles, d = f[POSITION_VALUE].shape
+        if d != self.dim:
+            raise ValueError(f"{self.path}: position has {d} columns, box dimension is {self.dim}")
+        self.radius = f[RADIUS][()]
+        self.steps = f[POSITION + "/step"][()]
+        self.times = f[POSITION + "/time"][()]
+        self.has_contacts = contact_field_path("offset") in f
+        self.has_rotation = (ROTATION_VALUE in f
+                             and f[ROTATION_VALUE].shape[:2] == (self.n_frames, self.n_particles))
+        self.offset = (f[contact_field_path("offset")][()] if self.has_contacts
+                       else np.zeros(self.n_frames + 1, dtype=np.int64))
+        self.particle_field_names = sorted(
+            k for k in f[TRAJ] if k not in TRAJ_RESERVED and isinstance(f[TRAJ][k], h5py.Group)
+            and "value" in f[TRAJ][k] and f[TRAJ][k]["value"].shape == (self.n_frames, self.n_particles))
+        self.contact_field_names = sorted(
+            k for k in f[CONTACTS] if k not in CONTACT_RESERVED
+            and isinstance(f[CONTACTS][k], h5py.Dataset) and f[CONTACTS][k].ndim == 1) if self.has_contacts else []
+
+    def close(self):
+        self.h5.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def frame_index(self, frame: int) -> int:
+        """Normalise a possibly negative frame index; raise IndexError when out of range."""
+        t = frame + self.n_frames if frame < 0 else frame
+        if not 0 <= t < self.n_frames:
+            raise IndexError(f"{self.path}: frame {frame} out of range (file has {self.n_frames})")
+        return t
+
+    def frame(self, frame: int = -1) -> Frame:
+        """Read one snapshot with its contacts."""
+        t = self.frame_index(frame)
+        f = self.h5
+        D = self.dim
+        b, e = (int(self.offset[t]), int(self.offset[t + 1]))
+
+        def rows(name):
+            return f[contact_field_path(name)][b:e]
+
+        if self.has_contacts and e > b:
+            ci, cj = rows("i").astype(np.int64), rows("j").astype(np.int64)
+            sh = rows("shift").astype(np.int64).reshape(-1, D)
+            fn = rows("normal_force")
+            ft = rows("tangential_force").reshape(-1, D)
+            sl = rows("sliding").astype(bool)
+            cf = {k: rows(k) for k in self.contact_field_names}
+        else:
+            ci = cj = np.zeros(0, dtype=np.int64)
+            sh = np.zeros((0, D), dtype=np.int64)
+            fn = np.zeros(0)
+            ft = np.zeros((0, D))
+            sl = np.zeros(0, dtype=bool)
+            cf = {k: np.zeros(0) for k in self.contact_field_names}
+        pf = {k: f[particle_field_path(k)][t] for k in self.particle_field_names}
+        return Frame(index=t, step=int(self.steps[t]), time=float(self.times[t]), edges=f[EDGES_VALUE][t],
+                     position=f[POSITION_VALUE][t], radius=self.radius, i=ci, j=cj, shift=sh, normal_force=fn,
+                     tangential_force=ft, sliding=sl, row0=b, particle_fields=pf, contact_fields=cf)
+
+    def observable(self, name: str):
+        """(step, value) of an observable, or None if absent."""
+        p = observable_path(name)
+        if p not in self.h5:
+            return None
+        g = self.h5[p]
+        return g["step"][()], g["value"][()]
+
+    def observable_series(self, name: str):
+        """(time, value) of an observable, or None if absent (time = accumulated control strain)."""
+        p = observable_path(name)
+        if p not in self.h5:
+            return None
+        g = self.h5[p]
+        return g["time"][()], g["value"][()]
+
+    def observable_names(self) -> list[str]:
+        return sorted(self.h5[OBSERVABLES]) if OBSERVABLES in self.h5 else []
+
+    def dataset_shape(self, path: str) -> tuple:
+        return tuple(self.h5[path].shape)
+
+
+# --------------------------------------------------------------------------------------------
 # Writer (tests and synthetic data only)
 # --------------------------------------------------------------------------------------------
 
@@ -312,7 +495,7 @@ def write(path: str | os.PathLike, model: dict) -> None:
         c.attrs["version"] = "0"
         frames = model.get("frames", [])
         if frames:
-            tr = f.create_group(_TRAJ)
+            tr = f.create_group(TRAJ)
             box = tr.create_group("box")
             box.attrs["dimension"] = np.int32(dim)
             box.attrs["boundary"] = np.array([b"periodic"] * dim)
@@ -326,7 +509,7 @@ def write(path: str | os.PathLike, model: dict) -> None:
             for name in frames[0].get("fields", {}):
                 _put_series(tr, name, steps, times, np.array([fr["fields"][name] for fr in frames], dtype=float))
             if any("contacts" in fr for fr in frames):
-                cg = f.create_group(_CONTACTS)
+                cg = f.create_group(CONTACTS)
                 cons = [fr.get("contacts", {}) for fr in frames]
                 counts = [len(cc.get("i", [])) for cc in cons]
                 cg.create_dataset("offset", data=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64))
@@ -344,14 +527,14 @@ def write(path: str | os.PathLike, model: dict) -> None:
                 cg.create_dataset("normal_force", data=cat("normal_force", float))
                 cg.create_dataset("tangential_force", data=cat("tangential_force", float, dim))
                 cg.create_dataset("sliding", data=cat("sliding", np.uint8))
-                extra = set().union(*[set(cc) for cc in cons]) - _CONTACT_CORE
+                extra = set().union(*[set(cc) for cc in cons]) - CONTACT_RESERVED
                 for name in sorted(extra):
                     cg.create_dataset(name, data=cat(name, float))
         if model.get("observables"):
-            og = f.create_group(_OBS)
+            og = f.create_group(OBSERVABLES)
             for name, (step, time, value) in model["observables"].items():
                 _put_series(og, name, step, time, value)
-        pg = f.create_group(_PARAMS)
+        pg = f.create_group(PARAMETERS)
         for k, v in model.get("parameters", {}).items():
             pg.attrs[k] = str(v)
         pv = pg.create_group("provenance")
@@ -362,7 +545,7 @@ def write(path: str | os.PathLike, model: dict) -> None:
             pv.attrs[k] = v
         pg.attrs["rng_state"] = model.get("rng_state", "")
         for tname, cols in model.get("tables", {}).items():
-            tg = f.create_group(f"{_TABLES}/{tname}")
+            tg = f.create_group(f"{TABLES}/{tname}")
             lens = {len(v) for v in cols.values()}
             if len(lens) > 1:
                 raise ValueError(f"table {tname}: columns of unequal length {lens}")

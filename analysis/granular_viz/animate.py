@@ -18,7 +18,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import animation  # noqa: E402
 
-from . import layout, network, render  # noqa: E402
+from granular_analysis import io  # noqa: E402
+
+from . import network, render  # noqa: E402
 
 STRIP_CANDIDATES = ("stress_ratio", "deviatoric_stress_ratio", "pressure", "mean_pressure")
 
@@ -46,17 +48,17 @@ def animate(path, out, fps=6.0, every=1, max_frames=400, scale="frame", width=80
         raise ValueError(f"{out}: animation output must end in .gif or .mp4")
     if ext == ".mp4" and shutil.which("ffmpeg") is None:
         raise RuntimeError("ffmpeg is not installed (apt-get install ffmpeg), or write a .gif")
-    sf = layout.StateFile(path)
+    sf = io.StateFile(path)
     try:
         if sf.dim != 2:
             raise ValueError(f"{path}: animate draws 2D runs (file is {sf.dim}D)")
         idx = np.arange(0, sf.n_frames, max(1, every))
         if len(idx) > max_frames:
             idx = idx[np.linspace(0, len(idx) - 1, max_frames).round().astype(int)]
-        edges = [sf.h5[layout.EDGES][t] for t in idx]
+        edges = [sf.h5[io.EDGES_VALUE][t] for t in idx]
         run_scale = None
         if scale == "run":
-            fn = sf.h5[layout.C_FN][()]
+            fn = sf.h5[io.contact_field_path("normal_force")][()]
             big = fn > network.LOADED_MIN
             run_scale = fn[big].mean() if np.any(big) else 1.0
         yname, yobs = _observable_at(sf, STRIP_CANDIDATES)

@@ -11,7 +11,7 @@ import itertools
 
 import numpy as np
 
-from .layout import Frame
+from granular_analysis.io import Frame
 
 
 def fractional(position: np.ndarray, edges: np.ndarray) -> np.ndarray:

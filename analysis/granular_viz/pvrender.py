@@ -11,7 +11,9 @@ import shutil
 import subprocess
 import tempfile
 
-from . import layout, xdmf
+from granular_analysis import io
+
+from . import xdmf
 
 SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "_pv_render.py")
 
@@ -40,7 +42,7 @@ def run_pvpython(args, timeout=600, attempts=3):
 
 
 def render_paraview(path, frame=-1, out="render3d.png", width=1000, height=1000, timeout=600) -> str:
-    with layout.StateFile(path) as sf:
+    with io.StateFile(path) as sf:
         t = sf.frame_index(frame)
         if sf.dim != 3:
             raise ValueError(f"{path}: the ParaView view is for 3D files")

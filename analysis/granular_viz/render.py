@@ -26,7 +26,9 @@ from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
 from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
-from . import layout, network  # noqa: E402
+from granular_analysis import io  # noqa: E402
+
+from . import network  # noqa: E402
 
 VIEWS = ("packing", "forces", "current", "forces3d")
 MAX_WIDTH = 6.0  # points, cap on a segment's width
@@ -35,7 +37,7 @@ STICK_COLOR = "#111111"
 CURRENT_COLOR = "#1a6e2e"
 
 
-def default_view(sf: layout.StateFile, frame: layout.Frame) -> str:
+def default_view(sf: io.StateFile, frame: io.Frame) -> str:
     """forces3d for 3D, forces when the frame has loaded contacts, else packing."""
     if sf.dim == 3:
         return "forces3d"
@@ -230,7 +232,7 @@ def draw_forces3d(ax, sf, frame):
 
 def render(path, frame=-1, out="render.png", view=None, width=1000, height=1000, dpi=100) -> str:
     """Render one frame of a file to a PNG of exactly width x height pixels; return the path."""
-    with layout.StateFile(path) as sf:
+    with io.StateFile(path) as sf:
         fr = sf.frame(frame)
         view = view or default_view(sf, fr)
         if view not in VIEWS:

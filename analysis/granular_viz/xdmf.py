@@ -33,7 +33,9 @@ from xml.sax.saxutils import escape, quoteattr
 import h5py
 import numpy as np
 
-from . import layout, network
+from granular_analysis import io
+
+from . import network
 
 SIDECAR_DATA_SUFFIX = ".h5"  # run.xmf -> run.xmf.h5
 
@@ -47,7 +49,7 @@ def sidecar_paths(state_path: str, out: str | None = None) -> tuple[str, str]:
     return out, out + SIDECAR_DATA_SUFFIX
 
 
-def _time_values(sf: layout.StateFile):
+def _time_values(sf: io.StateFile):
     for name, v in (("time", sf.times), ("step", sf.steps)):
         v = np.asarray(v, dtype=float)
         if len(v) == 1 or (len(v) > 1 and np.all(np.diff(v) > 0)):
@@ -121,7 +123,7 @@ def write_xdmf(state_path: str, out: str | None = None, force: bool = False) -> 
         if os.path.exists(p) and not force:
             raise FileExistsError(f"{p}: exists (use --force to replace it)")
     src = os.path.abspath(state_path)
-    with layout.StateFile(src) as sf:
+    with io.StateFile(src) as sf:
         D, N, T = sf.dim, sf.n_particles, sf.n_frames
         geom = "XY" if D == 2 else "XYZ"
         time_source, tvals = _time_values(sf)
@@ -198,7 +200,7 @@ def write_xdmf(state_path: str, out: str | None = None, force: bool = False) -> 
                '<Information Name="periodic_contacts" Value="contacts across the boundary are split at '
                'the contact point into two spokes (part 1: from i, part 2: from j)"/>',
                f'<Grid Name={quoteattr(os.path.basename(src))} GridType="Collection" CollectionType="Temporal">']
-        radius_item = _h5item(src, layout.RADIUS, sf.h5[layout.RADIUS].shape, sf.h5[layout.RADIUS].dtype)
+        radius_item = _h5item(src, io.RADIUS, sf.h5[io.RADIUS].shape, sf.h5[io.RADIUS].dtype)
         for t in range(T):
             out.append(f'<Grid Name="frame_{t}" GridType="Collection" CollectionType="Spatial">')
             out.append(f'<Time Value="{tvals[t]!r}"/>')
@@ -208,15 +210,15 @@ def write_xdmf(state_path: str, out: str | None = None, force: bool = False) -> 
             # (keyed on the DataItem text, which would be wrong across frames) without complaining.
             out.append(f'<Topology TopologyType="Polyvertex" NumberOfElements="{N}" NodesPerElement="1">'
                        f'{dslab("particles/vertex", 0, N)}</Topology>')
-            out.append(f'<Geometry GeometryType="{geom}">{sslab(layout.POSITION, t, 1, True)}</Geometry>')
+            out.append(f'<Geometry GeometryType="{geom}">{sslab(io.POSITION_VALUE, t, 1, True)}</Geometry>')
             out.append(_attr("radius", "Node", radius_item))
             out.append(_attr("contact_count", "Node", dslab("particles/contact_count", t, 1, True)))
             out.append(_attr("net_force", "Node", dslab("particles/net_force", t, 1, True), "Vector"))
             if sf.has_rotation:  # accumulated rotation: angle (2D) or rotation vector (3D)
-                out.append(_attr("rotation", "Node", sslab(layout.ROTATION, t, 1, True),
+                out.append(_attr("rotation", "Node", sslab(io.ROTATION_VALUE, t, 1, True),
                                  "Scalar" if D == 2 else "Vector"))
             for k in sf.particle_field_names:
-                out.append(_attr(k, "Node", sslab(layout.particle_field_path(k), t, 1, True)))
+                out.append(_attr(k, "Node", sslab(io.particle_field_path(k), t, 1, True)))
             out.append("</Grid>")
             # contacts (omitted in frames without any: an empty grid is not valid XDMF)
             pb, pe = p_off[t], p_off[t + 1]

@@ -51,9 +51,9 @@ def test_3d_paraview(synth, tmp_path):
 def test_periodic_tiling_covers_each_contact(synth):
     """Clipped images of each contact segment add up to exactly one branch vector's length."""
     src, _ = synth["run2d"]
-    from granular_viz import layout
+    from granular_analysis import io as gio
 
-    with layout.StateFile(src) as sf:
+    with gio.StateFile(src) as sf:
         fr = sf.frame(-1)
     segs, which = render.periodic_segments(fr)
     poly = network.cell_polygon(fr.edges)
@@ -138,14 +138,14 @@ def test_roundoff_forces_are_not_chains(synth, tmp_path):
 
     import h5py
 
-    from granular_viz import layout
+    from granular_analysis import io as gio
 
     src = tmp_path / "unjammed.h5"
     shutil.copyfile(synth["state2d"][0], src)
     with h5py.File(src, "r+") as f:
         fn = f["connectivity/contacts/normal_force"]
         fn[...] = 1e-16 * np.random.default_rng(1).uniform(size=fn.shape)
-    with layout.StateFile(src) as sf:
+    with gio.StateFile(src) as sf:
         fr = sf.frame(-1)
         assert render.default_view(sf, fr) == "packing"
         assert network.contact_count(fr).sum() == 0

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from conftest import pvpython_or_skip, viz_cli
 
-from granular_viz import layout, network, xdmf
+from granular_analysis import io as gio
+from granular_viz import network, xdmf
 
 VTK_VERTEX, VTK_POLY_VERTEX, VTK_LINE, VTK_POLY_LINE = 1, 2, 3, 4
 
@@ -73,7 +74,7 @@ def test_sidecar_is_valid_and_consistent(synth, tmp_path, name):
     assert len(steps) == exp["T"]
     times = [t for t, _ in steps]
     assert all(b > a for a, b in zip(times, times[1:])) or len(times) == 1
-    with layout.StateFile(src) as sf:
+    with gio.StateFile(src) as sf:
         for t, (_, g) in enumerate(steps):
             fr = sf.frame(t)
             p = g["particles"]
@@ -85,7 +86,7 @@ def test_sidecar_is_valid_and_consistent(synth, tmp_path, name):
             assert {"radius", "contact_count", "net_force"} <= set(attrs)
             if sf.has_rotation:
                 np.testing.assert_array_equal(_eval(attrs["rotation"].find("DataItem"), None).reshape(exp["N"], -1),
-                                              sf.h5[layout.ROTATION][t].reshape(exp["N"], -1))
+                                              sf.h5[gio.ROTATION_VALUE][t].reshape(exp["N"], -1))
             np.testing.assert_array_equal(_eval(attrs["contact_count"].find("DataItem"), None),
                                           network.contact_count(fr))
             if "potential" in sf.particle_field_names:
@@ -177,7 +178,7 @@ def test_paraview_legacy_reader_opens_sidecars(synth, tool_files, tmp_path):
     for name, (src, exp) in synth.items():
         cases[name] = (src, exp, xdmf.write_xdmf(src, str(tmp_path / f"{name}.xmf")))
     for key, src in tool_files.items():
-        with layout.StateFile(src) as sf:
+        with gio.StateFile(src) as sf:
             M = [int(sf.offset[t + 1] - sf.offset[t]) for t in range(sf.n_frames)]
             C = [int(network.crosses_boundary(sf.frame(t)).sum()) for t in range(sf.n_frames)]
             exp = dict(T=sf.n_frames, N=sf.n_particles, M=M, crossing=C, dim=sf.dim)
@@ -188,7 +189,7 @@ def test_paraview_legacy_reader_opens_sidecars(synth, tool_files, tmp_path):
         assert len(r["steps"]) == exp["T"], name
         if exp["T"] > 1:
             assert len(r["times"]) == exp["T"], name
-        with layout.StateFile(src) as sf:
+        with gio.StateFile(src) as sf:
             for t, g in enumerate(r["steps"]):
                 p = g["particles"]
                 assert p["points"] == exp["N"] and p["cells"] == exp["N"], name
@@ -220,7 +221,7 @@ def test_net_force_balances_on_real_runs(tool_files, key):
     converged frames of a real deform run every particle is in balance."""
     if key not in tool_files:
         pytest.skip("deform not built yet")
-    with layout.StateFile(tool_files[key]) as sf:
+    with gio.StateFile(tool_files[key]) as sf:
         conv = sf.observable_series("converged")
         for t in range(sf.n_frames):
             fr = sf.frame(t)
