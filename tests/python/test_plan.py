@@ -58,3 +58,27 @@ def test_case_names_unique_and_parsable(repo):
     names = [c for (_, c) in p.runs]
     assert len(names) == len(set((s, c) for (s, c) in p.runs))
     assert all(" " not in n and "/" not in n for n in names)
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_figure_list_is_the_one_source(repo, profile):
+    """Every FIGURES entry has its script and resolves to paths under results_dir; every script in
+    analysis/figures is listed (workflow/rules/figures.smk makes the rules from this list)."""
+    p = planlib.build(merged(repo, profile))
+    figdir = os.path.join(repo, "analysis", "figures")
+    scripts = {f[:-3] for f in os.listdir(figdir) if f.endswith(".py") and not f.startswith("_")}
+    assert scripts == set(planlib.FIGURES)
+    for fig in planlib.FIGURES:
+        inputs = p.figure_inputs(fig)
+        assert inputs and all(v.startswith(p.root + "/") for v in inputs.values()), (fig, inputs)
+    assert p.figure_inputs("fig03_autocorrelation")["table"] == f"{p.root}/data/autocorrelation.csv"
+    assert p.figure_inputs("fig05_dense_packing")["state"] == p.picture_dense()
+    assert p.figure_inputs("figS3_active_contacts") == {"friction": p.data("friction"),
+                                                        "density": p.data("density")}
+
+
+def test_figure_source_unknown_kind_is_an_error(repo, monkeypatch):
+    p = planlib.build(merged(repo, "quick"))
+    monkeypatch.setitem(planlib.FIGURES, "fig_x", {"data": "nowhere:x"})
+    with pytest.raises(ValueError, match="unknown source"):
+        p.figure_inputs("fig_x")

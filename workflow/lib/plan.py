@@ -14,36 +14,39 @@ from typing import Any
 SWEEPABLE = ("dispersity", "n", "phi0", "mu", "lambda")
 ABBREV = {"dispersity": "", "n": "n", "phi0": "phi", "mu": "mu", "lambda": "lam"}
 
-# figure id -> (script in analysis/figures, study it reads); the order is the README's.
+# Every figure, in the README's order: figure id -> its script's inputs (input name -> source).
+# The id names the rule and the script, analysis/figures/<id>.py (workflow/rules/figures.smk makes
+# one rule per entry); Plan.figure_inputs turns each source into a path:
+#   "data:NAME"     a study's NetCDF, results/data/NAME.nc
+#   "table:NAME"    a CSV table, results/data/NAME.csv
+#   "picture:WHICH" the packing of the pictures study (loose, dense or its conductivity "network")
 FIGURES = {
-    "fig03_autocorrelation": "autocorrelation",
-    "fig04_loose_packing": "pictures",
-    "fig05_dense_packing": "pictures",
-    "fig06_rdf_disks_loose": "rdf",
-    "fig07_rdf_disks_dense": "rdf",
-    "fig08_rdf_spheres_loose": "rdf",
-    "fig09_rdf_spheres_dense": "rdf",
-    "fig10_resistor_network": "pictures",
-    "fig11_contact_resistance": "contact_resistance",
-    "fig12_dilatancy_friction": "friction",
-    "fig13_stress_ratio_friction": "friction",
-    "fig14_coordination_friction": "friction",
-    "fig15_dilatancy_nonlinearity": "nonlinearity",
-    "fig16_stress_ratio_nonlinearity": "nonlinearity",
-    "fig17_dilatancy_density": "density",
-    "fig18_solid_fraction_density": "density",
-    "fig19_stress_ratio_density": "density",
-    "fig20_coordination_density": "density",
-    "fig21_conductivity_density": "density",
-    "fig22_exact_vs_meanfield": "density",
-    "fig23_strength_physical": "density",
-    "fig24_conductivity_physical": "density",
-    "figS1_sample_size": "sample_size",
-    "figS2_conductivity_anisotropy": "density",
-    "figS3_active_contacts": "friction+density",
+    "fig03_autocorrelation": {"table": "table:autocorrelation", "speed": "table:shuffle_speed"},
+    "fig04_loose_packing": {"state": "picture:loose"},
+    "fig05_dense_packing": {"state": "picture:dense"},
+    "fig06_rdf_disks_loose": {"data": "data:rdf_fig06"},
+    "fig07_rdf_disks_dense": {"data": "data:rdf_fig07"},
+    "fig08_rdf_spheres_loose": {"data": "data:rdf_fig08"},
+    "fig09_rdf_spheres_dense": {"data": "data:rdf_fig09"},
+    "fig10_resistor_network": {"state": "picture:network"},
+    "fig11_contact_resistance": {"data": "data:contact_resistance"},
+    "fig12_dilatancy_friction": {"data": "data:friction"},
+    "fig13_stress_ratio_friction": {"data": "data:friction"},
+    "fig14_coordination_friction": {"data": "data:friction"},
+    "fig15_dilatancy_nonlinearity": {"data": "data:nonlinearity"},
+    "fig16_stress_ratio_nonlinearity": {"data": "data:nonlinearity"},
+    "fig17_dilatancy_density": {"data": "data:density"},
+    "fig18_solid_fraction_density": {"data": "data:density"},
+    "fig19_stress_ratio_density": {"data": "data:density"},
+    "fig20_coordination_density": {"data": "data:density"},
+    "fig21_conductivity_density": {"data": "data:density"},
+    "fig22_exact_vs_meanfield": {"data": "data:density"},
+    "fig23_strength_physical": {"data": "data:density"},
+    "fig24_conductivity_physical": {"data": "data:density"},
+    "figS1_sample_size": {"data": "data:sample_size"},
+    "figS2_conductivity_anisotropy": {"data": "data:density"},
+    "figS3_active_contacts": {"friction": "data:friction", "density": "data:density"},
 }
-RDF_FIGURES = {"fig06_rdf_disks_loose": "fig06", "fig07_rdf_disks_dense": "fig07",
-               "fig08_rdf_spheres_loose": "fig08", "fig09_rdf_spheres_dense": "fig09"}
 MECHANICS_STUDIES = ("friction", "nonlinearity", "density", "sample_size")
 # the dimensions each study's Dataset always has (even with one value), besides any swept ones
 PRIMARY = {"friction": ("dispersity", "mu"), "nonlinearity": ("lambda",), "density": ("phi0",),
@@ -156,6 +159,9 @@ class Plan:
     def data(self, name: str) -> str:
         return f"{self.root}/data/{name}.nc"
 
+    def table(self, name: str) -> str:
+        return f"{self.root}/data/{name}.csv"
+
     def rdf_file(self, name: str) -> str:
         return f"{self.root}/rdf/{name}.h5"
 
@@ -188,6 +194,24 @@ class Plan:
 
     def picture_network(self) -> str:
         return self.picture_dense().replace(".h5", ".cond.h5")
+
+    # ---- inputs of the figures -------------------------------------------------------------
+    def figure_inputs(self, fig: str) -> dict[str, str]:
+        """The input paths of figure `fig`'s script, by input name (see FIGURES)."""
+        pictures = {"loose": self.picture_loose, "dense": self.picture_dense,
+                    "network": self.picture_network}
+        out = {}
+        for name, source in FIGURES[fig].items():
+            kind, _, what = source.partition(":")
+            if kind == "data":
+                out[name] = self.data(what)
+            elif kind == "table":
+                out[name] = self.table(what)
+            elif kind == "picture" and what in pictures:
+                out[name] = pictures[what]()
+            else:
+                raise ValueError(f"FIGURES[{fig!r}][{name!r}]: unknown source {source!r}")
+        return out
 
     # ---- construction ----------------------------------------------------------------------
     def scene(self, dim: int, n: int, dispersity: str, phi_loose: float | None = None) -> Scene:

@@ -116,4 +116,9 @@ def fig_out(name):
     }
 
 
+def fig_script(name):
+    """A figure's script, analysis/figures/<name>.py, relative to workflow/rules/figures.smk."""
+    return f"../../analysis/figures/{name}.py"
+
+
 COMMON = {"profile": config["profile"], "steel": config["steel_balls"], "measured": config["measured"]}

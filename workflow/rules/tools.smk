@@ -60,8 +60,8 @@ else:
 rule autocorrelation:
     """Fig. 3: eq. 4 autocorrelation vs number of riffle shuffles, and the speed table."""
     output:
-        table=f"{R}/data/autocorrelation.csv",
-        speed=f"{R}/data/shuffle_speed.csv",
+        table=PLAN.table("autocorrelation"),
+        speed=PLAN.table("shuffle_speed"),
     log:
         PLAN.log("shuffle/autocorrelation"),
     params:
