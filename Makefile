@@ -1,7 +1,7 @@
 # Thin entry points. Everything real lives in CMake, Snakemake and scripts/.
 #   make          install missing Debian packages, configure, build (Release, -O3)
 #   make test     build, then every test (ctest + pytest)
-#   make figures  build, then the default Snakemake workflow on all cores -> results/figures/
+#   make figures  build, then the workflow of PROFILE (quick) on all cores -> results/$(PROFILE)/figures/
 #   make bench    benchmarks -> bench/results/
 #   make sanitize unit tests under AddressSanitizer + UndefinedBehaviorSanitizer
 BUILD ?= build
@@ -59,6 +59,7 @@ test-cpp: build
 figures: build
 	@scripts/install-deps.sh figures
 	GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(SNAKEMAKE) --cores all --configfile config/$(PROFILE).yaml
+	@echo "figures: results/$(PROFILE)/figures/ (each profile writes under results/<profile>/)"
 
 bench: build
 	@scripts/install-deps.sh bench

@@ -5,7 +5,7 @@
 profile: quick
 
 bin_dir: build/bin          # the tools; the environment variable GRANULAR_BIN overrides it
-results_dir: results        # everything the workflow writes goes under here
+results_dir: results        # everything the workflow writes goes under <results_dir>/<profile>/
 log_level: info             # --log-level of every tool
 tool_threads: 1             # --threads of compact/deform/conduct (ensembles run in parallel instead)
 first_seed: 1               # realization seeds are first_seed, first_seed+1, ...

@@ -57,7 +57,7 @@ required: [profile, bin_dir, results_dir, log_level, tool_threads, first_seed, r
 additionalProperties: false
 properties:
   render: {type: object}   # keys checked by workflow/rules/render.smk
-  profile: {type: string}
+  profile: {type: string, pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*$"}   # names <results_dir>/<profile>/
   bin_dir: {type: string}
   results_dir: {type: string}
   log_level: {enum: [quiet, warn, info, debug]}

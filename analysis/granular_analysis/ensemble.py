@@ -105,7 +105,7 @@ def summarize(ds: xr.Dataset, dim: str = "realization", keep: xr.DataArray | Non
 
 def with_summary(ds: xr.Dataset, dim: str = "realization", keep: xr.DataArray | None = None) -> xr.Dataset:
     """The stacked data (every realization) plus its summary variables (only those in `keep`) in
-    one Dataset (what results/data/*.nc hold)."""
+    one Dataset (what results/<profile>/data/*.nc hold)."""
     return xr.merge([ds, summarize(ds, dim, keep)], combine_attrs="override")
 
 

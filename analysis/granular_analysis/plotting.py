@@ -3,7 +3,7 @@
 Every figure script calls `start(snakemake)`, draws, then `finish(fig, snakemake, caption,
 finding)`: the caption (scene and ensemble size) is printed under the plot and, with the one-line
 `finding` (what the figure shows against the paper), written to <figure>.caption.md for the
-generated results/figures/README.md.
+generated results/<profile>/figures/README.md.
 """
 from __future__ import annotations
 
@@ -489,8 +489,8 @@ def crystal_note(ds: xr.Dataset) -> str:
 
 
 def crystal_short(*datasets: xr.Dataset) -> str:
-    """A clause for findings (read alone in results/figures/README.md): how many crystallized
-    starts the means of these studies leave out. '' when none."""
+    """A clause for findings (read alone in results/<profile>/figures/README.md): how many
+    crystallized starts the means of these studies leave out. '' when none."""
     with_flag = [d for d in datasets if "excluded" in d]
     n = sum(int((d["excluded"] > 0).sum()) for d in with_flag)
     if not n:

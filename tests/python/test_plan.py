@@ -46,6 +46,23 @@ def test_paper_ensembles(repo):
     assert max(r.scene.n for r in p.study_cases("sample_size")) >= 2000
 
 
+def test_profiles_write_apart(repo):
+    """Each profile writes under <results_dir>/<profile>/ and names itself after its file, so no
+    two profiles share an output path (PROFILE=test make figures leaves the quick results alone)."""
+    roots = {}
+    for profile in PROFILES:
+        cfg = merged(repo, profile)
+        assert cfg["profile"] == profile
+        p = planlib.build(cfg)
+        assert p.root == f"results/{profile}"
+        assert all(t.startswith(p.root + "/") for t in p.targets())
+        roots[profile] = p.root
+    assert len(set(roots.values())) == len(PROFILES)
+    cfg = merged(repo, "test")
+    cfg["results_dir"] = "/tmp/x/"
+    assert planlib.build(cfg).root == "/tmp/x/test"
+
+
 def test_poly_counts_must_match_n(repo):
     cfg = copy.deepcopy(merged(repo, "quick"))
     cfg["studies"]["friction"]["n"] = 50

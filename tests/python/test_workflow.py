@@ -102,10 +102,11 @@ def test_run(tmp_path_factory):
     # --nolock: outputs go to a temporary directory, so a concurrent `make figures` is unaffected
     out = smk("--cores", "2", "--nolock", "--configfile", "config/test.yaml", "--config", f"results_dir={root}/results",
               env={"GRANULAR_BIN": str(root / "bin"), "GRANULAR_STAND_IN": ""})
-    logs = "\n".join(f"--- {p}\n" + open(p).read()[-1500:] for p in glob.glob(f"{root}/results/logs/**/*.log", recursive=True)
+    logs = "\n".join(f"--- {p}\n" + open(p).read()[-1500:] for p in glob.glob(f"{root}/results/test/logs/**/*.log", recursive=True)
                      if out.returncode != 0)
     assert out.returncode == 0, out.stderr[-4000:] + logs
-    return root / "results", fakes
+    assert sorted(os.listdir(root / "results")) == ["test"]  # the profile's own directory, nothing beside it
+    return root / "results" / "test", fakes
 
 
 def test_real_run_outputs(test_run):

@@ -43,7 +43,8 @@ NEEDED_TOOLS = ("pack", "shuffle", "rdf")
 
 # The quick profile's smallest studies (config/config.yaml: studies.autocorrelation and
 # studies.rdf.sets.fig06, 132 disks at phi 0.43, 4 realizations), asked for explicitly.
-TARGETS = ["results/figures/fig03_autocorrelation.png", "results/figures/fig06_rdf_disks_loose.png"]
+TARGETS = ["results/quick/figures/fig03_autocorrelation.png",
+           "results/quick/figures/fig06_rdf_disks_loose.png"]
 EXPECTED_RULES = {"autocorrelation": 1, "fig03_autocorrelation": 1, "pack_base": 1,
                   "shuffle_realization": 4, "rdf": 1, "percus_yevick": 1, "aggregate_rdf": 1,
                   "fig06_rdf_disks_loose": 1}
@@ -234,7 +235,7 @@ def run_quick_study(slurm_cluster, workdir):
         assert "1 of 1 steps (100%) done" in slog, slog[-2000:]
 
     # The outputs exist and hold finite numbers.
-    res = os.path.join(wd, "results")
+    res = os.path.join(wd, "results", "quick")
     rows = _finite_csv(os.path.join(res, "data", "autocorrelation.csv"))
     assert len(rows) == 21 and float(rows[0]["riffle_mean"]) == pytest.approx(1.0)
     _finite_csv(os.path.join(res, "data", "shuffle_speed.csv"), skip=("method",))

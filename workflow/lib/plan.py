@@ -17,8 +17,8 @@ ABBREV = {"dispersity": "", "n": "n", "phi0": "phi", "mu": "mu", "lambda": "lam"
 # Every figure, in the README's order: figure id -> its script's inputs (input name -> source).
 # The id names the rule and the script, analysis/figures/<id>.py (workflow/rules/figures.smk makes
 # one rule per entry); Plan.figure_inputs turns each source into a path:
-#   "data:NAME"     a study's NetCDF, results/data/NAME.nc
-#   "table:NAME"    a CSV table, results/data/NAME.csv
+#   "data:NAME"     a study's NetCDF, <root>/data/NAME.nc
+#   "table:NAME"    a CSV table, <root>/data/NAME.csv
 #   "picture:WHICH" the packing of the pictures study (loose, dense or its conductivity "network")
 FIGURES = {
     "fig03_autocorrelation": {"table": "table:autocorrelation", "speed": "table:shuffle_speed"},
@@ -123,10 +123,12 @@ class Plan:
     rdf_sets: dict[str, RdfSet] = field(default_factory=dict)
     py_refs: set[tuple[int, float]] = field(default_factory=set)
 
-    # ---- paths (relative to results_dir) ------------------------------------------------
+    # ---- paths (under results_dir/profile) ----------------------------------------------
     @property
     def root(self) -> str:
-        return self.config["results_dir"].rstrip("/")
+        """Where this profile writes everything: <results_dir>/<profile>, so that profiles never
+        overwrite each other's outputs."""
+        return f"{self.config['results_dir'].rstrip('/')}/{self.config['profile']}"
 
     def base(self, scene: str) -> str:
         return f"{self.root}/packings/{scene}/base.h5"

@@ -1,5 +1,5 @@
-# Python steps: reference theory (cached under results/reference), ensemble aggregation into
-# results/data/*.nc. Scripts read only what the `snakemake` object hands them and log to {log}.
+# Python steps: reference theory (cached under <root>/reference), ensemble aggregation into
+# <root>/data/*.nc (<root> = PLAN.root, results/<profile>). Scripts read only what the `snakemake` object hands them and log to {log}.
 
 
 rule percus_yevick:
@@ -34,7 +34,7 @@ rule monte_carlo:
 
 
 rule aggregate_rdf:
-    """One rdf ensemble with its reference curve -> results/data/rdf_<set>.nc."""
+    """One rdf ensemble with its reference curve -> <root>/data/rdf_<set>.nc."""
     input:
         rdf=PLAN.rdf_file("{rdfset}"),
         reference=rdf_reference,
@@ -83,7 +83,7 @@ rule contact_resistance:
 
 
 rule figures_readme:
-    """results/figures/README.md: one sentence per figure, from the figures' caption files."""
+    """<root>/figures/README.md: one sentence per figure, from the figures' caption files."""
     input:
         [f"{R}/figures/{fig}.caption.md" for fig in planlib.FIGURES],
     output:

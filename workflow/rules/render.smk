@@ -4,7 +4,7 @@
 # Debian's /usr/bin/python3) running analysis/granular_viz; tools from GRANULAR_BIN / bin_dir.
 #
 # Config keys (all under `render:`, every one optional; defaults in RENDER_DEFAULTS below):
-#   out_dir      where everything goes (default: <results_dir>/render)
+#   out_dir      where everything goes (default: <results_dir>/<profile>/render)
 #   files        {name: path} or {name: {path: P, views: [...], frames: [...]}}: files to picture.
 #                path is relative to the working directory (or absolute).
 #   views        default views of a file: packing, forces, current (2D; current needs conduct

@@ -26,7 +26,10 @@ _unknown = set(RENDER) - set(RENDER_DEFAULTS)
 if _unknown:
     raise ValueError(f"render: unknown config keys {sorted(_unknown)} (known: {sorted(RENDER_DEFAULTS)})")
 _VIEWS = ("packing", "forces", "current", "forces3d")
-RENDER_DIR = RENDER["out_dir"] or os.path.join(os.path.normpath(config.get("results_dir", "results")), "render")
+# <results_dir>/<profile>/render as the rest of the workflow's outputs (PLAN.root); included on its
+# own, without a profile in the config, <results_dir>/render
+RENDER_DIR = RENDER["out_dir"] or os.path.join(os.path.normpath(config.get("results_dir", "results")),
+                                               *([config["profile"]] if config.get("profile") else []), "render")
 RENDER_PY = sys.executable
 # analysis/ next to this file's workflow/rules/ (independent of which Snakefile includes it)
 RENDER_PYPATH = os.path.abspath(os.path.join(str(workflow.current_basedir), "..", "..", "analysis"))

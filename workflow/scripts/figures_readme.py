@@ -1,4 +1,4 @@
-"""Rule figures_readme: results/figures/README.md from the figures' caption files."""
+"""Rule figures_readme: results/<profile>/figures/README.md from the figures' caption files."""
 import json
 import os
 
