@@ -275,15 +275,26 @@ def draw_bonds(ax, position: np.ndarray, branch: np.ndarray, i: np.ndarray, widt
     return lc
 
 
-def provenance_short(attrs: dict) -> str:
-    """'shuffle 0.1.0 (git 60d84cc), seed 2' from a loaded file's attrs."""
-    seed = ""
+def tool_options(attrs: dict) -> dict:
+    """The options a tool ran with, from a loaded file's `provenance_options`: the top-level entries
+    and those under "command_line_options" (names with '_' for '-'; a one-element list as its
+    value). {} when absent or not JSON."""
     try:
         opts = json.loads(attrs.get("provenance_options", "{}"))
-        if "seed" in opts:
-            seed = f", seed {opts['seed']}"
     except (TypeError, ValueError):
-        pass
+        return {}
+    if not isinstance(opts, dict):
+        return {}
+    out = {k: v for k, v in opts.items() if k != "command_line_options"}
+    for k, v in (opts.get("command_line_options") or {}).items():
+        out[k.replace("-", "_")] = v[0] if isinstance(v, list) and len(v) == 1 else v
+    return out
+
+
+def provenance_short(attrs: dict) -> str:
+    """'shuffle 0.1.0 (git 60d84cc), seed 2' from a loaded file's attrs."""
+    opts = tool_options(attrs)
+    seed = f", seed {opts['seed']}" if opts.get("seed") is not None else ""
     return (f"{attrs.get('provenance_tool', '?')} {attrs.get('provenance_version', '?')} "
             f"(git {attrs.get('provenance_git_describe', '?')}){seed}")
 

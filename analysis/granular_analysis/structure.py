@@ -1,6 +1,6 @@
-"""Bond-orientational order of a 3D periodic packing: is a start state random or a crystal?
+"""Bond-orientational order of a periodic packing: is a state random or a crystal?
 
-Global Steinhardt order parameter Q6 (Steinhardt, Nelson & Ronchetti, PRB 28, 784, 1983):
+3D: global Steinhardt order parameter Q6 (Steinhardt, Nelson & Ronchetti, PRB 28, 784, 1983):
 Q6 = sqrt(4 pi / 13 * sum_m |<Y_6m(bond)>|^2), the average running over every bond of the
 packing. Rotation invariant; perfect lattices give FCC 0.5745, HCP 0.4848, BCC (8 neighbours)
 0.6285, simple cubic 0.3536, while uncorrelated bond directions give ~1/sqrt(bonds), so a random
@@ -9,6 +9,12 @@ start state is crystallized with it (docs/workflow.md, "Crystallized starts").
 
 Bonds: pairs with centre distance < BOND_CUTOFF x (R_i + R_j), in the periodic (possibly sheared)
 cell of the state file: H rows = cell vectors, positions wrapped through fractional coordinates.
+
+2D: local hexatic order psi6_j = (1/n_j) sum_k exp(6 i theta_jk) of each disk over its n_j
+Delaunay (Voronoi) neighbours k, theta_jk the direction of the bond j -> k (Halperin & Nelson's
+bond-orientational order). |psi6_j| = 1 for a disk in a perfect triangular lattice, 0 for a square
+one, ~1/sqrt(n_j) for random bond directions; `hexatic_fraction` counts the disks with
+|psi6_j| > HEXATIC_ORDERED, the disks in hexagonal (crystalline) surroundings.
 """
 from __future__ import annotations
 
@@ -17,7 +23,7 @@ import os
 
 import numpy as np
 import xarray as xr
-from scipy.spatial import cKDTree
+from scipy.spatial import Delaunay, cKDTree
 from scipy.special import sph_harm
 
 from . import io
@@ -28,6 +34,10 @@ from . import io
 # 2/sqrt(3) = 1.155 of BCC's second shell is inside; BCC is not what monodisperse spheres form.)
 BOND_CUTOFF = 1.2
 L = 6
+# |psi6| above which a disk counts as hexagonally ordered: a triangular lattice with Gaussian noise
+# of 5 % of the spacing keeps 98-100 % of its disks above it, uniformly random disks 1-7 %
+# (tests/python/test_structure.py); six random bond directions give |psi6| ~ 0.36 on average.
+HEXATIC_ORDERED = 0.7
 
 
 def bonds(position: np.ndarray, radius: np.ndarray, edges: np.ndarray,
@@ -94,3 +104,31 @@ def q6_of_file(path: str | os.PathLike, frame: int = 0, cutoff: float = BOND_CUT
     """Q6 of one frame of a state or run file (frame 0 of a deform run: its start, after the
     consolidation to P I; -1 of a compaction: the packing written). NaN for a 2D file."""
     return q6_of_state(io.load(path), frame, cutoff)
+
+
+def hexatic(position: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """psi6_j (complex) of every disk of a 2D periodic configuration, over its Delaunay neighbours
+    in the periodic cell `edges` (rows = cell vectors; the neighbours of a disk must lie within one
+    cell width of it, true for any packing of more than a handful of disks)."""
+    x = np.asarray(position, dtype=float)
+    h = np.asarray(edges, dtype=float)
+    if x.shape[-1] != 2:
+        raise ValueError("hexatic: a 2D configuration is needed (psi6 is the order of 2D bonds)")
+    s = x @ np.linalg.inv(h)
+    x = (s - np.floor(s)) @ h
+    n = len(x)
+    shifts = np.array(list(itertools.product((-1, 0, 1), repeat=2)), dtype=float)
+    images = (x[None, :, :] + (shifts @ h)[:, None, :]).reshape(-1, 2)
+    first = int(np.nonzero(np.all(shifts == 0, axis=1))[0][0]) * n  # the unshifted copy
+    indptr, neighbours = Delaunay(images).vertex_neighbor_vertices
+    psi = np.empty(n, dtype=complex)
+    for j in range(n):
+        k = neighbours[indptr[first + j]:indptr[first + j + 1]]
+        bond = images[k] - x[j]
+        psi[j] = np.exp(6j * np.arctan2(bond[:, 1], bond[:, 0])).mean()
+    return psi
+
+
+def hexatic_fraction(position: np.ndarray, edges: np.ndarray, ordered: float = HEXATIC_ORDERED) -> float:
+    """The fraction of disks with |psi6| > `ordered`."""
+    return float(np.mean(np.abs(hexatic(position, edges)) > ordered))

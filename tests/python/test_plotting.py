@@ -131,3 +131,18 @@ def test_excluded_realizations_drawn_dotted():
     assert len(dotted) == 1 and np.allclose(dotted[0].get_ydata(), 9 * s)
     assert any("crystallized start" in lab for lab in ax.get_legend_handles_labels()[1])
     plt.close(fig)
+
+
+def test_tool_options_reads_flat_and_command_line_options():
+    """Captions read the options a tool ran with from either layout of provenance_options."""
+    flat = {"provenance_options": '{"mu": 0.1, "stop_at_jamming": true, "seed": 3}',
+            "provenance_tool": "compact", "provenance_version": "0.1.0", "provenance_git_describe": "abc"}
+    nested = {"provenance_options": '{"mechanics": {"law": "linear"}, "command_line_options": '
+                                    '{"mu": 0.1, "stop-at-jamming": [true], "seed": 3, "out": "x.h5"}}'}
+    for attrs in (flat, nested):
+        o = gp.tool_options(attrs)
+        assert o["mu"] == 0.1 and o["stop_at_jamming"] is True and o["seed"] == 3
+    assert gp.tool_options(nested)["mechanics"] == {"law": "linear"}
+    assert gp.tool_options({}) == {} and gp.tool_options({"provenance_options": "not json"}) == {}
+    assert gp.provenance_short(flat) == "compact 0.1.0 (git abc), seed 3"
+    assert gp.provenance_short({"provenance_options": '{"command_line_options": {"seed": null}}'}).endswith(")")

@@ -117,3 +117,39 @@ def test_q6_of_file_reads_the_requested_frame(tmp_path):
                             {"step": 5, "time": 0.01, "edges": h, "position": noise}]})
     assert structure.q6_of_file(p, 0) == pytest.approx(FCC, abs=1e-4)
     assert structure.q6_of_file(p, -1) < 0.2
+
+
+def triangular(nx=8, ny=6, spacing=2.0):
+    """A triangular lattice of nx x ny disks (ny even) in its periodic rectangular cell."""
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    x = np.stack([(i + 0.5 * (j % 2)) * spacing, j * spacing * np.sqrt(3) / 2], axis=-1).reshape(-1, 2)
+    return x, np.diag([nx * spacing, ny * spacing * np.sqrt(3) / 2])
+
+
+def test_hexatic_of_a_triangular_lattice_is_one_in_any_orientation_and_cell_description():
+    x, h = triangular()
+    np.testing.assert_allclose(np.abs(structure.hexatic(x, h)), 1.0, atol=1e-9)
+    # rotated by 10 degrees with its cell: |psi6| stays 1, the phase turns by 6 x 10 degrees
+    a = np.radians(10.0)
+    q = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    psi = structure.hexatic(x @ q.T, h @ q.T)
+    np.testing.assert_allclose(np.abs(psi), 1.0, atol=1e-9)
+    np.testing.assert_allclose(np.angle(psi), 6 * a, atol=1e-9)
+    # the same crystal, positions shifted by whole cell vectors, the cell given by sheared vectors
+    rng = np.random.default_rng(7)
+    shifted = x + rng.integers(-2, 3, size=(len(x), 2)) @ h
+    np.testing.assert_allclose(np.abs(structure.hexatic(shifted, np.array([h[0] + h[1], h[1]]))), 1.0, atol=1e-9)
+    assert structure.hexatic_fraction(x, h) == 1.0
+
+
+def test_hexatic_tells_a_noisy_crystal_from_random_disks():
+    x, h = triangular(12, 12)
+    rng = np.random.default_rng(8)
+    # Gaussian noise of 2 % and 5 % of the spacing (at 5 % a Delaunay edge may flip, giving a disk
+    # seven neighbours and |psi6| ~ 0.65)
+    assert np.abs(structure.hexatic(x + rng.normal(scale=0.02 * 2.0, size=x.shape), h)).min() > 0.9
+    assert structure.hexatic_fraction(x + rng.normal(scale=0.05 * 2.0, size=x.shape), h) > 0.95
+    for _ in range(5):
+        assert structure.hexatic_fraction(rng.uniform(0, 1, x.shape) @ h, h) < 0.15
+    with pytest.raises(ValueError, match="2D"):
+        structure.hexatic(np.zeros((4, 3)), np.eye(3))
