@@ -119,7 +119,7 @@ Solve run_solver(SolverKind kind, const SparseMatrix& K, const Eigen::VectorXd& 
   SolverSettings set;
   set.block = D;
   set.tolerance = tol;
-  set.max_iterations = maxit;
+  if (maxit > 0) set.max_iterations = maxit;
   auto solver = make_solver(kind, set);
   const auto t0 = Clock::now();
   solver->analyze(K);

@@ -569,7 +569,7 @@ TEST(DeformPhysics, StepIsObjectiveResidualStiffnessAndStress) {
 //    1e-6) are >= 75 % of the run, and after it the curves differ by no more than two
 //    realizations. A frictional run fails the first: 2-3 of 21 rows agree to 1e-9 (3D, mu = 0.5,
 //    4 seeds).
-//  - Frictional: the tangential history restarts at every Newton iterate (engine.cpp,
+//  - Frictional: the tangential history restarts at every Newton iterate (engine/contact_network.hpp,
 //    restart_history), so an increment's equilibrium depends on the Newton path, and the path on
 //    round-off wherever a discrete decision (stick/slip, opening, a line-search trial, a cut) falls
 //    the other way. Measured, 48 spheres, triaxial mu = 0.5, 5e-4 per increment, 4 seeds, the

@@ -42,3 +42,33 @@ def test_former_environment_variables_change_nothing(tmp_path):
     got = golden.run_cases(BIN, tmp_path, env=env, only=cases)
     expected = {k: v for k, v in golden.read_hashes().items() if k.split(" ", 1)[0] in cases}
     check(got, expected)
+
+
+def test_the_recorded_command_line_regenerates_every_file(tmp_path):
+    """Each output's provenance is a recipe: its command line, run again on the same inputs, writes
+    the same datasets (the resumed run's file records its first command; its resumes are listed
+    apart, so it is left out)."""
+    import h5py
+    import shlex
+    import shutil
+    import subprocess
+
+    first = tmp_path / "first"
+    first.mkdir()
+    expected = golden.run_cases(BIN, first)
+    for name, steps, files in golden.CASES:
+        if any(s[0] == "@interrupt" for s in steps):
+            continue
+        for fname in files:
+            with h5py.File(first / fname) as f:
+                command = f["parameters/provenance"].attrs["command_line"]
+            command = command.decode() if isinstance(command, bytes) else command
+            again = tmp_path / f"again_{name}"
+            again.mkdir()
+            for p in first.glob("*.h5"):
+                if p.name != fname:
+                    shutil.copy(p, again / p.name)
+            p = subprocess.run(shlex.split(command), cwd=again, capture_output=True, text=True, timeout=900)
+            assert p.returncode == 0, f"{command}: {p.stderr}"
+            got = {f"{name} {fname}:{ds}": h for ds, h in golden.dataset_hashes(again / fname).items()}
+            check(got, {k: v for k, v in expected.items() if k.startswith(f"{name} {fname}:")})

@@ -1,6 +1,6 @@
 // Issue 7: the engine's results do not depend on the thread count. The residual's per-pair work
 // runs on threads, each particle then sums its pairs in pair order and the scalar sums go block by
-// block (engine.cpp, Impl::evaluate; the FIRE vector passes likewise, Engine::relax), so the claim
+// block (engine/pair_loop.hpp; the FIRE vector passes likewise, engine/fire.cpp), so the claim
 // tested is the strongest one: the same bits for 1, 2, 3 and 5 threads. The packing is large
 // enough (8000 spheres: ~34 000 pairs, > 2 reduction blocks of 8 192; 5000 in the slower tests,
 // ~21 000) that the threaded paths are taken (checked with a print in cut_slices, session 29:
@@ -24,7 +24,7 @@ using namespace granular::mechanics;
 
 namespace {
 
-// The evaluation runs on threads from 2 reduction blocks of pairs on (engine.cpp, 16 384 pairs): 8000
+// The evaluation runs on threads from 2 reduction blocks of pairs on (engine/pair_loop.hpp, 16 384 pairs): 8000
 // spheres give ~34 000 pairs, 5000 ~21 000 (3000, this file's size until session 29, gave ~13 000,
 // and every evaluation ran on one thread).
 State<3> squeezed(int n = 8000) { return squeezed_packing(n, 5); }
@@ -181,28 +181,27 @@ TEST(Threads, LeanFireStepsGiveTheBitsOfFullEvaluations) {
 }
 
 // On 2 threads the pairs are cut where each thread's share of the time is even, and the cut moves
-// as FIRE steps measure it (engine.cpp, rebalance_slices), so the cut differs from run to run.
+// as FIRE steps measure it (engine/pair_loop.cpp), so the cut differs from run to run.
 // The bits must not: each particle sums its pairs in pair order and the blocks' sums go in block
-// order wherever the cut falls. GRANULAR_SLICE_CUT pins the cut (far from even, and inside
-// reduction blocks); the runs with the timed cut (not pinned) are the other tests of this file.
+// order wherever the cut falls. MechanicsOptions::pair_slice_cut pins the cut (far from even, and
+// inside reduction blocks); the runs with the timed cut (not pinned) are the other tests of this file.
 TEST(Threads, WhereThePairsAreCutDoesNotChangeTheBits) {
   const State<3> s0 = squeezed(5000);
   const Balanced balanced = balanced_from(s0);
   std::vector<State<3>> fixed, triax;
   std::vector<RelaxResult> rr;
   std::vector<IncrementResult<3>> ir;
-  for (const char* cut : {"", "0.13", "0.5", "0.871"}) {
-    SCOPED_TRACE(std::string("cut ") + cut);
-    const bool serial = *cut == '\0';
-    if (!serial) setenv("GRANULAR_SLICE_CUT", cut, 1);
+  for (const double cut : {-1.0, 0.13, 0.5, 0.871}) {
+    SCOPED_TRACE("cut " + std::to_string(cut));
+    const bool serial = cut < 0.0;
     MechanicsOptions o = with_threads(serial ? 1 : 2, 0.0);
+    if (!serial) o.pair_slice_cut = cut;
     State<3> s = s0;
     Workspace<3> ws;
     rr.push_back(relax_fixed_cell(s, o, ws, 1e-12, 300));
     fixed.push_back(std::move(s));
     o.mu = 0.05;  // a frictional increment relaxed first: lean frictional FIRE steps, then Newton
     ir.push_back(relaxed_increment(balanced, o, triax));
-    unsetenv("GRANULAR_SLICE_CUT");
   }
   for (std::size_t k = 1; k < rr.size(); ++k) {
     SCOPED_TRACE("run " + std::to_string(k));

@@ -1,5 +1,5 @@
 // Issue 7: FIRE's masses made heavier, at its resets, for the spheres whose overshoot caused them
-// (MechanicsOptions::relaxation_heavy_share, engine.cpp Engine::make_heavier). Masses only shape
+// (MechanicsOptions::relaxation_heavy_share, engine/fire.cpp). Masses only shape
 // the path a relaxation takes, so what is tested is that the path still ends where it must: every
 // increment balanced over the whole packing, forces and torques, from the stored contacts alone
 // (triaxial_runs.hpp, without the engine), the same bits on any thread count, and the relaxation shorter.

@@ -1,5 +1,5 @@
 // Issue 7: an increment that repeats the last one's imposed strain starts from the affine motion
-// plus a share of the last increment's non-affine motion (MechanicsOptions::predictor, engine.cpp
+// plus a share of the last increment's non-affine motion (MechanicsOptions::predictor, increment.cpp
 // advance). The start only shapes the path a relaxation takes, so what is tested is that the path
 // still ends where it must: every increment balanced over the whole packing, forces and torques,
 // from the stored contacts alone (triaxial_runs.hpp, without the engine), the same stress and volume, in

@@ -1,6 +1,6 @@
 // The stiffness matrix and the linear response of the engine.
 //
-// The engine keeps its assembled K private (Workspace::Impl is defined in engine.cpp), so K is
+// The engine keeps its assembled K private (the Workspace holds it), so K is
 // tested through what the public API exposes:
 //  - a test-side K = sum B^T k B (helpers.hpp: B from the material-point kinematics, k from the
 //    public contact law) whose properties are checked directly (symmetry, null space), and which

@@ -2,7 +2,7 @@
 (numpy/scipy), and its conditioning.
 
 For the linear law (k_n = 1) and frictionless contacts, the engine's K (tools/core/mechanics,
-engine.cpp `assemble`: sum over contacts of B^T k B with k = k_n n n^T, no geometric term) is
+engine/stiffness_assembly.cpp: sum over contacts of B^T k B with k = k_n n n^T, no geometric term) is
     K_ii += k n n^T,  K_jj += k n n^T,  K_ij = K_ji -= k n n^T     (D x D blocks)
 (for a contact of a particle with its own image, i == j, the blocks cancel: it adds nothing).
 Rattlers (recursively < D+1 contacts) carry no load and are removed; the D rigid translations of

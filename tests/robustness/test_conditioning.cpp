@@ -192,7 +192,7 @@ TEST(Conditioning, IterativeSolversReachTheResidualAndAgreeWithLdlt) {
     SolverSettings set;
     set.block = D;
     set.tolerance = tol;
-    set.max_iterations = kind == SolverKind::kRelaxation ? 50000000LL : 0;
+    if (kind == SolverKind::kRelaxation) set.max_iterations = 50000000LL;
     auto solver = make_solver(kind, set);
     solver->analyze(K);
     EXPECT_TRUE(solver->factorize(K).ok);

@@ -36,7 +36,7 @@ def test_stop_at_jamming_writes_the_jammed_state_at_p(tmp):
     assert int(p["increments"]) > 0 and int(p["relaxation_steps"]) >= int(p["increments"])
     assert 0 <= int(p["iterations"]) < 10
     assert 0 <= float(p["solver_seconds"]) <= float(p["seconds"])
-    assert json.loads(prov["options"])["stop_at_jamming"] is True
+    assert json.loads(prov["options"])["command_line_options"]["stop-at-jamming"] is True
 
 
 def test_without_stop_at_jamming_a_target_above_jamming_fails(tmp):
@@ -106,10 +106,10 @@ def same_result(ref, got):
 def test_sigkill_and_resume_give_the_uninterrupted_result(tmp, monkeypatch):
     """Killed at random moments and resumed each time, a compaction with checkpoints ends in the
     uninterrupted run's state bit for bit. The working order is re-chosen at every checkpoint, so
-    it is switched on here for 200 spheres (GRANULAR_ORDER_FROM) to be part of what is checked."""
-    monkeypatch.setenv("GRANULAR_ORDER_FROM", "100")
+    it is switched on here for 200 spheres (--spatial-order-from) to be part of what is checked."""
     run("pack", "--dim", "3", "--n", "200", "--phi", "0.30", "--seed", "1", "--out", tmp / "loose.h5")
-    args = [tmp / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--threads", "1", "--checkpoint-every", "300"]
+    args = [tmp / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--threads", "1", "--checkpoint-every", "300",
+            "--spatial-order-from", "100"]
     run("compact", *args, "--out", tmp / "ref.h5")
     out = tmp / "killed.h5"
     kills = 0

@@ -7,6 +7,8 @@
 #include <sstream>
 
 #include "granular/cli.hpp"
+#include "granular/mechanics/diagnostics.hpp"
+#include "granular/mechanics/options_record.hpp"
 #include "granular/mechanics/compact.hpp"
 #include "granular/name_table.hpp"
 
@@ -109,9 +111,10 @@ mech::CompactResume<D> resume_of(const io::FileModel& m, const std::string& file
   auto& c = rs.cursor;
   auto phase = p.find("checkpoint_phase");
   if (phase == p.end()) throw io::InputError(file + ": checkpoint has no 'checkpoint_phase'");
-  c.phase = phase->second;
-  if (c.phase != "approach" && c.phase != "equilibrate" && c.phase != "cycles" && c.phase != "final")
-    throw io::InputError(file + ": checkpoint phase '" + c.phase + "' is not approach|equilibrate|cycles|final");
+  const auto known = mech::compact_phase_from_string(phase->second);
+  if (!known)
+    throw io::InputError(file + ": checkpoint phase '" + phase->second + "' is not " + joined_names(mech::kCompactPhaseNames));
+  c.phase = *known;
   c.approach_step = parse_double(p, "checkpoint_approach_step", file);
   c.approach_attempts = parse_count(p, "checkpoint_approach_attempts", file);
   c.relax_steps = parse_count(p, "checkpoint_relax_steps", file);
@@ -133,7 +136,7 @@ mech::CompactResume<D> resume_of(const io::FileModel& m, const std::string& file
 
 template <int D>
 void add_cursor(io::FileModel& m, const mech::CompactCursor& c) {
-  m.parameters["checkpoint_phase"] = c.phase;
+  m.parameters["checkpoint_phase"] = std::string(mech::to_string(c.phase));
   m.parameters["checkpoint_approach_step"] = exact(c.approach_step);
   m.parameters["checkpoint_approach_attempts"] = std::to_string(c.approach_attempts);
   m.parameters["checkpoint_relax_steps"] = std::to_string(c.relax_steps);
@@ -175,10 +178,10 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
     add_history(m, so_far);
     add_cursor<D>(m, c);
     stamp(m);
-    m.parameters["status"] = "checkpoint (phase " + c.phase + "): continue with --resume";
+    m.parameters["status"] = "checkpoint (phase " + std::string(mech::to_string(c.phase)) + "): continue with --resume";
     io::write_file(run.out, m, {run.force, /*replace_incomplete=*/true});
     checkpointed = true;
-    cli::log(cli::LogLevel::kInfo, "checkpoint in phase " + c.phase +
+    cli::log(cli::LogLevel::kInfo, "checkpoint in phase " + std::string(mech::to_string(c.phase)) +
                                        (before ? " (within a relaxation: " + std::to_string(c.relax_steps) + " steps)" : "") +
                                        " after " + std::to_string(so_far.relaxation_steps) + " FIRE steps: " + run.out.string());
   };
@@ -271,6 +274,11 @@ int main(int argc, char** argv) {
                    "a checkpoint (the state so far, in --out with complete = 0) every K FIRE steps; 0: none. "
                    "Relaxations then run in chunks of K steps, in a resumed run alike")
         ->capture_default_str();
+    app.add_option("--spatial-order-from", opt.mechanics.spatial_order_from,
+                   "work on the particles renumbered along a space-filling curve from this many on (faster "
+                   "memory access at large N; changes the round-off, not the physics)")
+        ->capture_default_str()
+        ->group("Numerics");
     bool resume = false;
     app.add_flag("--resume", resume, "continue an interrupted run from the checkpoint in --out (same options)");
     cli::add_common(app, common, /*seed=*/false, /*threads=*/true);
@@ -306,7 +314,10 @@ int main(int argc, char** argv) {
     if (common.log_level == "debug") {
       opt.log = [](const std::string& s) { cli::log(cli::LogLevel::kDebug, s); };
       opt.debug = true;
+      mech::set_debug_sink([](const std::string& s) { cli::log(cli::LogLevel::kDebug, s); });
     }
+    if (opt.mechanics.spatial_order_from < 1)
+      throw cli::UsageError("--spatial-order-from " + std::to_string(opt.mechanics.spatial_order_from) + ": must be >= 1");
     std::visit(
         [&](auto& s) {
           if (opt.phi_target <= s.solid_fraction() + 1e-12)
@@ -325,9 +336,8 @@ int main(int argc, char** argv) {
     run.options = j.dump();
     run.out = common.out;
     run.force = common.force;
-    j["input"] = input;
-    j["threads"] = opt.mechanics.threads;
-    run.prov = cli::make_provenance("compact", argc, argv, j.dump(), {input}, {cli::provenance_json(in.provenance)});
+    const nlohmann::json resolved = {{"pressure", *opt.pressure}, {"mechanics", mech::to_json(opt.mechanics)}};
+    run.prov = cli::make_provenance(app, "compact", argc, argv, resolved, {input}, {cli::provenance_json(in.provenance)});
     run.resume_params = {{"resume_count", "0"}, {"resume_command_lines", ""}};
 
     // --resume: the checkpoint in --out, if there is one, replaces the input.

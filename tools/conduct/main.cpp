@@ -80,22 +80,8 @@ int main(int argc, char** argv) {
     io::check_output_path(common.out, {common.force});
 
     const io::FileModel in = io::read_file(input);
-    nlohmann::json j = {{"input", input},
-                        {"law", law},
-                        {"resistance_ohm", opt.resistance_ohm},
-                        {"radius_m", m.radius_m},
-                        {"pressure_pa", m.pressure_pa},
-                        {"youngs_modulus_pa", m.youngs_modulus_pa},
-                        {"poisson", m.poisson},
-                        {"particle_conductivity", m.particle_conductivity},
-                        {"bulk_resistance_ohm", opt.bulk_resistance_ohm},
-                        {"thickness", m.slab_thickness_radii},
-                        {"extrapolate", opt.extrapolate},
-                        {"solver", solver},
-                        {"tolerance", opt.solve.cg_tolerance}};
-    if (nondim_pressure) j["nondim_pressure"] = *nondim_pressure;
     const io::Provenance prov =
-        cli::make_provenance("conduct", argc, argv, j.dump(), {input}, {cli::provenance_json(in.provenance)});
+        cli::make_provenance(app, "conduct", argc, argv, {}, {input}, {cli::provenance_json(in.provenance)});
 
     cli::Progress progress("conduct frames", static_cast<double>(in.frames.size()));
     io::FileModel out;

@@ -10,8 +10,8 @@ target_compile_options(granular_geometry PRIVATE -Wall -Wextra)
 add_library(granular_core STATIC src/io.cpp src/cli.cpp src/riffle.cpp src/pack.cpp)
 target_include_directories(granular_core PUBLIC include ${CMAKE_BINARY_DIR}/generated)
 target_include_directories(granular_core PRIVATE ${HDF5_INCLUDE_DIRS})
-target_link_libraries(granular_core PUBLIC granular_geometry CLI11::CLI11
-                                     PRIVATE ${HDF5_C_LIBRARIES} nlohmann_json::nlohmann_json)
+target_link_libraries(granular_core PUBLIC granular_geometry CLI11::CLI11 nlohmann_json::nlohmann_json
+                                     PRIVATE ${HDF5_C_LIBRARIES})
 target_compile_options(granular_core PRIVATE -Wall -Wextra)
 
 # Physics libraries, each with its own tests, so they build independently.

@@ -5,6 +5,8 @@
 #include <sstream>
 
 #include "granular/cli.hpp"
+#include "granular/mechanics/diagnostics.hpp"
+#include "granular/mechanics/options_record.hpp"
 #include "granular/deform/deform.hpp"
 #include "granular/deform/run_file.hpp"
 #include "granular/name_table.hpp"
@@ -26,6 +28,7 @@ struct Cmd {
   deform::DeformOptions opt;
   cli::CommonOptions common;
   bool resume = false;
+  const CLI::App* app = nullptr;
   int argc;
   char** argv;
 };
@@ -63,9 +66,9 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
     base.parameters["resume_command_lines"] +=
         (base.parameters["resume_command_lines"].empty() ? "" : "\n") + cli::make_provenance("deform", cmd.argc, cmd.argv, "", {}).command_line;
   } else {
-    nlohmann::json j(params);
-    j["input"] = cmd.input;
-    base.provenance = cli::make_provenance("deform", cmd.argc, cmd.argv, j.dump(), {cmd.input},
+    const nlohmann::json resolved = {{"pressure", opt.pressure_for(D)},
+                                     {"mechanics", mechanics::to_json(opt.engine_options(D))}};
+    base.provenance = cli::make_provenance(*cmd.app, "deform", cmd.argc, cmd.argv, resolved, {cmd.input},
                                            {cli::provenance_json(in.provenance)});
     base.radius = state.radius;
     base.parameters = params;
@@ -142,6 +145,7 @@ int main(int argc, char** argv) {
     Cmd cmd;
     cmd.argc = argc;
     cmd.argv = argv;
+    cmd.app = &app;
     deform::DeformOptions& opt = cmd.opt;
     std::string mode = "triaxial", solver(mechanics::to_string(opt.mechanics.solver));
     std::optional<double> lambda;
@@ -172,11 +176,20 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     app.add_option("--snapshot-every", opt.snapshot_every, "a snapshot (frame + checkpoint) every K increments")
         ->capture_default_str();
+    app.add_option("--spatial-order-from", opt.mechanics.spatial_order_from,
+                   "work on the particles renumbered along a space-filling curve from this many on (faster "
+                   "memory access at large N; changes the round-off, not the physics)")
+        ->capture_default_str()
+        ->group("Numerics");
     app.add_flag("--resume", cmd.resume, "continue an interrupted run from the last snapshot in --out");
     app.add_flag("--strict", opt.strict, "stop with exit 1 at the first increment that does not converge");
     cli::add_common(app, cmd.common, /*seed=*/true, /*threads=*/true);
     cli::parse(app, argc, argv);
     cli::set_log_level(cmd.common.log_level);
+    if (cmd.common.log_level == "debug")
+      mechanics::set_debug_sink([](const std::string& s) { cli::log(cli::LogLevel::kDebug, s); });
+    if (opt.mechanics.spatial_order_from < 1)
+      throw cli::UsageError("--spatial-order-from " + std::to_string(opt.mechanics.spatial_order_from) + ": must be >= 1");
 
     auto m = deform::mode_from_string(mode);
     if (!m) throw cli::UsageError("--mode " + mode + ": expected " + modes);

@@ -26,9 +26,7 @@ int main(int argc, char** argv) {
     opt.validate();
     io::check_output_path(common.out, {common.force});
 
-    nlohmann::json j = {{"dim", opt.dim}, {"n", opt.n}, {"phi", opt.phi}, {"radii", radii},
-                        {"seed", opt.seed}, {"shuffles", opt.shuffles}, {"trials", opt.trials_per_cell}};
-    const io::Provenance prov = cli::make_provenance("pack", argc, argv, j.dump(), {});
+    const io::Provenance prov = cli::make_provenance(app, "pack", argc, argv, {{"seed", opt.seed}}, {});
     std::mt19937_64 rng(opt.seed);
     PackReport rep;
     io::FileModel model;

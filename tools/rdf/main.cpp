@@ -56,9 +56,7 @@ int main(int argc, char** argv) {
       progress.update(static_cast<double>(k + 1), static_cast<long long>(k + 1));
     }
     progress.finish();
-    nlohmann::json j = {{"inputs", inputs}, {"snapshot", snapshot}, {"rmax", opt.rmax}, {"bins", opt.bins},
-                        {"csv", csv}};
-    const io::FileModel out = run.model(cli::make_provenance("rdf", argc, argv, j.dump(), inputs, parent_prov));
+    const io::FileModel out = run.model(cli::make_provenance(app, "rdf", argc, argv, {}, inputs, parent_prov));
     io::write_file(common.out, out, {common.force});
     if (csv) {
       // Written to a temporary name and renamed, like every output.

@@ -79,8 +79,7 @@ int main(int argc, char** argv) {
     io::FileModel in = io::read_file(input);
     AnyState any = io::state_from_model(in, input);
     std::mt19937_64 rng(seed);
-    nlohmann::json j = {{"input", input}, {"seed", seed}, {"shuffles", shuffles}};
-    const io::Provenance prov = cli::make_provenance("shuffle", argc, argv, j.dump(), {input},
+    const io::Provenance prov = cli::make_provenance(app, "shuffle", argc, argv, {{"seed", seed}}, {input},
                                                      {cli::provenance_json(in.provenance)});
     io::FileModel out = std::visit(
         [&](auto& s) {

@@ -3,7 +3,10 @@
 #include <omp.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -110,6 +113,58 @@ io::Provenance make_provenance(const std::string& tool, int argc, char** argv, c
   p.parents = parents;
   p.parent_provenance = parent_provenance;
   return p;
+}
+
+namespace {
+// A command-line value as JSON: a number if the whole text is one (finite), a boolean for
+// true/false, else the text.
+nlohmann::json json_value(const std::string& text) {
+  if (text == "true") return true;
+  if (text == "false") return false;
+  if (!text.empty()) {
+    const char* b = text.c_str();
+    char* e = nullptr;
+    errno = 0;
+    const long long i = std::strtoll(b, &e, 10);
+    if (e && *e == '\0' && errno == 0) return i;
+    errno = 0;
+    const double d = std::strtod(b, &e);
+    if (e && *e == '\0' && errno == 0 && std::isfinite(d)) return d;
+  }
+  return text;
+}
+}  // namespace
+
+nlohmann::json effective_options(const CLI::App& app) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const CLI::Option* o : app.get_options()) {
+    const std::string name = o->get_single_name();
+    if (name == "help" || name == "help-all" || name == "version") continue;
+    if (o->get_expected_max() == 0) {  // a flag
+      j[name] = o->count() > 0 && o->as<bool>();
+      continue;
+    }
+    std::vector<std::string> values = o->count() ? o->reduced_results() : std::vector<std::string>{};
+    if (values.empty() && !o->get_default_str().empty()) values = {o->get_default_str()};
+    if (values.empty()) {
+      j[name] = nullptr;
+    } else if (o->get_items_expected_max() == 1) {
+      j[name] = json_value(values.back());
+    } else {
+      nlohmann::json a = nlohmann::json::array();
+      for (const auto& v : values) a.push_back(json_value(v));
+      j[name] = a;
+    }
+  }
+  return j;
+}
+
+io::Provenance make_provenance(const CLI::App& app, const std::string& tool, int argc, char** argv,
+                               const nlohmann::json& resolved, const std::vector<std::string>& parents,
+                               const std::vector<std::string>& parent_provenance) {
+  nlohmann::json j = resolved.is_object() ? resolved : nlohmann::json::object();
+  j["command_line_options"] = effective_options(app);
+  return make_provenance(tool, argc, argv, j.dump(), parents, parent_provenance);
 }
 
 std::string provenance_json(const io::Provenance& p) {

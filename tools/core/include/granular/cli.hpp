@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -56,6 +57,18 @@ int main_guard(const std::string& tool, const std::function<int()>& body);
 /// Provenance for an output written by `tool` from `parents`.
 io::Provenance make_provenance(const std::string& tool, int argc, char** argv, const std::string& options_json,
                                const std::vector<std::string>& parents,
+                               const std::vector<std::string>& parent_provenance = {});
+
+/// Every option of a parsed command line with its effective value (given, or its default), by its
+/// long name without dashes: numbers as JSON numbers, flags as booleans, an option without a
+/// value as null. Kept generic so that an option added to a tool is recorded without more code.
+nlohmann::json effective_options(const CLI::App& app);
+
+/// Provenance whose options are `effective_options(app)` under "command_line_options", plus the
+/// values the tool resolved from them (`resolved`: defaults that depend on the input, the engine's
+/// whole option set).
+io::Provenance make_provenance(const CLI::App& app, const std::string& tool, int argc, char** argv,
+                               const nlohmann::json& resolved, const std::vector<std::string>& parents,
                                const std::vector<std::string>& parent_provenance = {});
 
 /// The provenance of a file as one JSON string, to store in a child file.

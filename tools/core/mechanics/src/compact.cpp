@@ -1,6 +1,7 @@
 // Compaction protocol (paper Sec. V, compact.hpp): approach by equilibrated affine compression,
 // pressure control at P, cyclic shear ("static jiggling") at constant P until the target density.
 #include "granular/mechanics/compact.hpp"
+#include "granular/name_table.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -13,6 +14,7 @@ namespace granular::mechanics {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+std::string name(CompactPhase p) { return std::string(to_string(p)); }
 
 template <int D>
 struct Compactor {
@@ -76,13 +78,13 @@ struct Compactor {
     if (checkpointing() && work() - work_at_checkpoint >= o.checkpoint_every) checkpoint_now(c);
   }
   // The resume cursor if it is for `phase` (then used up), else null.
-  const CompactCursor* resuming(const std::string& phase) {
+  const CompactCursor* resuming(CompactPhase phase) {
     if (!resume || resume->phase != phase) return nullptr;
     const CompactCursor* c = resume;
     resume = nullptr;
     return c;
   }
-  static CompactCursor at_phase(const std::string& phase) {
+  static CompactCursor at_phase(CompactPhase phase) {
     CompactCursor c;
     c.phase = phase;
     return c;
@@ -140,9 +142,9 @@ struct Compactor {
     const double overshoot = mech.mu > 0 ? 1.5 : 4.0;
     State<D> saved;
     long long attempts = 0;
-    if (const CompactCursor* c = resuming("approach")) step = c->approach_step, attempts = c->approach_attempts;
+    if (const CompactCursor* c = resuming(CompactPhase::kApproach)) step = c->approach_step, attempts = c->approach_attempts;
     while (true) {
-      CompactCursor here = at_phase("approach");
+      CompactCursor here = at_phase(CompactPhase::kApproach);
       here.approach_step = step;
       here.approach_attempts = attempts;
       safe_point(here);
@@ -200,12 +202,12 @@ struct Compactor {
     const double carry = o.fire_jam_fraction * P;
     State<D> saved;
     long long attempts = 0, done = 0;  // done: FIRE steps of a relaxation resumed mid-way
-    if (const CompactCursor* c = resuming("approach")) {
+    if (const CompactCursor* c = resuming(CompactPhase::kApproach)) {
       step = c->approach_step, attempts = c->approach_attempts, done = c->relax_steps;
       if (done > 0) saved = order->apply(*resume_before);
     }
     for (;; ++attempts) {
-      CompactCursor here = at_phase("approach");
+      CompactCursor here = at_phase(CompactPhase::kApproach);
       here.approach_step = step;
       here.approach_attempts = attempts;
       double ev = 0.0;
@@ -264,7 +266,7 @@ struct Compactor {
   // ratio 5 on seed 1: 164 400. The state at P is as before (phi and Z within 1e-4 and 0.02). The
   // last rung can land just above P (40 disks: 3.06 P -> 1.02 P): it is short, and it is what
   // these figures measured.
-  void settle_by_relaxation(const std::string& stage, const CompactCursor* from) {
+  void settle_by_relaxation(CompactPhase stage, const CompactCursor* from) {
     const double ratio = o.barostat_ladder_ratio;
     double target = ratio > 1.0 ? measure(s, mech).pressure / ratio : 0.0;
     long long done = 0;
@@ -272,23 +274,23 @@ struct Compactor {
     for (; target > P; target /= ratio, done = 0) {
       const RelaxResult lr = relax_rung(stage, target, o.fire_approach_tolerance, done);
       if (o.debug)
-        log(stage + ": relaxed at p/P " + std::to_string(target / P) + " in " + std::to_string(lr.steps) + " steps");
+        log(name(stage) + ": relaxed at p/P " + std::to_string(target / P) + " in " + std::to_string(lr.steps) + " steps");
     }
     const RelaxResult rr = relax_rung(stage, P, mech.tolerance, done);
     if (o.debug)
-      log(stage + ": relaxed at P in " + std::to_string(rr.steps) + " steps (residual " + std::to_string(rr.residual) +
+      log(name(stage) + ": relaxed at P in " + std::to_string(rr.steps) + " steps (residual " + std::to_string(rr.residual) +
           ", p/P " + std::to_string(rr.pressure / P) + ")");
   }
 
   // One rung of the barostat ladder, `done` of its FIRE steps already spent (a resumed rung).
-  RelaxResult relax_rung(const std::string& stage, double target, double tolerance, long long done) {
+  RelaxResult relax_rung(CompactPhase stage, double target, double tolerance, long long done) {
     CompactCursor here = at_phase(stage);
     here.rung_target = target;
     return relax_in_chunks(StrainControl<D>::isotropic_pressure(target), tolerance, o.final_relaxation_steps, 0.0, done,
                            here);
   }
 
-  bool at_pressure(const std::string& stage) {
+  bool at_pressure(CompactPhase stage) {
     const CompactCursor* from = resuming(stage);
     if (!from) safe_point(at_phase(stage));
     if (mech.mu > 0) return ramp_to_pressure(stage);
@@ -298,8 +300,8 @@ struct Compactor {
     ws.substep_fraction = 1.0;
     const auto ir = advance(s, StrainControl<D>::isotropic_pressure(P), mo, ws);
     account(ir);
-    const Measures<D> m = record(stage, ir);
-    log(stage + ": " + describe(m) + (ir.converged ? "" : " (not converged: " + ir.message + ")") +
+    const Measures<D> m = record(name(stage), ir);
+    log(name(stage) + ": " + describe(m) + (ir.converged ? "" : " (not converged: " + ir.message + ")") +
         (o.debug ? " (" + std::to_string(ir.iterations) + " Newton iterations, " + std::to_string(ir.relaxation_steps) +
                        " relaxation steps)"
                  : std::string()));
@@ -309,7 +311,7 @@ struct Compactor {
   // With friction the pressure target moves to P in load steps (a factor `ratio` at a time, halved
   // on failure): one Newton solve of the whole change makes many contacts slide at once and does
   // not settle, while the load path in small steps is also the quasi-static one.
-  bool ramp_to_pressure(const std::string& stage) {
+  bool ramp_to_pressure(CompactPhase stage) {
     MechanicsOptions mo = mech;
     mo.max_iterations = std::max(mech.max_iterations, 100);
     double p = measure(s, mech).pressure;
@@ -333,8 +335,8 @@ struct Compactor {
       ratio = 1.0 + 0.5 * (ratio - 1.0);
       if (ratio < 1.0 + 1e-3) break;
     }
-    const Measures<D> m = record(stage, ir);
-    log(stage + ": " + describe(m) + (ir.converged ? "" : " (not converged: " + ir.message + ")"));
+    const Measures<D> m = record(name(stage), ir);
+    log(name(stage) + ": " + describe(m) + (ir.converged ? "" : " (not converged: " + ir.message + ")"));
     return ir.converged;
   }
 
@@ -368,16 +370,16 @@ struct Compactor {
 
   void run() {
     const double phi0 = s.solid_fraction();
-    log((resume ? "resumed in phase " + resume->phase + ": phi " : "start: phi ") + std::to_string(phi0) + ", " +
+    log((resume ? "resumed in phase " + name(resume->phase) + ": phi " : "start: phi ") + std::to_string(phi0) + ", " +
         std::to_string(s.contacts.size()) + " contacts");
     const bool relaxed = this->relaxed();
     // A resumed run skips the phases its checkpoint had finished.
-    const std::string from = resume ? resume->phase : "approach";
-    if (from == "final") {
+    const CompactPhase from = resume ? resume->phase : CompactPhase::kApproach;
+    if (from == CompactPhase::kFinal) {
       finish_at_pressure();
       return;
     }
-    if (from == "equilibrate" || from == "cycles") {
+    if (from == CompactPhase::kEquilibrate || from == CompactPhase::kCycles) {
       shear_to_target();
       return;
     }
@@ -417,15 +419,15 @@ struct Compactor {
   }
 
   void finish_at_pressure() {
-    r.converged = at_pressure("final");
+    r.converged = at_pressure(CompactPhase::kFinal);
     r.final = measure(s, mech);
     r.jammed = o.stop_at_jamming ? r.final.pressure >= 0.5 * P : true;
   }
 
   // Stages 2-4 of a packing that carries: at P, shear cycles until the target, final equilibrium.
   void shear_to_target() {
-    const CompactCursor* cycling = resuming("cycles");
-    if (!cycling) at_pressure("equilibrate");
+    const CompactCursor* cycling = resuming(CompactPhase::kCycles);
+    if (!cycling) at_pressure(CompactPhase::kEquilibrate);
     // Cyclic shear until the target.
     std::vector<std::pair<int, int>> planes;
     if constexpr (D == 2) planes = {{0, 1}};
@@ -434,7 +436,7 @@ struct Compactor {
     int since_best = 0;
     if (cycling) best = cycling->best_phi, since_best = cycling->since_best;
     while (s.solid_fraction() < o.phi_target) {
-      CompactCursor here = at_phase("cycles");
+      CompactCursor here = at_phase(CompactPhase::kCycles);
       here.best_phi = best;
       here.since_best = since_best;
       safe_point(here);
@@ -481,7 +483,7 @@ CompactResult<D> run_compact(const CompactOptions& options, State<D>& state, con
   if (resume) r = resume->so_far;
   // The compaction works on a copy in space-filling order (spatial_order.hpp: memory locality at
   // large N); the caller gets its own numbering back, also with a CompactFailed.
-  WorkingOrder<D> order(spatial_order_from(options.mechanics));
+  WorkingOrder<D> order(options.mechanics.spatial_order_from);
   State<D> work = order.enter(state);
   Compactor<D> c{options, work, r, options.mechanics};
   c.order = &order;
@@ -519,6 +521,9 @@ CompactResult<D> run_compact(const CompactOptions& options, State<D>& state, con
   r.seconds = c.seconds_before + std::chrono::duration<double>(Clock::now() - t0).count();
   return r;
 }
+
+std::string_view to_string(CompactPhase p) { return name_in(kCompactPhaseNames, p); }
+std::optional<CompactPhase> compact_phase_from_string(std::string_view n) { return value_in(kCompactPhaseNames, n); }
 
 template CompactResult<2> run_compact(const CompactOptions&, State<2>&, const CompactCheckpoint<2>&,
                                       const CompactResume<2>*);

@@ -25,11 +25,6 @@ bool relaxes_first(Equilibrate e, double mu) {
   return e == Equilibrate::kRelaxation || (e == Equilibrate::kAuto && mu > 0.0);
 }
 
-int spatial_order_from(const MechanicsOptions& o) {
-  static const char* env = std::getenv("GRANULAR_ORDER_FROM");
-  return env ? std::atoi(env) : o.spatial_order_from;
-}
-
 double reference_force(const MechanicsOptions& o, int dim, double R) {
   if (o.reference_force) return *o.reference_force;
   if (!(o.reference_pressure > 0.0)) return 1e-4;

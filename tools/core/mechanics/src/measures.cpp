@@ -2,11 +2,13 @@
 // without rattlers, floating clusters, fabric, overlaps, force/torque residuals.
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numeric>
 
 #include "granular/mechanics/contact_law.hpp"
 #include "granular/mechanics/quasistatic.hpp"
+#include "granular/mechanics/rattlers.hpp"
 
 namespace granular::mechanics {
 namespace {
@@ -30,38 +32,18 @@ Classification classify(const State<D>& s, const MechanicsOptions& o) {
   c.rattler.assign(n, 0);
   c.cluster.assign(n, -1);
   c.floating.assign(n, 0);
-  // Recursive rattler rule: fewer than D+1 force-bearing contacts (frictionless) or fewer than 2
-  // (frictional) make a particle a rattler; removing it lowers its neighbours' counts.
-  const int need = o.mu > 0.0 ? 2 : D + 1;
+  // The recursive rattler rule (rattlers.hpp) on the touching contacts.
   std::vector<std::vector<int>> adj(n);
-  std::vector<int> count(n, 0);
+  std::vector<std::array<int, 2>> touching_pairs;
   for (std::size_t k = 0; k < s.contacts.size(); ++k) {
     const auto& ct = s.contacts[k];
     if (!touching(s, ct)) continue;
     adj[ct.i].push_back(static_cast<int>(k));
     if (ct.j != ct.i) adj[ct.j].push_back(static_cast<int>(k));
-    ++count[ct.i];
-    ++count[ct.j];
+    touching_pairs.push_back({ct.i, ct.j});
   }
+  c.rattler = find_rattlers(n, contacts_to_bear_load(D, o.mu > 0.0), touching_pairs);
   std::vector<int> stack;
-  for (int i = 0; i < n; ++i)
-    if (count[i] < need) {
-      c.rattler[i] = 1;
-      stack.push_back(i);
-    }
-  while (!stack.empty()) {
-    const int i = stack.back();
-    stack.pop_back();
-    for (int k : adj[i]) {
-      const auto& ct = s.contacts[k];
-      const int j = ct.i == i ? ct.j : ct.i;
-      if (j == i || c.rattler[j]) continue;
-      if (--count[j] < need) {
-        c.rattler[j] = 1;
-        stack.push_back(j);
-      }
-    }
-  }
   for (int i = 0; i < n; ++i) c.rattlers += c.rattler[i];
   // Connected components of the load-bearing network, with image offsets: a component whose
   // contacts close a loop with a non-zero net image shift wraps the periodic cell (spans it);

@@ -146,8 +146,8 @@ class CgSolver final : public LinearSolver {
     const auto t0 = Clock::now();
     const SparseMatrix& K = *K_;
     const long long n = K.rows();
-    const double tol = set_.tolerance > 0.0 ? set_.tolerance : 1e-10;
-    const long long maxit = set_.max_iterations > 0 ? set_.max_iterations : std::max<long long>(100, 10 * n);
+    const double tol = set_.tolerance.value_or(1e-10);
+    const long long maxit = set_.max_iterations.value_or(std::max<long long>(100, 10 * n));
     if (x.size() != n) x = Eigen::VectorXd::Zero(n);
     r_ = b - K * x;
     const double nb = b.norm();
@@ -237,8 +237,8 @@ class RelaxationSolver final : public LinearSolver {
     const auto t0 = Clock::now();
     const SparseMatrix& K = *K_;
     const int n = static_cast<int>(K.rows());
-    const double tol = set_.tolerance > 0.0 ? set_.tolerance : 1e-6;
-    const long long maxit = set_.max_iterations > 0 ? set_.max_iterations : std::max<long long>(1000, 2000LL * n);
+    const double tol = set_.tolerance.value_or(1e-6);
+    const long long maxit = set_.max_iterations.value_or(std::max<long long>(1000, 2000LL * n));
     if (x.size() != n) x = Eigen::VectorXd::Zero(n);
     Eigen::VectorXd r = b - K * x;
     const double nb = b.norm();

@@ -86,6 +86,9 @@ struct DeformOptions {
   void validate() const;
   /// The confining pressure used in dimension dim.
   double pressure_for(int dim) const { return pressure.value_or(default_pressure(dim)); }
+  /// The engine's options of a run in dimension dim: `mechanics` with the stress tolerance, the
+  /// reference pressure and the equilibration path resolved.
+  mechanics::MechanicsOptions engine_options(int dim) const;
   /// The stress tolerance the run uses.
   double stress_tolerance_used() const { return stress_tolerance.value_or(default_stress_tolerance(mechanics.tolerance)); }
 };

@@ -17,10 +17,13 @@
 //  4. Final equilibrium at P.
 // With `stop_at_jamming`, stage 3 is skipped: the state balanced at P after stage 2 is the result
 // (the compaction "to a pressure", as YADE's PeriTriaxController does it), whatever its phi.
+#include <array>
 #include <functional>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 #include "granular/mechanics/quasistatic.hpp"
@@ -71,10 +74,22 @@ struct CompactOptions {
   long long checkpoint_every = 0;
 };
 
+/// The protocol's phases, in order: the approach to jamming, the equilibrium at P, the shear
+/// cycles, the final equilibrium at P (--stop-at-jamming goes from the approach to the final one).
+enum class CompactPhase { kApproach, kEquilibrate, kCycles, kFinal };
+inline constexpr std::array<std::pair<CompactPhase, std::string_view>, 4> kCompactPhaseNames{{
+    {CompactPhase::kApproach, "approach"},
+    {CompactPhase::kEquilibrate, "equilibrate"},
+    {CompactPhase::kCycles, "cycles"},
+    {CompactPhase::kFinal, "final"},
+}};
+std::string_view to_string(CompactPhase p);
+std::optional<CompactPhase> compact_phase_from_string(std::string_view name);
+
 /// Where a checkpointed compaction stands: the phase and the loop variables of its safe point.
 /// Everything else the run needs is in the state itself and in the result so far.
 struct CompactCursor {
-  std::string phase = "approach";   // "approach", "equilibrate", "cycles" or "final"
+  CompactPhase phase = CompactPhase::kApproach;
   double approach_step = 0.0;       // approach: volumetric strain of its next increment
   long long approach_attempts = 0;  // approach: increments tried so far
   long long relax_steps = 0;        // approach: FIRE steps spent on the relaxation under way (0:

@@ -65,6 +65,9 @@ std::optional<Equilibrate> equilibrate_from_string(std::string_view name);
 /// Whether the engine relaxes first (MechanicsOptions::relaxation_first) for this choice and mu.
 bool relaxes_first(Equilibrate e, double mu);
 
+/// How a frictional contact's tangential history is integrated (MechanicsOptions::history).
+enum class TangentialHistory { kPerIteration, kPerIncrement };
+
 /// Everything the engine needs to know about the physics and the numerics. Defaults in one place.
 struct MechanicsOptions {
   double mu = 0.0;  // Coulomb friction; 0 = frictionless (no rotations), +inf = never slides
@@ -87,8 +90,8 @@ struct MechanicsOptions {
   double tolerance = 1e-6;         // force/torque residual relative to the force scale
   double stress_tolerance = 1e-6;  // |sigma:S - target| relative to max(|target|, p)
   SolverKind solver = SolverKind::kCholmod;
-  double solver_tolerance = 0.0;    // relative residual of iterative solvers; 0 = automatic (cg 1e-10, relaxation 1e-6)
-  int solver_max_iterations = 0;    // 0 = automatic (a multiple of the system size)
+  std::optional<double> solver_tolerance;         // iterative solvers' relative residual (default: cg 1e-10, relaxation 1e-6)
+  std::optional<long long> solver_max_iterations;  // default: a multiple of the system size
   int max_iterations = 60;          // Newton iterations per (sub-)increment before it is cut
   int max_cuts = 10;                // halvings of a failing increment before giving up
   double max_displacement = 0.05;   // cap on any particle's move per Newton iteration (x mean R)
@@ -107,13 +110,13 @@ struct MechanicsOptions {
   // frictional ones after `relaxation_after_cuts` halvings, and any pure stress-controlled step
   // (nothing to halve) at once: FIRE damped pseudo-dynamics (at most
   // `relaxation_steps` steps, twice per sub-step) until the residual is below relaxation_handoff
-  // x the force scale, then Newton again (engine.cpp Engine::relax). 0 steps: off.
+  // x the force scale, then Newton again (engine/fire.hpp). 0 steps: off.
   long long relaxation_steps = 200000;
   int relaxation_after_cuts = 2;
   bool relax_frictionless = false;  // frictionless sub-steps may relax too (deform turns it on)
   // Frictionless: a smoothed-touch contact the Newton step releases to ~zero force gets its secant
   // stiffness (converges a rattler's zero-force contacts in one step instead of x4 per iteration);
-  // deform turns it on (engine.cpp flag_touch_release).
+  // deform turns it on (engine/active_set.hpp).
   bool touch_release = false;
   double relaxation_handoff = 1e-3;
   // Every sub-step starts with a FIRE relaxation to the tolerance itself (rounds of at most
@@ -131,10 +134,9 @@ struct MechanicsOptions {
   // increments 3e-4 at tolerance 1e-2: 47 033 -> 24 410 (0 / 50); 200 spheres, 1e-3 at 1e-4:
   // 80 508 -> 41 488; 48 and 200 spheres at 1e-4, 1e-6: -15 %; 1000 at 1e-4, 1e-6: +0.7 %.
   // 20 / 30 / 75 / 100 resets: 27.0 k / 27.5 k / 28.9 k / 35.6 k on the first of them.
-  // (GRANULAR_FIRE_CYCLE=K overrides it, to measure.)
   long long relaxation_first_cycle_resets = 50;
   // The FIRE mass of a degree of freedom is its stiffness diagonal, at least this fraction of the
-  // mean diagonal (GRANULAR_FIRE_FLOOR overrides it, in deform and compact). Light masses
+  // mean diagonal. Light masses
   // are one source of the cycles above: a sphere with no or one weak contact at the round's start,
   // massed at 1e-2 of the mean, that touches a neighbour during the round is unstable at dt_max
   // (omega^2 = k / m ~ 100 against (2 / dt)^2 = 16). FIRE steps (restart at 50 resets on) with
@@ -154,10 +156,10 @@ struct MechanicsOptions {
   double relaxation_first_mass_floor = 0.25;
   // At each reset of a relaxation-first FIRE round, the particles that each carry more than this
   // share of the negative power (those whose overshoot made FIRE reset) get 4x heavier, up to 64x
-  // their starting mass (engine.cpp Engine::make_heavier; the fallback relaxation keeps fixed
+  // their starting mass (engine/fire.cpp; the fallback relaxation keeps fixed
   // masses). 0: fixed masses. deform sets 0.05: 10^4 spheres, triaxial,
   // 10 increments at 3e-4 and tol 1e-2: 25 071 -> 9 388 FIRE steps (floor 1e-2); shares 0.005 to 0.2
-  // and factors 2 to 10 gave the same within 10 % (1000 spheres). (GRANULAR_FIRE_HEAVY overrides it.)
+  // and factors 2 to 10 gave the same within 10 % (1000 spheres).
   double relaxation_heavy_share = 0.0;
   // FIRE's largest and first time steps in the relaxation-first rounds, in units where the masses
   // are the stiffness diagonal (Jacobi). A contact network's modes then have omega^2 <= 2 without
@@ -170,7 +172,6 @@ struct MechanicsOptions {
   // reference gets 1.6x cheaper, and the cheapest that agrees with YADE's curves 1.2x dearer
   // (docs/performance.md, session 26). That is no robust gain, so every caller keeps FIRE's classic
   // 0.5 from 0.1.
-  // (GRANULAR_FIRE_DT_MAX and GRANULAR_FIRE_DT0 override them.)
   double relaxation_first_dt_max = 0.5;
   double relaxation_first_dt_start = 0.1;
   // FIRE's mixing after a restart (alpha_start) and the steps it waits before dt grows again
@@ -180,16 +181,15 @@ struct MechanicsOptions {
   // 12 packings to 10 % alpha_start 0.25 makes the packings dilate further from the quasi-static
   // limit (eps_v 1.6e-3 -> 3.4e-3 at 4e-4 / 5e-2, scatter 2.1e-3): more momentum, more sliding
   // (docs/performance.md, session 27). Every caller keeps 0.1 and 5.
-  // (GRANULAR_FIRE_ALPHA0 and GRANULAR_FIRE_NDELAY override them.)
   double relaxation_first_alpha_start = 0.1;
   int relaxation_first_delay = 5;
   // A relaxation-first increment that repeats the last one's imposed strain from where it ended
   // starts from the affine motion plus this share of the last increment's non-affine motion (the
   // particles' displacements and rotations; not the controlled strains). 0: the affine start.
-  // deform sets 0.5 (docs/deform.md "The predictor"). (GRANULAR_PREDICT overrides it.)
+  // deform sets 0.5 (docs/deform.md "The predictor").
   double predictor = 0.0;
-  // FIRE steps evaluate forces only and keep of each pair what the next step reads (engine.cpp,
-  // Workspace::Impl::evaluate, "lean"). false: every FIRE step is a full evaluation (forces and
+  // FIRE steps evaluate forces only and keep of each pair what the next step reads
+  // (engine/pair_loop.hpp, Evaluation::kLean). false: every FIRE step is a full evaluation (forces and
   // stiffness), the same bits, slower; tests compare the two.
   bool lean_fire_steps = true;
   int relaxation_first_rounds = 8;
@@ -224,12 +224,17 @@ struct MechanicsOptions {
   // mu 0.5, one thread): no gain at 10^4 spheres within the machine's +-20 % run-to-run noise
   // (2.9-3.7 ms per FIRE step either way), 7 % less time with 12 % more FIRE steps at 8 x 10^4.
   // Below the threshold the input order is kept, and with it every smaller run's bits.
-  // GRANULAR_ORDER_FROM overrides it, to measure.
   int spatial_order_from = 20000;
+  // How a frictional contact's tangential history is integrated over an increment: restarted from
+  // every Newton iterate (the friction law then integrates along the iteration path, so a sliding
+  // contact whose contact points move back unloads elastically at once), or kept from the start of
+  // the increment (a total-increment return map, which must first undo the slip accumulated by
+  // earlier iterations where the Newton matrix is wrong).
+  TangentialHistory history = TangentialHistory::kPerIteration;
+  // Where the pair loop's 2-thread cut falls, as a fraction of the pairs, instead of where the
+  // threads' measured times put it: the cut changes no bits, and tests pin it to show that.
+  std::optional<double> pair_slice_cut;
 };
-
-/// MechanicsOptions::spatial_order_from, or GRANULAR_ORDER_FROM when set.
-int spatial_order_from(const MechanicsOptions& o);
 
 /// One stress-controlled strain mode: the cell strains by e * mode (e unknown) so that
 /// sigma : weight == target. mode must be upper-triangular.
@@ -345,7 +350,7 @@ struct RelaxResult {
 };
 
 /// Relax `state` at fixed cell by FIRE (damped pseudo-dynamics on the out-of-balance forces, the
-/// engine's relaxation, engine.cpp Engine::relax) until the residual is below `tolerance` x the
+/// engine's relaxation, engine/fire.hpp) until the residual is below `tolerance` x the
 /// force scale, at most `max_steps` steps, or, if `unloaded_below` > 0, until p < unloaded_below
 /// (an unjammed packing on its way to zero load: relaxing it to the end is not needed to know it
 /// does not carry that pressure). For unjammed frictionless packings, where equilibrium is an
@@ -387,6 +392,13 @@ struct PredictorMemory {
   std::vector<Rot<D>> rot;  // empty when frictionless
 };
 
+namespace engine {
+template <int D>
+struct WorkspaceState;
+template <int D>
+struct WorkspaceAccess;
+}  // namespace engine
+
 /// Reusable buffers, neighbour list, factorisation and step-size memory of the engine. One per
 /// running simulation; not thread-safe; cheap to construct.
 template <int D>
@@ -406,8 +418,10 @@ class Workspace {
   /// Restore it for `ended_at`, the state its increment ended in (the next increment predicts only
   /// from there).
   void set_predictor_memory(const PredictorMemory<D>& memory, const State<D>& ended_at);
-  struct Impl;
-  std::unique_ptr<Impl> impl;
+
+ private:
+  friend struct engine::WorkspaceAccess<D>;
+  std::unique_ptr<engine::WorkspaceState<D>> state_;
 };
 
 extern template class Workspace<2>;

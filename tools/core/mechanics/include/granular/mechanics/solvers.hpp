@@ -5,6 +5,7 @@
 // elimination trees, supernodes) is redone only when `analyze` is called with a new pattern.
 #include <Eigen/Sparse>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "granular/mechanics/quasistatic.hpp"
@@ -38,8 +39,8 @@ class LinearSolver {
 
 /// Settings shared by the solvers.
 struct SolverSettings {
-  double tolerance = 0.0;  // relative residual for iterative solvers (0 = the solver's default)
-  long long max_iterations = 0;  // 0 = automatic
+  std::optional<double> tolerance;         // relative residual of iterative solvers (default: the solver's)
+  std::optional<long long> max_iterations;  // default: a multiple of the system size
   int block = 3;           // block size of the block-Jacobi preconditioner (DOFs per particle)
 };
 

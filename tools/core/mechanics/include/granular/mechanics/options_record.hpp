@@ -1,0 +1,13 @@
+#pragma once
+// Every engine option as JSON, for the provenance of the files compact and deform write: a file
+// says with which numerics it was made, numbers as numbers.
+#include <nlohmann/json.hpp>
+
+#include "granular/mechanics/quasistatic.hpp"
+
+namespace granular::mechanics {
+
+/// Every field of `o`, by its name in MechanicsOptions.
+nlohmann::json to_json(const MechanicsOptions& o);
+
+}  // namespace granular::mechanics
