@@ -4,10 +4,10 @@ import pytest
 
 from conftest import run
 
-TOOLS = ["pack", "shuffle"]
+TOOLS = ["pack", "shuffle", "compact", "deform", "conduct", "rdf"]
 
 
-@pytest.mark.parametrize("name", TOOLS)
+@pytest.mark.parametrize("name", ["pack", "shuffle"])
 def test_help_and_version(name):
     p = run(name, "--help")
     assert "--out" in p.stdout and "Usage" in p.stdout
@@ -15,10 +15,29 @@ def test_help_and_version(name):
     assert v.stdout.strip()
 
 
+@pytest.mark.parametrize("name", TOOLS)
+@pytest.mark.parametrize("wrong", [["--sed", "1"], ["--sed=1"], ["-Z"]])
+def test_a_wrong_option_is_one_line_naming_it_and_exit_2(tmp, name, wrong):
+    """Named even where a required option or input is missing too (CLI11 reports those first)."""
+    out = tmp / "x.h5"
+    p = run(name, *wrong, "--out", out, check=False)
+    option = wrong[0].split("=")[0]
+    assert p.returncode == 2, p.stderr
+    assert p.stderr == f"{name}: unknown option {option} (see --help)\n"
+    assert p.stdout == "" and not out.exists()
+
+
+def test_an_extra_argument_is_named(tmp):
+    p = run("pack", "--n", "10", "--phi", "0.3", "extra", "--out", tmp / "x.h5", check=False)
+    assert p.returncode == 2
+    assert p.stderr == "pack: unexpected argument extra (see --help)\n"
+
+
 @pytest.mark.parametrize(
     "args, code, needle",
     [
         (["--dim", "4", "--n", "10", "--phi", "0.3"], 2, "--dim 4"),
+        (["--phi", "0.3"], 2, "--n or --radii is required"),
         (["--n", "0", "--phi", "0.3"], 2, "--n 0"),
         (["--n", "10", "--phi", "1.5"], 2, "--phi"),
         (["--n", "10", "--phi", "0"], 2, "--phi"),
@@ -83,8 +102,11 @@ def test_shuffle_is_a_new_realization_of_the_same_problem(tmp):
 
 
 def test_shuffle_autocorrelation_table(tmp):
-    run("shuffle", "--autocorrelation", "--length", "50", "--trials", "500", "--out", tmp / "f.csv",
-        "--speed-out", tmp / "s.csv")
+    p = run("shuffle", "--autocorrelation", "--length", "50", "--trials", "500", "--out", tmp / "f.csv",
+            "--speed-out", tmp / "s.csv")
+    # one info line, as every tool writes, naming what was written
+    line, = p.stderr.splitlines()
+    assert line.startswith("shuffle: ") and f"-> {tmp / 'f.csv'}" in line and str(tmp / "s.csv") in line
     lines = (tmp / "f.csv").read_text().splitlines()
     assert lines[0].startswith("shuffles,riffle_mean")
     assert len(lines) == 22

@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
     cli::add_common(app, common, /*seed=*/true, /*threads=*/false);
     cli::parse(app, argc, argv);
     cli::set_log_level(common.log_level);
+    if (app.count("--n") == 0 && radii.empty()) throw cli::UsageError("--n or --radii is required (see --help)");
     if (!radii.empty()) opt.radii = parse_radii(radii);
     opt.seed = common.seed.value_or(1);
     opt.validate();

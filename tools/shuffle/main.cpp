@@ -70,6 +70,10 @@ int main(int argc, char** argv) {
         write_text_atomically(speed_out, sp.str(), common.force);
       }
       write_text_atomically(common.out, os.str(), common.force);
+      cli::log(cli::LogLevel::kInfo, "autocorrelation of " + std::to_string(length) + "-long sequences after 0 to " +
+                                         std::to_string(max_shuffles) + " shuffles, " + std::to_string(trials) +
+                                         " trials each -> " + common.out.string() +
+                                         (speed_out.empty() ? "" : ", timings -> " + speed_out));
       return 0;
     }
 

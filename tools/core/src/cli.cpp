@@ -68,6 +68,12 @@ void parse(CLI::App& app, int argc, char** argv) {
     std::cout << app.get_name() << " " << app.version() << "\n";
     throw EarlyExit{kOk};
   } catch (const CLI::ParseError& e) {
+    // What the parser could not place is named first, whatever else is wrong: CLI11 checks the
+    // required options before it reports leftovers, and lists leftovers in reverse order.
+    const std::vector<std::string> left = app.remaining();
+    for (const std::string& a : left)
+      if (a.size() > 1 && a[0] == '-' && !(a[1] >= '0' && a[1] <= '9')) throw UsageError("unknown option " + a.substr(0, a.find('=')) + " (see --help)");
+    if (!left.empty()) throw UsageError("unexpected argument " + left.front() + " (see --help)");
     throw UsageError(std::string(e.what()) + " (see --help)");
   }
 }
