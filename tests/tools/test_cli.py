@@ -1,4 +1,6 @@
 """Every tool: usage, version, exit codes and one-line errors, refusal to overwrite."""
+import re
+
 import h5py
 import pytest
 
@@ -7,12 +9,21 @@ from conftest import run
 TOOLS = ["pack", "shuffle", "compact", "deform", "conduct", "rdf"]
 
 
-@pytest.mark.parametrize("name", ["pack", "shuffle"])
-def test_help_and_version(name):
-    p = run(name, "--help")
-    assert "--out" in p.stdout and "Usage" in p.stdout
-    v = run(name, "--version")
-    assert v.stdout.strip()
+@pytest.mark.parametrize("name", TOOLS)
+def test_help_prints_the_usage_and_exits_0(name):
+    p = run(name, "--help", check=False)
+    assert p.returncode == 0, p.stderr
+    assert f"Usage: {name} " in p.stdout and "--out" in p.stdout and "--version" in p.stdout
+    assert p.stderr == ""
+
+
+@pytest.mark.parametrize("name", TOOLS)
+def test_version_prints_the_tool_and_its_version_and_exits_0(name):
+    p = run(name, "--version", check=False)
+    assert p.returncode == 0, p.stderr
+    line, = p.stdout.splitlines()
+    assert re.fullmatch(rf"{name} \d+\.\d+\.\d+ \(\S+\)", line), line
+    assert p.stderr == ""
 
 
 @pytest.mark.parametrize("name", TOOLS)
