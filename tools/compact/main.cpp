@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "granular/cli.hpp"
+#include "granular/exact_number.hpp"
 #include "granular/mechanics/diagnostics.hpp"
 #include "granular/mechanics/options_record.hpp"
 #include "granular/mechanics/compact.hpp"
@@ -26,19 +27,13 @@ std::string num(double v) {
 }
 
 // Doubles the cursor needs back exactly (a resumed run repeats the uninterrupted one bit for bit).
-std::string exact(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%a", v);
-  return buf;
-}
+std::string exact(double v) { return exact_number(v); }
 double parse_double(const std::map<std::string, std::string>& p, const std::string& key, const std::string& file) {
   auto it = p.find(key);
   if (it == p.end()) throw io::InputError(file + ": checkpoint has no '" + key + "'");
-  try {
-    return std::stod(it->second);  // reads %a (hexadecimal) as well as decimal
-  } catch (const std::exception&) {
-    throw io::InputError(file + ": checkpoint '" + key + "' = '" + it->second + "' is not a number");
-  }
+  const auto v = parse_number(it->second);
+  if (!v) throw io::InputError(file + ": checkpoint '" + key + "' = '" + it->second + "' is not a number");
+  return *v;
 }
 long long parse_count(const std::map<std::string, std::string>& p, const std::string& key, const std::string& file) {
   const double v = parse_double(p, key, file);

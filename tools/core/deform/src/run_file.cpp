@@ -1,5 +1,6 @@
 // Run file layout of `deform` (run_file.hpp).
 #include "granular/deform/run_file.hpp"
+#include "granular/exact_number.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -9,18 +10,12 @@
 namespace granular::deform {
 namespace {
 
-// Exact text form of a double (round-trips through strtod).
-std::string exact(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+std::string exact(double v) { return exact_number(v); }
 
 double parse_double(const std::string& s, const std::string& what) {
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (end == s.c_str()) throw io::InputError("bad resume parameter " + what + ": '" + s + "'");
-  return v;
+  const auto v = parse_number(s);
+  if (!v) throw io::InputError("bad resume parameter " + what + ": '" + s + "'");
+  return *v;
 }
 
 template <int D>
@@ -200,7 +195,7 @@ ResumePoint<D> resume_point(io::FileModel m, const std::string& name) {
   c.stalled = p.count(kCursorStalled) ? std::stoi(p.at(kCursorStalled)) : 0;
   c.volume0 = parse_double(p.at(kVolume0), kVolume0);
   c.consolidated = p.count(kInitial) && p.at(kInitial) == "hydrostatic";
-  if (p.count(kPredictorImposed)) {  // (files of runs before session 24 have none: the affine start)
+  if (p.count(kPredictorImposed)) {  // (a run without predictor memory has none: the affine start)
     std::istringstream is(p.at(kPredictorImposed));
     std::string tok;
     for (int r = 0; r < D; ++r)

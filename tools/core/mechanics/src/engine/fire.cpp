@@ -52,6 +52,50 @@ long make_heavier(const Context<D>& ctx, const Eigen::VectorXd& v, double share,
   return made;
 }
 
+// FIRE's masses: the stiffness diagonal (Jacobi), at least `floor` times its mean, and for the
+// controlled strains their diagonal stiffness. Fixed for the whole relaxation (but for
+// make_heavier).
+template <int D, int ND>
+void jacobi_masses(Context<D>& ctx, double floor_fraction, Eigen::VectorXd& mass, Eigen::VectorXd& me) {
+  auto& w = ctx.w;
+  const int mm = ctx.modes();
+  Eigen::MatrixXd Kee;
+  w.net.ensure_list(ctx.s);
+  ctx.template evaluate<ND>();
+  me.resize(mm);
+  w.assembly.template assemble_diagonal<ND>(ctx.s, w.net, w.active, ctx.ctl, Kee, AssemblyChoice{0.0, false, true}, mass);
+  double dsum = 0.0;
+  int dc = 0;
+  for (long d = 0; d < mass.size(); ++d)
+    if (mass[d] > 0.0) dsum += mass[d], ++dc;
+  const double floor = floor_fraction * (dc ? dsum / dc : 1.0);
+  for (long d = 0; d < mass.size(); ++d) mass[d] = std::max(mass[d], floor);
+  for (int k = 0; k < mm; ++k) me[k] = std::max(Kee(k, k), 1e-12);
+}
+
+// One FIRE step's motion: the cell strains by dE, every particle moves affinely with it (and spins
+// with its mean spin) plus its own step dq, both scaled by `scale` (with the velocities) when the
+// step was capped. Block by block on threads, as the step's other passes.
+template <int D, int ND>
+void move_by(State<D>& s, const Mat<D>& dE, double scale, Eigen::VectorXd& dq, Eigen::VectorXd& v, int nt) {
+  const long n = s.size();
+  const long nb = (n + kVecBlock - 1) / kVecBlock;
+  s.box.deform(dE);
+  const Rot<D> spin = spin_of<D>(dE);
+#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
+  for (long b = 0; b < nb; ++b) {
+    const long first = b * kVecBlock, end = std::min<long>(n, (b + 1) * kVecBlock);
+    if (scale < 1.0) {
+      dq.segment(first * ND, end * ND - first * ND) *= scale;
+      v.segment(first * ND, end * ND - first * ND) *= scale;
+    }
+    for (long i = first; i < end; ++i) {
+      s.position[i] = Box<D>::affine(dE, s.position[i]) + dq.template segment<D>(static_cast<long>(i) * ND);
+      if constexpr (ND > D) s.rotation[i] += spin + dq.template segment<ND - D>(static_cast<long>(i) * ND + D);
+    }
+  }
+}
+
 }  // namespace
 
 FireParams FireParams::relaxation_first(const MechanicsOptions& o, long long steps) {
@@ -85,19 +129,8 @@ FireOutcome fire_relax(Context<D>& ctx, const FireParams& prm) {
   const double stress_handoff = prm.stress_handoff < 0.0 ? prm.handoff : prm.stress_handoff;
   const int n = s.size();
   const int mm = ctx.modes();
-  Eigen::MatrixXd Kee;
-  w.net.ensure_list(s);
-  ctx.template evaluate<ND>();
-  Eigen::VectorXd mass, me(mm);
-  w.assembly.template assemble_diagonal<ND>(s, w.net, w.active, ctl, Kee, AssemblyChoice{0.0, false, true}, mass);
-  double dsum = 0.0;
-  int dc = 0;
-  for (long d = 0; d < mass.size(); ++d)
-    if (mass[d] > 0.0) dsum += mass[d], ++dc;
-  // The masses are fixed for the whole relaxation (but for make_heavier).
-  const double floor = prm.mass_floor * (dc ? dsum / dc : 1.0);
-  for (long d = 0; d < mass.size(); ++d) mass[d] = std::max(mass[d], floor);
-  for (int k = 0; k < mm; ++k) me[k] = std::max(Kee(k, k), 1e-12);
+  Eigen::VectorXd mass, me;
+  jacobi_masses<D, ND>(ctx, prm.mass_floor, mass, me);
   const Eigen::VectorXd mass0 = prm.heavy_share > 0.0 ? mass : Eigen::VectorXd();  // the masses the growth is capped against
   long heavier = 0;
   Eigen::VectorXd v = Eigen::VectorXd::Zero(mass.size()), ve = Eigen::VectorXd::Zero(mm);
@@ -215,19 +248,7 @@ FireOutcome fire_relax(Context<D>& ctx, const FireParams& prm) {
     }
     Mat<D> dE = Mat<D>::Zero();
     for (int k = 0; k < mm; ++k) dE += de[k] * ctl.controlled[k].mode;
-    s.box.deform(dE);
-    const Rot<D> spin = spin_of<D>(dE);
-#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
-    for (long b = 0; b < nb; ++b) {
-      if (scale < 1.0) {
-        dq.segment(lo_of(b), len_of(b)) *= scale;
-        v.segment(lo_of(b), len_of(b)) *= scale;
-      }
-      for (long i = first_of(b), i1 = end_of(b); i < i1; ++i) {
-        s.position[i] = Box<D>::affine(dE, s.position[i]) + dq.template segment<D>(static_cast<long>(i) * ND);
-        if constexpr (ND > D) s.rotation[i] += spin + dq.template segment<ND - D>(static_cast<long>(i) * ND + D);
-      }
-    }
+    move_by<D, ND>(s, dE, scale, dq, v, nt);
     moved = (moved * (1.0 + dE.norm()) + umax * scale) * (1.0 + 1e-12) + 1e-12 * extent;
     w.net.ensure_list(s, &moved);
     ctx.template evaluate<ND>(step_mode);  // accept() and restart_history() fused in

@@ -78,6 +78,9 @@ void PairLoop<D>::rebalance_slices(int nt) {
   timed_evaluations_ = 0;
 }
 
+// One function, though long: with the per-pair work in a function of its own (always inlined) and
+// the gather in another, a frictional compaction of 300 spheres took 2.5 % more instructions
+// (callgrind: 6.08e9 against 5.93e9), the pair loop being most of every FIRE step.
 template <int D>
 template <int ND>
 void PairLoop<D>::evaluate(const State<D>& s, ContactNetwork<D>& net, Evaluation mode) {
