@@ -586,7 +586,7 @@ TEST(DeformPhysics, StepIsObjectiveResidualStiffnessAndStress) {
 //    the same root; 100 x the measured worst), and over the run (1 %) the rotated copy is no
 //    farther from the original than two independent realizations are from each other, sqrt(2)
 //    sigma_ens, with sigma_ens the seed-to-seed standard deviation measured with
-//    DISABLED_RotationAgainstTheEnsembleScatter (4 seeds, mean over the strain axis): q/p 0.214,
+//    RotationAgainstTheEnsembleScatter (4 seeds, mean over the strain axis): q/p 0.214,
 //    eps_v 1.17e-3. Measured for seed 1: RMS differences 0.135 (q/p) and 1.2e-4 (eps_v); over the
 //    4 seeds 0.061-0.135 and 1.2e-4-3.1e-4; jittered copies 0.08-0.18 and 0.9e-4-8.3e-4 (measured
 //    with tolerance 1e-6, the deform default used here).
@@ -689,17 +689,20 @@ TEST(DeformPhysics, RigidRotationChangesNoInvariant) {
   EXPECT_LT(r.rms_ev, std::sqrt(2.0) * sigma_ev);
 }
 
-// The measurement behind the bounds above (not run by ctest: ~105 s CPU; run with
-// --gtest_also_run_disabled_tests --gtest_filter='*RotationAgainst*'): for seeds 1-4, the rotated
-// copy's RMS differences and the seed-to-seed standard deviation of the original runs' curves,
-// averaged over the strain axis.
-TEST(DeformPhysics, DISABLED_RotationAgainstTheEnsembleScatter) {
+// The measurement behind the bounds above, and the claim itself over four realizations: for seeds
+// 1-4, the rotated copy's RMS differences and the seed-to-seed standard deviation of the original
+// runs' curves, averaged over the strain axis; every seed's rotated copy lands on the same first
+// equilibrium and stays closer to its original than two realizations are to each other
+// (sqrt(2) sigma_ens, with the sigma_ens measured here). Measured: sigma_ens 0.185 (q/p), 1.10e-3
+// (eps_v); the rotated copies' RMS differences 0.0015-0.033 and 0.8e-6-1.0e-5; about 20 s.
+TEST(DeformPhysics, RotationAgainstTheEnsembleScatter) {
   std::vector<RotationRun> runs;
   for (std::uint64_t seed : {1, 2, 3, 4}) {
     runs.push_back(frictional_rotation(seed, 0.01));
     std::printf("seed %d: first increment |d q/p| %.2e, RMS d q/p %.4f, RMS d eps_v %.3e\n", int(seed), runs.back().first_dq,
                 runs.back().rms_q, runs.back().rms_ev);
   }
+  for (const auto& r : runs) ASSERT_GE(r.rows.size(), 2u) << "a run stopped before its first increment";
   size_t n = runs[0].rows.size();
   for (const auto& r : runs) n = std::min(n, r.rows.size());
   double sq = 0, se = 0;
@@ -712,6 +715,12 @@ TEST(DeformPhysics, DISABLED_RotationAgainstTheEnsembleScatter) {
     sq += std::sqrt(vq / (runs.size() - 1)), se += std::sqrt(ve / (runs.size() - 1));
   }
   std::printf("seed-to-seed sigma over %zu rows: q/p %.4f, eps_v %.3e\n", n, sq / n, se / n);
+  for (size_t k = 0; k < runs.size(); ++k) {
+    SCOPED_TRACE("seed " + std::to_string(k + 1));
+    EXPECT_LT(runs[k].first_dq, 1e-7);
+    EXPECT_LT(runs[k].rms_q, std::sqrt(2.0) * sq / n);
+    EXPECT_LT(runs[k].rms_ev, std::sqrt(2.0) * se / n);
+  }
 }
 
 // Resume from a checkpoint file written at a snapshot repeats the uninterrupted run bit for bit,
