@@ -26,3 +26,8 @@ if(NOT "mechanics" IN_LIST GRANULAR_SKIP)
   add_executable(bench_solvers solvers/main.cpp)
   target_link_libraries(bench_solvers PRIVATE granular_mechanics granular_core)
 endif()
+# CPU time of the conduction solve and the g(r) pair histogram at growing N (plain program, CSV).
+if(NOT "transport" IN_LIST GRANULAR_SKIP)
+  add_executable(bench_transport transport/main.cpp)
+  target_link_libraries(bench_transport PRIVATE granular_transport)
+endif()

@@ -29,6 +29,7 @@ rm -rf "$tmp"
 #   bench/yade_triaxial_ensemble.sh  the triaxial test against YADE over an ensemble of packings (issue 7)
 #   bench/solvers.sh           relaxation / CG / LDLT / CHOLMOD on compacted packings, N = 100 ... 27 000 (issue 3)
 #   bench/threads.sh           2-thread speed-up of FIRE steps and K assembly (issue 7)
+#   bench/transport.sh         CPU time of the conduction solve and the g(r) histogram, N = 1e3 ... 1e6
 # The issue-7 sizes are set by GRANULAR_SCALING_N and GRANULAR_YADE_N (docs/performance.md).
 for b in "$root"/bench/*.sh; do
   [ "$(basename "$b")" = "bench.sh" ] && continue

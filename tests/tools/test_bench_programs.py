@@ -1,4 +1,4 @@
-"""The C++ benchmark programs behind `make bench` run to a clean exit on a small jammed packing.
+"""The C++ benchmark programs behind `make bench` run to a clean exit on small inputs.
 
 `make bench` itself is not part of `make test`; this only checks the programs end as they should.
 Both once fell off the end of `int run()`, which GCC at -O3 compiled into a second destruction of
@@ -41,3 +41,20 @@ def test_bench_solvers_solves_with_each_solver_and_exits_0(jammed):
     assert {x["solver"] for x in r} == {"cholmod", "cg", "relaxation"}
     # every solver reaches the direct solution's energy norm within the iterative tolerance
     assert all(x["ok"] == "1" for x in r), p.stdout
+
+
+def test_bench_transport_times_every_kernel_and_exits_0():
+    p = run("bench_transport", "--conduction-n", "300", "--rdf-n", "3000", "--rmax", "2,3")
+    r = rows(p.stdout)
+    assert [(x["kernel"], x["solver"], x["rmax"]) for x in r] == [
+        ("conduction", "ldlt", ""), ("conduction", "cg", ""), ("rdf", "", "2.0"), ("rdf", "", "3.0")]
+    assert all(float(x["cpu_s"]) >= 0 for x in r)
+    for x in r[:2]:  # the same network: the exact conductivity never exceeds the mean field
+        assert int(x["contacts"]) > 300 and float(x["exact_zz"]) <= float(x["meanfield_zz"])
+    assert float(r[0]["exact_zz"]) == pytest.approx(float(r[1]["exact_zz"]), rel=1e-6)
+    assert 0 < float(r[2]["pairs"]) < float(r[3]["pairs"])
+
+
+def test_bench_transport_refuses_a_bad_option():
+    p = run("bench_transport", "--conduction-n", "x", check=False)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "--conduction-n x" in p.stderr
