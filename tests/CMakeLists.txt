@@ -9,7 +9,8 @@ granular_test(test_geometry core/test_box.cpp core/test_neighbors.cpp core/test_
 target_link_libraries(test_geometry PRIVATE granular_geometry)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/test_io.cpp)
-  granular_test(test_core core/test_io.cpp core/test_riffle.cpp core/test_pack.cpp core/test_fuzz_reader.cpp)
+  granular_test(test_core core/test_io.cpp core/test_parameter_codec.cpp core/test_riffle.cpp core/test_pack.cpp
+                core/test_fuzz_reader.cpp)
   target_link_libraries(test_core PRIVATE granular_core)
 endif()
 

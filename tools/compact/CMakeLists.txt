@@ -1,2 +1,2 @@
 add_executable(compact main.cpp)
-target_link_libraries(compact PRIVATE granular_core granular_mechanics nlohmann_json::nlohmann_json)
+target_link_libraries(compact PRIVATE granular_compact_file granular_core granular_mechanics nlohmann_json::nlohmann_json)

@@ -7,7 +7,8 @@
 #include <sstream>
 
 #include "granular/cli.hpp"
-#include "granular/exact_number.hpp"
+#include "granular/compact/compact_file.hpp"
+#include "granular/parameter_codec.hpp"
 #include "granular/mechanics/diagnostics.hpp"
 #include "granular/mechanics/options_record.hpp"
 #include "granular/mechanics/compact.hpp"
@@ -26,121 +27,6 @@ std::string num(double v) {
   return os.str();
 }
 
-// Doubles the cursor needs back exactly (a resumed run repeats the uninterrupted one bit for bit).
-std::string exact(double v) { return exact_number(v); }
-double parse_double(const std::map<std::string, std::string>& p, const std::string& key, const std::string& file) {
-  auto it = p.find(key);
-  if (it == p.end()) throw io::InputError(file + ": checkpoint has no '" + key + "'");
-  const auto v = parse_number(it->second);
-  if (!v) throw io::InputError(file + ": checkpoint '" + key + "' = '" + it->second + "' is not a number");
-  return *v;
-}
-long long parse_count(const std::map<std::string, std::string>& p, const std::string& key, const std::string& file) {
-  const double v = parse_double(p, key, file);
-  if (!(v >= 0) || v != std::floor(v)) throw io::InputError(file + ": checkpoint '" + key + "' is not a count");
-  return static_cast<long long>(v);
-}
-
-const char* const kHistory[] = {"solid_fraction", "pressure", "coordination", "coordination_nonrattler",
-                                "rattlers", "iterations", "converged"};
-
-// The compaction history (one row per increment, time = increment index) and the run's counters.
-template <int D>
-void add_history(io::FileModel& m, const mech::CompactResult<D>& r) {
-  auto series = [&](const std::string& name, auto get) {
-    io::Series sr;
-    for (const auto& h : r.history) sr.append(h.increment, static_cast<double>(h.increment), {get(h)});
-    m.observables["compaction_" + name] = sr;
-  };
-  series(kHistory[0], [](const mech::CompactRecord& h) { return h.phi; });
-  series(kHistory[1], [](const mech::CompactRecord& h) { return h.pressure; });
-  series(kHistory[2], [](const mech::CompactRecord& h) { return h.z; });
-  series(kHistory[3], [](const mech::CompactRecord& h) { return h.z_nonrattler; });
-  series(kHistory[4], [](const mech::CompactRecord& h) { return double(h.rattlers); });
-  series(kHistory[5], [](const mech::CompactRecord& h) { return double(h.iterations); });
-  series(kHistory[6], [](const mech::CompactRecord& h) { return h.converged ? 1.0 : 0.0; });
-  m.parameters["cycles"] = std::to_string(r.cycles);
-  m.parameters["increments"] = std::to_string(r.increments);
-  m.parameters["seconds"] = num(r.seconds);
-  m.parameters["iterations"] = std::to_string(r.iterations);
-  m.parameters["relaxation_steps"] = std::to_string(r.relaxation_steps);
-  m.parameters["solver_iterations"] = std::to_string(r.solver_iterations);
-  m.parameters["solver_seconds"] = num(r.solver_seconds);
-  m.parameters["cuts"] = std::to_string(r.cuts);
-}
-
-// What a checkpoint holds besides its state: the history and counters, the cursor.
-template <int D>
-mech::CompactResume<D> resume_of(const io::FileModel& m, const std::string& file) {
-  mech::CompactResume<D> rs;
-  auto& r = rs.so_far;
-  const auto& p = m.parameters;
-  r.cycles = static_cast<int>(parse_count(p, "cycles", file));
-  r.increments = static_cast<int>(parse_count(p, "increments", file));
-  r.seconds = parse_double(p, "seconds", file);
-  r.iterations = parse_count(p, "iterations", file);
-  r.relaxation_steps = parse_count(p, "relaxation_steps", file);
-  r.solver_iterations = parse_count(p, "solver_iterations", file);
-  r.solver_seconds = parse_double(p, "solver_seconds", file);
-  r.cuts = static_cast<int>(parse_count(p, "cuts", file));
-  std::vector<const io::Series*> cols;
-  for (const char* name : kHistory) {
-    auto it = m.observables.find(std::string("compaction_") + name);
-    if (it == m.observables.end()) throw io::InputError(file + ": checkpoint has no compaction_" + name);
-    if (!cols.empty() && it->second.rows() != cols[0]->rows())
-      throw io::InputError(file + ": checkpoint's compaction history has columns of different lengths");
-    cols.push_back(&it->second);
-  }
-  for (std::size_t k = 0; k < cols[0]->rows(); ++k) {
-    mech::CompactRecord h;
-    h.increment = cols[0]->step[k];
-    h.phi = cols[0]->value[k];
-    h.pressure = cols[1]->value[k];
-    h.z = cols[2]->value[k];
-    h.z_nonrattler = cols[3]->value[k];
-    h.rattlers = static_cast<int>(cols[4]->value[k]);
-    h.iterations = static_cast<int>(cols[5]->value[k]);
-    h.converged = cols[6]->value[k] != 0.0;
-    r.history.push_back(h);
-  }
-  auto& c = rs.cursor;
-  auto phase = p.find("checkpoint_phase");
-  if (phase == p.end()) throw io::InputError(file + ": checkpoint has no 'checkpoint_phase'");
-  const auto known = mech::compact_phase_from_string(phase->second);
-  if (!known)
-    throw io::InputError(file + ": checkpoint phase '" + phase->second + "' is not " + joined_names(mech::kCompactPhaseNames));
-  c.phase = *known;
-  c.approach_step = parse_double(p, "checkpoint_approach_step", file);
-  c.approach_attempts = parse_count(p, "checkpoint_approach_attempts", file);
-  c.relax_steps = parse_count(p, "checkpoint_relax_steps", file);
-  if (c.relax_steps > 0) {
-    if (m.frames.size() != 2) throw io::InputError(file + ": checkpoint within a relaxation without the state before it");
-    rs.before = std::get<State<D>>(io::state_from_model(m, file + " (state before the compression)", 0));
-  } else if (m.frames.size() != 1) {
-    throw io::InputError(file + ": checkpoint has " + std::to_string(m.frames.size()) + " frames, expected 1");
-  }
-  c.rung_target = parse_double(p, "checkpoint_rung_target", file);
-  c.rung_steps = parse_count(p, "checkpoint_rung_steps", file);
-  c.since_best = static_cast<int>(parse_count(p, "checkpoint_since_best", file));
-  c.best_phi = parse_double(p, "checkpoint_best_phi", file);
-  c.records = parse_count(p, "checkpoint_records", file);
-  if (c.records != static_cast<long long>(r.history.size()))
-    throw io::InputError(file + ": checkpoint's cursor and history disagree");
-  return rs;
-}
-
-template <int D>
-void add_cursor(io::FileModel& m, const mech::CompactCursor& c) {
-  m.parameters["checkpoint_phase"] = std::string(mech::to_string(c.phase));
-  m.parameters["checkpoint_approach_step"] = exact(c.approach_step);
-  m.parameters["checkpoint_approach_attempts"] = std::to_string(c.approach_attempts);
-  m.parameters["checkpoint_relax_steps"] = std::to_string(c.relax_steps);
-  m.parameters["checkpoint_rung_target"] = exact(c.rung_target);
-  m.parameters["checkpoint_rung_steps"] = std::to_string(c.rung_steps);
-  m.parameters["checkpoint_since_best"] = std::to_string(c.since_best);
-  m.parameters["checkpoint_best_phi"] = exact(c.best_phi);
-  m.parameters["checkpoint_records"] = std::to_string(c.records);
-}
 
 // How the run was asked for, as a checkpoint records it: a resume must ask for the same run.
 // --threads and --log-level may change (the result does not depend on them), and so may the input
@@ -170,8 +56,8 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
     // Within an approach relaxation the first frame is the state before its compression.
     if (before) m.frames.insert(m.frames.begin(), io::to_frame(*before, frictional));
     m.complete = false;
-    add_history(m, so_far);
-    add_cursor<D>(m, c);
+    compact_file::add_history(m, so_far);
+    compact_file::add_cursor(m, c);
     stamp(m);
     m.parameters["status"] = "checkpoint (phase " + std::string(mech::to_string(c.phase)) + "): continue with --resume";
     io::write_file(run.out, m, {run.force, /*replace_incomplete=*/true});
@@ -193,7 +79,7 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
     throw cli::RunFailed(e.what());
   }
   io::FileModel m = io::model_from_state(s, "state", run.prov, frictional);
-  add_history(m, r);
+  compact_file::add_history(m, r);
   stamp(m);
   const auto& f = r.final;
   m.parameters["solid_fraction"] = num(r.phi);
@@ -357,11 +243,11 @@ int main(int argc, char** argv) {
       any = io::state_from_model(prev, common.out.string());
       if (std::visit([](auto& s) { return std::decay_t<decltype(s.box)>::kDim; }, any) != dim)
         throw cli::UsageError("--resume " + common.out.string() + ": the checkpoint's dimension is not the input's");
-      if (dim == 2) resume2 = resume_of<2>(prev, common.out.string());
-      else resume3 = resume_of<3>(prev, common.out.string());
+      if (dim == 2) resume2 = compact_file::resume_of<2>(prev, common.out.string());
+      else resume3 = compact_file::resume_of<3>(prev, common.out.string());
       run.prov = prev.provenance;
       const std::string lines = prev.parameters["resume_command_lines"];
-      run.resume_params["resume_count"] = std::to_string(parse_count(prev.parameters, "resume_count", common.out.string()) + 1);
+      run.resume_params["resume_count"] = std::to_string(io::get_count(prev.parameters, "resume_count", common.out.string()) + 1);
       run.resume_params["resume_command_lines"] =
           (lines.empty() ? "" : lines + "\n") + cli::make_provenance("compact", argc, argv, "", {}).command_line;
       run.resume2 = resume2 ? &*resume2 : nullptr;

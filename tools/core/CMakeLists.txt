@@ -7,7 +7,7 @@ target_include_directories(granular_geometry PUBLIC include ${CMAKE_BINARY_DIR}/
 target_link_libraries(granular_geometry PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
 target_compile_options(granular_geometry PRIVATE -Wall -Wextra)
 
-add_library(granular_core STATIC src/io.cpp src/cli.cpp src/riffle.cpp src/pack.cpp)
+add_library(granular_core STATIC src/io.cpp src/parameter_codec.cpp src/cli.cpp src/riffle.cpp src/pack.cpp)
 target_include_directories(granular_core PUBLIC include ${CMAKE_BINARY_DIR}/generated)
 target_include_directories(granular_core PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(granular_core PUBLIC granular_geometry CLI11::CLI11 nlohmann_json::nlohmann_json
@@ -15,8 +15,9 @@ target_link_libraries(granular_core PUBLIC granular_geometry CLI11::CLI11 nlohma
 target_compile_options(granular_core PRIVATE -Wall -Wextra)
 
 # Physics libraries, each with its own tests, so they build independently.
-foreach(part mechanics deform transport)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt AND NOT part IN_LIST GRANULAR_SKIP)
+foreach(part mechanics compact deform transport)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt AND NOT part IN_LIST GRANULAR_SKIP
+     AND NOT (part STREQUAL "compact" AND "mechanics" IN_LIST GRANULAR_SKIP))
     add_subdirectory(${part})
   endif()
 endforeach()

@@ -1,6 +1,7 @@
 // Run file layout of `deform` (run_file.hpp).
 #include "granular/deform/run_file.hpp"
 #include "granular/exact_number.hpp"
+#include "granular/parameter_codec.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -12,11 +13,6 @@ namespace {
 
 std::string exact(double v) { return exact_number(v); }
 
-double parse_double(const std::string& s, const std::string& what) {
-  const auto v = parse_number(s);
-  if (!v) throw io::InputError("bad resume parameter " + what + ": '" + s + "'");
-  return *v;
-}
 
 template <int D>
 std::vector<double> flat(const Mat<D>& m) {
@@ -24,6 +20,13 @@ std::vector<double> flat(const Mat<D>& m) {
   for (int r = 0; r < D; ++r)
     for (int c = 0; c < D; ++c) v.push_back(m(r, c));
   return v;
+}
+template <int D>
+Mat<D> unflat(const std::vector<double>& v) {
+  Mat<D> m;
+  for (int r = 0; r < D; ++r)
+    for (int c = 0; c < D; ++c) m(r, c) = v[static_cast<std::size_t>(r) * D + c];
+  return m;
 }
 
 const char* const kCursorStep = "resume_step";
@@ -140,23 +143,19 @@ void RunRecorder<D>::add_snapshot(const State<D>& s, const Cursor<D>& c) {
   if (!model_.frames.empty() && model_.frames.back().step == c.step) model_.frames.back() = std::move(fr);
   else model_.frames.push_back(std::move(fr));
   auto& p = model_.parameters;
-  p[kCursorStep] = std::to_string(c.step);
-  p[kCursorTime] = exact(c.time);
-  std::string st;
-  for (double v : flat<D>(c.strain)) st += (st.empty() ? "" : " ") + exact(v);
-  p[kCursorStrain] = st;
-  p[kCursorSubstep] = exact(c.substep_fraction);
-  p[kCursorNonconv] = std::to_string(c.nonconverged);
-  p[kCursorStalled] = std::to_string(c.stalled);
-  p[kVolume0] = exact(c.volume0);
+  io::put_count(p, kCursorStep, c.step);
+  io::put_exact(p, kCursorTime, c.time);
+  io::put_exact_list(p, kCursorStrain, flat<D>(c.strain));
+  io::put_exact(p, kCursorSubstep, c.substep_fraction);
+  io::put_count(p, kCursorNonconv, c.nonconverged);
+  io::put_count(p, kCursorStalled, c.stalled);
+  io::put_exact(p, kVolume0, c.volume0);
   p[kInitial] = c.consolidated ? "hydrostatic" : "isotropic-pressure";
   // The predictor memory of the last snapshot only (a resume starts from there).
   model_.tables.erase(kPredictorTable);
   p.erase(kPredictorImposed);
   if (!c.predictor.u.empty()) {
-    std::string im;
-    for (double v : flat<D>(c.predictor.imposed)) im += (im.empty() ? "" : " ") + exact(v);
-    p[kPredictorImposed] = im;
+    io::put_exact_list(p, kPredictorImposed, flat<D>(c.predictor.imposed));
     auto& t = model_.tables[kPredictorTable];
     for (int a = 0; a < D; ++a) {
       auto& col = t["u" + std::to_string(a)];
@@ -179,30 +178,16 @@ ResumePoint<D> resume_point(io::FileModel m, const std::string& name) {
   if (m.frames.empty()) throw io::InputError(name + ": no snapshot to resume from");
   ResumePoint<D> rp;
   Cursor<D>& c = rp.cursor;
-  c.step = std::stoll(p.at(kCursorStep));
-  c.time = parse_double(p.at(kCursorTime), kCursorTime);
-  {
-    std::istringstream is(p.at(kCursorStrain));
-    std::string tok;
-    for (int r = 0; r < D; ++r)
-      for (int k = 0; k < D; ++k) {
-        if (!(is >> tok)) throw io::InputError(name + ": resume strain has fewer than D*D values");
-        c.strain(r, k) = parse_double(tok, kCursorStrain);
-      }
-  }
-  c.substep_fraction = parse_double(p.at(kCursorSubstep), kCursorSubstep);
-  c.nonconverged = std::stoi(p.at(kCursorNonconv));
-  c.stalled = p.count(kCursorStalled) ? std::stoi(p.at(kCursorStalled)) : 0;
-  c.volume0 = parse_double(p.at(kVolume0), kVolume0);
+  c.step = io::get_count(p, kCursorStep, name);
+  c.time = io::get_exact(p, kCursorTime, name);
+  c.strain = unflat<D>(io::get_exact_list(p, kCursorStrain, D * D, name));
+  c.substep_fraction = io::get_exact(p, kCursorSubstep, name);
+  c.nonconverged = static_cast<int>(io::get_count(p, kCursorNonconv, name));
+  c.stalled = p.count(kCursorStalled) ? static_cast<int>(io::get_count(p, kCursorStalled, name)) : 0;
+  c.volume0 = io::get_exact(p, kVolume0, name);
   c.consolidated = p.count(kInitial) && p.at(kInitial) == "hydrostatic";
   if (p.count(kPredictorImposed)) {  // (a run without predictor memory has none: the affine start)
-    std::istringstream is(p.at(kPredictorImposed));
-    std::string tok;
-    for (int r = 0; r < D; ++r)
-      for (int k = 0; k < D; ++k) {
-        if (!(is >> tok)) throw io::InputError(name + ": resume predictor strain has fewer than D*D values");
-        c.predictor.imposed(r, k) = parse_double(tok, kPredictorImposed);
-      }
+    c.predictor.imposed = unflat<D>(io::get_exact_list(p, kPredictorImposed, D * D, name));
     auto t = m.tables.find(kPredictorTable);
     const std::size_t n = m.radius.size();
     auto column = [&](const std::string& col) -> const std::vector<double>* {

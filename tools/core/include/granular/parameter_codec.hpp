@@ -1,0 +1,33 @@
+#pragma once
+// The one codec of the values a resume reads back from a file's /parameters (a checkpoint's or a
+// run's cursor): doubles in their exact text form, counts as integers, a missing or malformed
+// value an InputError naming the file and the key. compact's checkpoints and deform's run files
+// both use it.
+#include <map>
+#include <string>
+#include <vector>
+
+#include "granular/exact_number.hpp"
+#include "granular/io.hpp"
+
+namespace granular::io {
+
+using Parameters = std::map<std::string, std::string>;
+
+inline void put_exact(Parameters& p, const std::string& key, double v) { p[key] = exact_number(v); }
+inline void put_count(Parameters& p, const std::string& key, long long v) { p[key] = std::to_string(v); }
+/// Several doubles in one value, space-separated (a strain tensor, row-major).
+inline void put_exact_list(Parameters& p, const std::string& key, const std::vector<double>& v) {
+  std::string s;
+  for (double x : v) s += (s.empty() ? "" : " ") + exact_number(x);
+  p[key] = s;
+}
+
+/// The double under `key`; throws InputError if it is missing or not a number.
+double get_exact(const Parameters& p, const std::string& key, const std::string& file);
+/// A non-negative integer under `key`; throws InputError if missing, negative or not whole.
+long long get_count(const Parameters& p, const std::string& key, const std::string& file);
+/// Exactly `n` space-separated doubles under `key`; throws InputError otherwise.
+std::vector<double> get_exact_list(const Parameters& p, const std::string& key, std::size_t n, const std::string& file);
+
+}  // namespace granular::io
