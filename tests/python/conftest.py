@@ -35,10 +35,10 @@ def repo():
 
 @pytest.fixture
 def tool():
-    """tool('pack') -> path, or skip with the reason that the binary is not built yet."""
+    """tool('pack') -> path; a tool that is not built fails the test that needs it."""
     def get(name):
         p = tool_path(name)
         if p is None:
-            pytest.skip(f"{name} not built in {real_bin()} (tool still being written)")
+            pytest.fail(f"{name} is missing in {real_bin()}: build the tools first (make)")
         return p
     return get

@@ -10,7 +10,7 @@ import pytest
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 sys.path.insert(0, os.path.join(REPO, "bench"))
-st = pytest.importorskip("scaling_triaxial")
+import scaling_triaxial as st  # noqa: E402
 
 
 def records(start_wall, start_cpu, per_wall, per_cpu, k_end):

@@ -9,7 +9,7 @@ import pytest
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 sys.path.insert(0, os.path.join(REPO, "bench"))
-ytc = pytest.importorskip("yade_triaxial_compare")
+import yade_triaxial_compare as ytc  # noqa: E402
 
 
 def run(code, cpu, strain, ratio, ev):

@@ -10,7 +10,7 @@ import pytest
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 sys.path.insert(0, os.path.join(REPO, "bench"))
-yte = pytest.importorskip("yade_triaxial_ensemble")
+import yade_triaxial_ensemble as yte  # noqa: E402
 
 X = np.linspace(0.0, 0.1, 201)[1:]
 # Four packings whose curves differ by a constant: sample standard deviation 0.04 in q/p, 1e-3 in eps_v.

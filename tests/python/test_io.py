@@ -131,7 +131,7 @@ def test_real_run_file(tmp_path, tool):
 
 
 def test_real_rdf_and_conduct_files(tmp_path, tool):
-    """rdf and conduct outputs through the loader (conduct on a state needs contacts: skips until compact)."""
+    """rdf and conduct outputs through the loader (conduct on a state compact jammed)."""
     pack, shuffle, rdf = tool("pack"), tool("shuffle"), tool("rdf")
     subprocess.run([pack, "--dim", "3", "--n", "132", "--phi", "0.27", "--seed", "1", "--out", str(tmp_path / "a.h5")],
                    check=True, capture_output=True)

@@ -22,7 +22,7 @@ READERS = ["shuffle", "compact", "deform", "conduct", "rdf"]
 def tool(name):
     path = BIN / name
     if not path.exists():
-        pytest.skip(f"{path} is not built (yet)")
+        pytest.fail(f"{path} is missing: build the tools first (make)")
     return str(path)
 
 
@@ -117,19 +117,12 @@ def series(path, name):
         return g["step"][()], g["time"][()], g["value"][()]
 
 
-def compact(inp, out, phi, pressure=None, *extra, check=False, keep=False):
-    """Run `compact` (or, while the tool is not built, the make_dense stand-in over the same
-    library call; `keep`: a target beyond reach gives the densest jammed state). Returns the
-    CompletedProcess."""
-    if (BIN / "compact").exists():
-        args = [inp, "--phi", phi, "--log-level", "warn", *extra, "--out", out]
-        if pressure is not None:
-            args += ["--pressure", pressure]
-        return run("compact", *args, check=check)
-    if not (BIN / "make_dense").exists():
-        pytest.skip("neither compact nor make_dense is built")
-    args = [inp, out, phi, pressure if pressure is not None else 0] + (["keep"] if keep else [])
-    return run("make_dense", *args, check=check)
+def compact(inp, out, phi, pressure=None, *extra, check=False):
+    """Run `compact` on `inp` to `phi` (and `pressure` if given); returns the CompletedProcess."""
+    args = [inp, "--phi", phi, "--log-level", "warn", *extra, "--out", out]
+    if pressure is not None:
+        args += ["--pressure", pressure]
+    return run("compact", *args, check=check)
 
 
 # --- inputs made once per session by the real tools ---------------------------------------------
@@ -157,9 +150,9 @@ class Inputs:
             out = d / f"dense{dim}.h5"
             # compaction to the default pressure (phi only caps the approach): a target density
             # beyond reach would fail after the shear cycles (40 monodisperse disks jam at 0.832)
-            r = compact(self.loose(dim), out, 0.95 if dim == 2 else 0.75, None, "--stop-at-jamming", keep=True)
+            r = compact(self.loose(dim), out, 0.95 if dim == 2 else 0.75, None, "--stop-at-jamming")
             if r.returncode != 0:
-                pytest.skip(f"compact failed on the {dim}D fixture: {r.stderr.strip()}")
+                pytest.fail(f"compact failed on the {dim}D fixture (exit {r.returncode}): {r.stderr.strip()}")
             return out
         return self.get(("dense", dim), make)
 

@@ -2,9 +2,9 @@
 existing output without --force, an output path that is a directory. The tool must report it
 (exit 4, one line naming the path), leave no partial or temporary file, and never touch its input.
 
-The read-only and full-disk cases mount small tmpfs file systems (root, CAP_SYS_ADMIN); they are
-skipped, with the reason, where mounting is impossible. Running as root, a `chmod 555` directory is
-still writable, so "unwritable" is tested with a read-only mount."""
+The read-only and full-disk cases mount small tmpfs file systems, so they need root (CAP_SYS_ADMIN),
+as `make test` does: where mounting is impossible they fail with the reason. Running as root, a
+`chmod 555` directory is still writable, so "unwritable" is tested with a read-only mount."""
 import contextlib
 import os
 import pathlib
@@ -50,7 +50,8 @@ def tmpfs(path, size="256k", ro=False):
     opts = f"size={size}" + (",ro" if ro else "")
     r = subprocess.run(["mount", "-t", "tmpfs", "-o", opts, "tmpfs", str(path)], capture_output=True, text=True)
     if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs ({r.stderr.strip() or 'mount failed'}): needs root/CAP_SYS_ADMIN")
+        pytest.fail(f"cannot mount a tmpfs ({r.stderr.strip() or 'mount failed'}): this test needs root "
+                    "(CAP_SYS_ADMIN)")
     try:
         yield path
     finally:
@@ -175,7 +176,8 @@ def test_deform_checkpoint_survives_a_full_disk_and_resumes(tmp, inputs):
         out = d / "run.h5"
         p = run("deform", *args, "--out", out, check=False)
         if p.returncode == 0:
-            pytest.skip("the whole run fitted: sizes changed, retune the filler")
+            pytest.fail("the whole run fitted on the filled disk, so no checkpoint met a full disk: the "
+                        "run's file sizes changed, retune the filler")
         assert p.returncode == 4, p.stderr
         assert len(p.stderr.strip().splitlines()) == 1 and p.stderr.startswith("deform: "), p.stderr
         assert not leftovers(d, out), leftovers(d, out)

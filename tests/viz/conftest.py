@@ -1,5 +1,5 @@
-"""Fixtures for the visualisation tests: synthetic files in the tools' layout, and real tool output
-when the tools exist (GRANULAR_BIN, default build/bin).  Run with /usr/bin/pytest tests/viz."""
+"""Fixtures for the visualisation tests: synthetic files in the tools' layout, and real output of
+every tool (GRANULAR_BIN, default build/bin).  Run with /usr/bin/pytest tests/viz."""
 import os
 import pathlib
 import shutil
@@ -20,7 +20,6 @@ if os.environ.get("GRANULAR_BIN"):
 else:
     SEARCH = [ROOT / "build" / "bin"] + sorted(p for p in ROOT.glob("build*/bin") if p != ROOT / "build" / "bin")
 
-import densify  # noqa: E402
 import synthetic  # noqa: E402
 
 
@@ -31,17 +30,9 @@ def tool_path(name):
     return None
 
 
-# Why a tool that exists produced no file for the fixtures (used in skip reasons).
-TOOL_NOTES = {}
-
-
-def have_tool(name):
-    return tool_path(name) is not None
-
-
 def run_tool(name, *args, timeout=900):
-    if not have_tool(name):
-        pytest.skip(f"{name} not built yet (looked in {', '.join(map(str, SEARCH))})")
+    if tool_path(name) is None:
+        pytest.fail(f"{name} is missing (looked in {', '.join(map(str, SEARCH))}): build the tools first (make)")
     p = subprocess.run([str(tool_path(name)), *map(str, args)], capture_output=True, text=True, timeout=timeout)
     if p.returncode != 0:
         raise AssertionError(f"{name} {' '.join(map(str, args))} exited {p.returncode}:\n{p.stderr}")
@@ -57,13 +48,14 @@ def viz_cli(*args, check=True):
     return p
 
 
-def pvpython_or_skip():
-    """The headless pvpython command; skip (with the reason) only when ParaView is absent."""
+def pvpython():
+    """The headless pvpython command. ParaView and xvfb are test dependencies (`make test` installs
+    them through scripts/install-viz-deps.sh): without them the test fails and says so."""
     pv = shutil.which("pvpython")
     if pv is None:
-        pytest.skip("ParaView absent (pvpython not found): scripts/install-viz-deps.sh installs it; CI runs this")
+        pytest.fail("ParaView is missing (pvpython not found): scripts/install-viz-deps.sh installs it")
     if shutil.which("xvfb-run") is None and not os.environ.get("DISPLAY"):
-        pytest.skip("xvfb-run absent and no DISPLAY: scripts/install-viz-deps.sh installs xvfb; CI runs this")
+        pytest.fail("xvfb-run is missing and there is no DISPLAY: scripts/install-viz-deps.sh installs xvfb")
     from granular_viz import pvrender
 
     return pvrender.pvpython_command()
@@ -88,59 +80,32 @@ def synth(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def tool_files(tmp_path_factory):
-    """Real tool output for every tool that is built, small and quick: {key: path}.
+    """Real output of every tool, small and quick: {key: path}.
 
-    pack, shuffle, compact, deform, conduct: 3D; pack2d, dense2d, deform2d, conduct2d: 2D.
-    Until `compact` exists, deform starts from densify.py's stand-in dense states ("dense3d",
-    "dense2d": pack output squeezed and relaxed in Python, contacts from overlaps); until `deform`
-    exists, conduct runs on synthetic lattice runs.  Missing tools leave their keys out."""
+    pack, shuffle, compact, deform, conduct: 3D; pack2d, compact2d, deform2d, conduct2d: 2D. The
+    compactions jam bidisperse packings at P = 1e-3 (--stop-at-jamming), deform shears them and
+    conduct reads the deform runs. A tool that is missing or fails fails every test that uses this."""
     d = tmp_path_factory.mktemp("tools")
     files = {}
-    if not have_tool("pack"):
-        return files
     run_tool("pack", "--dim", "3", "--n", "80", "--phi", "0.3", "--seed", "3", "--out", d / "loose.h5")
     files["pack"] = d / "loose.h5"
     run_tool("pack", "--dim", "2", "--n", "132", "--phi", "0.43", "--seed", "1", "--out", d / "loose2d.h5")
     files["pack2d"] = d / "loose2d.h5"
-    if have_tool("shuffle"):
-        run_tool("shuffle", files["pack"], "--seed", "4", "--out", d / "loose2.h5")
-        files["shuffle"] = d / "loose2.h5"
-    # dense inputs: the real compact, else the stand-in
-    for dim, n, radii, phi_loose, phi_dense in ((3, 80, "0.8:40,1.1:40", 0.3, 0.66), (2, 60, "0.8:30,1.1:30", 0.5, 0.86)):
-        key = "dense3d" if dim == 3 else "dense2d"
+    run_tool("shuffle", files["pack"], "--seed", "4", "--out", d / "loose2.h5")
+    files["shuffle"] = d / "loose2.h5"
+    for dim, n, radii, phi_loose, phi_cap in ((3, 80, "0.8:40,1.1:40", 0.3, 0.75), (2, 60, "0.8:30,1.1:30", 0.5, 0.95)):
+        suffix = "" if dim == 3 else "2d"
         loose = d / f"bi{dim}d.h5"
         run_tool("pack", "--dim", dim, "--n", n, "--radii", radii, "--phi", phi_loose, "--seed", 7, "--out", loose)
-        out = None
-        if have_tool("compact"):  # the real compact: its state is the dense input if it jammed
-            c = d / f"compact{dim}d.h5"
-            p = subprocess.run([str(tool_path("compact")), str(loose), "--phi", str(phi_dense - 0.04), "--pressure",
-                                "1e-3", "--out", str(c)], capture_output=True, text=True, timeout=900)
-            if p.returncode == 0 and c.exists():
-                files["compact" if dim == 3 else "compact2d"] = c
-                with h5py.File(c) as f:
-                    if f["parameters"].attrs.get("jammed", "0") in ("1", b"1"):
-                        out = c
-            else:
-                TOOL_NOTES["compact"] = f"compact failed ({p.returncode}): {p.stderr.strip().splitlines()[-1:]}"
-        if out is None:  # compact missing, failed or not jammed: the Python stand-in
-            out = d / f"{key}.h5"
-            densify.main(str(loose), str(out), phi_dense, 1e-3)
-        files[key] = out
-    if have_tool("deform"):
-        for key, src in (("deform", files["dense3d"]), ("deform2d", files["dense2d"])):
-            run_tool("deform", src, "--mode", "simple-shear", "--strain", "0.002", "--increment", "1e-3",
-                     "--mu", "0.3", "--pressure", "1e-3", "--snapshot-every", "1", "--out", d / f"{key}.h5")
-            files[key] = d / f"{key}.h5"
-    if have_tool("conduct"):
-        if "deform" in files:
-            inputs = (("conduct", files["deform"]), ("conduct2d", files["deform2d"]))
-        else:  # no deform yet: real conduct output on synthetic lattice runs
-            inputs = []
-            for dim, n, key in ((3, 3, "conduct"), (2, 10, "conduct2d")):
-                src = d / f"synthetic{dim}d.h5"
-                synthetic.write(src, dim=dim, n=n, frames=3, conduction=False)
-                inputs.append((key, src))
-        for key, src in inputs:
-            run_tool("conduct", src, "--out", d / f"{key}.h5")
-            files[key] = d / f"{key}.h5"
+        dense = d / f"compact{dim}d.h5"
+        run_tool("compact", loose, "--phi", phi_cap, "--stop-at-jamming", "--pressure", "1e-3", "--out", dense)
+        with h5py.File(dense) as f:
+            if f["parameters"].attrs.get("jammed", "0") not in ("1", b"1"):
+                pytest.fail(f"compact did not jam the {dim}D fixture {loose} at P = 1e-3")
+        files["compact" + suffix] = dense
+        run_tool("deform", dense, "--mode", "simple-shear", "--strain", "0.002", "--increment", "1e-3",
+                 "--mu", "0.3", "--pressure", "1e-3", "--snapshot-every", "1", "--out", d / f"deform{suffix}.h5")
+        files["deform" + suffix] = d / f"deform{suffix}.h5"
+        run_tool("conduct", files["deform" + suffix], "--out", d / f"conduct{suffix}.h5")
+        files["conduct" + suffix] = d / f"conduct{suffix}.h5"
     return files

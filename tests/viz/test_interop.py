@@ -1,4 +1,4 @@
-"""Our files in standard readers: MDAnalysis' H5MD reader (3D files of every built tool and a
+"""Our files in standard readers: MDAnalysis' H5MD reader (3D files of every tool and a
 sheared multi-frame synthetic run), its InterRDF against our `rdf`, xarray through the analysis
 loader, and `h5dump -H` against the documented layout (README "File format", io.cpp)."""
 import re
@@ -9,7 +9,7 @@ import warnings
 import h5py
 import numpy as np
 import pytest
-from conftest import TOOL_NOTES, have_tool, run_tool
+from conftest import run_tool
 
 
 def mda_universe(path, n):
@@ -41,8 +41,6 @@ THREE_D_TOOLS = ["pack", "shuffle", "compact", "deform", "conduct"]
 
 @pytest.mark.parametrize("tool", THREE_D_TOOLS)
 def test_mdanalysis_reads_tool_output(tool_files, tool):
-    if tool not in tool_files:
-        pytest.skip(TOOL_NOTES.get(tool, f"{tool} not built yet (or an upstream tool missing)"))
     T = _mda_matches(tool_files[tool])
     if tool in ("deform", "conduct"):
         assert T > 1
@@ -56,13 +54,9 @@ def test_mdanalysis_reads_sheared_run(synth):
         assert f["particles/trajectory/box/edges/value"][-1][2, 0] > 0  # really sheared
 
 
-def test_interrdf_agrees_with_rdf_tool(tool_files, tmp_path):
-    if not have_tool("rdf"):
-        pytest.skip("rdf not built yet")
+def test_interrdf_agrees_with_rdf_tool(tmp_path):
     import MDAnalysis.analysis.rdf as mrdf
 
-    if "pack" not in tool_files:
-        pytest.skip("pack not built")
     # an ensemble of loose 3D packings, larger than the other fixtures so g(r) is not all noise
     files = []
     for seed in (11, 12, 13):
@@ -94,10 +88,8 @@ def test_interrdf_agrees_with_rdf_tool(tool_files, tmp_path):
 
 
 def test_xarray_opens_observables_through_loader(synth):
-    try:
-        from granular_analysis import io as gio
-    except ImportError as e:  # written in parallel by another helper
-        pytest.skip(f"granular_analysis loader not importable: {e}")
+    from granular_analysis import io as gio
+
     src, exp = synth["run2d"]
     ds = gio.load(src)
     assert ds.sizes["frame"] == exp["T"] and ds.sizes["particle"] == exp["N"]
@@ -197,12 +189,9 @@ def test_h5dump_layout_synthetic(synth):
         check_layout(src)
 
 
-@pytest.mark.parametrize("tool", ["pack", "pack2d", "shuffle", "compact", "compact2d", "dense3d", "dense2d", "deform",
-                                  "deform2d",
-                                  "conduct", "conduct2d"])
+@pytest.mark.parametrize("tool", ["pack", "pack2d", "shuffle", "compact", "compact2d", "deform", "deform2d", "conduct",
+                                  "conduct2d"])
 def test_h5dump_layout_tool_output(tool_files, tool):
-    if tool not in tool_files:
-        pytest.skip(TOOL_NOTES.get(tool.removesuffix("2d"), f"{tool} not built yet (or an upstream tool missing)"))
     d = check_layout(tool_files[tool])
     if tool.startswith("conduct"):
         assert "/connectivity/contacts/current" in d
@@ -210,11 +199,8 @@ def test_h5dump_layout_tool_output(tool_files, tool):
 
 
 def test_h5dump_layout_rdf(tool_files, tmp_path):
-    if not have_tool("rdf") or "pack" not in tool_files:
-        pytest.skip("rdf not built yet")
     out = tmp_path / "rdf.h5"
-    run_tool("rdf", tool_files["pack"], tool_files["shuffle"] if "shuffle" in tool_files else tool_files["pack"],
-             "--rmax", "2", "--bins", "20", "--out", out)
+    run_tool("rdf", tool_files["pack"], tool_files["shuffle"], "--rmax", "2", "--bins", "20", "--out", out)
     d = check_layout(out)
     for col in ("r", "g", "g_stderr"):
         assert d[f"/tables/rdf/{col}"]["dims"] == (20,)

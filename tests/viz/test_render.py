@@ -2,7 +2,7 @@
 synthetic files and from real tool output when the tools exist; CLI errors are one line, exit 1."""
 import numpy as np
 import pytest
-from conftest import pvpython_or_skip, viz_cli
+from conftest import pvpython, viz_cli
 from PIL import Image
 
 from granular_viz import animate, network, render
@@ -40,7 +40,7 @@ def test_3d_matplotlib(synth, tmp_path):
 
 
 def test_3d_paraview(synth, tmp_path):
-    pvpython_or_skip()
+    pvpython()
     src, _ = synth["run3d"]
     out = tmp_path / "pv.png"
     p = viz_cli("render", src, "--engine", "paraview", "--size", "640x520", "--out", out)
@@ -81,8 +81,6 @@ def test_periodic_tiling_covers_each_contact(synth):
 
 
 def test_real_tool_pictures(tool_files, tmp_path):
-    if not tool_files:
-        pytest.skip("no tools built")
     for key, src in tool_files.items():
         out = tmp_path / f"{key}.png"
         viz_cli("render", src, "--size", "400x400", "--out", out)

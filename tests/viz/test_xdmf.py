@@ -8,7 +8,7 @@ import xml.etree.ElementTree as ET
 import h5py
 import numpy as np
 import pytest
-from conftest import pvpython_or_skip, viz_cli
+from conftest import pvpython, viz_cli
 
 from granular_analysis import io as gio
 from granular_viz import network, xdmf
@@ -131,8 +131,6 @@ def test_sidecar_is_valid_and_consistent(synth, tmp_path, name):
 
 
 def test_real_packing_sidecar(tool_files, tmp_path):
-    if "pack" not in tool_files:
-        pytest.skip("pack not built")
     for key in ("pack", "pack2d"):
         xmf = xdmf.write_xdmf(tool_files[key], str(tmp_path / f"{key}.xmf"))
         root = ET.parse(xmf).getroot()
@@ -158,7 +156,7 @@ def test_default_sidecar_next_to_file(synth, tmp_path):
 
 
 def _probe(paths):
-    pvpython_or_skip()
+    pvpython()
     from granular_viz import pvrender
 
     p = pvrender.run_pvpython([os.path.join(os.path.dirname(__file__), "pv_probe.py"), *map(str, paths)], timeout=900)
@@ -219,8 +217,6 @@ def test_paraview_legacy_reader_opens_sidecars(synth, tool_files, tmp_path):
 def test_net_force_balances_on_real_runs(tool_files, key):
     """The sidecar's net_force uses the file's convention (tangential force acts on j): on the
     converged frames of a real deform run every particle is in balance."""
-    if key not in tool_files:
-        pytest.skip("deform not built yet")
     with gio.StateFile(tool_files[key]) as sf:
         conv = sf.observable_series("converged")
         for t in range(sf.n_frames):
