@@ -45,13 +45,27 @@ test: build
 	  GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(TEST_ENV) $(PYTEST) -q -m "not physics" $$d || fail=1; \
 	done; exit $$fail
 
+# `make test-physics`: the tests `make test` leaves out, the ctests labelled `physics` and the
+# pytests marked `physics` in the suites that use the mark. A selection that finds nothing fails:
+# pytest's "no tests collected" (exit 5) in such a suite, and the whole target when no test
+# carries the label or the mark.
 test-physics: build
 	@scripts/install-deps.sh test
-	cd $(BUILD) && $(TEST_ENV) ctest --output-on-failure -j $(JOBS) -L physics
-	@fail=0; for d in $(PYTEST_DIRS); do \
+	@fail=0; ran=0; \
+	n=$$(cd $(BUILD) && ctest -N -L physics | sed -n 's/^Total Tests: //p'); \
+	if [ "$${n:-0}" -gt 0 ]; then \
+	  ran=1; (cd $(BUILD) && $(TEST_ENV) ctest --output-on-failure -j $(JOBS) -L physics) || fail=1; \
+	fi; \
+	for d in $(PYTEST_DIRS); do \
+	  grep -rqsE --include='*.py' 'mark\.physics|pytestmark.*physics' $$d || continue; \
+	  ran=1; echo "== pytest -m physics $$d"; \
 	  GRANULAR_BIN=$(CURDIR)/$(BUILD)/bin $(TEST_ENV) $(PYTEST) -q -m physics $$d; rc=$$?; \
-	  [ $$rc -eq 0 ] || [ $$rc -eq 5 ] || fail=1; \
-	done; exit $$fail
+	  [ $$rc -eq 0 ] || { [ $$rc -eq 5 ] && echo "test-physics: no test collected in $$d"; fail=1; }; \
+	done; \
+	if [ $$ran -eq 0 ]; then \
+	  echo "test-physics: no test is labelled or marked physics (make test runs every test)" >&2; fail=1; \
+	fi; \
+	exit $$fail
 
 test-cpp: build
 	cd $(BUILD) && $(TEST_ENV) ctest --output-on-failure -j $(JOBS)

@@ -3,9 +3,8 @@
 directory of the search path that has it), SYNTHETIC stand-ins otherwise.
 
 Prints the names of the stand-ins used (one line, space separated; empty when all are real).
-GRANULAR_STAND_IN=compact,deform forces stand-ins for those tools even where built: `make test`
-sets it while the frictional engine does not converge (issue 3), so the workflow's plumbing is
-still exercised end to end; `make test-physics` runs the same test with every real tool.
+GRANULAR_STAND_IN=compact,deform forces stand-ins for those tools even where built (a demo of the
+workflow's plumbing without them); the workflow test ignores it and runs every real tool.
 """
 import os
 import sys
