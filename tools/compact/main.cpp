@@ -175,17 +175,12 @@ int main(int argc, char** argv) {
     const auto eq = mech::equilibrate_from_string(equilibrate);
     if (!eq) throw cli::UsageError("--equilibrate " + equilibrate + ": expected " + ways);
     opt.equilibrate = *eq;
-    if (!(opt.phi_target > 0 && opt.phi_target < 1))
-      throw cli::UsageError("--phi " + num(opt.phi_target) + ": must be in (0, 1)");
-    if (pressure && !(*pressure > 0 && std::isfinite(*pressure)))
-      throw cli::UsageError("--pressure " + num(*pressure) + ": must be > 0");
-    if (!(opt.mechanics.mu >= 0)) throw cli::UsageError("--mu " + num(opt.mechanics.mu) + ": must be >= 0");
-    if (!(opt.mechanics.tolerance > 0)) throw cli::UsageError("--tolerance must be > 0");
-    if (!(opt.shear_amplitude > 0 && opt.shear_amplitude < 0.5))
-      throw cli::UsageError("--shear-amplitude " + num(opt.shear_amplitude) + ": must be in (0, 0.5)");
-    if (opt.max_cycles < 0) throw cli::UsageError("--cycles must be >= 0");
-    if (opt.checkpoint_every < 0)
-      throw cli::UsageError("--checkpoint-every " + std::to_string(opt.checkpoint_every) + ": must be >= 0");
+    opt.pressure = pressure;
+    try {
+      opt.validate();
+    } catch (const std::invalid_argument& e) {
+      throw cli::UsageError(e.what());
+    }
 
     io::FileModel in = io::read_file(input);
     AnyState any = io::state_from_model(in, input);
@@ -197,8 +192,7 @@ int main(int argc, char** argv) {
       opt.debug = true;
       mech::set_debug_sink([](const std::string& s) { cli::log(cli::LogLevel::kDebug, s); });
     }
-    if (opt.mechanics.spatial_order_from < 1)
-      throw cli::UsageError("--spatial-order-from " + std::to_string(opt.mechanics.spatial_order_from) + ": must be >= 1");
+
     std::visit(
         [&](auto& s) {
           if (opt.phi_target <= s.solid_fraction() + 1e-12)

@@ -476,9 +476,7 @@ template <int D>
 CompactResult<D> run_compact(const CompactOptions& options, State<D>& state, const CompactCheckpoint<D>& checkpoint,
                              const CompactResume<D>* resume) {
   const auto t0 = Clock::now();
-  if (!(options.phi_target > 0.0 && options.phi_target < 1.0))
-    throw std::invalid_argument("target solid fraction must be in (0, 1)");
-  if (options.checkpoint_every < 0) throw std::invalid_argument("checkpoint interval must be >= 0");
+  options.validate();
   CompactResult<D> r;
   if (resume) r = resume->so_far;
   // The compaction works on a copy in space-filling order (spatial_order.hpp: memory locality at
@@ -520,6 +518,22 @@ CompactResult<D> run_compact(const CompactOptions& options, State<D>& state, con
   }
   r.seconds = c.seconds_before + std::chrono::duration<double>(Clock::now() - t0).count();
   return r;
+}
+
+void CompactOptions::validate() const {
+  auto bad = [](const std::string& option, double v, const std::string& why) {
+    std::ostringstream os;
+    os << option << " " << v << ": " << why;
+    throw std::invalid_argument(os.str());
+  };
+  if (!(phi_target > 0 && phi_target < 1)) bad("--phi", phi_target, "must be in (0, 1)");
+  if (pressure && !(*pressure > 0 && std::isfinite(*pressure))) bad("--pressure", *pressure, "must be > 0");
+  if (!(mechanics.mu >= 0)) bad("--mu", mechanics.mu, "must be >= 0");
+  if (!(mechanics.tolerance > 0)) bad("--tolerance", mechanics.tolerance, "must be > 0");
+  if (!(shear_amplitude > 0 && shear_amplitude < 0.5)) bad("--shear-amplitude", shear_amplitude, "must be in (0, 0.5)");
+  if (max_cycles < 0) bad("--cycles", max_cycles, "must be >= 0");
+  if (checkpoint_every < 0) bad("--checkpoint-every", static_cast<double>(checkpoint_every), "must be >= 0");
+  if (mechanics.spatial_order_from < 1) bad("--spatial-order-from", mechanics.spatial_order_from, "must be >= 1");
 }
 
 std::string_view to_string(CompactPhase p) { return name_in(kCompactPhaseNames, p); }

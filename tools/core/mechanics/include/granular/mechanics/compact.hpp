@@ -62,7 +62,7 @@ struct CompactOptions {
   bool newton_approach = false;       // frictionless approach by Newton (as before FIRE; benchmarks)
   // Frictional compaction: every increment relaxes first (auto, the default; 48 spheres at
   // mu 0.15: 0.14 s against 10.5 s Newton first, and looser, phi 0.572 against 0.589: the friction
-  // law integrated along the relaxation path, as in DEM) or is Newton's (newton, sessions 3-10).
+  // law integrated along the relaxation path, as in DEM) or is Newton's (newton, the paper's loop).
   Equilibrate equilibrate = Equilibrate::kAuto;
   std::function<void(const std::string&)> log;  // progress lines (nullptr = silent)
   bool debug = false;                 // also log every increment
@@ -72,6 +72,9 @@ struct CompactOptions {
   // every checkpoint the working order and the engine's workspace are rebuilt from the state, so a
   // run resumed from a checkpoint repeats the uninterrupted one bit for bit (compact.cpp says how).
   long long checkpoint_every = 0;
+
+  /// Checked once; throws std::invalid_argument naming the command-line option and its bad value.
+  void validate() const;
 };
 
 /// The protocol's phases, in order: the approach to jamming, the equilibrium at P, the shear
