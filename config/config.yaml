@@ -36,8 +36,8 @@ deform:                      # numerical controls of every deform run (per-study
 #    --phi jamming_cap --stop-at-jamming --mu mu_prep`), the standard DEM protocol: the packing jams
 #    at P at a density that falls with mu_prep. phi0 stays the label (wildcard, legend) and every
 #    figure shows the MEASURED ensemble-mean phi0 next to it. mu_prep = 0 is frictionless jamming.
-#  Measured (48 monodisperse spheres, P = 4e-5, seeds 1-3; since session 11 the frictional
-#  compaction relaxes first, < 1 s each; before, Newton first, 10-25 s at 48 and > 15 min at 100):
+#  Measured (48 monodisperse spheres, P = 4e-5, seeds 1-3; the frictional compaction relaxes
+#  first, < 1 s each):
 #    mu_prep 0: phi_J 0.61-0.62; 0.05: 0.596-0.610; 0.15: 0.572-0.589; 0.3: 0.548-0.564;
 #    1.0: 0.515-0.549.  100 spheres (seed 1): 0.623 at 0.05, 0.589 at 0.15, 0.542 at 1.0 (2 s).
 #  A state prepared with mu_prep ABOVE the test friction mu slides in deform's consolidation (row 0)
@@ -52,7 +52,7 @@ compact:
 # Crystallized starts: monodisperse 48-sphere cells sometimes order during the frictionless
 # compaction (or a frictionless deform's consolidation). A realization whose start of deform has a
 # global Steinhardt Q6 above this is flagged `crystallized` and left out of the ensemble means
-# (drawn dotted, named in the caption). Measured (paper run of 2026-12-18, bonds < 1.2 (R_i + R_j)):
+# (drawn dotted, named in the caption). Measured (the paper profile, bonds < 1.2 (R_i + R_j)):
 # random starts 0.02-0.18 (48 spheres 0.05-0.18, 2000 spheres 0.02-0.04), crystallized 48-sphere
 # starts 0.41-0.49; perfect FCC 0.575, HCP 0.485 (docs/workflow.md "Crystallized starts").
 crystal_q6_threshold: 0.3
@@ -78,11 +78,8 @@ studies:
       fig07: {dim: 2, n: 132, phi: 0.80, compacted: true, realizations: 3, reference: monte_carlo}
       fig08: {dim: 3, n: 132, phi: 0.27, compacted: false, realizations: 4, reference: percus_yevick}
       fig09: {dim: 3, n: 90, phi: 0.58, compacted: true, realizations: 2, reference: percus_yevick, rmax: 2.0}
-  # Mechanics studies. Deform runs stop early where the engine makes no progress in 3 increments
-  # (exit 1, an engine limitation; measured: frictionless shear at 0.3-0.5 % strain, triaxial
-  # mu = 0.15 at 1.2-3.5 %): the workflow keeps those runs and the figures show where they end.
-  # Cost per increment (one core, 48 spheres): simple shear 0.4-0.8 s, triaxial 1-2.5 s (more in
-  # increments that do not converge); triaxial 100 spheres 16 s, 200 spheres 65 s.
+  # Mechanics studies. A deform run that makes no progress in 3 increments stops early (exit 1,
+  # a complete file): the workflow keeps such runs and the figures show where they end.
   friction:                  # Figs. 12-14: simple shear at constant mean pressure
     dim: 3
     n: 48
@@ -119,7 +116,7 @@ studies:
     conduct: {law: hertz}
   sample_size:               # beyond the paper: N per cell, triaxial as in Fig. 19
     dim: 3
-    n: [48, 100, 200, 1000]  # since session 10's relaxation-first deform, 1000 spheres take ~1.5 min per realization here (paper: up to 2000, large: 20000)
+    n: [48, 100, 200, 1000]  # 1000 spheres to 2 % take ~1.5 min per realization on one core (paper: up to 2000, large: 20000)
     phi0: 0.60
     prep_mu: {"0.60": 0.0}   # frictionless jamming (0.61-0.63)
     mode: triaxial

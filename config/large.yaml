@@ -4,7 +4,7 @@ profile: large
 tool_threads: 4
 # N >= 1000: increments of 3e-4 at tolerance 1e-2, the measured setting for curves at this size (1000
 # spheres, triaxial mu = 0.5 to 10 %: 7.5x cheaper than 1e-4 / 1e-6, q/p and eps_v within one
-# realization's scatter; docs/deform.md, session 13).
+# realization's scatter; docs/deform.md, "Speed and accuracy").
 deform: {increment: 3.0e-4, tolerance: 1.0e-2, solver: null, snapshot_every: 30}
 dispersity:
   mono: ""

@@ -1,12 +1,12 @@
-# `paper`: the paper's N and ensemble sizes (FIGURES.md). 33 min wall, 51 CPU-min on 2 cores (measured 2026-12-18,
-# README); also runs on a cluster:
+# `paper`: the paper's N and ensemble sizes (docs/workflow.md, "Profiles"). 521 jobs, 33 min wall and
+# 51 CPU-min on 2 cores (`snakemake --cores 2 --configfile config/paper.yaml`); also runs on a cluster:
 # snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml
 profile: paper
 # Increment 3e-4: at 1000 spheres the stress ratio depends on it (triaxial mu = 0.5 to 10 %, against
-# 1e-4: -0.03 on average at 3e-4, -0.12 at 1e-3; eps_v within 1e-3; docs/deform.md, session 12).
+# 1e-4: -0.03 on average at 3e-4, -0.12 at 1e-3; eps_v within 1e-3; docs/deform.md, "Speed and accuracy").
 # Tolerance 1e-6: at the paper's 48-200 spheres a looser one saves little (48 spheres, 1e-4: 0.6x the
 # CPU); the `large` study at N >= 1000 is where 1e-2 pays (6x less at 1000 spheres, curves within the
-# realization scatter; docs/deform.md, session 13).
+# realization scatter; docs/deform.md, "Speed and accuracy").
 deform: {increment: 3.0e-4, tolerance: 1.0e-6, solver: null, snapshot_every: 30}
 # Initial states as in config/config.yaml (prep_mu maps): the density study's phi0 are the loosest
 # states that hold P at mu = 0.15 (the paper's 0.52 and 0.56 do not, see config.yaml), the friction
