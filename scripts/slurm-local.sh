@@ -177,7 +177,7 @@ start() {
   for ((i = 0; i < 50; i++)); do [ -S "$S/munge/munge.socket" ] && break; sleep 0.1; done
   munge -S "$S/munge/munge.socket" -n | unmunge -S "$S/munge/munge.socket" >/dev/null ||
     die "munge round trip failed"
-  # The daemons in the foreground (-D), in their own sessions so the caller's signals and terminal
+  # The daemons in the foreground (-D), detached by setsid so the caller's signals and terminal
   # do not reach them; stdout/stderr kept next to their log files.
   export SLURM_CONF=$CONF SLURM_LOCAL_DAEMON=$S   # the mark `stop` finds leftovers by
   setsid slurmctld -D -i -f "$CONF" >"$S/log/slurmctld.out" 2>&1 </dev/null &

@@ -1,4 +1,4 @@
-"""Fig. 6: g(r) of the loose disks ensemble against its reference (see FIGURES.md)."""
+"""Fig. 6: g(r) of the loose disks ensemble against its reference (docs/workflow.md, "Reference theory")."""
 import _figure  # noqa: F401
 
 from granular_analysis import plotting as gp

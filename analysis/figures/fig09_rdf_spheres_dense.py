@@ -1,4 +1,4 @@
-"""Fig. 9: g(r) of the compacted spheres ensemble against its reference (see FIGURES.md)."""
+"""Fig. 9: g(r) of the compacted spheres ensemble against its reference (docs/workflow.md, "Reference theory")."""
 import _figure  # noqa: F401
 
 from granular_analysis import plotting as gp
