@@ -15,7 +15,7 @@ PYTEST_DIRS = $(wildcard tests/golden tests/tools tests/python tests/viz tests/r
 # the BLAS under it being Debian's reference one (libblas3, liblapack3: scripts/install-deps.sh core).
 # yade, which `make bench` installs, brings OpenBLAS and makes it the system's libblas.so.3, and then
 # some of those paths went elsewhere (DeformPhysics.ShortRelaxationIsCutBeforeNewtonTakesOver: 33
-# cuts instead of 12 and two sub-steps kept unconverged; session 26). The tests load the reference
+# cuts instead of 12 and two sub-steps kept unconverged). The tests load the reference
 # BLAS first, whatever the system's alternative is; the tools themselves use the system's.
 MULTIARCH := $(shell gcc -print-multiarch 2>/dev/null || echo x86_64-linux-gnu)
 TEST_ENV = LD_LIBRARY_PATH=/usr/lib/$(MULTIARCH)/blas:/usr/lib/$(MULTIARCH)/lapack$(if $(LD_LIBRARY_PATH),:$(LD_LIBRARY_PATH))

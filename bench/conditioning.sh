@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Conditioning of K near jamming and solver iterations against Z' - 2D (issue 8):
+# Conditioning of K near jamming and solver iterations against Z' - 2D:
 # bench/results/conditioning.{csv,png} and conditioning-fit.txt (fitted exponents).
 # Usage: bench/conditioning.sh BIN_DIR [--quick|--full]
 #   default (make bench): 96 frictionless spheres, 2 seeds, 7 pressures P = 1e-6 ... 1e-2:

@@ -1,9 +1,9 @@
 #!/usr/bin/python3
-"""Speed/accuracy trade of `deform` (issue 4): a triaxial ensemble (mu = 0.5, dense packings jammed
+"""Speed/accuracy trade of `deform`: a triaxial ensemble (mu = 0.5, dense packings jammed
 at P, sigma_2 = sigma_3 = P; 48 and 1000 spheres to 10 % axial strain) run over a grid
 of (strain increment, equilibrium tolerance, linear solver) settings. A solver written SOLVER/WAY
-also passes --equilibrate WAY (deform's default with friction is relaxation first since session 10;
-"cholmod/newton" is the Newton-first loop every run used before). For each setting: CPU time
+also passes --equilibrate WAY (deform's default with friction is relaxation first;
+"cholmod/newton" is the Newton-first loop, the paper's). For each setting: CPU time
 (user + sys of the deform process; the machine may be shared, so wall time is recorded too but not
 plotted), and the error of the ensemble-mean stress-ratio and dilatancy curves relative to the
 reference setting (the first of the grid), RMS and max over the strain both reached. Runs that stop
@@ -34,19 +34,17 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results"
 
 # The grid, per size: explicit settings (increment, tolerance, solver), the first is the reference.
-# Newton first (sessions 2-9) a 48-sphere run to 10 % cost ~170 s whatever the increment, and one
-# 1000-sphere increment of 1e-4 ~4 CPU-minutes, so that size ran to 0.1 % only. With relaxation
-# first (session 10) the 48-sphere reference costs ~11 s per realization and the 1000-sphere one
-# ~1 s per increment, so both sizes run to 10 %. Measured totals: docs/deform.md "Speed/accuracy
-# trade".
+# Newton first a 48-sphere run to 10 % costs ~170 s whatever the increment, and one 1000-sphere
+# increment of 1e-4 ~4 CPU-minutes. With relaxation first (deform's default with friction) the
+# 48-sphere reference costs ~12 s per realization and the 1000-sphere one ~2 s per increment, so both
+# sizes run to 10 %. Measured totals: docs/deform.md "Speed and accuracy".
 FULL = {
     48: dict(
         seeds=[1, 2, 3, 4, 5, 6], strain=0.10, mu_prep=0.1,
         cpu_cap=dict(default=1200, relaxation=300),
         settings=[  # in order of importance: the table is written after every point
-            # Session 13 (phi0 0.598, 6 realizations, relaxation first): every point reaches 10 % with
-            # every increment converged; the reference costs 12 s per realization. Sessions 9-12 (phi0
-            # 0.613-0.630, 3 realizations, Newton first until session 9) in docs/deform.md.
+            # phi0 0.598, 6 realizations, relaxation first: every point reaches 10 % with every
+            # increment converged; the reference costs 12 s per realization (docs/deform.md).
             (1e-4, 1e-6, "cholmod"),
             (3e-4, 1e-6, "cholmod"),
             (1e-3, 1e-6, "cholmod"),
@@ -63,17 +61,17 @@ FULL = {
             (1e-3, 1e-6, "relaxation"),
             (1e-2, 1e-8, "cholmod"),
             (1e-5, 1e-6, "cholmod"),
-            # Newton first (the loop of sessions 2-9).
+            # Newton first (the paper's loop).
             (1e-3, 1e-6, "cholmod/newton"),
         ]),
     1000: dict(
         seeds=[1], strain=0.10, mu_prep=0.1,
         cpu_cap=dict(default=2400, reference=5400),
         settings=[
-            # Relaxation first (session 10), one realization to 10 % (the 1000-sphere curves scatter
-            # less than a 3-realization mean of 48; session 13 measured the scatter with seeds 2, 3:
-            # docs/deform.md). Session 13, phi0 0.605: the reference takes 1919 s CPU, every increment
-            # converged; (3e-4, 1e-2) 257 s, within the realization scatter, the recommended setting.
+            # Relaxation first, one realization to 10 % (the 1000-sphere curves scatter less than a
+            # 3-realization mean of 48; the scatter between realizations was measured with seeds 2, 3:
+            # docs/deform.md). phi0 0.605: the reference takes 1919 s CPU, every increment converged;
+            # (3e-4, 1e-2) 257 s, within the realization scatter, the recommended setting.
             (1e-4, 1e-6, "cholmod"),
             (3e-4, 1e-2, "cholmod"),
             (1e-4, 1e-2, "cholmod"),
@@ -101,12 +99,12 @@ QUICK = {
 MU = 0.5
 PRESSURE = 4e-5
 PHI_DENSE = 0.66  # cap of the approach: compact --stop-at-jamming writes the state jammed at P (phi ~0.62-0.64)
-# The issue's packings have phi0 = 0.60, below frictionless jamming (0.61-0.63 at 48 spheres, 0.633-0.637 at
+# The study's packings have phi0 = 0.60, below frictionless jamming (0.61-0.63 at 48 spheres, 0.633-0.637 at
 # 1000): they are jammed at P with a small preparation friction mu_prep = 0.1 (the grid's per-size mu_prep).
 # Measured, seeds 1-6 at 48 spheres: 0.599 0.588 0.594 0.598 0.601 0.610 (mean 0.598; at mu_prep 0.05 the
 # mean is 0.610); seeds 1-3 at 1000: 0.605 0.598 0.599 (seed 1 at 0.05: 0.607, at 0.15: 0.596).
 # mu_prep <= mu, so deform's frictional consolidation (row 0) keeps the density.
-# Sessions 9-12 used mu_prep = 0 (phi0 0.613-0.633); --mu-prep 0 reproduces them.
+# --mu-prep 0 gives frictionless-jammed packings instead (phi0 0.613-0.633).
 
 
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
@@ -229,9 +227,9 @@ def main():
     ap.add_argument("--sizes", help="comma-separated sizes of the grid (default: all of it)")
     ap.add_argument("--settings", help="replace the grid: INC:TOL:SOLVER,... (the first is the reference)")
     ap.add_argument("--seeds", help="replace the realizations: 1,2,...")
-    ap.add_argument("--mu", type=float, default=MU, help="friction (the issue's study: 0.5)")
+    ap.add_argument("--mu", type=float, default=MU, help="friction (the study's: 0.5)")
     ap.add_argument("--mu-prep", type=float, default=None, help="preparation friction of the packings (default: "
-                    "the grid's per size, phi0 ~0.60; 0: frictionless jamming, phi0 0.61-0.64, sessions 9-12)")
+                    "the grid's per size, phi0 ~0.60; 0: frictionless jamming, phi0 0.61-0.64)")
     ap.add_argument("--work", default=os.environ.get("TMPDIR", "/tmp") + "/granular_deform_tradeoff")
     ap.add_argument("--fresh", action="store_true", help="rerun every point (default: reuse the results in "
                     "--work of the same deform binary and command)")

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
-"""Conditioning of the stiffness matrix near jamming, and the linear solvers' cost against Z - 2D
-(issue 8), measured through the real tools. Writes bench/results/conditioning-tools.csv and
+"""Conditioning of the stiffness matrix near jamming, and the linear solvers' cost against Z - 2D,
+measured through the real tools. Writes bench/results/conditioning-tools.csv and
 conditioning-tools.png (bench/conditioning.sh's bench_conditioning writes conditioning.csv/.png from
 the library, 3D; this script is its 2D, tool-level companion, run by conditioning.sh with --quick).
 

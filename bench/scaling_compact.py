@@ -1,8 +1,7 @@
 #!/usr/bin/env python3
-"""Scaling of the frictionless compaction (issue 7, benchmark 1, compaction stage; benchmark 2 for
-the solvers): `pack` N spheres at phi 0.30, then `compact --stop-at-jamming --pressure 4e-5` (no
+"""Scaling of the frictionless compaction, and of its solvers: `pack` N spheres at phi 0.30, then `compact --stop-at-jamming --pressure 4e-5` (no
 shear cycles), with the default approach (row "fire": FIRE relaxation at fixed cell, O(N) per step,
-then Newton with CHOLMOD to P) side by side with the paper's equilibrated Newton approach
+then the barostat down to P) side by side with the paper's equilibrated Newton approach
 (`--approach newton`, rows named by the solver: cholmod and cg, and relaxation, the paper's
 Southwell method, for small N only; `--newton-max-n`, default 1000), single thread
 (--threads 1 and OPENBLAS_NUM_THREADS = OMP_NUM_THREADS = 1: CHOLMOD's BLAS otherwise spins one thread

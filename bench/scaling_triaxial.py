@@ -1,16 +1,15 @@
 #!/usr/bin/env python3
-"""Scaling of the triaxial test (issue 7, benchmark 1, triaxial stage; benchmark 4, its 2-thread
-speed-up): for each N, `pack` at phi 0.30, `compact --stop-at-jamming --mu MU_PREP` at P (the issue's
-phi0 ~ 0.60: jammed with a preparation friction, as bench/deform_tradeoff.py), then
-`deform --mode triaxial --mu 0.5` to --strain (the issue's 5 %) at one fixed setting for every N
-(default Delta eps = 3e-4 at tolerance 1e-2, the measured recommendation for N >= 1000,
-docs/deform.md "Session 13"), single thread (--threads 1, OPENBLAS/OMP_NUM_THREADS = 1).
+"""Scaling of the triaxial test, and its 2-thread speed-up: for each N, `pack` at phi 0.30,
+`compact --stop-at-jamming --mu MU_PREP` at P (phi0 ~ 0.60: jammed with a preparation friction, as
+bench/deform_tradeoff.py), then `deform --mode triaxial --mu 0.5` to --strain (5 %) at one fixed
+setting for every N (default Delta eps = 3e-4 at tolerance 1e-2, the measured recommendation for
+N >= 1000, docs/deform.md "Speed and accuracy"), single thread (--threads 1, OPENBLAS/OMP_NUM_THREADS = 1).
 
 Per run: wall and CPU time and peak RSS (/usr/bin/time -v), CPU per increment of the test itself
 (after the consolidation to P I: from the CPU clock of the run's own `increment k` log lines), FIRE
 steps and Newton iterations per increment (the run file's observables), CPU per FIRE step, and the
 final q/p, eps_v, phi and Z. Fits log(CPU per increment) = a + b log(N) over all N and from 10^3 to
-10^4 (the issue's goal: b <= 1.3), and the same for the compaction's CPU time.
+10^4 (the goal: b <= 1.3), and the same for the compaction's CPU time.
 
 Threads (phase `threads`, after every single-thread run; run it on an otherwise idle machine): the
 largest N again with --threads 2 to --threads-strain, against the single-thread run over the same

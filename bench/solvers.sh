@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Solvers on compacted packings (issue 3): the paper's relaxation, CG, LDLT and CHOLMOD on the first
+# Solvers on compacted packings: the paper's relaxation, CG, LDLT and CHOLMOD on the first
 # Newton system of a shear increment, frictionless (3 DOF per sphere) and with every contact sticking (mu = inf, 6 DOF: the paper's
 # elastic K; a finite mu makes the fresh, forceless contacts slide and K non-symmetric).
 # Packings: pack + compact --stop-at-jamming at P = 4e-5 for each N of GRANULAR_SOLVER_N

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Thread speed-up of the engine (issue 7): bench/results/threads.csv. A 1000-sphere packing is
+# Thread speed-up of the engine: bench/results/threads.csv. A 1000-sphere packing is
 # jammed by `compact` (FIRE approach) and tiled 2^3 and 3^3 (8 000, 27 000 spheres); bench_threads
 # times FIRE steps and the assembly of K at 1 and 2 threads. Speed-ups need idle cores: the
 # script prints the load average next to the table (docs/performance.md).

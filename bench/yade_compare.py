@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Compaction against YADE (issue 7, benchmark 3, first job): the same loose packing (our `pack`)
+"""Compaction against YADE: the same loose packing (our `pack`)
 compacted isotropically, frictionless, to P R / k_n = 4e-5 by our `compact --stop-at-jamming` and by
 YADE's PeriTriaxController (bench/yade/compact_yade.py, units mapped so k_n = 1 in both).
 
@@ -12,8 +12,8 @@ engine's criterion (max |resultant| / mean contact force).
 
 Usage: yade_compare.py --bin BUILD/bin [--n 200] [--seeds 1] [--quick] [--out CSV] [--keep DIR [--reuse]]
 Environment: GRANULAR_YADE_N overrides --n. The `make bench` default is N = 200 (--quick: 100): at
-N = 1000, the issue's job, our compaction alone takes ~15 CPU minutes today (docs/performance.md), too
-long for a routine bench; run GRANULAR_YADE_N=1000 bench/yade_compare.sh build/bin for it.
+N = 1000 (the table of docs/performance.md, GRANULAR_YADE_N=1000 GRANULAR_YADE_SEEDS=3
+bench/yade_compare.sh build/bin) YADE takes a few CPU-minutes per packing, too long for a routine bench.
 """
 import argparse
 import csv
@@ -222,7 +222,7 @@ def main():
         for o in [r for r in rows if r["code"] == "ours" and r["seed"] == seed]:
             for y in [r for r in rows if r["code"] == "yade" and r["seed"] == seed]:
                 print(f"speed ratio YADE -j{y['threads']} / ours (BLAS {o['blas_threads']}, seed {seed}): "
-                      f"wall {y['wall_s'] / o['wall_s']:.2f}x, CPU {y['cpu_s'] / o['cpu_s']:.2f}x  (issue 7 goal: >= 20x)")
+                      f"wall {y['wall_s'] / o['wall_s']:.2f}x, CPU {y['cpu_s'] / o['cpu_s']:.2f}x  (goal: >= 20x)")
     print(f"-> {out}")
 
 

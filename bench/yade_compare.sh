@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Compaction against YADE (issue 7): bench/results/yade_compaction.csv and a table with the speed ratio.
+# Compaction against YADE: bench/results/yade_compaction.csv and a table with the speed ratio.
 # Usage: bench/yade_compare.sh BIN_DIR [--quick]
-#   GRANULAR_YADE_N (default 200; --quick: 100; the issue's job is GRANULAR_YADE_N=1000, which takes
+#   GRANULAR_YADE_N (default 200; --quick: 100; docs/performance.md's table is GRANULAR_YADE_N=1000, which takes
 #   ~20-30 min here: our compaction ~15 CPU min, YADE a few), GRANULAR_YADE_SEEDS (default 1),
 #   GRANULAR_YADE_THREADS (YADE's OpenMP threads, comma list, default 1: ours runs single-threaded,
 #   --threads 1 with OPENBLAS_NUM_THREADS=1).

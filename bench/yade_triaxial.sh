@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Triaxial test against YADE (issue 7): bench/results/yade_triaxial.{csv,png}, our curves and YADE's
+# Triaxial test against YADE on one packing: bench/results/yade_triaxial.{csv,png}, our curves and YADE's
 # overlaid, and the speed ratio at equal or better accuracy.
 # Usage: bench/yade_triaxial.sh BIN_DIR [--quick]
-#   GRANULAR_YADE_N (default 200: ~4 CPU-min; --quick: 100 spheres to 2 %, 30 s; the issue's job is
+#   GRANULAR_YADE_N (default 200: ~4 CPU-min; --quick: 100 spheres to 2 %, 30 s; docs/performance.md's table is
 #   GRANULAR_YADE_N=1000: our reference alone is ~50 CPU min there, docs/performance.md).
 set -euo pipefail
 bin=${1:-build/bin}

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Triaxial test against YADE (issue 7, benchmark 3, second job): one packing jammed frictionless at
+"""Triaxial test against YADE on one packing: one packing jammed frictionless at
 P by our `compact --stop-at-jamming` (so that neither code starts with tangential forces), then the
 triaxial test with Coulomb friction mu at lateral stress P to --strain axial strain, by our `deform`
 (quasi-static: every increment in equilibrium to --tolerance) at several strain increments, and by
@@ -16,8 +16,8 @@ codes overlaid, and CPU time against error), and prints the speed ratio at equal
 
 Usage: yade_triaxial_compare.py --bin BUILD/bin [--n 200] [--seed 1] [--strain 0.1]
         [--increments 1e-4,1e-3,1e-2] [--inertial 1e-3,1e-4] [--keep DIR [--reuse]] [--out CSV]
-Environment: GRANULAR_YADE_N overrides --n (the issue's job is N = 1000: our reference then takes
-~50 CPU minutes; `make bench` runs N = 200).
+Environment: GRANULAR_YADE_N overrides --n (docs/performance.md's table is N = 1000; `make bench`
+runs N = 200).
 With --reuse, a run whose product is in --keep with its timing sidecar (*.time for a run made here,
 or *.cpu.json {"cpu_s", "wall_s", "note"} for a run measured elsewhere, e.g. by
 bench/deform_tradeoff.py) is taken as it is.
@@ -46,7 +46,7 @@ import yade_compare  # noqa: E402  (gnu_time, the same timing as the compaction 
 # stress by ~P every ~30. Measured at 1000 spheres, I = 1e-3, over 1 % (p / P and lateral / P after
 # the first 0.2 %): mass 640: lateral 0.45-1.54 P; 160: 0.87-1.15; 40: 0.91-1.02; 10: 0.994-1.008.
 CELL_MASS = 10.0
-LEGACY_STRESS_TOLERANCE = 1e-6  # deform's fixed stress tolerance before session 18: such runs keep their names
+LEGACY_STRESS_TOLERANCE = 1e-6  # runs at a stress tolerance of 1e-6 keep names without it (INC:TOL)
 
 
 def default_stress_tolerance(tol):
@@ -300,7 +300,7 @@ def main():
         best = cheapest_as_accurate(y, runs)
         print(f"YADE {y['setting']}: {y['cpu_s']:.0f} s CPU, RMS error q/p {y['err_ratio_rms']:.3f}, "
               f"ev {y['err_ev_rms']:.1e}; ours at equal or better accuracy: {best['setting']}, {best['cpu_s']:.0f} s: "
-              f"speed ratio YADE / ours {y['cpu_s'] / best['cpu_s']:.2f}x (issue 7 goal: >= 10x)")
+              f"speed ratio YADE / ours {y['cpu_s'] / best['cpu_s']:.2f}x (goal: >= 10x)")
     print(f"-> {out} and {out.with_suffix('.png')}")
 
 

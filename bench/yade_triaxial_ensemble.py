@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The triaxial test against YADE over an ensemble of packings (issue 7's goal: ours >= 10x faster
+"""The triaxial test against YADE over an ensemble of packings (the goal: ours >= 10x faster
 "with curves that agree within the ensemble scatter").
 
 bench/yade_triaxial_compare.py compares the two codes on one packing, against our finest run: there
@@ -19,7 +19,7 @@ on 200 points of the axial strain (eps_zz = 0 excluded, where every curve is 0):
 
 A pair of settings "agrees within the ensemble scatter" when difference <= scatter in both curves.
 YADE at a larger inertial number is cheaper and further from the quasi-static limit (its q/p rises with
-I), so the issue's speed ratio is taken on the pairing: YADE's cheapest setting that agrees with some
+I), so the speed ratio is taken on the pairing: YADE's cheapest setting that agrees with some
 setting of ours, against our cheapest setting that agrees with it; CPU times summed over the seeds.
 Every pair's ratio is in the table and the CSV.
 
@@ -112,7 +112,7 @@ def reference_pairing(rows):
 
 
 def goal_pairing(rows):
-    """The issue's pairing: YADE's cheapest setting whose curves agree with some setting of ours, and
+    """The goal's pairing: YADE's cheapest setting whose curves agree with some setting of ours, and
     with it our cheapest setting that agrees; None when no pair agrees."""
     ok = [r for r in rows if r["agrees"]]
     if not ok:
@@ -275,7 +275,7 @@ def main():
     if best:
         print(f"YADE's cheapest setting that agrees within the ensemble scatter: {best['yade_setting']} "
               f"({best['yade_cpu_s']:.0f} s); ours that agrees with it, cheapest: {best['setting']} "
-              f"({best['cpu_s']:.0f} s): {best['speed_ratio']:.2f}x faster (issue 7 goal: >= 10x)")
+              f"({best['cpu_s']:.0f} s): {best['speed_ratio']:.2f}x faster (goal: >= 10x)")
     else:
         print("no setting of ours agrees with any of YADE's within the ensemble scatter")
     print(f"-> {out} and {out.with_suffix('.png')}")

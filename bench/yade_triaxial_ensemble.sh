@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# Triaxial test against YADE over an ensemble of packings (issue 7's goal: curves that agree within
-# the ensemble scatter): bench/results/yade_triaxial_ensemble.{csv,png}.
+# Triaxial test against YADE over an ensemble of packings (the goal: ours >= 10x faster with curves
+# that agree within the ensemble scatter): bench/results/yade_triaxial_ensemble.{csv,png}.
 # Usage: bench/yade_triaxial_ensemble.sh BIN_DIR [--quick]
 #   GRANULAR_YADE_N (default 200, 4 packings: ~10 CPU-min, estimated from the per-run costs;
-#   --quick: 100 spheres, 3 packings, to 2 %, 14 s measured; the issue's job is GRANULAR_YADE_N=1000:
-#   ~35 CPU-min, docs/performance.md sessions 23-24; --first-seed 7 checks a choice on other packings).
+#   --quick: 100 spheres, 3 packings, to 2 %, 14 s measured; GRANULAR_YADE_N=1000 with 12 packings is
+#   docs/performance.md's table; --first-seed 7 checks a choice on other packings).
 set -euo pipefail
 bin=${1:-build/bin}
 root=$(cd "$(dirname "$0")/.." && pwd)

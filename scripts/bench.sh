@@ -23,14 +23,18 @@ ms=$(( (end - start) / 1000000 ))
 printf 'n,phi,seconds\n1000000,0.30,%d.%03d\n' $((ms / 1000)) $((ms % 1000)) | tee "$out/pack.csv"
 rm -rf "$tmp"
 # Benchmarks of the other parts register themselves here (one script each, same conventions):
-#   bench/deform_tradeoff.sh   deform increments: speed vs accuracy (issue 4)
-#   bench/scaling_compact.sh   compaction time / memory vs N and solver, fitted exponents (issue 7)
-#   bench/yade_compare.sh      compaction against YADE, speed ratio (issue 7; installs yade if missing)
-#   bench/yade_triaxial_ensemble.sh  the triaxial test against YADE over an ensemble of packings (issue 7)
-#   bench/solvers.sh           relaxation / CG / LDLT / CHOLMOD on compacted packings, N = 100 ... 27 000 (issue 3)
-#   bench/threads.sh           2-thread speed-up of FIRE steps and K assembly (issue 7)
+#   bench/conditioning.sh      conditioning of K near jamming, solver iterations against Z' - 2D
+#   bench/deform_tradeoff.sh   deform increments: speed vs accuracy
+#   bench/scaling_compact.sh   compaction time / memory vs N and solver, fitted exponents
+#   bench/scaling_triaxial.sh  triaxial time per increment vs N, fitted exponents, 2 threads
+#   bench/yade_compare.sh      compaction against YADE, speed ratio (installs yade if missing)
+#   bench/yade_triaxial.sh     the triaxial test against YADE on one packing
+#   bench/yade_triaxial_ensemble.sh  the triaxial test against YADE over an ensemble of packings
+#   bench/solvers.sh           relaxation / CG / LDLT / CHOLMOD on compacted packings, N = 100 ... 27 000
+#   bench/threads.sh           2-thread speed-up of FIRE steps and K assembly
 #   bench/transport.sh         CPU time of the conduction solve and the g(r) histogram, N = 1e3 ... 1e6
-# The issue-7 sizes are set by GRANULAR_SCALING_N and GRANULAR_YADE_N (docs/performance.md).
+# The sizes of docs/performance.md's tables are set by GRANULAR_SCALING_N, GRANULAR_TRIAXIAL_N,
+# GRANULAR_YADE_N and GRANULAR_YADE_SEEDS (docs/performance.md, "Regenerating").
 for b in "$root"/bench/*.sh; do
   [ "$(basename "$b")" = "bench.sh" ] && continue
   echo "== $(basename "$b")"

@@ -1,5 +1,5 @@
 # -*- coding: utf-8 -*-
-"""YADE twin of `compact --pressure 4e-5` (issue 7): isotropic frictionless compaction of a
+"""YADE twin of `compact --pressure 4e-5`: isotropic frictionless compaction of a
 periodic packing of monodisperse spheres to P R / k_n = 4e-5 with PeriTriaxController.
 
 Run inside YADE (Debian package `yade`):

@@ -1,5 +1,5 @@
 # -*- coding: utf-8 -*-
-"""YADE twin of `deform --mode triaxial --mu MU` (issue 7, benchmark 3, second job): triaxial
+"""YADE twin of `deform --mode triaxial --mu MU`: triaxial
 compression of one of our jammed packings (the final state of `compact --stop-at-jamming`), axial
 strain imposed along z at a constant rate, lateral stresses sigma_xx = sigma_yy = P held by
 PeriTriaxController, Coulomb friction mu, quasi-static at inertial number I <= --inertial.
@@ -20,8 +20,7 @@ O(increment^2).
 
 Lateral control: PeriTriaxController with dynCell (the cell strain rate is accelerated by the stress
 error divided by --mass, with growDamping). With YADE's default mass, the particles' total mass
-(4189 at 1000 spheres), the lateral stress swung between 0 and 3.3 P (session 10: "p/P between 0.41
-and 3.4"); the cell responds in sqrt(mass / C), C ~ 0.3 k_n / R the packing's stiffness, ~120 time
+(4189 at 1000 spheres), the lateral stress swung between 0 and 3.3 P (p/P between 0.41 and 3.4); the cell responds in sqrt(mass / C), C ~ 0.3 k_n / R the packing's stiffness, ~120 time
 units, while the compression changes the stress by ~P every ~30. Measured at 1000 spheres, I = 1e-3,
 1 % strain, lateral stress after the first 0.2 %: mass 640: 0.45-1.54 P; 160: 0.87-1.15 P; 40:
 0.91-1.02 P; 10: 0.994-1.008 P (the default; growDamping 0.25 or 0.8 and a lateral rate cap of 2 or 10

@@ -1,4 +1,4 @@
-# Render step: XDMF sidecars for ParaView, PNG pictures, and the 2D shear animation (issue 9).
+# Render step: XDMF sidecars for ParaView, PNG pictures, and the 2D shear animation (docs/visualization.md).
 # Self-contained: include it from the Snakefile (`include: "workflow/rules/render.smk"`) and ask
 # for `render_all` (or single files).  Python is snakemake's own interpreter (sys.executable, i.e.
 # Debian's /usr/bin/python3) running analysis/granular_viz; tools from GRANULAR_BIN / bin_dir.
