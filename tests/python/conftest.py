@@ -28,7 +28,7 @@ def have_tool(name: str) -> bool:
     return tool_path(name) is not None
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def repo():
     return REPO
 

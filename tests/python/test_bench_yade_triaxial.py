@@ -1,6 +1,6 @@
 """The triaxial YADE comparison's arithmetic (bench/yade_triaxial_compare.py): the curve errors on
 synthetic curves with a known offset, and the choice of our cheapest run at equal or better accuracy
-(the speed ratio the issue asks for). The runs themselves are `make bench`, not `make test`."""
+(the speed ratio of docs/performance.md). The runs themselves are `make bench`, not `make test`."""
 import os
 import sys
 

@@ -104,8 +104,8 @@ def test_our_setting_syntax_is_the_comparison_scripts_own():
 
 
 def test_settings_that_differ_only_in_the_stress_tolerance_have_different_names():
-    """Session 24: two such settings shared one name, so the runs were filed under the wrong
-    settings (and the reference under another's)."""
+    """Two such settings must not share one name: the runs would be filed under the wrong settings
+    (and the reference under another's)."""
     a = yte.setting_label(*yte.ytc.parse_setting("5e-4:1e-1", 1e-2))
     b = yte.setting_label(*yte.ytc.parse_setting("5e-4:1e-1:1e-3", 1e-2))
     assert a == "Δε 0.0005 tol 0.1" and b == "Δε 0.0005 tol 0.1 stress 0.001"

@@ -113,10 +113,9 @@ def test_real_pack_file(tmp_path, tool, dim, radii):
 
 
 def test_real_run_file(tmp_path, tool):
-    """deform output through the loader and the per-realization table. (Was marked physics until
-    session 10, and its input had stopped being jammed: 24 spheres compacted to phi 0.58 carry no
-    pressure, and deform refuses them. Now jammed at P by --stop-at-jamming; the frictional run
-    takes about a second with relaxation first.)"""
+    """deform output through the loader and the per-realization table. The input is jammed at P by
+    --stop-at-jamming (24 spheres compacted to a target phi 0.58 would carry no pressure, and deform
+    refuses them); the frictional run takes about a second with relaxation first."""
     from granular_analysis import mechanics
     pack, compact, deform = tool("pack"), tool("compact"), tool("deform")
     subprocess.run([pack, "--dim", "3", "--n", "24", "--phi", "0.3", "--seed", "1", "--out", str(tmp_path / "l.h5")],

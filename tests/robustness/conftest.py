@@ -1,5 +1,5 @@
-"""Shared helpers of the robustness tests (issue 8): run the real binaries, make small inputs with
-the real tools (once per session), hand-edit copies with h5py, and check the error contract:
+"""Shared helpers of the robustness tests: run the real binaries, make small inputs with the real
+tools (once per test run), hand-edit copies with h5py, and check the error contract:
 one stderr line `tool: message`, the documented exit code, no output file (nor a temporary one),
 the input byte-identical with the same mtime."""
 import hashlib
@@ -125,7 +125,7 @@ def compact(inp, out, phi, pressure=None, *extra, check=False):
     return run("compact", *args, check=check)
 
 
-# --- inputs made once per session by the real tools ---------------------------------------------
+# --- inputs made once per test run by the real tools --------------------------------------------
 
 class Inputs:
     def __init__(self, d):
@@ -179,7 +179,8 @@ class Inputs:
         return self.get(("cond", dim), make)
 
 
-@pytest.fixture(scope="session")
+# scope "package": tests/robustness is no Python package, so pytest keeps this for the whole run
+@pytest.fixture(scope="package")
 def inputs(tmp_path_factory):
     return Inputs(tmp_path_factory.mktemp("robust_inputs"))
 

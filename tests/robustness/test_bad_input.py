@@ -1,4 +1,4 @@
-"""Bad input for every tool (issue 8): missing, empty, truncated, non-HDF5, alien, wrong-schema,
+"""Bad input for every tool: missing, empty, truncated, non-HDF5, alien, wrong-schema,
 wrong-kind and wrong-dimension files, hand-edited states (h5py) and out-of-range or contradictory
 options. Each must give ONE stderr line `tool: message` naming the problem, the documented exit
 code (README: 2 options, 3 input, 4 output), no output file (nor a temporary one), and leave the

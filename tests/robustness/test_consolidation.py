@@ -134,10 +134,10 @@ def test_bidisperse_disks_stay_amorphous_in_the_same_consolidation(cons, bi40):
     """Frictionless, shape-free, as the crystallising case: a bidisperse packing stays amorphous:
     no bond order, and no densification towards an ordered packing (the monodisperse one reaches
     HEX = 0.9069). It may flow and densify a little as it sheds its deviator: over seeds 1-8 of this
-    recipe (session 22) phi rises by 0.0002-0.0205 (seed 6: 0.8167 -> 0.8371, the cell distorted by
-    15 %) to at most 0.841, with psi6 <= 0.31, with the compaction of session 21 and of session 22
-    alike; seed 3 (this fixture): phi 0.8134 -> 0.8277 (session 21's compaction: -> 0.8167), psi6
-    0.07 -> 0.13, cell distortion 0.055."""
+    recipe phi rises by 0.0002-0.0205 (seed 6: 0.8167 -> 0.8371, the cell distorted by 15 %) to at
+    most 0.841, with psi6 <= 0.31, with the barostat ladder of the compaction and without it; seed 3
+    (this fixture): phi 0.8134 -> 0.8277 (without the ladder: -> 0.8167), psi6 0.07 -> 0.13, cell
+    distortion 0.055."""
     fr_in = ph.frame(bi40)
     out = cons / "bi40_mu0.h5"
     deform(bi40, out, "--mu", 0)
@@ -163,8 +163,8 @@ def test_deform_far_below_the_input_pressure_consolidates_in_stages(cons, hard3)
     0.6303 -> 0.6313, lateral strains after two increments of 1e-7: -6e-8, 2.6e-7. Before the
     stages (straight to 1e-6): the hydrostatic consolidation failed after 8432 iterations (58 s),
     the run fell back to p = P at the input's cell shape (q/p = 0.37) and the first increment of
-    1e-7 made lateral strains of -0.039 and +0.031. Session 16: the compaction now settles its
-    input by FIRE; from it Newton and the stepped path stall at the stage 1e-4 (residual 9e-6, 600
+    1e-7 made lateral strains of -0.039 and +0.031. The compaction settles its input by FIRE; from
+    it Newton and the stepped path stall at the stage 1e-4 (residual 9e-6, 600
     iterations, no contact change) and the barostat relaxation consolidates the stage
     (deform.cpp consolidate_by_relaxation): 7.6 s, q/p 0.006 after the two increments."""
     fr_in = ph.frame(hard3)

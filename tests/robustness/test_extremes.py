@@ -1,4 +1,4 @@
-"""Numerical stability at the extremes (issue 8). Every test asserts a physical property, checked
+"""Numerical stability at the extremes. Every test asserts a physical property, checked
 independently from what the file holds (tests/robustness/physics.py), and that no NaN or infinity
 reached the file:
   friction mu = 0, 10, inf; power law lambda = 0, 1; pressure P R/k_n = 1e-7 and 1e-2;
@@ -158,8 +158,8 @@ def test_friction_extremes(friction_runs, mu):
         assert np.abs(ft).max() > 0                       # but carries tangential force
     if mu == "0.3":
         # Friction is mobilised up to the cone: some contacts slide or stick exactly on it (checked
-        # above: none beyond). Which of the two is path-dependent in 16 disks: since FIRE rounds
-        # restart from rest after 50 velocity resets (session 14), these runs end with contacts at
+        # above: none beyond). Which of the two is path-dependent in 16 disks: with FIRE rounds that
+        # restart from rest after 50 velocity resets, these runs end with contacts at
         # |f_t| / (mu f_n) = 1 - 1e-16, flagged sticking (in 3D the sliding fraction is unchanged).
         ratio = np.linalg.norm(ft.reshape(len(fn), -1), axis=1)[fn > 0] / (float(mu) * fn[fn > 0])
         assert slide.max() > 0 or ratio.max() > 1.0 - 1e-9, ratio.max()
@@ -226,7 +226,7 @@ def test_high_friction_states_are_infinite_friction_equilibria(friction_runs):
     carrying forces below the tolerance, and p = P by the stress formula. Measured with Newton
     first: all 11 frames qualify; largest |f_t| / (10 f_n) on an overlapping contact 0.77; forces on
     the cone <= 4.8e-7 of the mean normal force; balance <= 4.8e-7. With relaxation first (deform's
-    default with friction since session 10) a contact that slid on the way and then stuck ends just
+    default with friction) a contact that slid on the way and then stuck ends just
     inside the cone (measured 0.99999977 of it): sticking, so the check is |f_t| < 10 f_n."""
     path, ok = friction_runs["10"]
     assert ok

@@ -1,4 +1,4 @@
-"""Output problems for every tool (issue 8): a missing, read-only or full output directory, an
+"""Output problems for every tool: a missing, read-only or full output directory, an
 existing output without --force, an output path that is a directory. The tool must report it
 (exit 4, one line naming the path), leave no partial or temporary file, and never touch its input.
 

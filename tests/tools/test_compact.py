@@ -1,4 +1,4 @@
-"""compact --stop-at-jamming: the compaction "to a pressure" (issue 7's YADE comparison job).
+"""compact --stop-at-jamming: the compaction "to a pressure" (the job of the YADE comparison).
 
 Frictionless, so it does not need the frictional engine (not a `physics` test)."""
 import json
@@ -48,7 +48,7 @@ def test_without_stop_at_jamming_a_target_above_jamming_fails(tmp):
 
 
 def test_an_unconverged_final_equilibrium_is_written_flagged_and_exits_1(tmp):
-    """Issue 8: a sweep must not take an unbalanced packing for a result, and the hours spent on it
+    """A sweep must not take an unbalanced packing for a result, and the hours spent on it
     are not thrown away. A tolerance below round-off (1e-16 of the mean force) cannot be met."""
     run("pack", "--dim", "3", "--n", "48", "--phi", "0.30", "--seed", "1", "--out", tmp / "loose.h5")
     r = run("compact", tmp / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--tolerance", "1e-16", "--threads", "1",
@@ -67,7 +67,7 @@ def test_an_unconverged_final_equilibrium_is_written_flagged_and_exits_1(tmp):
     assert p["converged"] == "1" and p["status"] == "done"
 
 
-# --- Checkpoints and --resume (issue 7: a 10^5-sphere compaction takes hours) ---------------------
+# --- Checkpoints and --resume (a 10^5-sphere compaction takes hours) ------------------------------
 
 def kill_after_checkpoints(args, out, count, phase=""):
     """Start compact --resume and SIGKILL it right after its `count`-th checkpoint line (in

@@ -1,4 +1,4 @@
-"""End-to-end tests of `deform`: exit codes, file layout, and crash safety (issue 4, issue 8):
+"""End-to-end tests of `deform`: exit codes, file layout, and crash safety:
 SIGKILL at random moments, the output path is absent or a complete readable file, and --resume
 reaches the same numbers as an uninterrupted run, bit for bit, without duplicated rows."""
 import os
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 # Real compact + frictional deform on 40 disks: ~40 s for the file on the loaded 2-core machine.
-# Part of `make test` since session 8 (issue 8 asks for the SIGKILL test to run; before, it was
-# marked `physics` and CI never ran it, which hid a fixture that had stopped producing a jammed input).
+# All of it runs in `make test`: the SIGKILL test is the one that shows a resume is exact, and a
+# test left out of the routine run hides a fixture that stops producing a jammed input.
 
 from conftest import run, tool
 
@@ -220,13 +220,13 @@ def test_sigkill_and_resume_give_the_uninterrupted_result(tmp, dense):
 
 
 def test_the_snapshot_interval_does_not_change_the_run(tmp):
-    """A snapshot rebuilds the engine's workspace (for an exact resume), and until session 24 it also
-    dropped the predictor's memory: the increment after each snapshot started from the affine motion
-    alone, and in a 1000-sphere triaxial test at tolerance 0.1 q/p fell by 0.1-0.3 after every
-    100th increment. The memory is carried over (and written with the checkpoint), so the run does
-    not depend on where its snapshots fall, to the bit (200 spheres: below the size at which the
-    working order is re-chosen at each snapshot). Before: q/p differed from the 7th increment on,
-    by up to 0.13."""
+    """A snapshot rebuilds the engine's workspace (for an exact resume). Were the predictor's memory
+    dropped with it, the increment after each snapshot would start from the affine motion alone (in
+    a 1000-sphere triaxial test at tolerance 0.1, q/p fell by 0.1-0.3 after every 100th increment,
+    and on these 200 spheres the two runs below differed from the 7th increment on, by up to 0.13).
+    The memory is carried over (and written with the checkpoint), so the run does not depend on
+    where its snapshots fall, to the bit (200 spheres: below the size at which the working order is
+    re-chosen at each snapshot)."""
     run("pack", "--dim", "3", "--n", "200", "--phi", "0.30", "--seed", "1", "--out", tmp / "loose.h5")
     run("compact", tmp / "loose.h5", "--phi", "0.70", "--stop-at-jamming", "--threads", "1", "--out", tmp / "dense.h5")
     args = [tmp / "dense.h5", "--mode", "triaxial", "--mu", "0.5", "--increment", "3e-4", "--strain", "0.009",

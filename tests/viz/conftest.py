@@ -61,7 +61,8 @@ def pvpython():
     return pvrender.pvpython_command()
 
 
-@pytest.fixture(scope="session")
+# scope "package": tests/viz is no Python package, so pytest keeps these for the whole run
+@pytest.fixture(scope="package")
 def synth(tmp_path_factory):
     """Synthetic files: 2D run (with conduction fields), 3D sheared run, 2D with an empty first frame,
     2D state without conduction fields.  Returns {name: (path, expected sizes)}."""
@@ -78,7 +79,7 @@ def synth(tmp_path_factory):
     return out
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def tool_files(tmp_path_factory):
     """Real output of every tool, small and quick: {key: path}.
 
