@@ -83,7 +83,7 @@ bench: build
 # Eigen-heavy unit tests run 10-50x slower than Release and the run would not fit into CI.
 # halt_on_error/abort_on_error: a finding fails the test that hit it (UBSan does not recover
 # either: -fno-sanitize-recover in CMakeLists.txt). Which tests are left out, and why: tests/*/CMakeLists.txt
-# (label `unit` only; none excluded today).
+# (label `unit` only; none is excluded).
 SANITIZE_ENV = ASAN_OPTIONS=detect_leaks=1:halt_on_error=1:abort_on_error=1:detect_stack_use_after_return=1 \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 sanitize: deps

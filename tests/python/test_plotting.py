@@ -63,7 +63,7 @@ def test_moved_phi0_names_the_runs_that_moved():
     ds = phi_study([[0.637, 0.6223], [0.612, 0.6234]], [[0.612, 0.6189], [0.612, 0.6234]])
     w = gp.moved_phi0(ds)
     assert "1 of 4 runs" in w and "mu 0 #1: 0.612 -> 0.637" in w
-    assert "frictionless" not in w  # deform's consolidation is frictional since ef3bf65
+    assert "frictionless" not in w  # deform's consolidation runs with the run's friction
     assert gp.moved_phi0(phi_study([[0.62, 0.62], [0.6, 0.6]], [[0.615, 0.62], [0.6, 0.6]])) == ""
 
 

@@ -174,7 +174,7 @@ def _same_run(a, b, rows):
 def test_high_friction_consolidation_is_mu_infinity(friction_runs):
     """mu = 10 and mu = inf from the same state: while no contact slides at mu = 10 the cone is
     never active and the problem is the same, so the consolidation to P I (row 0, with the run's
-    friction since bb0d8eb) agrees to round-off (measured: bit-identical). The later rows are not
+    friction) agrees to round-off (measured: bit-identical). The later rows are not
     compared: from increment 1 on the runs end in different equilibria (Z 3.625 vs 3.375 after
     increment 1), each a solution of both problems (next two tests, finding 11)."""
     (p10, ok10), (pinf, okinf) = friction_runs["10"], friction_runs["inf"]
