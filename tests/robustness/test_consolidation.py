@@ -1,4 +1,4 @@
-"""deform's row 0, the consolidation to the hydrostatic stress P I (docs/deform.md, "Modes"):
+"""deform's row 0, the consolidation to the hydrostatic stress P I (docs/deform.md, "Row 0"):
 every normal stress held at P by its own normal strain and every shear stress at 0 by a shear of
 the cell, so the cell changes shape as well as volume. docs/robustness.md, findings 6 and 12.
 
