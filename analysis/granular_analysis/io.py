@@ -1,7 +1,7 @@
 """The one Python module that knows the layout of our HDF5 files (the twin of tools/core io.cpp).
 
 Every state, run, conductivity and rdf file written by the C++ tools is H5MD 1.1 with our
-additions (README "File format"):
+additions (docs/file-format.md):
   /                     attrs granular_schema, granular_kind, complete
   /particles/trajectory/box            attrs dimension D, boundary
   /particles/trajectory/box/edges/{step,time,value[T][D][D]}   rows = cell vectors (lower-triangular)
@@ -51,7 +51,12 @@ import h5py
 import numpy as np
 import xarray as xr
 
-SCHEMA_VERSION = 1
+# Schema 2 stores each /parameters value as its own type (numbers as numbers); schema 1 stored
+# text. Both read; param_* attributes come out as text either way. Files this module writes are
+# schema 1 (their parameters are text).
+SCHEMA_VERSION = 2
+OLDEST_SCHEMA_VERSION = 1
+WRITTEN_SCHEMA_VERSION = 1
 AXES = ("x", "y", "z")
 CELL_VECTORS = ("a", "b", "c")
 
@@ -155,8 +160,9 @@ def load(path: str | os.PathLike, require_complete: bool = True) -> xr.Dataset:
         if "granular_schema" not in f.attrs:
             raise LayoutError(f"{path}: no granular_schema attribute (not a granular file)")
         attrs["schema"] = int(_attr(f, "granular_schema"))
-        if attrs["schema"] != SCHEMA_VERSION:
-            raise LayoutError(f"{path}: schema {attrs['schema']}, this loader reads {SCHEMA_VERSION}")
+        if not OLDEST_SCHEMA_VERSION <= attrs["schema"] <= SCHEMA_VERSION:
+            raise LayoutError(f"{path}: schema {attrs['schema']}, this loader reads "
+                              f"{OLDEST_SCHEMA_VERSION} to {SCHEMA_VERSION}")
         attrs["kind"] = str(_attr(f, "granular_kind", "state"))
         attrs["complete"] = int(_attr(f, "complete", 1))
         if require_complete and not attrs["complete"]:
@@ -484,7 +490,7 @@ def write(path: str | os.PathLike, model: dict) -> None:
     dim = int(model["dim"])
     tmp = path.with_name(path.name + ".tmp")
     with h5py.File(tmp, "w") as f:
-        f.attrs["granular_schema"] = np.int32(SCHEMA_VERSION)
+        f.attrs["granular_schema"] = np.int32(WRITTEN_SCHEMA_VERSION)
         f.attrs["granular_kind"] = model.get("kind", "state")
         f.attrs["complete"] = np.int32(model.get("complete", 1))
         h = f.create_group("h5md")

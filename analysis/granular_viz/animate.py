@@ -62,7 +62,7 @@ def animate(path, out, fps=6.0, every=1, max_frames=400, scale="frame", width=80
             big = fn > network.LOADED_MIN
             run_scale = fn[big].mean() if np.any(big) else 1.0
         yname, yobs = _observable_at(sf, STRIP_CANDIDATES)
-        times = sf.times[idx]  # the accumulated control strain (README "File format")
+        times = sf.times[idx]  # the accumulated control strain (docs/file-format.md)
         fig = plt.figure(figsize=((width + 0.25) / dpi, (height + 0.25) / dpi), dpi=dpi)  # exact pixels
         if yobs is not None:
             ax = fig.add_axes([0.02, 0.26, 0.96, 0.68])

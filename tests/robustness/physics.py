@@ -1,7 +1,7 @@
 """Independent checks of a state/run file, recomputed in numpy from what the file holds (positions,
 cell, radii, contacts with their forces), so that a test does not trust the tool's own residuals.
 
-Conventions (README "Architecture"): edges rows are the cell vectors; a contact (i, j, shift) has the
+Conventions (docs/file-format.md, "Conventions"): edges rows are the cell vectors; a contact (i, j, shift) has the
 branch vector l = x_j + shift @ edges - x_i, normal n = l/|l| (i -> j), overlap R_i + R_j - |l|;
 the force ON j is f_n n + f_t (on i the opposite); torques about the centres from the contact
 point: on i -R_i n x f_t, on j -R_j n x f_t."""

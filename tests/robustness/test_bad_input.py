@@ -1,7 +1,7 @@
 """Bad input for every tool: missing, empty, truncated, non-HDF5, alien, wrong-schema,
 wrong-kind and wrong-dimension files, hand-edited states (h5py) and out-of-range or contradictory
 options. Each must give ONE stderr line `tool: message` naming the problem, the documented exit
-code (README: 2 options, 3 input, 4 output), no output file (nor a temporary one), and leave the
+code (docs/file-format.md: 2 options, 3 input, 4 output), no output file (nor a temporary one), and leave the
 input byte-identical with the same mtime."""
 import shutil
 

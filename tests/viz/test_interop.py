@@ -1,6 +1,6 @@
 """Our files in standard readers: MDAnalysis' H5MD reader (3D files of every tool and a
 sheared multi-frame synthetic run), its InterRDF against our `rdf`, xarray through the analysis
-loader, and `h5dump -H` against the documented layout (README "File format", io.cpp)."""
+loader, and `h5dump -H` against the documented layout (docs/file-format.md, io.cpp)."""
 import re
 import shutil
 import subprocess
