@@ -32,10 +32,9 @@ build: deps
 	@cmake --build $(BUILD) -j $(JOBS)
 
 # `make test` runs every ctest not labelled `physics` (unit tests and the engine's physics suite,
-# label `engine`) and every pytest not marked `physics`. What is still left out needs long
-# frictional deform runs (tests/deform, the frictional extremes):
-# `make test-physics` runs those. The workflow test runs the whole DAG of the tiny `test` profile
-# with the real tools (about 2 min on 2 cores).
+# label `engine`) and every pytest not marked `physics`; no test carries that label or mark, so it
+# runs every test (`make test-physics` is for a test too long for it). The workflow test runs the
+# whole DAG of the tiny `test` profile with the real tools (about 2 min on 2 cores).
 test: build
 	@scripts/install-deps.sh test
 	cd $(BUILD) && $(TEST_ENV) ctest --output-on-failure -j $(JOBS) -LE physics
