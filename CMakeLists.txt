@@ -10,10 +10,10 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
-# The microcode fix for Intel's JCC erratum (Skylake to Cascade Lake; this machine's CPU) makes a
-# jump that crosses or ends on a 32-byte boundary slow, and where the hot loops' jumps fall moves
-# with unrelated edits: a FIRE step at 10^4 spheres ran 8-10 % slower after a change that left its
-# contact kernel untouched, and 2-7 % with the jumps padded (docs/performance.md, session 17).
+# The microcode fix for Intel's JCC erratum (Skylake to Cascade Lake) makes a jump that crosses or
+# ends on a 32-byte boundary slow, and where the hot loops' jumps fall moves with unrelated edits: on
+# a CPU of that class a FIRE step at 10^4 spheres ran 8-10 % slower after a change that left its
+# contact kernel untouched, and 2-7 % with the jumps padded.
 # Alignment only (nop padding): the same results.
 include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag("-Wa,-mbranches-within-32B-boundaries" GRANULAR_HAS_JCC_PADDING)

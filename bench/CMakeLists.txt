@@ -11,17 +11,20 @@ if(benchmark_FOUND)
 else()
   message(STATUS "libbenchmark-dev not found: bench_search and bench_shuffle are not built (make bench installs it)")
 endif()
-# Conditioning of K near jamming, solver iterations against Z' - 2D (issue 8; plain program, CSV).
+# Conditioning of K near jamming, solver iterations against Z' - 2D (plain program, CSV;
+# docs/robustness.md, "Conditioning").
 if(NOT "mechanics" IN_LIST GRANULAR_SKIP)
   add_executable(bench_conditioning conditioning/main.cpp)
   target_link_libraries(bench_conditioning PRIVATE granular_mechanics granular_core)
 endif()
-# Thread speed-up of the engine's stages on a tiled jammed packing (issue 7; plain program, CSV).
+# Thread speed-up of the engine's stages on a tiled jammed packing (plain program, CSV;
+# docs/performance.md, "Threads").
 if(NOT "mechanics" IN_LIST GRANULAR_SKIP)
   add_executable(bench_threads threads/main.cpp)
   target_link_libraries(bench_threads PRIVATE granular_mechanics granular_core)
 endif()
-# Solvers on compacted packings: relaxation, CG, LDLT, CHOLMOD on one Newton system (issue 3; CSV).
+# Solvers on compacted packings: relaxation, CG, LDLT, CHOLMOD on one Newton system (plain program,
+# CSV; docs/performance.md, "Linear solvers").
 if(NOT "mechanics" IN_LIST GRANULAR_SKIP)
   add_executable(bench_solvers solvers/main.cpp)
   target_link_libraries(bench_solvers PRIVATE granular_mechanics granular_core)

@@ -1,5 +1,5 @@
 // bench_conditioning: conditioning of the stiffness matrix K near jamming and the cost of the
-// iterative solvers against the distance to isostaticity Z' - 2D (issue 8, "Conditioning").
+// iterative solvers against the distance to isostaticity Z' - 2D (docs/robustness.md, "Conditioning").
 //
 // For each seed and each confining pressure P (frictionless 3D monodisperse spheres, linear law):
 //  1. pack N spheres at phi = 0.3 (granular::pack), compact to equilibrium at P with run_compact

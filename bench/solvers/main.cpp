@@ -1,11 +1,12 @@
-// Solver comparison on compacted packings (issue 3's benchmark; issue 7's "against the paper's
-// method"): the paper's Southwell relaxation, block-Jacobi CG, SimplicialLDLT and CHOLMOD on the
-// system the first Newton iteration of a deform increment solves. From a state balanced at P, a
-// simple shear of 1e-6 is imposed affinely; K (frictionless: 3 DOF per sphere; --mu > 0: 6, with
-// rotations) and the out-of-balance forces g are assembled as the engine does, with its diagonal
-// shift (1e-9 of the mean diagonal, for rattlers and the rigid translations), and K dq = g is
-// solved by each solver. The iterative solvers run to a relative residual of --tolerance or
-// --budget seconds, whichever comes first (their iteration cap is set from a timed probe).
+// Solver comparison on compacted packings, the engine's solvers against the paper's method
+// (docs/performance.md, "Linear solvers"): the paper's Southwell relaxation, block-Jacobi CG,
+// SimplicialLDLT and CHOLMOD on the system the first Newton iteration of a deform increment solves.
+// From a state balanced at P, a simple shear of 1e-6 is imposed affinely; K (frictionless: 3 DOF
+// per sphere; --mu > 0: 6, with rotations) and the out-of-balance forces g are assembled as the
+// engine does, with its diagonal shift (1e-9 of the mean diagonal, for rattlers and the rigid
+// translations), and K dq = g is solved by each solver. The iterative solvers run to a relative
+// residual of --tolerance or --budget seconds, whichever comes first (their iteration cap is set
+// from a timed probe).
 // CSV on stdout: file,n,tile,dof,nnz,solver,setup_s,solve_s,total_s,iterations,residual,energy_error_vs_cholmod,ok
 // Usage: bench_solvers STATE.h5 [--tile M] [--mu MU] [--tolerance T] [--budget S] [--solvers a,b,...]
 // --mu inf: every contact sticks (the paper's elastic K, symmetric); a finite mu lets the fresh,

@@ -1,5 +1,5 @@
-// Thread speed-up of the engine's stages (issue 7, benchmark 4): a jammed packing (from compact)
-// tiled m x m x m (a periodic packing tiled is a jammed packing of m^3 N particles), then
+// Thread speed-up of the engine's stages (docs/performance.md, "Threads"): a jammed packing (from
+// compact) tiled m x m x m (a periodic packing tiled is a jammed packing of m^3 N particles), then
 //  - FIRE relaxation steps at fixed cell (the compaction's approach; the residual runs on threads),
 //  - the assembly of K (stiffness_matrix: residual, then the matrix values, serial today),
 // each timed at every thread count. CSV on stdout: stage,n,threads,repeats,wall_s,cpu_s,per_call_us,speedup.
@@ -36,7 +36,7 @@ struct Timer {
 // The time for a cache line to go from one thread to the other and back, spinning on a shared
 // flag: the threads exchange the particles and forces at their slices' borders every step, so a
 // long round trip costs the 2-thread speed-up. Seen on this machine's host: 400-520 ns in the
-// windows where 2 threads ran little or no faster than 1 (docs/performance.md, session 25).
+// windows where 2 threads ran little or no faster than 1 (docs/performance.md, "Threads").
 double cache_line_round_trip_ns() {
   alignas(64) std::atomic<long> flag{0};
   const long rounds = 100000;
@@ -95,7 +95,7 @@ static int run(int argc, char** argv) {
   // Renumbered in space, as the tools work: a tiled state lists its copies one after the other, so
   // the pair list (in microcell order) and the particle blocks of FIRE's vector passes split it
   // differently, and half of each thread's pair ends were particles the other thread had just
-  // moved, against ~5 % in `compact` on a packed state of 10^4 (docs/performance.md, session 25).
+  // moved, against ~5 % in `compact` on a packed state of 10^4.
   WorkingOrder<3> order(0);
   const State<3> s0 = order.enter(bench::tiled(std::get<State<3>>(any), tile));
   std::fprintf(stderr, "bench_threads: cache-line round trip between 2 threads: %.0f ns\n", cache_line_round_trip_ns());
