@@ -102,7 +102,7 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
   if (!r.note.empty()) os << "; " << r.note;
   cli::log(cli::LogLevel::kInfo, os.str());
   // The state is kept (hours of compaction are not thrown away) but the run failed: an unattended
-  // sweep must not take an unbalanced packing for a result (issue 8).
+  // sweep must not take an unbalanced packing for a result (docs/robustness.md, finding 10).
   if (!r.converged) {
     const auto& last = r.history.empty() ? mech::CompactRecord{} : r.history.back();
     std::ostringstream fs;

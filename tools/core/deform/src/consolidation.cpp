@@ -32,7 +32,7 @@ void add_engine_work(mechanics::IncrementResult<D>& total, const mechanics::Incr
 // The last resort of a frictionless consolidation that neither Newton path reached: FIRE from the
 // input with the cell's strains as degrees of freedom driven by their stress residuals
 // (relax_under_control, the compaction's barostat), then Newton checks. Measured (60 spheres jammed
-// at P = 1e-3 by the session-16 compaction, consolidated to 1e-6 in stages): at the stage
+// at P = 1e-3 by run_compact, consolidated to 1e-6 in stages): at the stage
 // p = 1e-4 Newton stalled at residual 9e-6 for 600 iterations without a contact change, and the
 // stepped path too; the run then started from p = P in the input's cell shape (q/p 0.20).
 constexpr long long kConsolidationRelaxationSteps = 1000000;  // as CompactOptions::final_relaxation_steps

@@ -1,5 +1,5 @@
 #pragma once
-// Particles in a space-filling order, for memory locality (issue 7).
+// Particles in a space-filling order, for memory locality.
 //
 // Packings come out of `pack` in random order, so the engine's loops over contacts read the two
 // particles' data (and the per-particle gather reads the contacts' data) at random addresses: at

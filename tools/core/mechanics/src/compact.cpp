@@ -253,19 +253,20 @@ struct Compactor {
   // (0 iterations when the relaxation converged) and is the fallback when it did not. Measured at
   // 1000 spheres (seeds 1-3): the relaxation from 1e-3 to 1e-6 takes 4 000-23 000 FIRE steps,
   // where a Newton polish from 1e-3 took 26-150 iterations and failed on one seed in three (seed 1
-  // from the kept overshoot: 140 iterations, 18.9 s in all against 6.0 s with FIRE to the end) (at N = 3000, session 8: 1200 Newton iterations wandering at residuals 0.1-2
-  // through the rearrangement that FIRE went through in 121 534 steps).
+  // from the kept overshoot: 140 iterations, 18.9 s in all against 6.0 s with FIRE to the end). At
+  // N = 3000 Newton spent 1200 iterations wandering at residuals 0.1-2 through the rearrangement
+  // that FIRE went through in 121 534 steps.
   // The ladder (CompactOptions::barostat_ladder_ratio): the first packing that carries lands at
-  // 10-70 P (200 spheres 11-72 P, 1000 spheres 18-36 P, 10^4 13-18 P), and the barostat straight
-  // to P rearranges it on the way down at ever lower pressure, where each FIRE restart costs most.
+  // 10-70 P (200 spheres 11-72 P, 1000 spheres 18-36 P, 10^4 13-18 P), and the barostat straight to
+  // P rearranges it on the way down at ever lower pressure, where each FIRE restart costs most.
   // Down a factor 3 at a time, each rung at the approach's tolerance, the rearrangements happen at
-  // the higher pressures. FIRE steps of the whole compaction (session 22): 1000 spheres, seeds
-  // 1-6, 47 700 on the mean (27 000-78 000) straight, 38 100 (32 700-42 800) with the ladder;
-  // ratio 1.5 / 2 / 5 / 10: 44 800 / 42 800 / 37 800 / 52 200. 10^4 spheres: the stage from the
-  // carrying packing to P took 130 600 -> 78 700 steps (seed 1) and 126 000 -> 81 800 (seed 2);
-  // ratio 5 on seed 1: 164 400. The state at P is as before (phi and Z within 1e-4 and 0.02). The
-  // last rung can land just above P (40 disks: 3.06 P -> 1.02 P): it is short, and it is what
-  // these figures measured.
+  // the higher pressures. FIRE steps of the whole compaction (docs/engine.md, "Compaction"): 1000
+  // spheres, seeds 1-6, 47 700 on the mean (27 000-78 000) straight, 38 100 (32 700-42 800) with
+  // the ladder; ratio 1.5 / 2 / 5 / 10: 44 800 / 42 800 / 37 800 / 52 200. 10^4 spheres: the stage
+  // from the carrying packing to P took 130 600 -> 78 700 steps (seed 1) and 126 000 -> 81 800
+  // (seed 2); ratio 5 on seed 1: 164 400. The state at P is the one straight to P gives (phi and Z
+  // within 1e-4 and 0.02). The last rung can land just above P (40 disks: 3.06 P -> 1.02 P): it is
+  // short, and it is what these figures measured.
   void settle_by_relaxation(CompactPhase stage, const CompactCursor* from) {
     const double ratio = o.barostat_ladder_ratio;
     double target = ratio > 1.0 ? measure(s, mech).pressure / ratio : 0.0;

@@ -18,9 +18,10 @@ std::optional<Equilibrate> equilibrate_from_string(std::string_view name) { retu
 
 // Relaxation first with friction: measured on triaxial tests (mu = 0.5, increments 1e-4), 200
 // spheres to 1 % strain in 8.2 s against more than 25 min with Newton first, and 1000 spheres
-// converge every increment where Newton first stalls (docs/performance.md, Session 10); a
-// frictional compaction of 48 spheres (mu 0.15) in 0.14 s against 10.5 s (session 11). Without
-// friction Newton converges in a few iterations and is kept (the paper's loop).
+// converge every increment where Newton first stalls (docs/deform.md, "Relaxation first"); a
+// frictional compaction of 48 spheres (mu 0.15) in 0.14 s against 10.5 s (docs/engine.md,
+// "Compaction"). Without friction Newton converges in a few iterations and is kept (the paper's
+// loop).
 bool relaxes_first(Equilibrate e, double mu) {
   return e == Equilibrate::kRelaxation || (e == Equilibrate::kAuto && mu > 0.0);
 }

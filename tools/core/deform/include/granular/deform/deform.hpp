@@ -59,7 +59,7 @@ double default_pressure(int dim);
 
 /// The default stress tolerance for a force tolerance: max(1e-6, tolerance / 10). At the default
 /// tolerance 1e-6 it is 1e-6; at 1e-2 it is 1e-3, where 1000 spheres to 10 % took 57 s instead
-/// of 75 s (held at 1e-6) with curves as close to the reference (docs/performance.md, session 18).
+/// of 75 s (held at 1e-6) with curves as close to the reference (docs/deform.md, "Defaults").
 double default_stress_tolerance(double tolerance);
 
 /// Options of a deform run. Defaults in this one place (docs/deform.md says why).

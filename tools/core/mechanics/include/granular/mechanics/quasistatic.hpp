@@ -130,7 +130,7 @@ struct MechanicsOptions {
   // after this many resets of its velocity (power F . v < 0), within the same round's step budget
   // (0: never). A frictional relaxation that resets every ~10 steps is in a cycle that only a fresh
   // start leaves (above); waiting for the end of the round wasted half of all FIRE steps. Measured
-  // (FIRE steps over the run, same packings, docs/performance.md "Session 14"): 1000 spheres,
+  // (FIRE steps over the run, same packings, docs/deform.md "Relaxation first"): 1000 spheres,
   // increments 3e-4 at tolerance 1e-2: 47 033 -> 24 410 (0 / 50); 200 spheres, 1e-3 at 1e-4:
   // 80 508 -> 41 488; 48 and 200 spheres at 1e-4, 1e-6: -15 %; 1000 at 1e-4, 1e-6: +0.7 %.
   // 20 / 30 / 75 / 100 resets: 27.0 k / 27.5 k / 28.9 k / 35.6 k on the first of them.
@@ -148,11 +148,12 @@ struct MechanicsOptions {
   // 1e-2: the state reached is the hard one), where at 1e-2 all six reach 10 % with every increment
   // converged, in as many steps. compact's frictional relaxations use 0.1 (10 000 spheres at mu 0.1
   // jam in 240 s of CPU, where at 1e-2 they had not after 15 min).
-  // Session 21, with the heavier masses and the predictor below: 0.25, the floor of the frictionless
-  // relaxations (relax_under_control). Triaxial mu 0.5, 3e-4 at 1e-2, to 5 %, FIRE steps per
-  // increment at 10^3 / 10^4 spheres, floor 1e-2 / 0.1 / 0.25 / 0.5: 515 / 459 / 478 / 463 and
-  // 1 234 / 944 / 801 / 782, so N^0.38 -> N^0.22 (docs/performance.md "Session 21"); the six
-  // 48-sphere tests at 1e-4, 1e-6 all reach 10 % at 1e-2, 0.1 and 0.25 (3.43 M / 3.63 M / 3.65 M steps).
+  // With the heavier masses and the predictor below the default is 0.25, the floor of the
+  // frictionless relaxations (relax_under_control). Triaxial mu 0.5, 3e-4 at 1e-2, to 5 %, FIRE
+  // steps per increment at 10^3 / 10^4 spheres, floor 1e-2 / 0.1 / 0.25 / 0.5: 515 / 459 / 478 /
+  // 463 and 1 234 / 944 / 801 / 782, so N^0.38 -> N^0.22 (docs/deform.md "Relaxation first"); the
+  // six 48-sphere tests at 1e-4, 1e-6 all reach 10 % at 1e-2, 0.1 and 0.25 (3.43 M / 3.63 M /
+  // 3.65 M steps).
   double relaxation_first_mass_floor = 0.25;
   // At each reset of a relaxation-first FIRE round, the particles that each carry more than this
   // share of the negative power (those whose overshoot made FIRE reset) get 4x heavier, up to 64x
@@ -165,13 +166,12 @@ struct MechanicsOptions {
   // are the stiffness diagonal (Jacobi). A contact network's modes then have omega^2 <= 2 without
   // friction and <= 4 with it (a tangential mode moves both spheres and both rotations, each at
   // omega^2 = 1 in these units), and FIRE's semi-implicit Euler step is stable for omega dt < 2:
-  // dt < 1 with friction. Measured, 1000 spheres, triaxial mu 0.5: resets grow from dt_max 1.0
-  // (148 against 109 at 0.5) and FIRE diverges into resets at 1.2 (1580). 0.8 from 0.48 takes
-  // 28-40 % fewer FIRE steps than 0.5 from 0.1, but with friction the relaxation's path shapes the
-  // result: over 12 packings to 10 % the cheapest setting that agrees with our quasi-static
-  // reference gets 1.6x cheaper, and the cheapest that agrees with YADE's curves 1.2x dearer
-  // (docs/performance.md, session 26). That is no robust gain, so every caller keeps FIRE's classic
-  // 0.5 from 0.1.
+  // dt < 1 with friction. Measured, 1000 spheres, triaxial mu 0.5: resets grow from dt_max 1.0 (148
+  // against 109 at 0.5) and FIRE diverges into resets at 1.2 (1580). 0.8 from 0.48 takes 28-40 %
+  // fewer FIRE steps than 0.5 from 0.1, but with friction the relaxation's path shapes the result:
+  // over 12 packings to 10 % the cheapest setting that agrees with our quasi-static reference gets
+  // 1.6x cheaper, and the cheapest that agrees with YADE's curves 1.2x dearer (docs/deform.md,
+  // "Relaxation first"). That is no robust gain, so every caller keeps FIRE's classic 0.5 from 0.1.
   double relaxation_first_dt_max = 0.5;
   double relaxation_first_dt_start = 0.1;
   // FIRE's mixing after a restart (alpha_start) and the steps it waits before dt grows again
@@ -180,7 +180,7 @@ struct MechanicsOptions {
   // (48 851 -> 35 678), N_delay 20 a quarter more; with dt_max 0.8 the two gains do not add. Over
   // 12 packings to 10 % alpha_start 0.25 makes the packings dilate further from the quasi-static
   // limit (eps_v 1.6e-3 -> 3.4e-3 at 4e-4 / 5e-2, scatter 2.1e-3): more momentum, more sliding
-  // (docs/performance.md, session 27). Every caller keeps 0.1 and 5.
+  // (docs/deform.md, "Relaxation first"). Every caller keeps 0.1 and 5.
   double relaxation_first_alpha_start = 0.1;
   int relaxation_first_delay = 5;
   // A relaxation-first increment that repeats the last one's imposed strain from where it ended
@@ -202,11 +202,11 @@ struct MechanicsOptions {
   // no strain, so cannot be cut). Cutting stays on the quasi-static path and costs O(N) per FIRE
   // step, where a frictional Newton iteration at N = 1000 factorises a 6000-unknown LU.
   int relaxation_first_newton_after_cuts = 3;
-  // ... and then for at most this many iterations, without the relaxation fallback; and only up
-  // to this many unknowns (3000 = 500 frictional spheres): above, each frictional Newton iteration
-  // is 1-9 LU factorisations of seconds each, and at 1000 spheres even 10 iterations per cut took
-  // many minutes on one increment (session 11), so a sub-step FIRE cannot finish after max_cuts
-  // halvings ends the increment unconverged (recorded as such) instead.
+  // ... and then for at most this many iterations, without the relaxation fallback; and only up to
+  // this many unknowns (3000 = 500 frictional spheres): above, each frictional Newton iteration is
+  // 1-9 LU factorisations of seconds each, and at 1000 spheres even 10 iterations per cut took many
+  // minutes on one increment, so a sub-step FIRE cannot finish after max_cuts halvings ends the
+  // increment unconverged (recorded as such) instead.
   int relaxation_first_newton_iterations = 10;
   long relaxation_first_newton_max_unknowns = 3000;
   // A relaxed sub-step that halving does not bring closer (after two cuts, and after Newton where
@@ -215,13 +215,13 @@ struct MechanicsOptions {
   // slow local mechanism (1000 spheres at 4 % strain: a cluster of four nearly unloaded spheres,
   // contact forces 1e-5 to 1e-10 against a mean of 3e-4, creeping at dt_max through 40 rounds with the residual
   // at 2e-5..1e-4, the same at 1/1024 of the increment), and rolling back stalls the whole run on it.
-  // 0: never keep (every miss is rolled back, as before session 12).
+  // 0: never keep (every miss is rolled back).
   double relaxation_accept_factor = 100.0;
   int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)
   // deform and compact work on the particles renumbered along a space-filling curve
   // (granular/spatial_order.hpp) from this many particles on, and give them back in the input's
-  // order, so that the contact loops read neighbouring memory. Measured (session 15, triaxial
-  // mu 0.5, one thread): no gain at 10^4 spheres within the machine's +-20 % run-to-run noise
+  // order, so that the contact loops read neighbouring memory. Measured (triaxial mu 0.5, one
+  // thread): no gain at 10^4 spheres within the machine's +-20 % run-to-run noise
   // (2.9-3.7 ms per FIRE step either way), 7 % less time with 12 % more FIRE steps at 8 x 10^4.
   // Below the threshold the input order is kept, and with it every smaller run's bits.
   int spatial_order_from = 20000;

@@ -1,6 +1,7 @@
 #pragma once
 // The load-bearing part of a packing and the rigid translations of a DOF vector: what the
-// conditioning test and benchmark (issue 8) take out of K before they look at its spectrum.
+// conditioning test and benchmark (docs/robustness.md, "Conditioning") take out of K before they
+// look at its spectrum.
 #include <Eigen/Core>
 
 #include "granular/mechanics/quasistatic.hpp"
