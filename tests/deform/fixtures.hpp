@@ -46,7 +46,7 @@ const State<D>& packing(const PackingRecipe& r) {
   // The paper's equilibrated (Newton) approach, as these fixtures were made when the tests' margins
   // were measured. With compact's default FIRE approach the 64-disk fixture (seed 3) jams at
   // phi 0.856 instead of 0.834 and its mu = 0.3 shear converges only 19 of 55 increments
-  // (docs/engine.md, known gaps).
+  // (docs/engine.md, "Known limits").
   co.newton_approach = true;
   co.stall_cycles = std::min(co.stall_cycles, 4);
   try {

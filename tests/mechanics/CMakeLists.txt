@@ -1,6 +1,6 @@
-# Mechanics: contact laws, stiffness, solvers, the increment, compaction physics (issue 3).
+# Mechanics: contact laws, stiffness, solvers, the increment, compaction physics.
 granular_test(test_mechanics test_contact.cpp test_engine.cpp)
-# Thread-count independence of the engine (issue 7): one BLAS thread, so that CHOLMOD rounds the same.
+# Thread-count independence of the engine: one BLAS thread, so that CHOLMOD rounds the same.
 add_executable(test_threads test_threads.cpp)
 target_link_libraries(test_threads PRIVATE granular_mechanics granular_core GTest::gtest_main)
 gtest_discover_tests(test_threads DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine ENVIRONMENT "OPENBLAS_NUM_THREADS=1")

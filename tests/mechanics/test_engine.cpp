@@ -264,7 +264,7 @@ TEST(Classify, FloatingFrictionalTriangleAndSpanningChain) {
   for (const auto& x : st.position) ASSERT_TRUE(x.allFinite());
 }
 
-// Physics of the compacted packing (issue 3): rigid limit, isostatic, few rattlers, P on target.
+// Physics of the compacted packing: rigid limit, isostatic, few rattlers, P on target.
 TEST(Compaction, FrictionlessJammedPackingIsIsostatic) {
   const Jammed& j = jammed100();
   EXPECT_NE(j.failure.find("not reached"), std::string::npos) << j.failure;

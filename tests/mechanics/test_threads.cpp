@@ -1,13 +1,13 @@
-// Issue 7: the engine's results do not depend on the thread count. The residual's per-pair work
-// runs on threads, each particle then sums its pairs in pair order and the scalar sums go block by
-// block (engine/pair_loop.hpp; the FIRE vector passes likewise, engine/fire.cpp), so the claim
-// tested is the strongest one: the same bits for 1, 2, 3 and 5 threads. The packing is large
-// enough (8000 spheres: ~34 000 pairs, > 2 reduction blocks of 8 192; 5000 in the slower tests,
-// ~21 000) that the threaded paths are taken (checked with a print in cut_slices, session 29:
-// the 3000 spheres used before gave ~13 000 pairs, and the evaluation ran on one thread in every
-// test); 3 and 5 threads cut the pairs inside reduction blocks (5: a thread's whole
-// range inside one block), where the block's sum is finished after the loop. Newton's steps follow from K and g alone (CHOLMOD with one
-// BLAS thread, as ctest sets), so equal K and g make equal Newton iterations.
+// The engine's results do not depend on the thread count. The residual's per-pair work runs on
+// threads, each particle then sums its pairs in pair order and the scalar sums go block by block
+// (engine/pair_loop.hpp; the FIRE vector passes likewise, engine/fire.cpp), so the claim tested is
+// the strongest one: the same bits for 1, 2, 3 and 5 threads. The packing is large enough (8000
+// spheres: ~34 000 pairs, > 2 reduction blocks of 8 192; 5000 in the slower tests, ~21 000) that
+// the threaded paths are taken (checked with a print in cut_slices; 3000 spheres give ~13 000
+// pairs, too few: the evaluation then runs on one thread in every test); 3 and 5 threads cut the
+// pairs inside reduction blocks (5: a thread's whole range inside one block), where the block's sum
+// is finished after the loop. Newton's steps follow from K and g alone (CHOLMOD with one BLAS
+// thread, as ctest sets), so equal K and g make equal Newton iterations.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -24,9 +24,9 @@ using namespace granular::mechanics;
 
 namespace {
 
-// The evaluation runs on threads from 2 reduction blocks of pairs on (engine/pair_loop.hpp, 16 384 pairs): 8000
-// spheres give ~34 000 pairs, 5000 ~21 000 (3000, this file's size until session 29, gave ~13 000,
-// and every evaluation ran on one thread).
+// The evaluation runs on threads from 2 reduction blocks of pairs on (engine/pair_loop.hpp, 16 384
+// pairs): 8000 spheres give ~34 000 pairs, 5000 ~21 000 (3000 give ~13 000, and every evaluation
+// would run on one thread).
 State<3> squeezed(int n = 8000) { return squeezed_packing(n, 5); }
 
 MechanicsOptions with_threads(int t, double mu) {

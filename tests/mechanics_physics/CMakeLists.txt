@@ -1,4 +1,4 @@
-# Physics tests of the quasi-static engine (issue 3): contact laws, stiffness, solvers, lattice
+# Physics tests of the quasi-static engine: contact laws, stiffness, solvers, lattice
 # elasticity, equilibrium, rattlers, compaction. Every expected value is derived in a comment.
 # Label `engine`: run by `make test` (everything not labelled `physics`), ~2 min; not by
 # `make sanitize` (label `unit`), where the relaxation-solver and compaction tests would take long.

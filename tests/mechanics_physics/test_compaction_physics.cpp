@@ -1,11 +1,11 @@
-// Compaction physics (paper Sec. V, issue 3): small frictionless packings compressed to jamming at
+// Compaction physics (paper Sec. V): small frictionless packings compressed to jamming at
 // P R / k_n = 4e-5 (3D) and 6e-5 (2D) by run_compact.
 //
 // Expectations, derived:
 //  - Overlap: the mean contact force of an isostatic packing at jamming carrying p is
 //    f = p v_p / (2 phi R) (p = N Z f 2R / (2 d V) with Z = 2d), i.e. f = c_3 P R^2 with
 //    c_3 = 2 pi / (3 phi) ~ 3.4 in 3D; linear law: delta = f / k_n ~ 1.4e-4 R at P = 4e-5, well
-//    below the 1e-3 R the issue asks for. We check 0.4 f_ref < <delta> k_n < 2.5 f_ref and
+//    below 1e-3 R ("nearly rigid"). We check 0.4 f_ref < <delta> k_n < 2.5 f_ref and
 //    <delta> < 1e-3 R.
 //  - Isostaticity: a frictionless packing jammed at P -> 0 is isostatic on its load-bearing
 //    particles. Counting for N' non-rattlers in a periodic cell under pressure control: d (N' - 1)
@@ -91,15 +91,15 @@ TEST_P(CompactSeeds, ReachesPressureAndIsIsostatic3D) {
   if (HasFailure()) std::fprintf(stderr, "%s", log.c_str());
 }
 
-// Seeds 5 and 11: the two whose pressure-controlled equilibrium after the approach once stalled
-// (the Newton approach of session 3); seed 3 is the fixture's.
+// Seeds 5 and 11: two packings on which the pressure-controlled equilibrium after the Newton
+// approach (CompactOptions::newton_approach) was seen to stall; seed 3 is the fixture's.
 INSTANTIATE_TEST_SUITE_P(Seeds, CompactSeeds, ::testing::Values(5, 11));
 
 // The rattler fraction is an ensemble property: 16 packings of the jammed2 recipe (60 bidisperse
-// disks) with seeds 1-16. Measured (session 16, the approach that keeps its first carrying packing
-// and settles it at P by the barostat relaxation): 0-8 rattlers, 3.2 on the mean (5.3 %); the
-// earlier bracketing approach gave 0-4, 2.4 on the mean. The 1000- and 10^4-sphere packings of
-// docs/performance.md (session 16) have 1.2-2.3 % and 1.4 %: small samples have more.
+// disks) with seeds 1-16. Measured (the default approach, which keeps its first carrying packing
+// and settles it at P by the barostat relaxation): 0-8 rattlers, 3.2 on the mean (5.3 %). The
+// 1000-sphere packings have 1.2-2.3 %, the 10^4-sphere ones 1.4-1.6 % (docs/performance.md,
+// "Scaling with N"): small samples have more.
 TEST(Compaction, RattlersAreAFewPercentOnAverage2D) {
   double sum = 0.0;
   const int seeds = 16;
@@ -125,7 +125,7 @@ TEST(Compaction, RattlersAreAFewPercentOnAverage2D) {
 // 200-sphere compaction lands at 10-70 P; coming down to P a factor 3 at a time must end in the
 // same kind of state as straight to P: at P to the full tolerance (the rungs' looser tolerance
 // must not leak into the result), isostatic, and as dense within the scatter between jammed
-// packings of 200 spheres (phi 0.627-0.633 over seeds 1-3). Measured (session 22): phi 0.63333 /
+// packings of 200 spheres (phi 0.627-0.633 over seeds 1-3). Measured: phi 0.63333 /
 // 0.63340 and Z' 6.030 / 6.071 (seed 1, straight / ladder), 0.62974 / 0.62973 and 6.050 / 6.070
 // (seed 3). Whether it is faster is measured by bench/scaling_compact.py, not here.
 TEST(Compaction, BarostatLadderEndsInTheSameJammedState) {
@@ -238,10 +238,11 @@ TEST(Compaction, SpatialOrderReturnsTheInputNumbering) {
 // packing, and the coordination of the load-bearing network towards the frictional isostatic
 // bound d + 1 (mu -> inf: each contact carries d force components against d + d(d-1)/2 balance
 // equations per particle -> Z' >= d + 1). The same 48-sphere packing at mu = 0 and mu = 1. One
-// realization of 48 spheres scatters by ~0.02 in phi_J (measured on two packings: 0.620 / 0.553
-// and 0.620 / 0.508 at mu = 0 / 1; mu = 0.3 fell at 0.538 on both, so single-realization
-// monotonicity in between is not tested); Z' 5.96 / 4.18. Since session 11 the frictional compaction
-// relaxes first (compact's default): 0.6132 / 0.5146, Z' 5.96 / 4.14 (0.3 s; Newton first took ~10 s).
+// realization of 48 spheres scatters by ~0.02 in phi_J (measured with Newton first on two
+// packings: 0.620 / 0.553 and 0.620 / 0.508 at mu = 0 / 1; mu = 0.3 fell at 0.538 on both, so
+// single-realization monotonicity in between is not tested); Z' 5.96 / 4.18. With relaxation first
+// (compact's default with friction): 0.6132 / 0.5146, Z' 5.96 / 4.14 (0.3 s; Newton first takes
+// ~10 s).
 TEST(Compaction, FrictionJamsLooserTowardsIsostaticDPlusOne3D) {
   PackOptions po;
   po.dim = 3;

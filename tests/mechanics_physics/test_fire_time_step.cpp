@@ -1,5 +1,5 @@
-// Issue 7: FIRE's time step in the relaxation-first rounds (MechanicsOptions::relaxation_first_dt_max
-// and relaxation_first_dt_start). With the stiffness diagonal as masses a frictional contact
+// FIRE's time step in the relaxation-first rounds (MechanicsOptions::relaxation_first_dt_max and
+// relaxation_first_dt_start). With the stiffness diagonal as masses a frictional contact
 // network's modes have omega^2 <= 4 (a tangential mode moves two spheres and two rotations, each at
 // omega^2 = 1 in these units), and FIRE's semi-implicit Euler step is stable for omega dt < 2, so
 // dt < 1. The step only shapes the relaxation's path: what is tested is that the path still ends
@@ -8,7 +8,7 @@
 // classic one (0.5 from 0.1, every caller's), and that past the bound the larger step stops paying.
 // (Fewer steps are not robustly more accuracy per second: over 12 packings the larger step's curves
 // come closer to our quasi-static reference at one setting and stray from YADE's at another,
-// docs/performance.md, session 26.)
+// docs/deform.md, "Relaxation first".)
 #include <gtest/gtest.h>
 
 #include "triaxial_runs.hpp"
@@ -36,7 +36,7 @@ TEST(FireTimeStep, TheLargerStepEndsInBalanceInFewerFireSteps) {
   RecordProperty("fire_steps_larger", std::to_string(larger.fire_steps));
   std::printf("FIRE steps: dt_max 0.5 from 0.1: %lld; 0.8 from 0.48: %lld\n", classic.fire_steps, larger.fire_steps);
   // Measured here: 3 275 -> 2 641 (-19 %); in deform's triaxial tests of 1000 spheres 28-40 % fewer
-  // (docs/performance.md, session 26).
+  // (docs/deform.md, "Relaxation first").
   EXPECT_LT(larger.fire_steps, 0.9 * classic.fire_steps);
   expect_same_stress_and_volume(larger.state, classic.state);
 }
@@ -54,7 +54,8 @@ TEST(FireTimeStep, PastTheStabilityBoundTheLargerStepStopsPaying) {
 // it must still end every increment balanced at the same stress and volume. Over ten increments
 // from the jammed packing alpha_start 0.25 saves little (3 275 -> 3 189 FIRE steps); in deform's
 // triaxial tests of 1000 spheres to 10 % it saves a third (48 851 -> 35 678), while N_delay 20
-// costs steps in both (3 275 -> 3 509 here, 48 851 -> 62 183 there): docs/performance.md, session 27.
+// costs steps in both (3 275 -> 3 509 here, 48 851 -> 62 183 there). The 1000-sphere comparison of
+// FIRE's settings: docs/deform.md, "Relaxation first".
 TEST(FireMixing, Fire2AlphaStartEndsInBalance) {
   const TriaxialRun classic = triaxial(0.5, 0.1), mixed = triaxial(0.5, 0.1, 0.25);
   std::printf("FIRE steps: alpha_start 0.1: %lld; 0.25: %lld\n", classic.fire_steps, mixed.fire_steps);

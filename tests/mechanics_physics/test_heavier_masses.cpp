@@ -1,8 +1,9 @@
-// Issue 7: FIRE's masses made heavier, at its resets, for the spheres whose overshoot caused them
-// (MechanicsOptions::relaxation_heavy_share, engine/fire.cpp). Masses only shape
-// the path a relaxation takes, so what is tested is that the path still ends where it must: every
-// increment balanced over the whole packing, forces and torques, from the stored contacts alone
-// (triaxial_runs.hpp, without the engine), the same bits on any thread count, and the relaxation shorter.
+// FIRE's masses made heavier, at its resets, for the spheres whose overshoot caused them
+// (MechanicsOptions::relaxation_heavy_share, engine/fire.cpp). Masses only shape the path a
+// relaxation takes, so what is tested is that the path still ends where it must: every increment
+// balanced over the whole packing, forces and torques, from the stored contacts alone
+// (triaxial_runs.hpp, without the engine), the same bits on any thread count, and the relaxation
+// shorter.
 #include <gtest/gtest.h>
 
 #include "triaxial_runs.hpp"
@@ -12,9 +13,9 @@ using namespace mphys;
 
 // Ten triaxial increments of 3e-4 (mu 0.5, tolerance 1e-2), at the light mass floor (1e-2 of the
 // mean stiffness diagonal) the heavier masses were made for: a light sphere that touches a
-// neighbour overshoots. Since session 21 deform's floor is 0.25, which does much of the same: there
-// the heavier masses gain 4 % at 10^4 spheres (33 722 -> 32 261 FIRE steps over 50 increments) and
-// nothing here (3 091 -> 3 275; 1000 spheres to 5 %: 78 611 -> 79 873), docs/performance.md "Session 21".
+// neighbour overshoots. deform's floor is 0.25, which does much of the same: there the heavier
+// masses gain 4 % at 10^4 spheres (33 722 -> 32 261 FIRE steps over 50 increments) and nothing here
+// (3 091 -> 3 275; 1000 spheres to 5 %: 78 611 -> 79 873).
 TriaxialRun triaxial(double heavy_share, int threads) {
   MechanicsOptions o = frictional_triaxial_options();
   o.threads = threads;

@@ -1,9 +1,9 @@
-// Issue 7: an increment that repeats the last one's imposed strain starts from the affine motion
-// plus a share of the last increment's non-affine motion (MechanicsOptions::predictor, increment.cpp
+// An increment that repeats the last one's imposed strain starts from the affine motion plus a
+// share of the last increment's non-affine motion (MechanicsOptions::predictor, increment.cpp
 // advance). The start only shapes the path a relaxation takes, so what is tested is that the path
 // still ends where it must: every increment balanced over the whole packing, forces and torques,
-// from the stored contacts alone (triaxial_runs.hpp, without the engine), the same stress and volume, in
-// fewer FIRE steps; and that the memory is used only where it applies.
+// from the stored contacts alone (triaxial_runs.hpp, without the engine), the same stress and
+// volume, in fewer FIRE steps; and that the memory is used only where it applies.
 #include <gtest/gtest.h>
 
 #include "triaxial_runs.hpp"
@@ -37,7 +37,8 @@ bool same_bits(const State<3>& a, const State<3>& b) {
 // packing rearranges, so the last increment's motion is only a partial guide. What must hold is
 // that every increment still ends balanced, at the same stress and volume. (The step counts are
 // recorded: over ten increments they scatter by +-15 %; over 34, 16 743 -> 13 783 FIRE steps,
-// and 9 243 -> 6 335 at 10^4 spheres over ten, at the mass floor 1e-2, docs/performance.md "Session 20".)
+// and 9 243 -> 6 335 at 10^4 spheres over ten, at the mass floor 1e-2: docs/deform.md, "The
+// predictor".)
 TEST(Predictor, TriaxialIncrementsEndInBalanceAtTheSameStressAndVolume) {
   const TriaxialRun affine = triaxial(0.0), predicted = triaxial(0.5);
   RecordProperty("fire_steps_affine", std::to_string(affine.fire_steps));
@@ -49,9 +50,9 @@ TEST(Predictor, TriaxialIncrementsEndInBalanceAtTheSameStressAndVolume) {
 // non-affine motion nearly repeats the last one's and the predicted start is closer to balance.
 // Measured at the mass floor 1e-2, where the predictor was made and is tested: 2 037 -> 1 517 FIRE
 // steps over ten increments (1 519 with the whole last motion, predictor 1: what is left is the
-// last motion's own error at the tolerance, not its share). At deform's floor since session 21
-// (0.25), which shortens the same tails, 1 887 -> 1 616 here; over a 10^4-sphere triaxial test to
-// 5 % the predictor still saves 10 % there (docs/performance.md "Session 21").
+// last motion's own error at the tolerance, not its share). At deform's floor (0.25), which
+// shortens the same tails, 1 887 -> 1 616 here; over a 10^4-sphere triaxial test to 5 % the
+// predictor still saves 10 % there.
 TEST(Predictor, NearlyLinearIncrementsRelaxInFewerFireSteps) {
   auto at_light_floor = [](double predictor) {
     MechanicsOptions o = triaxial_options(predictor, 1e-4);

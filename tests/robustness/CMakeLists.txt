@@ -1,8 +1,9 @@
 # Robustness. The pytest files of this folder run the real tools from `make test`
 # (pytest tests/robustness), not from ctest.
 
-# Conditioning near jamming (issue 8): zero modes of K and the iterative solvers on a barely rigid
-# 3D packing made on the fly (label unit: in make test and make sanitize; ~N s Release).
+# Conditioning near jamming (docs/robustness.md): zero modes of K and the iterative solvers on a
+# barely rigid 3D packing made on the fly (label unit: in make test and make sanitize; ~N s
+# Release).
 granular_test(test_conditioning test_conditioning.cpp)
 target_link_libraries(test_conditioning PRIVATE granular_mechanics granular_core)
 

@@ -1,4 +1,4 @@
-// Conditioning near jamming (issue 8): on one small frictionless 3D packing equilibrated at a low
+// Conditioning near jamming (docs/robustness.md, "Conditioning"): on one small frictionless 3D packing equilibrated at a low
 // pressure (barely rigid, Z' - 2D small), the zero modes of K are the ones the physics predicts
 // and the iterative solvers still reach the requested residual on the shifted K and agree with the
 // direct solver.

@@ -1,8 +1,9 @@
-// The linear solvers say nothing on stdout/stderr (issue 8, docs/robustness.md finding 4): the
-// tools' contract is ONE stderr line on failure, and compaction of small 2D packings used to flood
-// it with "CHOLMOD warning: matrix not positive definite" lines while the engine retried, as it
-// should, with CHOLMOD's LDL^T. Here an indefinite matrix dense enough for CHOLMOD's supernodal
-// factorisation (where that warning came from) and a simplicial one go through every solver; the
+// The linear solvers say nothing on stdout/stderr (docs/robustness.md, finding 4): the tools'
+// contract is ONE stderr line on failure, and at its default print level CHOLMOD floods the
+// compaction of small 2D packings with "CHOLMOD warning: matrix not positive definite" lines while
+// the engine retries, as it should, with CHOLMOD's LDL^T (solvers.cpp sets the print level to 0).
+// Here an indefinite matrix dense enough for CHOLMOD's supernodal factorisation (where that
+// warning comes from) and a simplicial one go through every solver; the
 // captured stdout and stderr must stay empty, and the CHOLMOD solver must still solve it (LDL^T).
 #include <gtest/gtest.h>
 

@@ -13,8 +13,8 @@ namespace {
 // when the relative translation dl = du_j - du_i turns the contact (the normal force, the tangent
 // plane the tangential force is kept in, the lever arms of the torques, and the rotation term of
 // Delta): dg_i = Ci dl, dg_j = Cj dl, and the force on j changes by Gf dl. Derived in
-// docs/engine.md ("Geometric stiffness"); checked against finite differences of the residual
-// (tests/mechanics_physics/test_stiffness.cpp). Non-symmetric when f_t != 0.
+// docs/engine.md ("Formulation", geometric stiffness); checked against finite differences of the
+// residual (tests/mechanics_physics/test_stiffness.cpp). Non-symmetric when f_t != 0.
 template <int D, int ND, class Eval>
 void geometric_blocks(const Eval& e, double Ri, double Rj, bool sticky, const Eigen::Matrix<double, D, ND>& Bi,
                       const Eigen::Matrix<double, D, ND>& Bj, Mat<D>& Gf, Eigen::Matrix<double, ND, D>& Ci,

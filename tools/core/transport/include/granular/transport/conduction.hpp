@@ -1,6 +1,6 @@
 #pragma once
 // Effective conductivity of a periodic resistor network of particles (paper Sec. VI, eqs. 8-14,
-// 17; METHOD.md "Conduction").
+// 17; docs/transport.md, "Formulation").
 //
 // Formulation (the sign conventions used everywhere in transport):
 //  - A mean field G = -<grad phi> drives the current. Particle potentials are
