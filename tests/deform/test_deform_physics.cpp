@@ -1,4 +1,4 @@
-// Physics of deform (issue 4): equilibrium, stress control, Coulomb cone and overlaps at every
+// Physics of deform: equilibrium, stress control, Coulomb cone and overlaps at every
 // converged increment; objectivity; exact resume; the trends of Figs. 12-14 and 17-20 on small
 // seeded ensembles. Margins are stated next to each assertion with what was measured.
 #include <gtest/gtest.h>
@@ -50,7 +50,8 @@ const Row<D>& at(const std::vector<Row<D>>& rows, double t) {
   return *best;
 }
 
-// The equilibrium checks of issue 4, on every converged row of a run.
+// The equilibrium checks (force and torque balance, controlled stresses, stress symmetry, Coulomb
+// cone, overlaps), on every converged row of a run.
 template <int D>
 void check_rows(const DeformOptions& o, const std::vector<Row<D>>& rows, int n_particles, bool hydrostatic_start) {
   const double P = o.pressure_for(D);
@@ -195,8 +196,9 @@ TEST_P(EquilibrateWays, EveryConvergedIncrementIsInEquilibrium3DTriaxial) {
 
 // With relaxation first, --tolerance is the relaxation's stop too: a looser balance costs fewer FIRE
 // steps (measured, 48 spheres to 2 %: 133 000 at 1e-4 against 250 000 at 1e-6) and is still met,
-// checked from the stored contacts. (Until session 10's fix the relaxation stopped at the smaller of
-// the force and stress tolerances, so a looser force tolerance changed nothing.)
+// checked from the stored contacts. (The relaxation stops at the force tolerance for the forces and
+// torques and at the stress tolerance for the controlled stresses; were it to stop at the smaller
+// of the two, a looser force tolerance would change nothing.)
 TEST(DeformPhysics, LooserToleranceRelaxesLessAndIsMet) {
   const State<3>& s = packing<3>({48, 1});
   long long steps[2] = {0, 0};
@@ -218,13 +220,13 @@ TEST(DeformPhysics, LooserToleranceRelaxesLessAndIsMet) {
 }
 
 // A FIRE round that keeps resetting its velocity is in a cycle (a frictional relaxation: the power
-// changes sign every ~10 steps and dt shrinks). Its cause was the mass floor (1e-2 of the mean
-// stiffness diagonal: a light sphere that touches a neighbour during the round is unstable at
-// dt_max; deform keeps it, compact floors at 0.1) and since session 14 a round starts again from
-// rest after 50 resets. Each fix alone and both together must meet the tolerance at every increment in
-// fewer FIRE steps than the session-10 FIRE (here 22 254 -> 13 458 with the restart alone; in the
-// benchmarks 2.6x fewer at 1000 spheres, increments 3e-4, tolerance 1e-2; docs/performance.md,
-// Session 14).
+// changes sign every ~10 steps and dt shrinks). A low mass floor causes it (at 1e-2 of the mean
+// stiffness diagonal a light sphere that touches a neighbour during the round is unstable at
+// dt_max; compact floors at 0.1, deform at 0.25), and a round starts again from rest after 50
+// resets (relaxation_first_cycle_resets). The restart alone (floor 1e-2) and the restart with the
+// floor 0.1 must meet the tolerance at every increment in fewer FIRE steps than FIRE with neither
+// (floor 1e-2, no restart): here 22 254 -> 13 458 with the restart alone; in the benchmarks 2.6x
+// fewer at 1000 spheres, increments 3e-4, tolerance 1e-2.
 TEST(DeformPhysics, FireCycleFixesMeetTheToleranceInFewerSteps) {
   const State<3>& s = packing<3>({48, 1});
   struct Case {
@@ -240,12 +242,12 @@ TEST(DeformPhysics, FireCycleFixesMeetTheToleranceInFewerSteps) {
     o.mechanics.tolerance = 1e-4;
     o.mechanics.relaxation_first_mass_floor = c.floor;
     o.mechanics.relaxation_first_cycle_resets = c.resets;
-    // The cycle restart and the floor themselves: the heavier masses of session 19 (deform's
-    // default) leave FIRE too few resets to restart after (tests/mechanics_physics/test_heavier_masses.cpp).
+    // The cycle restart and the floor themselves: the heavier masses (deform's default) leave FIRE
+    // too few resets to restart after (tests/mechanics_physics/test_heavier_masses.cpp).
     o.mechanics.relaxation_heavy_share = 0.0;
-    // And the affine start the fixes were made for: from deform's predictor (session 20) no round of
-    // this run reaches 50 resets, so the restart changes nothing (12 343 FIRE steps with it and
-    // without; 11 860 at floor 0.1) and the test would measure nothing (session 26).
+    // And the affine start: from deform's predictor no round of this run reaches 50 resets, so the
+    // restart changes nothing (12 343 FIRE steps with it and without; 11 860 at floor 0.1) and the
+    // test would measure nothing.
     o.mechanics.predictor = 0.0;
     o.strain = 1e-2;
     o.increment = 3e-4;
@@ -264,10 +266,9 @@ TEST(DeformPhysics, FireCycleFixesMeetTheToleranceInFewerSteps) {
 // iteration) only once it has been cut relaxation_first_newton_after_cuts times. With a FIRE budget
 // too small for a whole 1e-3 increment (one round of 400 steps), cutting alone must still reach the
 // strain, every increment in equilibrium, without a single linear solve; with the threshold at 0,
-// Newton takes over at once (the session-10 behaviour, which at N = 1000 spent minutes in SparseLU
-// on one sub-step). Rounds beyond the budget while the residual still falls steadily
-// (relaxation_first_max_rounds) make the cuts unnecessary. Above
-// relaxation_first_newton_max_unknowns Newton never takes over.
+// Newton takes over at once (which at N = 1000 spends minutes in SparseLU on one sub-step). Rounds
+// beyond the budget while the residual still falls steadily (relaxation_first_max_rounds) make the
+// cuts unnecessary. Above relaxation_first_newton_max_unknowns Newton never takes over.
 TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
   const State<3>& s = packing<3>({48, 1});
   struct Case {
@@ -285,11 +286,11 @@ TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
     o.strain = 3e-3;
     o.increment = 1e-3;
     o.mechanics.relaxation_first_steps = 400;
-    // The hand-over logic alone, on the FIRE it was built with (session 10): a cycle restart (50
-    // resets) inside a 400-step round spends the round's steps accelerating from rest again, and the
-    // heavier mass floor of session 14 slows the few light spheres that a 400-step round then
-    // leaves short at any sub-step size: the budget is then not "merely short" but too short. The
-    // heavier masses of session 19 do the same to the spheres they make heavier.
+    // The hand-over logic alone, on FIRE without the cycle restart, the higher mass floor or the
+    // heavier masses: a cycle restart (50 resets) inside a 400-step round spends the round's steps
+    // accelerating from rest again, and a higher mass floor slows the few light spheres that a
+    // 400-step round then leaves short at any sub-step size: the budget is then not "merely short"
+    // but too short. The heavier masses do the same to the spheres they make heavier.
     o.mechanics.relaxation_first_cycle_resets = 0;
     o.mechanics.relaxation_first_mass_floor = 1e-2;
     o.mechanics.relaxation_heavy_share = 0.0;
@@ -322,7 +323,8 @@ TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
 // residual) instead of stalling the run (one that halving cures is never kept: see the test above). Scene: a tolerance
 // below the round-off floor of the relaxation (48 spheres reach ~1e-11 relative, whatever the
 // sub-step), the natural "cutting does not help" case; at 1000 spheres the same rule carries the
-// 1e-4 reference past a creeping cluster of nearly unloaded spheres (docs/deform.md, session 12).
+// 1e-4 reference past a creeping cluster of nearly unloaded spheres (docs/deform.md,
+// "Non-convergence").
 TEST(DeformPhysics, NearMissThatCuttingCannotCureIsKeptAndFlagged) {
   const State<3>& s = packing<3>({48, 1});
   auto run = [&](double factor, double strain) {
@@ -397,12 +399,13 @@ TEST(DeformPhysics, PowerLawContactsAndMeanPressureTriaxial) {
 // Row 0 (consolidation to P I) runs with the test's friction and the input's contact history, so
 // a frictionally prepared loose packing keeps its density. 48 spheres jammed at mu_prep = 0.3
 // (compaction approach only): measured phi 0.5396 as prepared, 0.5423 after consolidation at
-// mu = 0.3 (q/p 0.61 -> 0); the old frictionless consolidation (GRANULAR_FRICTIONLESS_CONSOLIDATION=1)
-// took it to 0.7405 with Z = 12. The prepared packing itself depends on the machine's round-off
-// (CPU, BLAS), and so does how much it settles: 0.5475 -> 0.5530 on a Skylake-X with the reference
-// BLAS, 0.5501 -> 0.5607 there with serial OpenBLAS. The margin, 0.02, is a tenth of what the
-// frictionless consolidation does (+0.20), so the test still fails if friction is dropped. Since
-// session 11 the compaction relaxes first: prepared at 0.5636, 0.5687 after consolidation.
+// mu = 0.3 (q/p 0.61 -> 0); consolidated without friction it went to 0.7405 with Z = 12. The
+// prepared packing itself depends on the machine's round-off (CPU, BLAS), and so does how much it
+// settles: 0.5475 -> 0.5530 on a Skylake-X with the reference BLAS, 0.5501 -> 0.5607 there with
+// serial OpenBLAS. The margin, 0.02, is a tenth of what the frictionless consolidation does
+// (+0.20), so the test still fails if friction is dropped. The figures above are from a
+// Newton-first compaction; with the compaction relaxing first (compact's default with friction):
+// prepared at 0.5636, 0.5687 after consolidation.
 TEST(DeformPhysics, FrictionalConsolidationKeepsThePreparedDensity) {
   const State<3>& s = packing<3>({48, 1, 0.66, 0.3, 0});
   mechanics::MechanicsOptions mo;
@@ -425,7 +428,7 @@ TEST(DeformPhysics, FrictionalConsolidationKeepsThePreparedDensity) {
 }
 
 // ------------------------------------------------------------------------------------------------
-// Objectivity of the step itself (issue 4): the engine's residual g, its Newton matrix K and the
+// Objectivity of the step itself: the engine's residual g, its Newton matrix K and the
 // stress of a frictional sheared state transform as they must under a rigid rotation Q of the
 // whole state (cell, positions, rotations, tangential forces and their reference history):
 // g' = Q_b g, K' = Q_b K Q_b^T, sigma' = Q sigma Q^T, with Q_b = diag(Q, Q) per sphere (rotations
@@ -520,7 +523,7 @@ void check_step_objectivity(const State<D>& jammed, const Mat<D>& Q) {
   // K: the stiffness of a smoothed-touch contact, k_0 (delta + eps) / eps, is known to
   // k_0 eps_mach L / eps ~ 2e-8 (eps ~ 1e-7 R, L ~ 10 R), and the direction trial / |trial| of a
   // sliding contact with a small trial force to eps_mach L k_t / |trial|. So K is compared with its
-  // own round-off sensitivity (the jittered copy). Measured (session 7, one BLAS thread):
+  // own round-off sensitivity (the jittered copy). Measured (one BLAS thread):
   // 2D (64 disks, 15 of 98 contacts sliding): g 7.6e-15 (jitter 2.7e-14), K 9.7e-9 (jitter 4.2e-9;
   // with touch_smoothing = 0, at 0.7 rad: 3.3e-15), sigma 4.5e-16 p; 3D (48 spheres, 7 of 114 sliding): g 6.5e-15
   // (1.8e-14), K 6.5e-11 (2.7e-10), sigma 7.3e-16 p.
@@ -552,18 +555,18 @@ TEST(DeformPhysics, StepIsObjectiveResidualStiffnessAndStress) {
   }
 }
 
-// A rigid rotation of the whole assembly changes no stress invariant (issue 4), along a run. The
+// A rigid rotation of the whole assembly changes no stress invariant, along a run. The
 // step itself is objective to round-off (StepIsObjectiveResidualStiffnessAndStress); what a run
 // adds is the path, and frictional paths amplify round-off:
 //  - Frictionless: the equilibrium of an increment is a minimum of the enthalpy, unique away from
 //    instabilities, and it carries no history but the positions, so the rotated copy follows the
 //    same path: p, q/p, eps_v, the contact count and R sigma R^T agree to 1e-9 (eps_v 1e-12).
-//    Measured (session 7, one BLAS thread, 40 increments of 5e-4 to 2 %, tolerance 1e-9): 3D (48
+//    Measured (one BLAS thread, 40 increments of 5e-4 to 2 %, tolerance 1e-9): 3D (48
 //    spheres, triaxial) every row, max |d q/p| 1.8e-12; 2D (64 disks, simple shear) 40 of 41 rows,
 //    max 6e-11 there (Newton paths differing from row 16 on, 821 vs 348 iterations, and meeting
 //    again), while at row 26 (1.3 %) the copies took neighbouring equilibria of an
 //    instability (132 vs 133 contacts, |d q/p| 8.1e-5, |d eps_v| 5.7e-9) and were together again
-//    at the next row. On a Skylake-X (session 9, reference BLAS) the 3D copies agreed to 1e-9 for 32
+//    at the next row. On a Skylake-X (reference BLAS) the 3D copies agreed to 1e-9 for 32
 //    of 41 rows and then took different branches at row 32 (|d q/p| up to 0.23). Asserted: >= 75 %
 //    of the rows agree to 1e-9, the rows up to the first split (|d q/p| >= 1e-3 or |d eps_v| >=
 //    1e-6) are >= 75 % of the run, and after it the curves differ by no more than two
@@ -579,9 +582,10 @@ TEST(DeformPhysics, StepIsObjectiveResidualStiffnessAndStress) {
 //    up to 0.47). 2D simple shear at mu = 0.3 (64 disks) is worse: already the first increment ends
 //    on another equilibrium (|d q/p| 7.6e-3 for the rotated copy, 2e-3 to 0.17 for jittered ones),
 //    which is why the frictional case here is 3D. Neither the total-increment return map
-//    (GRANULAR_TOTAL_HISTORY: the first 2D increment did not converge in 2440 iterations and 11
-//    cuts) nor contact pairs sorted by particle ids (the unrotated 3D run itself moved by 0.28 in q/p at
-//    the 4th increment, from summation order alone) made the paths reproducible.
+//    (TangentialHistory::kPerIncrement: the first 2D increment did not converge in 2440
+//    iterations and 11 cuts) nor contact pairs sorted by particle ids (the unrotated 3D run itself
+//    moved by 0.28 in q/p at the 4th increment, from summation order alone) made the paths
+//    reproducible.
 //    So the frictional run is held to: the first increment agrees to 1e-7 (the equilibrium is
 //    the same root; 100 x the measured worst), and over the run (1 %) the rotated copy is no
 //    farther from the original than two independent realizations are from each other, sqrt(2)
@@ -862,12 +866,12 @@ std::pair<double, double> rate_mean_se(const std::vector<std::vector<Row<3>>>& r
 
 // Figs. 12-14: simple shear of dense 48-sphere packings at mu = 0.3, 0.5 (2 realizations, to 4 %)
 // and mu = 0 (4 realizations, to 8 %: frictionless runs are cheap, and their eps_v needs them).
-// Session 10 (relaxation first with friction, 55 s on one core): eps_v(4 %) -0.0022 / +0.0118 /
+// Measured (relaxation first with friction, 55 s on one core): eps_v(4 %) -0.0022 / +0.0118 /
 // +0.0139 and q/p over [2 %, 4 %] 0.403 / 0.980 / 1.050 for mu = 0 / 0.3 / 0.5; Z 6.0 -> 4.35 (mu 0.3)
 // and 4.08 (mu 0.5) at 1 %, 4.52 / 4.08 after; dilatancy rates r0 = -0.054 (se 0.116),
 // r3 = +0.309, r5 = +0.375 (se 0.094).
 //
-// Frictionless dilatancy, as measured (session 7, one BLAS thread; seeds 1-6 to 12 % and mu = 0.5
+// Frictionless dilatancy, as measured (one BLAS thread; seeds 1-6 to 12 % and mu = 0.5
 // seeds 1-6 to 6 %, same recipe): a frictionless eps_v(gamma) is a random walk of discrete events,
 // not a smooth curve. Between instabilities (Newton-only increments) it dilates a little; every
 // jump larger than 2e-3 in one increment is a compaction, and every one happened in an increment
@@ -878,18 +882,18 @@ std::pair<double, double> rate_mean_se(const std::vector<std::vector<Row<3>>>& r
 // ordered) and then dilated back slowly (rate +0.77 over [2, 4 %]). So the dilatancy rate of one
 // 48-sphere run over a 2 % window scatters by sd 0.39 over seeds 1-6 (0.11 over seeds 1-4), over
 // [2, 8 %] by 0.15 (seeds 1-4), while a mu = 0.5
-// run dilates smoothly at 0.267 (sd 0.086 over 6 seeds, every seed 0.17-0.37). The old test bound
-// (|change over [2 %, 4 %]| of the 2-seed mean < max(0.5 x the mu = 0.5 change, 2e-3)) was
-// therefore chance: the standard error of that mean is 0.006, three times the bound (measured
-// 0.0027 in session 6, -0.0002 now, with the same seeds).
-// The test now asks, with the rates' ensemble mean r and standard error se:
+// run dilates smoothly at 0.267 (sd 0.086 over 6 seeds, every seed 0.17-0.37). A bound on the
+// change over [2 %, 4 %] of the 2-seed mean (< max(0.5 x the mu = 0.5 change, 2e-3)) would
+// therefore be chance: the standard error of that mean is 0.006, three times such a bound (two
+// builds of the engine gave 0.0027 and -0.0002 with the same seeds).
+// The test asks instead, with the rates' ensemble mean r and standard error se:
 //  - mu = 0 flat within its scatter: |r0| <= 3 se0 over [2 %, 8 %] (measured r0 = +0.025,
 //    se0 = 0.073: 0.34 se0; 3 se0 is the two-sided 94 % level of Student's t with 3 dof);
 //  - and far from the frictional rate: r0 < r5 / 2, r5 over [2 %, 4 %] (measured r5 = 0.270 from
 //    seeds 1, 2). This is the one that fails if frictionless shear dilated like the frictional one;
 //    its margin is 1.5 se0, so a change that re-draws the chaotic paths (round-off order) fails it
 //    with a probability of the order of 10 %: the cure then is more realizations, not a wider
-//    bound. 145 s CPU on one core (session 7; it was ~7 min before the session-6 engine fixes).
+//    bound. 145 s CPU on one core.
 TEST(DeformPhysics, FrictionDilatancyStrengthAndCoordination) {
   const double gmax = 0.04, gmax0 = 0.08;
   const std::vector<double> mus{0.0, 0.3, 0.5};
@@ -989,11 +993,10 @@ double peak_ratio(const std::vector<Row<3>>& rows) {
 // Figs. 17-20: triaxial compression (sigma_2 = sigma_3 = P, mu = 0.15) of loose and dense packings,
 // 48 spheres, 4 realizations each (seeds 1-4), to 5 % in increments of 5e-4. Loose: jammed by
 // frictional compaction at mu_prep = mu = 0.15 (approach only; row 0 consolidates with friction, so
-// it stays loose); dense: frictionless compaction with shear cycles. Until session 9 this was one
-// realization, and its strength trends did not hold on another machine (docs/performance.md,
-// Session 9); with relaxation first (session 10) the 8 runs take 62 s on one core, and the test
-// asks the ensemble. Since session 11 the loose packings are prepared with relaxation first too
-// (compact's default), 22 s for all 8 runs. Measured (session 11, per seed; mean, standard error):
+// it stays loose); dense: frictionless compaction with shear cycles. The test asks the ensemble:
+// one realization's strength trends do not hold on another machine (its round-off takes another
+// path). With relaxation first in deform and in the loose packings' compaction (compact's default
+// with friction) the 8 runs take 22 s on one core. Measured (per seed; mean, standard error):
 //   phi0 loose 0.579 0.581 0.590 0.600 (0.587) -> 0.596 at 5 %; dense 0.620 0.613 0.621 0.619 (0.618) -> 0.608
 //   eps_v(5 %) loose -0.0026 -0.0223 -0.0178 -0.0133 (-0.0140, 0.0042); dense +0.0139 +0.0270 +0.0173 +0.0069 (+0.0163, 0.0042)
 //   q/p [1, 2.5 %] loose 0.501 0.298 0.662 0.789 (0.562, 0.106); dense 0.663 0.913 0.777 0.505 (0.714, 0.086)
@@ -1044,10 +1047,10 @@ TEST(DeformPhysics, DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens) 
 
 // Figs. 18-20 with a loose state that is loose: triaxial at mu = 0.5 (sigma_2 = sigma_3 = P), 48
 // spheres, seeds 1-4, to 10 % in increments of 1e-3. Loose: jammed by frictional compaction at
-// mu_prep = mu = 0.5 with relaxation first (compact's default since session 11: phi0 ~0.53-0.57,
+// mu_prep = mu = 0.5 with relaxation first (compact's default with friction: phi0 ~0.53-0.57,
 // the random loose packing of DEM); dense: the frictionless compaction with shear cycles. The loose
 // packings contract and harden while the dense ones dilate, peak and soften, and both end near one
-// density and one stress ratio (the critical state). Measured (session 11; mean, standard error):
+// density and one stress ratio (the critical state). Measured (mean, standard error):
 //   phi0 loose 0.538 0.546 0.557 0.567 (0.552, 0.007); dense 0.620 0.613 0.621 0.619 (0.618, 0.002)
 //   phi [8, 10 %] loose 0.576 (0.002), dense 0.593 (0.006): the gap closes from 0.066 to 0.017
 //   eps_v(10 %) loose -0.067 -0.051 -0.035 -0.024 (-0.044, 0.010); dense (+0.042, 0.008)

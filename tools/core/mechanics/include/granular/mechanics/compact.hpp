@@ -59,7 +59,7 @@ struct CompactOptions {
   // factor this apart, each relaxed to fire_approach_tolerance, the last (P) to the full tolerance
   // (compact.cpp settle_by_relaxation says why); <= 1: straight to P.
   double barostat_ladder_ratio = 3.0;
-  bool newton_approach = false;       // frictionless approach by Newton (as before FIRE; benchmarks)
+  bool newton_approach = false;       // frictionless approach by Newton (the paper's; --approach newton)
   // Frictional compaction: every increment relaxes first (auto, the default; 48 spheres at
   // mu 0.15: 0.14 s against 10.5 s Newton first, and looser, phi 0.572 against 0.589: the friction
   // law integrated along the relaxation path, as in DEM) or is Newton's (newton, the paper's loop).
