@@ -58,10 +58,10 @@ const State<D>& packing(const PackingRecipe& r) {
   mechanics::MechanicsOptions mo;
   mo.reference_pressure = co.pressure.value_or(mechanics::default_compact_pressure(D));
   const auto m = mechanics::measure(s, mo);
-  if (!(m.pressure > 0.2 * mo.reference_pressure))
+  if (!(m.pressure > 0.2 * *mo.reference_pressure))
     throw std::runtime_error("test packing (n " + std::to_string(r.n) + ", seed " + std::to_string(r.seed) +
                              ", phi target " + std::to_string(r.phi) + ", mu " + std::to_string(r.mu_compact) +
-                             ") is not jammed at P: p/P = " + std::to_string(m.pressure / mo.reference_pressure) +
+                             ") is not jammed at P: p/P = " + std::to_string(m.pressure / *mo.reference_pressure) +
                              ", phi " + std::to_string(m.solid_fraction));
   return cache.emplace(r.key(), std::move(s)).first->second;
 }

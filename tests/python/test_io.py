@@ -154,7 +154,7 @@ def test_real_rdf_and_conduct_files(tmp_path, tool):
     # our own mean field from the file's conductances and branch vectors equals conduct's (SI units)
     from granular_analysis.theory import contact
     c = io.contacts_of_frame(k, -1)
-    rm = float(json.loads(k.attrs["provenance_options"])["radius_m"])
+    rm = float(k.attrs["param_radius_m"])  # the physical radius conduct used
     vol = abs(np.linalg.det(k["edges"].values[-1])) * rm ** 3
     g = np.nan_to_num(c["contact_conductance"].values, nan=0.0, posinf=0.0)
     ours = contact.meanfield_conductivity(g, io.branch_vectors(k, -1) * rm, vol)

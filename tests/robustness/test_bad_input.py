@@ -44,8 +44,8 @@ def _alien(src, dst):
         f["x"] = [1, 2, 3]
 
 
-def _schema2(src, dst):
-    copy_edit(src, dst, lambda f: f.attrs.modify("granular_schema", 2))
+def _schema_from_the_future(src, dst):
+    copy_edit(src, dst, lambda f: f.attrs.modify("granular_schema", 99))
 
 
 def _empty(src, dst):
@@ -66,7 +66,7 @@ BROKEN = {
     "truncated": (_truncated, ["truncated", "corrupt", "cannot", "not an HDF5"]),
     "header-only": (_header_only, ["truncated", "corrupt", "cannot", "not an HDF5"]),
     "alien-hdf5": (_alien, ["granular_schema"]),
-    "schema-2": (_schema2, ["schema"]),
+    "schema-99": (_schema_from_the_future, ["schema"]),
 }
 
 

@@ -36,7 +36,9 @@ def test_bench_threads_times_every_stage_at_every_thread_count_and_exits_0(jamme
 
 
 def test_bench_solvers_solves_with_each_solver_and_exits_0(jammed):
-    p = run("bench_solvers", jammed, "--tile", "1", "--budget", "5", "--solvers", "cholmod,cg,relaxation")
+    # The iteration cap comes from a timed probe: a budget far above what this 180-unknown system needs
+    # (Southwell relaxation: ~4 M relaxations, ~4 s) keeps a loaded machine from cutting it short.
+    p = run("bench_solvers", jammed, "--tile", "1", "--budget", "60", "--solvers", "cholmod,cg,relaxation")
     r = rows(p.stdout)
     assert {x["solver"] for x in r} == {"cholmod", "cg", "relaxation"}
     # every solver reaches the direct solution's energy norm within the iterative tolerance

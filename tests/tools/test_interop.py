@@ -23,7 +23,7 @@ def test_h5md_layout(tmp):
     run("pack", "--n", "40", "--phi", "0.2", "--out", tmp / "a.h5")
     with h5py.File(tmp / "a.h5") as f:
         assert list(f["h5md"].attrs["version"]) == [1, 1]
-        assert f.attrs["granular_schema"] == 1
+        assert f.attrs["granular_schema"] == 2
         assert f.attrs["granular_kind"] == "state"
         box = f["particles/trajectory/box"]
         assert box.attrs["dimension"] == 3

@@ -101,7 +101,8 @@ def tool_files(tmp_path_factory):
         dense = d / f"compact{dim}d.h5"
         run_tool("compact", loose, "--phi", phi_cap, "--stop-at-jamming", "--pressure", "1e-3", "--out", dense)
         with h5py.File(dense) as f:
-            if f["parameters"].attrs.get("jammed", "0") not in ("1", b"1"):
+            jammed = f["parameters"].attrs.get("jammed", 0)  # an integer (schema 2) or "1"/"0" (schema 1)
+            if int(jammed.decode() if isinstance(jammed, bytes) else jammed) != 1:
                 pytest.fail(f"compact did not jam the {dim}D fixture {loose} at P = 1e-3")
         files["compact" + suffix] = dense
         run_tool("deform", dense, "--mode", "simple-shear", "--strain", "0.002", "--increment", "1e-3",

@@ -34,7 +34,7 @@ std::string num(double v) {
 struct Run {
   io::Provenance prov;
   std::string options;                               // the effective options (JSON) that must match
-  std::map<std::string, std::string> resume_params;  // resume_count, resume_command_lines
+  io::Parameters resume_params;                      // resume_count, resume_command_lines
   const mech::CompactResume<2>* resume2 = nullptr;
   const mech::CompactResume<3>* resume3 = nullptr;
   fs::path out;
@@ -82,16 +82,16 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
   compact_file::add_history(m, r);
   stamp(m);
   const auto& f = r.final;
-  m.parameters["solid_fraction"] = num(r.phi);
-  m.parameters["pressure"] = num(r.pressure_target);
-  m.parameters["pressure_carried"] = num(r.pressure);
-  m.parameters["jammed"] = r.jammed ? "1" : "0";
-  m.parameters["converged"] = r.converged ? "1" : "0";
-  m.parameters["coordination"] = num(f.z);
-  m.parameters["coordination_nonrattler"] = num(f.z_nonrattler);
-  m.parameters["rattlers"] = std::to_string(f.rattlers);
-  m.parameters["mean_overlap"] = num(f.mean_overlap);
-  m.parameters["compaction_mu"] = num(opt.mechanics.mu);
+  m.parameters["solid_fraction"] = r.phi;
+  m.parameters["pressure"] = r.pressure_target;
+  m.parameters["pressure_carried"] = r.pressure;
+  m.parameters["jammed"] = r.jammed;
+  m.parameters["converged"] = r.converged;
+  m.parameters["coordination"] = f.z;
+  m.parameters["coordination_nonrattler"] = f.z_nonrattler;
+  m.parameters["rattlers"] = f.rattlers;
+  m.parameters["mean_overlap"] = f.mean_overlap;
+  m.parameters["compaction_mu"] = opt.mechanics.mu;
   m.parameters["compaction_equilibrate"] = std::string(mech::to_string(opt.equilibrate));
   if (!r.note.empty()) m.parameters["note"] = r.note;
   std::ostringstream os;
@@ -207,13 +207,16 @@ int main(int argc, char** argv) {
                         {"shear_amplitude", opt.shear_amplitude}, {"cycles", opt.max_cycles},
                         {"stop_at_jamming", opt.stop_at_jamming}, {"approach", approach},
                         {"equilibrate", equilibrate}, {"checkpoint_every", opt.checkpoint_every}};
+    // (Recorded only when not the default, so that checkpoints written before the option existed resume.)
+    if (opt.mechanics.spatial_order_from != mech::MechanicsOptions{}.spatial_order_from)
+      j["spatial_order_from"] = opt.mechanics.spatial_order_from;
     Run run;
     run.options = j.dump();
     run.out = common.out;
     run.force = common.force;
     const nlohmann::json resolved = {{"pressure", *opt.pressure}, {"mechanics", mech::to_json(opt.mechanics)}};
     run.prov = cli::make_provenance(app, "compact", argc, argv, resolved, {input}, {cli::provenance_json(in.provenance)});
-    run.resume_params = {{"resume_count", "0"}, {"resume_command_lines", ""}};
+    run.resume_params = {{"resume_count", 0}, {"resume_command_lines", ""}};
 
     // --resume: the checkpoint in --out, if there is one, replaces the input.
     std::optional<mech::CompactResume<2>> resume2;
@@ -225,12 +228,12 @@ int main(int argc, char** argv) {
       if (opts == prev.parameters.end())
         throw cli::UsageError("--resume " + common.out.string() + ": not a file compact wrote");
       if (opts->second != run.options)
-        throw cli::UsageError("--resume " + common.out.string() + ": options differ (the file's: " + opts->second +
+        throw cli::UsageError("--resume " + common.out.string() + ": options differ (the file's: " + opts->second.text() +
                               "; asked: " + run.options + ")");
       if (prev.complete) {
         auto st = prev.parameters.find("status");
         if (st != prev.parameters.end() && st->second != "done")
-          throw cli::RunFailed(common.out.string() + ": the run already ended: " + st->second);
+          throw cli::RunFailed(common.out.string() + ": the run already ended: " + st->second.text());
         cli::log(cli::LogLevel::kInfo, common.out.string() + " is complete: nothing to resume");
         return 0;
       }
@@ -240,8 +243,8 @@ int main(int argc, char** argv) {
       if (dim == 2) resume2 = compact_file::resume_of<2>(prev, common.out.string());
       else resume3 = compact_file::resume_of<3>(prev, common.out.string());
       run.prov = prev.provenance;
-      const std::string lines = prev.parameters["resume_command_lines"];
-      run.resume_params["resume_count"] = std::to_string(io::get_count(prev.parameters, "resume_count", common.out.string()) + 1);
+      const std::string lines = prev.parameters["resume_command_lines"].text();
+      run.resume_params["resume_count"] = io::get_count(prev.parameters, "resume_count", common.out.string()) + 1;
       run.resume_params["resume_command_lines"] =
           (lines.empty() ? "" : lines + "\n") + cli::make_provenance("compact", argc, argv, "", {}).command_line;
       run.resume2 = resume2 ? &*resume2 : nullptr;

@@ -101,8 +101,8 @@ int main(int argc, char** argv) {
     cli::log(cli::LogLevel::kInfo, std::to_string(in.frames.size()) + " frames, last K_" +
                                        (in.dim == 2 ? "yy" : "zz") + " exact " + std::to_string(k.value[last]) +
                                        " S/m, mean-field " + std::to_string(mf.value[last]) + " S/m (pressure p R/k_n " +
-                                       out.parameters.at("nondim_pressure") + " from " +
-                                       out.parameters.at("nondim_pressure_source") + ") -> " + common.out.string());
+                                       out.parameters.at("nondim_pressure").text() + " from " +
+                                       out.parameters.at("nondim_pressure_source").text() + ") -> " + common.out.string());
     return 0;
   });
 }

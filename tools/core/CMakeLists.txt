@@ -7,7 +7,7 @@ target_include_directories(granular_geometry PUBLIC include ${CMAKE_BINARY_DIR}/
 target_link_libraries(granular_geometry PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
 target_compile_options(granular_geometry PRIVATE -Wall -Wextra)
 
-add_library(granular_core STATIC src/io.cpp src/parameter_codec.cpp src/cli.cpp src/riffle.cpp src/pack.cpp)
+add_library(granular_core STATIC src/io.cpp src/state_model.cpp src/parameter.cpp src/parameter_codec.cpp src/cli.cpp src/riffle.cpp src/pack.cpp)
 target_include_directories(granular_core PUBLIC include ${CMAKE_BINARY_DIR}/generated)
 target_include_directories(granular_core PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(granular_core PUBLIC granular_geometry CLI11::CLI11 nlohmann_json::nlohmann_json

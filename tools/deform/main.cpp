@@ -10,6 +10,7 @@
 #include "granular/deform/deform.hpp"
 #include "granular/deform/run_file.hpp"
 #include "granular/name_table.hpp"
+#include "granular/parameter_codec.hpp"
 
 using namespace granular;
 namespace fs = std::filesystem;
@@ -49,7 +50,7 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
     if (prev.complete) {
       auto st = prev.parameters.find("status");
       if (st != prev.parameters.end() && st->second != "done")
-        throw cli::RunFailed(out.string() + ": the run already ended: " + st->second);
+        throw cli::RunFailed(out.string() + ": the run already ended: " + st->second.text());
       cli::log(cli::LogLevel::kInfo, out.string() + " is complete: nothing to resume");
       return 0;
     }
@@ -62,9 +63,10 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
   io::FileModel base;
   if (rp) {
     base = std::move(rp->model);
-    base.parameters["resume_count"] = std::to_string(std::stoi(base.parameters["resume_count"]) + 1);
-    base.parameters["resume_command_lines"] +=
-        (base.parameters["resume_command_lines"].empty() ? "" : "\n") + cli::make_provenance("deform", cmd.argc, cmd.argv, "", {}).command_line;
+    base.parameters["resume_count"] = io::get_count(base.parameters, "resume_count", out.string()) + 1;
+    const std::string lines = base.parameters["resume_command_lines"].text();
+    base.parameters["resume_command_lines"] =
+        (lines.empty() ? "" : lines + "\n") + cli::make_provenance("deform", cmd.argc, cmd.argv, "", {}).command_line;
   } else {
     const nlohmann::json resolved = {{"pressure", opt.pressure_for(D)},
                                      {"mechanics", mechanics::to_json(opt.engine_options(D))}};
@@ -73,7 +75,7 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
     base.radius = state.radius;
     base.parameters = params;
     base.parameters["input"] = cmd.input;
-    base.parameters["resume_count"] = "0";
+    base.parameters["resume_count"] = 0;
     base.parameters["resume_command_lines"] = "";
     base.rng_state = in.rng_state;  // deform draws no random numbers; the parent's state is kept
   }
@@ -121,8 +123,8 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
   auto& m = rec.model();
   m.complete = true;
   m.parameters["status"] = res.failed ? "failed: " + res.message : "done";
-  m.parameters["increments"] = std::to_string(res.cursor.step);
-  m.parameters["nonconverged"] = std::to_string(res.nonconverged);
+  m.parameters["increments"] = res.cursor.step;
+  m.parameters["nonconverged"] = res.nonconverged;
   io::write_file(out, m, wrote_once ? io::WriteOptions{true, true} : checkpoint);
   const auto& last = res.rows.empty() ? deform::Row<D>{} : res.rows.back();
   cli::log(cli::LogLevel::kInfo,

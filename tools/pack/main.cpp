@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
     io::FileModel model;
     auto finish = [&](auto&& state) {
       model = io::model_from_state(state, "state", prov, false);
-      model.parameters["solid_fraction"] = std::to_string(state.solid_fraction());
+      model.parameters["solid_fraction"] = state.solid_fraction();
     };
     try {
       if (opt.dim == 2) finish(pack<2>(opt, rng, &rep));
@@ -42,12 +42,12 @@ int main(int argc, char** argv) {
       throw cli::RunFailed(e.what());
     }
     model.rng_state = rng_state_string(rng);
-    model.parameters["microcells"] = std::to_string(rep.microcells);
-    model.parameters["microcells_visited"] = std::to_string(rep.microcells_visited);
-    model.parameters["placement_trials"] = std::to_string(rep.trials);
+    model.parameters["microcells"] = rep.microcells;
+    model.parameters["microcells_visited"] = rep.microcells_visited;
+    model.parameters["placement_trials"] = rep.trials;
     io::write_file(common.out, model, {common.force});
     cli::log(cli::LogLevel::kInfo, "placed " + std::to_string(model.n_particles()) + " particles, phi = " +
-                                       model.parameters["solid_fraction"] + ", " + std::to_string(rep.trials) +
+                                       std::to_string(*model.parameters["solid_fraction"].number()) + ", " + std::to_string(rep.trials) +
                                        " trials in " + std::to_string(rep.microcells_visited) + " of " +
                                        std::to_string(rep.microcells) + " microcells -> " + common.out.string());
     return 0;

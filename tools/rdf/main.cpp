@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
       }
       fs::rename(tmp, csv_path);
     }
-    cli::log(cli::LogLevel::kInfo, out.parameters.at("snapshots") + " snapshots from " + std::to_string(inputs.size()) +
+    cli::log(cli::LogLevel::kInfo, out.parameters.at("snapshots").text() + " snapshots from " + std::to_string(inputs.size()) +
                                        " inputs" + (out.parameters.at("polydisperse") == "true" ? " (polydisperse)" : "") +
                                        " -> " + common.out.string());
     return 0;

@@ -93,7 +93,7 @@ int main(int argc, char** argv) {
           try {
             auto fresh = pack_into<D>(s.box, radii, rng, shuffles, trials_per_cell);
             auto m = io::model_from_state(fresh, "state", prov, false);
-            m.parameters["solid_fraction"] = std::to_string(fresh.solid_fraction());
+            m.parameters["solid_fraction"] = fresh.solid_fraction();
             return m;
           } catch (const PackingFailed& e) {
             throw cli::RunFailed(e.what());

@@ -1,5 +1,8 @@
-// H5MD state and run files. The only file that includes HDF5 or knows dataset names.
+// H5MD state and run files: the layout (every dataset and attribute name) and the atomic write.
+// With hdf5_access.hpp the only code that includes HDF5.
 #include "granular/io.hpp"
+
+#include "hdf5_access.hpp"
 
 #include <fcntl.h>
 #include <hdf5.h>
@@ -25,233 +28,7 @@ namespace {
 constexpr const char* kGroup = "/particles/trajectory";
 constexpr const char* kContacts = "/connectivity/contacts";
 
-// ---- RAII for HDF5 handles ----
-struct H {
-  hid_t id = -1;
-  herr_t (*close)(hid_t) = nullptr;
-  H() = default;
-  H(hid_t i, herr_t (*c)(hid_t)) : id(i), close(c) {}
-  H(const H&) = delete;
-  H& operator=(const H&) = delete;
-  H(H&& o) noexcept : id(o.id), close(o.close) { o.id = -1; }
-  ~H() {
-    if (id >= 0 && close) close(id);
-  }
-  operator hid_t() const { return id; }
-  bool ok() const { return id >= 0; }
-};
-
-// Errors while writing become OutputError, while reading InputError; `ctx` names the file.
-struct Ctx {
-  std::string file;
-  bool writing;
-  std::uintmax_t file_size = 0;  // when reading: no uncompressed dataset can be larger
-  [[noreturn]] void fail(const std::string& what) const {
-    if (writing) throw OutputError(file + ": " + what);
-    throw InputError(file + ": " + what);
-  }
-  hid_t check(hid_t id, const std::string& what) const {
-    if (id < 0) fail(what);
-    return id;
-  }
-  void ok(herr_t r, const std::string& what) const {
-    if (r < 0) fail(what);
-  }
-};
-
-H lcpl() {
-  H p(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
-  H5Pset_create_intermediate_group(p, 1);
-  return p;
-}
-
-H make_group(const Ctx& c, hid_t loc, const std::string& name) {
-  H l = lcpl();
-  return H(c.check(H5Gcreate2(loc, name.c_str(), l, H5P_DEFAULT, H5P_DEFAULT), "cannot create group " + name),
-           H5Gclose);
-}
-
-template <class T>
-hid_t native();
-template <>
-hid_t native<double>() { return H5T_NATIVE_DOUBLE; }
-template <>
-hid_t native<int>() { return H5T_NATIVE_INT; }
-template <>
-hid_t native<std::int64_t>() { return H5T_NATIVE_INT64; }
-template <>
-hid_t native<std::uint8_t>() { return H5T_NATIVE_UINT8; }
-
-template <class T>
-void write_dataset(const Ctx& c, hid_t loc, const std::string& name, const std::vector<hsize_t>& dims,
-                   const T* data) {
-  const hsize_t count = std::accumulate(dims.begin(), dims.end(), hsize_t{1}, std::multiplies<>());
-  H space(c.check(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), "dataspace " + name),
-          H5Sclose);
-  H l = lcpl();
-  H ds(c.check(H5Dcreate2(loc, name.c_str(), native<T>(), space, l, H5P_DEFAULT, H5P_DEFAULT),
-               "cannot create dataset " + name),
-       H5Dclose);
-  if (count > 0)
-    c.ok(H5Dwrite(ds, native<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data),
-            "write failed (disk full or I/O error)");
-}
-
-H vlen_str() {
-  H t(H5Tcopy(H5T_C_S1), H5Tclose);
-  H5Tset_size(t, H5T_VARIABLE);
-  H5Tset_cset(t, H5T_CSET_UTF8);
-  return t;
-}
-
-void write_attr(const Ctx& c, hid_t loc, const std::string& name, const std::string& value) {
-  H t = vlen_str();
-  H space(H5Screate(H5S_SCALAR), H5Sclose);
-  H a(c.check(H5Acreate2(loc, name.c_str(), t, space, H5P_DEFAULT, H5P_DEFAULT), "attribute " + name), H5Aclose);
-  const char* p = value.c_str();
-  c.ok(H5Awrite(a, t, &p), "write failed (attribute)");
-}
-
-void write_attr(const Ctx& c, hid_t loc, const std::string& name, const std::vector<std::string>& values) {
-  H t = vlen_str();
-  const hsize_t n = values.size();
-  H space(H5Screate_simple(1, &n, nullptr), H5Sclose);
-  H a(c.check(H5Acreate2(loc, name.c_str(), t, space, H5P_DEFAULT, H5P_DEFAULT), "attribute " + name), H5Aclose);
-  std::vector<const char*> p;
-  for (const auto& s : values) p.push_back(s.c_str());
-  if (n) c.ok(H5Awrite(a, t, p.data()), "write failed (attribute)");
-}
-
-template <class T>
-void write_attr_num(const Ctx& c, hid_t loc, const std::string& name, const std::vector<T>& v, bool scalar) {
-  const hsize_t n = v.size();
-  H space(scalar ? H5Screate(H5S_SCALAR) : H5Screate_simple(1, &n, nullptr), H5Sclose);
-  H a(c.check(H5Acreate2(loc, name.c_str(), native<T>(), space, H5P_DEFAULT, H5P_DEFAULT), "attribute " + name),
-      H5Aclose);
-  c.ok(H5Awrite(a, native<T>(), v.data()), "write failed (attribute)");
-}
-
-// A time-dependent H5MD element: step, time, value[T][shape...].
-void write_series(const Ctx& c, hid_t loc, const std::string& name, const std::vector<std::int64_t>& step,
-                  const std::vector<double>& time, const std::vector<hsize_t>& row_shape, const double* value) {
-  H g = make_group(c, loc, name);
-  const hsize_t T = step.size();
-  write_dataset<std::int64_t>(c, g, "step", {T}, step.data());
-  write_dataset<double>(c, g, "time", {T}, time.data());
-  std::vector<hsize_t> dims{T};
-  dims.insert(dims.end(), row_shape.begin(), row_shape.end());
-  write_dataset<double>(c, g, "value", dims, value);
-}
-
-// ---- reading ----
-bool exists(hid_t loc, const std::string& path) {
-  // Check each component so intermediate groups that are missing are not an HDF5 error.
-  std::string cur;
-  std::stringstream ss(path);
-  std::string part;
-  if (!path.empty() && path[0] == '/') cur = "";
-  while (std::getline(ss, part, '/')) {
-    if (part.empty()) continue;
-    cur += "/" + part;
-    if (H5Lexists(loc, cur.c_str(), H5P_DEFAULT) <= 0) return false;
-  }
-  return true;
-}
-
-std::vector<hsize_t> dims_of(const Ctx& c, hid_t ds) {
-  H space(c.check(H5Dget_space(ds), "dataspace"), H5Sclose);
-  const int nd = H5Sget_simple_extent_ndims(space);
-  if (nd < 0) c.fail("bad dataspace");
-  std::vector<hsize_t> d(nd);
-  H5Sget_simple_extent_dims(space, d.data(), nullptr);
-  return d;
-}
-
-template <class T>
-std::vector<T> read_dataset(const Ctx& c, hid_t loc, const std::string& name, std::vector<hsize_t>* dims_out = nullptr) {
-  if (!exists(loc, name)) c.fail("missing dataset " + name);
-  H ds(c.check(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), "cannot open dataset " + name), H5Dclose);
-  const auto dims = dims_of(c, ds);
-  const hsize_t count = std::accumulate(dims.begin(), dims.end(), hsize_t{1}, std::multiplies<>());
-  // We never compress, so a dataset larger than the file is a corrupt header, not data.
-  if (count > (hsize_t{1} << 34) || (c.file_size > 0 && count * sizeof(T) > c.file_size + (1u << 20)))
-    c.fail("dataset " + name + " claims more data than the file holds (corrupt file?)");
-  std::vector<T> out(count);
-  if (count) c.ok(H5Dread(ds, native<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), "cannot read dataset " + name + " (truncated file?)");
-  if (dims_out) *dims_out = dims;
-  return out;
-}
-
-std::string read_str_attr(const Ctx& c, hid_t loc, const std::string& name) {
-  if (H5Aexists(loc, name.c_str()) <= 0) c.fail("missing attribute " + name);
-  H a(c.check(H5Aopen(loc, name.c_str(), H5P_DEFAULT), "attribute " + name), H5Aclose);
-  H ft(H5Aget_type(a), H5Tclose);
-  if (H5Tget_class(ft) != H5T_STRING) c.fail("attribute " + name + " is not a string");
-  H space(H5Aget_space(a), H5Sclose);
-  if (H5Sget_simple_extent_npoints(space) != 1) c.fail("attribute " + name + " is not a scalar string");
-  if (H5Tis_variable_str(ft) > 0) {
-    H t = vlen_str();
-    char* p = nullptr;
-    c.ok(H5Aread(a, t, &p), "cannot read attribute");
-    std::string s = p ? p : "";
-    H5free_memory(p);
-    return s;
-  }
-  const size_t n = H5Tget_size(ft);
-  std::string s(n, '\0');
-  H t(H5Tcopy(H5T_C_S1), H5Tclose);
-  H5Tset_size(t, n);
-  c.ok(H5Aread(a, t, s.data()), "cannot read attribute");
-  return s.substr(0, s.find('\0'));
-}
-
-std::vector<std::string> read_str_list_attr(const Ctx& c, hid_t loc, const std::string& name) {
-  std::vector<std::string> out;
-  if (H5Aexists(loc, name.c_str()) <= 0) return out;
-  H a(c.check(H5Aopen(loc, name.c_str(), H5P_DEFAULT), "attribute " + name), H5Aclose);
-  H space(H5Aget_space(a), H5Sclose);
-  const hssize_t n = H5Sget_simple_extent_npoints(space);
-  H ft(H5Aget_type(a), H5Tclose);
-  if (H5Tget_class(ft) != H5T_STRING || H5Tis_variable_str(ft) <= 0 || n < 0 ||
-      (c.file_size > 0 && static_cast<std::uintmax_t>(n) > c.file_size))
-    c.fail("attribute " + name + " is not a string list");
-  std::vector<char*> p(n, nullptr);
-  H t = vlen_str();
-  if (n) c.ok(H5Aread(a, t, p.data()), "cannot read attribute");
-  for (char* s : p) {
-    out.emplace_back(s ? s : "");
-    H5free_memory(s);
-  }
-  return out;
-}
-
-template <class T>
-T read_num_attr(const Ctx& c, hid_t loc, const std::string& name) {
-  if (H5Aexists(loc, name.c_str()) <= 0) c.fail("missing attribute " + name);
-  H a(c.check(H5Aopen(loc, name.c_str(), H5P_DEFAULT), "attribute " + name), H5Aclose);
-  H space(H5Aget_space(a), H5Sclose);
-  if (H5Sget_simple_extent_npoints(space) != 1) c.fail("attribute " + name + " is not a scalar");
-  T v{};
-  c.ok(H5Aread(a, native<T>(), &v), "cannot read attribute");
-  return v;
-}
-
-std::vector<std::string> list_names(const Ctx& c, hid_t loc, const std::string& group) {
-  std::vector<std::string> names;
-  if (!exists(loc, group)) return names;
-  H g(c.check(H5Gopen2(loc, group.c_str(), H5P_DEFAULT), "group " + group), H5Gclose);
-  H5G_info_t info;
-  if (H5Gget_info(g, &info) < 0 || (c.file_size > 0 && info.nlinks > c.file_size)) c.fail("cannot list " + group);
-  for (hsize_t k = 0; k < info.nlinks; ++k) {
-    const ssize_t len = H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, k, nullptr, 0, H5P_DEFAULT);
-    if (len < 0) c.fail("cannot list " + group);
-    std::string s(len + 1, '\0');
-    H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, k, s.data(), len + 1, H5P_DEFAULT);
-    s.resize(len);
-    names.push_back(s);
-  }
-  return names;
-}
+using namespace hdf5;
 
 void write_contents(const Ctx& c, hid_t f, const FileModel& m) {
   const int D = m.dim;
@@ -368,7 +145,7 @@ void write_contents(const Ctx& c, hid_t f, const FileModel& m) {
 
   {
     H pg = make_group(c, f, "/parameters");
-    for (const auto& [k, v] : m.parameters) write_attr(c, pg, k, v);
+    for (const auto& [k, v] : m.parameters) write_parameter(c, pg, k, v);
     if (!m.rng_state.empty()) write_attr(c, pg, "rng_state", m.rng_state);
     H prov = make_group(c, pg, "provenance");
     const Provenance& p = m.provenance;
@@ -505,8 +282,9 @@ FileModel read_file_unguarded(const fs::path& path) {
   FileModel m;
   if (H5Aexists(f, "granular_schema") <= 0) c.fail("not a granular file (no granular_schema attribute)");
   const int schema = read_num_attr<int>(c, f, "granular_schema");
-  if (schema != kSchemaVersion)
-    c.fail("schema version " + std::to_string(schema) + ", this build reads " + std::to_string(kSchemaVersion));
+  if (schema < kOldestSchemaVersion || schema > kSchemaVersion)
+    c.fail("schema version " + std::to_string(schema) + ", this build reads " + std::to_string(kOldestSchemaVersion) +
+           " to " + std::to_string(kSchemaVersion));
   m.kind = read_str_attr(c, f, "granular_kind");
   m.complete = H5Aexists(f, "complete") > 0 ? read_num_attr<int>(c, f, "complete") != 0 : true;
 
@@ -520,7 +298,7 @@ FileModel read_file_unguarded(const fs::path& path) {
       H5Aget_name_by_idx(pg, ".", H5_INDEX_NAME, H5_ITER_INC, k, name.data(), len + 1, H5P_DEFAULT);
       name.resize(len);
       if (name == "rng_state") m.rng_state = read_str_attr(c, pg, name);
-      else m.parameters[name] = read_str_attr(c, pg, name);
+      else m.parameters[name] = read_parameter(c, pg, name);
     }
     if (exists(f, "/parameters/provenance")) {
       H prov(H5Gopen2(f, "/parameters/provenance", H5P_DEFAULT), H5Gclose);
@@ -686,148 +464,5 @@ FileModel read_file(const fs::path& path) {
   }
   return read_file_unguarded(path);
 }
-
-template <int D>
-Frame to_frame(const State<D>& s, bool with_rotation) {
-  Frame fr;
-  fr.step = s.step;
-  fr.time = s.time;
-  for (int r = 0; r < D; ++r)
-    for (int k = 0; k < D; ++k) fr.edges.push_back(s.box.edges()(r, k));
-  fr.position.reserve(s.position.size() * D);
-  for (const auto& x : s.position)
-    for (int k = 0; k < D; ++k) fr.position.push_back(x[k]);
-  if (with_rotation) {
-    for (int p = 0; p < s.size(); ++p)
-      for (int k = 0; k < kRotDofs<D>; ++k)
-        fr.rotation.push_back(p < static_cast<int>(s.rotation.size()) ? s.rotation[p][k] : 0.0);
-  }
-  for (const auto& c : s.contacts) {
-    fr.contact_i.push_back(c.i);
-    fr.contact_j.push_back(c.j);
-    for (int k = 0; k < D; ++k) fr.contact_shift.push_back(c.shift[k]);
-    fr.normal_force.push_back(c.normal_force);
-    for (int k = 0; k < D; ++k) fr.tangential_force.push_back(c.tangential_force[k]);
-    fr.sliding.push_back(c.sliding ? 1 : 0);
-  }
-  return fr;
-}
-
-template <int D>
-State<D> to_state(const FileModel& m, int frame_index) {
-  if (m.dim != D) throw InputError("file holds a " + std::to_string(m.dim) + "D state, expected " + std::to_string(D) + "D");
-  const int T = static_cast<int>(m.frames.size());
-  if (T == 0) throw InputError("file holds no frames");
-  const int t = frame_index < 0 ? T + frame_index : frame_index;
-  if (t < 0 || t >= T) throw InputError("frame " + std::to_string(frame_index) + " out of range (file has " + std::to_string(T) + ")");
-  const Frame& fr = m.frames[t];
-  State<D> s;
-  Mat<D> h;
-  for (int r = 0; r < D; ++r)
-    for (int k = 0; k < D; ++k) h(r, k) = fr.edges[r * D + k];
-  try {
-    s.box = Box<D>(h);
-  } catch (const std::invalid_argument& e) {
-    throw InputError(std::string("invalid cell: ") + e.what());
-  }
-  const int N = m.n_particles();
-  s.radius = m.radius;
-  s.position.resize(N);
-  s.rotation.assign(N, Rot<D>::Zero());
-  for (int p = 0; p < N; ++p)
-    for (int k = 0; k < D; ++k) s.position[p][k] = fr.position[p * D + k];
-  if (!fr.rotation.empty())
-    for (int p = 0; p < N; ++p)
-      for (int k = 0; k < kRotDofs<D>; ++k) s.rotation[p][k] = fr.rotation[p * kRotDofs<D> + k];
-  const size_t M = fr.contact_count();
-  s.contacts.resize(M);
-  for (size_t c = 0; c < M; ++c) {
-    Contact<D>& ct = s.contacts[c];
-    ct.i = fr.contact_i[c];
-    ct.j = fr.contact_j[c];
-    for (int k = 0; k < D; ++k) ct.shift[k] = fr.contact_shift[c * D + k];
-    ct.normal_force = fr.normal_force[c];
-    for (int k = 0; k < D; ++k) ct.tangential_force[k] = fr.tangential_force[c * D + k];
-    ct.sliding = fr.sliding[c] != 0;
-  }
-  s.step = fr.step;
-  s.time = fr.time;
-  return s;
-}
-
-namespace {
-template <int D>
-void validate(const State<D>& s, const std::string& name, double max_overlap) {
-  auto bad = [&](const std::string& what) { throw InputError(name + ": " + what); };
-  const int N = s.size();
-  if (N < 1) bad("no particles");
-  for (int p = 0; p < N; ++p) {
-    if (!s.position[p].allFinite()) bad("position of particle " + std::to_string(p) + " is not finite");
-    if (!std::isfinite(s.radius[p]) || !(s.radius[p] > 0)) bad("radius of particle " + std::to_string(p) + " is " + std::to_string(s.radius[p]) + " (must be > 0)");
-    if (!s.rotation[p].allFinite()) bad("rotation of particle " + std::to_string(p) + " is not finite");
-  }
-  for (size_t c = 0; c < s.contacts.size(); ++c) {
-    const auto& ct = s.contacts[c];
-    if (ct.i < 0 || ct.j < 0 || ct.i >= N || ct.j >= N) bad("contact " + std::to_string(c) + " names a particle out of range");
-    if (!std::isfinite(ct.normal_force) || ct.normal_force < 0 || !ct.tangential_force.allFinite())
-      bad("contact " + std::to_string(c) + " has a non-finite or tensile force");
-  }
-  // A cell too thin for the largest particle would let it overlap itself many times.
-  std::vector<Pair<D>> pairs;
-  MicrocellSearch<D> search;
-  search.find(s.box, s.position, s.radius, 0.0, pairs);
-  for (const auto& pr : pairs) {
-    const double overlap = s.radius[pr.i] + s.radius[pr.j] - pr.distance;
-    const double rmin = std::min(s.radius[pr.i], s.radius[pr.j]);
-    if (overlap > max_overlap * rmin) {
-      std::ostringstream os;
-      os << "particles " << pr.i << " and " << pr.j << " overlap by " << overlap / rmin
-         << " of the smaller radius (more than " << max_overlap << ")";
-      bad(os.str());
-    }
-  }
-}
-}  // namespace
-
-AnyState state_from_model(const FileModel& m, const std::string& name, int frame_index, double max_overlap) {
-  if (m.frames.empty()) throw InputError(name + ": holds no particle frames (kind " + m.kind + ")");
-  if (m.dim == 2) {
-    State<2> s = to_state<2>(m, frame_index);
-    validate(s, name, max_overlap);
-    return s;
-  }
-  State<3> s = to_state<3>(m, frame_index);
-  validate(s, name, max_overlap);
-  return s;
-}
-
-AnyState read_state(const fs::path& path, int frame_index, double max_overlap) {
-  FileModel m = read_file(path);
-  try {
-    return state_from_model(m, path.string(), frame_index, max_overlap);
-  } catch (const InputError& e) {
-    const std::string w = e.what();
-    if (w.rfind(path.string(), 0) == 0) throw;
-    throw InputError(path.string() + ": " + w);
-  }
-}
-
-template <int D>
-FileModel model_from_state(const State<D>& s, const std::string& kind, const Provenance& prov, bool with_rotation) {
-  FileModel m;
-  m.kind = kind;
-  m.dim = D;
-  m.provenance = prov;
-  m.radius = s.radius;
-  m.frames.push_back(to_frame(s, with_rotation));
-  return m;
-}
-
-template Frame to_frame<2>(const State<2>&, bool);
-template Frame to_frame<3>(const State<3>&, bool);
-template State<2> to_state<2>(const FileModel&, int);
-template State<3> to_state<3>(const FileModel&, int);
-template FileModel model_from_state<2>(const State<2>&, const std::string&, const Provenance&, bool);
-template FileModel model_from_state<3>(const State<3>&, const std::string&, const Provenance&, bool);
 
 }  // namespace granular::io

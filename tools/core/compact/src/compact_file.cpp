@@ -8,16 +8,6 @@
 
 namespace granular::compact_file {
 namespace mech = granular::mechanics;
-namespace {
-// Wall times, for the reader: six digits.
-std::string num(double v) {
-  std::ostringstream os;
-  os.precision(6);
-  os << v;
-  return os.str();
-}
-}  // namespace
-
 const char* const kHistory[] = {"solid_fraction", "pressure", "coordination", "coordination_nonrattler",
                                 "rattlers", "iterations", "converged"};
 
@@ -35,14 +25,14 @@ void add_history(io::FileModel& m, const mech::CompactResult<D>& r) {
   series(kHistory[4], [](const mech::CompactRecord& h) { return double(h.rattlers); });
   series(kHistory[5], [](const mech::CompactRecord& h) { return double(h.iterations); });
   series(kHistory[6], [](const mech::CompactRecord& h) { return h.converged ? 1.0 : 0.0; });
-  m.parameters["cycles"] = std::to_string(r.cycles);
-  m.parameters["increments"] = std::to_string(r.increments);
-  m.parameters["seconds"] = num(r.seconds);
-  m.parameters["iterations"] = std::to_string(r.iterations);
-  m.parameters["relaxation_steps"] = std::to_string(r.relaxation_steps);
-  m.parameters["solver_iterations"] = std::to_string(r.solver_iterations);
-  m.parameters["solver_seconds"] = num(r.solver_seconds);
-  m.parameters["cuts"] = std::to_string(r.cuts);
+  m.parameters["cycles"] = r.cycles;
+  m.parameters["increments"] = r.increments;
+  m.parameters["seconds"] = r.seconds;
+  m.parameters["iterations"] = r.iterations;
+  m.parameters["relaxation_steps"] = r.relaxation_steps;
+  m.parameters["solver_iterations"] = r.solver_iterations;
+  m.parameters["solver_seconds"] = r.solver_seconds;
+  m.parameters["cuts"] = r.cuts;
 }
 
 template <int D>
@@ -81,9 +71,9 @@ mech::CompactResume<D> resume_of(const io::FileModel& m, const std::string& file
   auto& c = rs.cursor;
   auto phase = p.find("checkpoint_phase");
   if (phase == p.end()) throw io::InputError(file + ": checkpoint has no 'checkpoint_phase'");
-  const auto known = mech::compact_phase_from_string(phase->second);
+  const auto known = mech::compact_phase_from_string(phase->second.text());
   if (!known)
-    throw io::InputError(file + ": checkpoint phase '" + phase->second + "' is not " + joined_names(mech::kCompactPhaseNames));
+    throw io::InputError(file + ": checkpoint phase '" + phase->second.text() + "' is not " + joined_names(mech::kCompactPhaseNames));
   c.phase = *known;
   c.approach_step = io::get_exact(p, "checkpoint_approach_step", file);
   c.approach_attempts = io::get_count(p, "checkpoint_approach_attempts", file);
@@ -106,14 +96,14 @@ mech::CompactResume<D> resume_of(const io::FileModel& m, const std::string& file
 
 void add_cursor(io::FileModel& m, const mech::CompactCursor& c) {
   m.parameters["checkpoint_phase"] = std::string(mech::to_string(c.phase));
-  m.parameters["checkpoint_approach_step"] = exact_number(c.approach_step);
-  m.parameters["checkpoint_approach_attempts"] = std::to_string(c.approach_attempts);
-  m.parameters["checkpoint_relax_steps"] = std::to_string(c.relax_steps);
-  m.parameters["checkpoint_rung_target"] = exact_number(c.rung_target);
-  m.parameters["checkpoint_rung_steps"] = std::to_string(c.rung_steps);
-  m.parameters["checkpoint_since_best"] = std::to_string(c.since_best);
-  m.parameters["checkpoint_best_phi"] = exact_number(c.best_phi);
-  m.parameters["checkpoint_records"] = std::to_string(c.records);
+  m.parameters["checkpoint_approach_step"] = c.approach_step;
+  m.parameters["checkpoint_approach_attempts"] = c.approach_attempts;
+  m.parameters["checkpoint_relax_steps"] = c.relax_steps;
+  m.parameters["checkpoint_rung_target"] = c.rung_target;
+  m.parameters["checkpoint_rung_steps"] = c.rung_steps;
+  m.parameters["checkpoint_since_best"] = c.since_best;
+  m.parameters["checkpoint_best_phi"] = c.best_phi;
+  m.parameters["checkpoint_records"] = c.records;
 }
 
 template void add_history<2>(io::FileModel&, const mech::CompactResult<2>&);

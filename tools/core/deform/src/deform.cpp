@@ -10,6 +10,7 @@
 
 #include "consolidation.hpp"
 #include "granular/name_table.hpp"
+#include "granular/paper_pressure.hpp"
 #include "granular/spatial_order.hpp"
 
 namespace granular::deform {
@@ -51,7 +52,7 @@ Row<D> make_row(const State<D>& s, const Cursor<D>& c, const mechanics::Incremen
 
 std::string_view to_string(Mode m) { return name_in(kModeNames, m); }
 std::optional<Mode> mode_from_string(std::string_view name) { return value_in(kModeNames, name); }
-double default_pressure(int dim) { return dim == 2 ? 6e-5 : 4e-5; }
+double default_pressure(int dim) { return paper_pressure(dim); }
 double default_stress_tolerance(double tolerance) { return std::max(1e-6, 0.1 * tolerance); }
 
 DeformOptions::DeformOptions() {

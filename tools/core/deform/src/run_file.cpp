@@ -11,7 +11,6 @@
 namespace granular::deform {
 namespace {
 
-std::string exact(double v) { return exact_number(v); }
 
 
 template <int D>
@@ -51,34 +50,42 @@ const std::vector<std::string>& observable_names() {
   return names;
 }
 
-std::map<std::string, std::string> option_parameters(const DeformOptions& o, int dim) {
+io::Parameters option_parameters(const DeformOptions& o, int dim) {
   const auto& m = o.mechanics;
   return {
       {"mode", std::string(to_string(o.mode))},
-      {"strain", exact(o.strain)},
-      {"pressure", exact(o.pressure_for(dim))},
-      {"increment", exact(o.increment)},
-      {"snapshot_every", std::to_string(o.snapshot_every)},
-      {"strict", o.strict ? "1" : "0"},
-      {"mu", exact(m.mu)},
+      {"strain", o.strain},
+      {"pressure", o.pressure_for(dim)},
+      {"increment", o.increment},
+      {"snapshot_every", o.snapshot_every},
+      {"strict", o.strict},
+      {"mu", m.mu},
       {"law", std::string(mechanics::to_string(m.law))},
-      {"lambda", exact(m.law == mechanics::LawKind::kPower ? m.lambda : 0.0)},
-      {"kt_ratio", exact(m.kt_ratio)},
-      {"tolerance", exact(m.tolerance)},
-      {"predictor", exact(m.predictor)},
-      {"stress_tolerance", exact(o.stress_tolerance_used())},
+      {"lambda", m.law == mechanics::LawKind::kPower ? m.lambda : 0.0},
+      {"kt_ratio", m.kt_ratio},
+      {"tolerance", m.tolerance},
+      {"predictor", m.predictor},
+      {"stress_tolerance", o.stress_tolerance_used()},
       {"solver", std::string(mechanics::to_string(m.solver))},
       {"equilibrate", std::string(to_string(o.equilibrate))},
-      {"max_iterations", std::to_string(m.max_iterations)},
-      {"max_cuts", std::to_string(m.max_cuts)},
+      {"max_iterations", m.max_iterations},
+      {"max_cuts", m.max_cuts},
   };
 }
 
-std::string options_mismatch(const std::map<std::string, std::string>& stored,
-                             const std::map<std::string, std::string>& now) {
+namespace {
+// The same value: equal numbers (a schema-1 file holds them as exact text), else equal text.
+bool same(const io::Parameter& a, const io::Parameter& b) {
+  const auto x = a.number(), y = b.number();
+  if (x && y && (!a.is_text() || !b.is_text())) return *x == *y;
+  return a.text() == b.text();
+}
+}  // namespace
+
+std::string options_mismatch(const io::Parameters& stored, const io::Parameters& now) {
   static const char* const kFree[] = {"strain", "strict"};
   // Options added later: a file written before them ran at the value given here.
-  static const std::map<std::string, std::string> kBefore = {{"predictor", exact(0.0)}};
+  static const io::Parameters kBefore = {{"predictor", 0.0}};
   for (const auto& [k, v] : now) {
     bool free = false;
     for (const char* f : kFree) free = free || k == f;
@@ -90,9 +97,9 @@ std::string options_mismatch(const std::map<std::string, std::string>& stored,
         if (ch == '_') ch = '-';
       return s;
     }();
-    if (it == stored.end() && kBefore.count(k) && kBefore.at(k) == v) continue;
+    if (it == stored.end() && kBefore.count(k) && same(kBefore.at(k), v)) continue;
     if (it == stored.end()) return flag + ": not recorded in the file";
-    if (it->second != v) return flag + ": file has " + it->second + ", command line " + v;
+    if (!same(it->second, v)) return flag + ": file has " + it->second.text() + ", command line " + v.text();
   }
   return "";
 }

@@ -12,12 +12,15 @@
 #include <string>
 #include <vector>
 
+#include "granular/parameter.hpp"
 #include "granular/state.hpp"
 
 namespace granular::io {
 
-/// Version of our layout inside the H5MD container (root attribute `granular_schema`).
-inline constexpr int kSchemaVersion = 1;
+/// Version of our layout inside the H5MD container (root attribute `granular_schema`). Version 2
+/// stores each /parameters value as its own type (parameter.hpp); version 1 stored text. Both read.
+inline constexpr int kSchemaVersion = 2;
+inline constexpr int kOldestSchemaVersion = 1;
 
 /// A file that cannot be read as one of ours: missing, not HDF5, truncated, wrong schema,
 /// wrong dimension, or physically invalid content (NaN, negative radius, singular cell...).
@@ -77,7 +80,7 @@ struct FileModel {
   std::vector<double> radius;  // N (time-independent)
   std::vector<Frame> frames;
   std::map<std::string, Series> observables;
-  std::map<std::string, std::string> parameters;  // /parameters attributes (values as text)
+  Parameters parameters;                          // /parameters attributes, each of its own type
   std::string rng_state;                          // generator state to resume exactly
   /// Column tables, e.g. the rdf: /tables/<name>/<column>, all columns the same length.
   std::map<std::string, std::map<std::string, std::vector<double>>> tables;

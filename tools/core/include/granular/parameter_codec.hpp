@@ -1,8 +1,8 @@
 #pragma once
 // The one codec of the values a resume reads back from a file's /parameters (a checkpoint's or a
-// run's cursor): doubles in their exact text form, counts as integers, a missing or malformed
-// value an InputError naming the file and the key. compact's checkpoints and deform's run files
-// both use it.
+// run's cursor): doubles as doubles (schema 1 files: their exact text form), counts as integers,
+// a missing or malformed value an InputError naming the file and the key. compact's checkpoints
+// and deform's run files both use it.
 #include <map>
 #include <string>
 #include <vector>
@@ -12,16 +12,10 @@
 
 namespace granular::io {
 
-using Parameters = std::map<std::string, std::string>;
-
-inline void put_exact(Parameters& p, const std::string& key, double v) { p[key] = exact_number(v); }
-inline void put_count(Parameters& p, const std::string& key, long long v) { p[key] = std::to_string(v); }
-/// Several doubles in one value, space-separated (a strain tensor, row-major).
-inline void put_exact_list(Parameters& p, const std::string& key, const std::vector<double>& v) {
-  std::string s;
-  for (double x : v) s += (s.empty() ? "" : " ") + exact_number(x);
-  p[key] = s;
-}
+inline void put_exact(Parameters& p, const std::string& key, double v) { p[key] = v; }
+inline void put_count(Parameters& p, const std::string& key, long long v) { p[key] = v; }
+/// Several doubles in one value (a strain tensor, row-major).
+inline void put_exact_list(Parameters& p, const std::string& key, const std::vector<double>& v) { p[key] = v; }
 
 /// The double under `key`; throws InputError if it is missing or not a number.
 double get_exact(const Parameters& p, const std::string& key, const std::string& file);

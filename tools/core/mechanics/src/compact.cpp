@@ -2,6 +2,7 @@
 // pressure control at P, cyclic shear ("static jiggling") at constant P until the target density.
 #include "granular/mechanics/compact.hpp"
 #include "granular/name_table.hpp"
+#include "granular/paper_pressure.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -471,7 +472,7 @@ struct Compactor {
 
 }  // namespace
 
-double default_compact_pressure(int dim) { return dim == 2 ? 6e-5 : 4e-5; }
+double default_compact_pressure(int dim) { return paper_pressure(dim); }
 
 template <int D>
 CompactResult<D> run_compact(const CompactOptions& options, State<D>& state, const CompactCheckpoint<D>& checkpoint,

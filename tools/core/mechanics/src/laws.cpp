@@ -28,11 +28,11 @@ bool relaxes_first(Equilibrate e, double mu) {
 
 double reference_force(const MechanicsOptions& o, int dim, double R) {
   if (o.reference_force) return *o.reference_force;
-  if (!(o.reference_pressure > 0.0)) return 1e-4;
+  if (!(o.reference_pressure.value_or(0.0) > 0.0)) return 1e-4;
   // Mean contact force of an isostatic packing (Z = 2d) at jamming (phi_J) carrying p:
   // p = N Z f (2R) / (2 d V)  =>  f = p v_p / (2 phi_J R).
   const double c = dim == 3 ? 2.0 * M_PI / (3.0 * 0.64) : M_PI / (2.0 * 0.84);
-  return c * o.reference_pressure * std::pow(R, dim - 1);
+  return c * *o.reference_pressure * std::pow(R, dim - 1);
 }
 
 NormalLaw make_normal_law(const MechanicsOptions& o, int dim, double R) {

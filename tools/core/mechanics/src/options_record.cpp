@@ -6,7 +6,7 @@ namespace granular::mechanics {
 namespace {
 // A field added to MechanicsOptions must be added to to_json below: its size changes, and this
 // check stops the build until the record and the expected size are updated together.
-static_assert(sizeof(MechanicsOptions) == 360, "MechanicsOptions changed: record the new field in to_json");
+static_assert(sizeof(MechanicsOptions) == 368, "MechanicsOptions changed: record the new field in to_json");
 
 nlohmann::json optional_number(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); }
 }  // namespace
@@ -17,7 +17,7 @@ nlohmann::json to_json(const MechanicsOptions& o) {
   j["law"] = std::string(to_string(o.law));
   j["lambda"] = o.lambda;
   j["kt_ratio"] = o.kt_ratio;
-  j["reference_pressure"] = o.reference_pressure;
+  j["reference_pressure"] = optional_number(o.reference_pressure);
   j["reference_force"] = optional_number(o.reference_force);
   j["touch_smoothing"] = o.touch_smoothing;
   j["floor_fraction"] = o.floor_fraction;

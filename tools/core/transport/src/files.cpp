@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "granular/paper_pressure.hpp"
+
 namespace granular::transport {
 namespace {
 
@@ -109,13 +111,10 @@ std::pair<double, std::string> resolve_nondim_pressure(const ConductOptions& o, 
   if (o.nondim_pressure) return {*o.nondim_pressure, "option"};
   auto it = input.parameters.find("pressure");
   if (it != input.parameters.end()) {
-    try {
-      const double p = std::stod(it->second);
-      if (p > 0.0 && std::isfinite(p)) return {p, "input parameter 'pressure'"};
-    } catch (const std::exception&) {
-    }
+    const auto p = it->second.number();
+    if (p && *p > 0.0 && std::isfinite(*p)) return {*p, "input parameter 'pressure'"};
   }
-  return {input.dim == 2 ? 6e-5 : 4e-5, "paper default"};
+  return {paper_pressure(input.dim), "paper default"};
 }
 
 ResistanceModel make_resistance_model(const ConductOptions& o, double p_nd, int dim) {
@@ -151,24 +150,24 @@ io::FileModel conduct_file(const ConductOptions& o, const io::FileModel& input, 
   out.radius = input.radius;
   auto& par = out.parameters;
   par["law"] = std::string(law_name(o.law));
-  if (o.law == LawKind::kConstant) par["resistance_ohm"] = num(o.resistance_ohm);
+  if (o.law == LawKind::kConstant) par["resistance_ohm"] = o.resistance_ohm;
   if (o.law == LawKind::kTable) {
     par["table"] = o.table_name;
     par["extrapolate"] = o.extrapolate ? "true" : "false";
   }
-  par["radius_m"] = num(o.material.radius_m);
-  par["pressure_pa"] = num(o.material.pressure_pa);
-  par["youngs_modulus_pa"] = num(o.material.youngs_modulus_pa);
-  par["poisson"] = num(o.material.poisson);
-  par["particle_conductivity_s_per_m"] = num(o.material.particle_conductivity);
-  if (input.dim == 2) par["slab_thickness_radii"] = num(o.material.slab_thickness_radii);
-  par["bulk_resistance_ohm"] = num(o.bulk_resistance_ohm);
-  par["nondim_pressure"] = num(p_nd);
+  par["radius_m"] = o.material.radius_m;
+  par["pressure_pa"] = o.material.pressure_pa;
+  par["youngs_modulus_pa"] = o.material.youngs_modulus_pa;
+  par["poisson"] = o.material.poisson;
+  par["particle_conductivity_s_per_m"] = o.material.particle_conductivity;
+  if (input.dim == 2) par["slab_thickness_radii"] = o.material.slab_thickness_radii;
+  par["bulk_resistance_ohm"] = o.bulk_resistance_ohm;
+  par["nondim_pressure"] = p_nd;
   par["nondim_pressure_source"] = p_source;
-  par["force_unit_n"] = num(model.scale.force_unit_n);
+  par["force_unit_n"] = model.scale.force_unit_n;
   par["field"] = std::string("1 V/m along ") + (input.dim == 2 ? "y" : "z");
   par["solver"] = std::string(solver_name(o.solve.solver));
-  par["cg_tolerance"] = num(o.solve.cg_tolerance);
+  par["cg_tolerance"] = o.solve.cg_tolerance;
   par["units"] = "conductivity S/m; reduced = K R Rbar_c (dimensionless); potential V; current A; load N";
 
   ConductionOptions solve = o.solve;
@@ -270,14 +269,14 @@ io::FileModel RdfRun::model(const io::Provenance& prov) const {
   t["counts"] = ensemble_->counts();
   t["coordination"] = ensemble_->coordination();
   auto& p = m.parameters;
-  p["rmax"] = num(options_.rmax);
-  p["bins"] = std::to_string(options_.bins);
-  p["snapshots"] = std::to_string(ensemble_->snapshots());
-  p["inputs"] = std::to_string(inputs_.size());
+  p["rmax"] = options_.rmax;
+  p["bins"] = options_.bins;
+  p["snapshots"] = ensemble_->snapshots();
+  p["inputs"] = inputs_.size();
   p["polydisperse"] = ensemble_->polydisperse() ? "true" : "false";
   p["r_unit"] = "mean diameter of each snapshot";
   p["normalisation"] = "ideal-gas shell, N(N-1)/2 pairs; g_stderr = std/sqrt(S) over snapshots (Poisson if S = 1)";
-  p["dimension"] = std::to_string(dim_);
+  p["dimension"] = dim_;
   return m;
 }
 

@@ -16,7 +16,7 @@ namespace granular::mechanics::engine {
 template <int D>
 double force_scale(const Scene<D>& scene, const MechanicsOptions& o, double mean_fn) {
   double fs = mean_fn;
-  fs = std::max(fs, o.reference_pressure > 0.0 ? scene.f_ref : 1e-8 * scene.mean_radius);
+  fs = std::max(fs, o.reference_pressure.value_or(0.0) > 0.0 ? scene.f_ref : 1e-8 * scene.mean_radius);
   return fs;
 }
 

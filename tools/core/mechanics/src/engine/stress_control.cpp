@@ -15,7 +15,7 @@ double det_minus_one(const Mat<D>& A) {
 
 template <int D>
 StressControl<D>::StressControl(const StrainControl<D>& control, const MechanicsOptions& options, bool frictional)
-    : ctl_(control), reference_pressure_(options.reference_pressure) {
+    : ctl_(control), reference_pressure_(options.reference_pressure.value_or(0.0)) {
   const int m = modes();
   potential_ = !frictional;
   std::vector<double> work_coef(m, 0.0);

@@ -54,7 +54,7 @@ using mechanics::kEquilibrateNames;
 using mechanics::relaxes_first;
 using mechanics::to_string;
 
-/// The paper's confining pressure p R / k_n: 4e-5 in 3D, 6e-5 in 2D.
+/// The confining pressure when none is given: the paper's (paper_pressure.hpp).
 double default_pressure(int dim);
 
 /// The default stress tolerance for a force tolerance: max(1e-6, tolerance / 10). At the default

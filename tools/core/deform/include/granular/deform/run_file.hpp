@@ -22,12 +22,11 @@ namespace granular::deform {
 const std::vector<std::string>& observable_names();
 
 /// The /parameters entries that describe the options of a run (compared on --resume).
-std::map<std::string, std::string> option_parameters(const DeformOptions& o, int dim);
+io::Parameters option_parameters(const DeformOptions& o, int dim);
 
 /// "" if a run with `now` may continue one made with `stored`, else the first difference
 /// ("--mu: file has 0.3, command line 0.5"). --strain, --strict and threads may change.
-std::string options_mismatch(const std::map<std::string, std::string>& stored,
-                             const std::map<std::string, std::string>& now);
+std::string options_mismatch(const io::Parameters& stored, const io::Parameters& now);
 
 /// Builds the run file: add rows and snapshots as the run goes; `model()` is what gets written.
 template <int D>

@@ -169,7 +169,7 @@ template <int D>
 CompactResult<D> run_compact(const CompactOptions& options, State<D>& state, const CompactCheckpoint<D>& checkpoint = {},
                              const CompactResume<D>* resume = nullptr);
 
-/// The default pressure of a dimension (4e-5 in 3D, 6e-5 in 2D).
+/// The pressure when none is given: the paper's (paper_pressure.hpp).
 double default_compact_pressure(int dim);
 
 }  // namespace granular::mechanics

@@ -76,9 +76,9 @@ struct MechanicsOptions {
   double kt_ratio = 0.8;  // k_t / k_n
   // Reference confining pressure P (p R / k_n). It sets the power law's reference force
   // f_ref = c_d P R^{d-1} (k_n = 1 at f_n = f_ref, see contact_law.hpp) and floors the force
-  // scale of the convergence test (unjammed states have vanishing contact forces). 0 = unset:
-  // then f_ref = 1e-4 and the force scale is the mean contact force alone.
-  double reference_pressure = 0.0;
+  // scale of the convergence test (unjammed states have vanishing contact forces). Unset (or not
+  // positive): f_ref = 1e-4 and the force scale is the mean contact force alone.
+  std::optional<double> reference_pressure;
   std::optional<double> reference_force;  // overrides f_ref when given
   // Smoothed first touch (NormalLaw::eps): contacts carrying less than touch_smoothing f_ref get a
   // C^1 force that fades to 0 at an opening eps = touch_smoothing f_ref / k_0. Without it a contact
