@@ -20,7 +20,7 @@ PYTEST_DIRS = $(wildcard tests/golden tests/tools tests/python tests/viz tests/r
 MULTIARCH := $(shell gcc -print-multiarch 2>/dev/null || echo x86_64-linux-gnu)
 TEST_ENV = LD_LIBRARY_PATH=/usr/lib/$(MULTIARCH)/blas:/usr/lib/$(MULTIARCH)/lapack$(if $(LD_LIBRARY_PATH),:$(LD_LIBRARY_PATH))
 
-.PHONY: all deps build test test-physics test-cpp figures bench sanitize clean
+.PHONY: all deps build test test-physics test-cpp figures bench sanitize lint format clean
 
 all: build
 
@@ -89,6 +89,17 @@ sanitize: deps
 	@cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-g -O1" -DGRANULAR_SANITIZE=ON -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
 	@cmake --build build-asan -j $(JOBS)
 	cd build-asan && $(SANITIZE_ENV) $(TEST_ENV) ctest --output-on-failure -j $(JOBS) -L unit
+
+# The style (.clang-format) of every tracked C++ file, and .clang-tidy's checks on the tools' and
+# libraries' sources (tools/; compile_commands.json from the build). `make format` rewrites the files.
+LINT_JOBS ?= $(JOBS)
+lint: build
+	@scripts/install-deps.sh lint
+	@git ls-files '*.cpp' '*.hpp' | xargs clang-format --dry-run --Werror
+	@git ls-files 'tools/*.cpp' | xargs -P $(LINT_JOBS) -n 4 clang-tidy -p $(BUILD) --quiet
+format:
+	@scripts/install-deps.sh lint
+	@git ls-files '*.cpp' '*.hpp' | xargs clang-format -i
 
 clean:
 	rm -rf $(BUILD) build-asan

@@ -18,7 +18,8 @@ static void riffle7(benchmark::State& st) {
     for (int s = 0; s < 7; ++s) riffle_shuffle(deck, rng, scratch);
     benchmark::DoNotOptimize(deck.data());
   }
-  st.counters["elements_per_second"] = benchmark::Counter(double(st.range(0)) * st.iterations(), benchmark::Counter::kIsRate);
+  st.counters["elements_per_second"] =
+      benchmark::Counter(double(st.range(0)) * st.iterations(), benchmark::Counter::kIsRate);
 }
 
 template <class Rng>
@@ -30,7 +31,8 @@ static void fisher_yates(benchmark::State& st) {
     std::shuffle(deck.begin(), deck.end(), rng);
     benchmark::DoNotOptimize(deck.data());
   }
-  st.counters["elements_per_second"] = benchmark::Counter(double(st.range(0)) * st.iterations(), benchmark::Counter::kIsRate);
+  st.counters["elements_per_second"] =
+      benchmark::Counter(double(st.range(0)) * st.iterations(), benchmark::Counter::kIsRate);
 }
 
 BENCHMARK(riffle7<std::mt19937_64>)->Name("riffle7_mt19937_64")->Arg(50)->Arg(100000)->Arg(10000000);

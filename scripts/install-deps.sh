@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Install the Debian packages this project needs, only those missing.
 # Fast when everything is present: one dpkg-query, no apt-get call.
-# Usage: scripts/install-deps.sh [core|test|figures|viz|bench|all]   (default: core)
+# Usage: scripts/install-deps.sh [core|test|figures|viz|lint|bench|all]   (default: core)
 set -euo pipefail
 
 core=(cmake g++ make pkg-config libeigen3-dev libhdf5-dev hdf5-tools libcli11-dev
@@ -12,7 +12,8 @@ python=(python3-numpy python3-h5py python3-xarray python3-netcdf4 python3-matplo
 test_extra=(python3-mdanalysis python3-pil)
 # ParaView (legacy XDMF reader, pvpython) and a virtual X server for the headless render tests.
 viz=(paraview python3-paraview xvfb xauth)
-bench_extra=(libbenchmark-dev linux-perf time valgrind yade)  # yade: bench/yade_compare.sh
+bench_extra=(libbenchmark-dev linux-perf time valgrind yade)
+lint_extra=(clang-format clang-tidy)  # make lint: the style and the static checks  # yade: bench/yade_compare.sh
 
 want=("${core[@]}")
 case "${1:-core}" in
@@ -20,8 +21,9 @@ case "${1:-core}" in
   figures) want+=("${python[@]}" "${test_extra[@]}") ;;
   test) want+=("${python[@]}" "${test_extra[@]}" "${viz[@]}") ;;
   viz) want+=("${python[@]}" "${test_extra[@]}" "${viz[@]}") ;;
-  bench|all) want+=("${python[@]}" "${test_extra[@]}" "${viz[@]}" "${bench_extra[@]}") ;;
-  *) echo "install-deps: unknown set '$1' (core|test|figures|viz|bench|all)" >&2; exit 2 ;;
+  lint) want+=("${lint_extra[@]}") ;;
+  bench|all) want+=("${python[@]}" "${test_extra[@]}" "${viz[@]}" "${bench_extra[@]}" "${lint_extra[@]}") ;;
+  *) echo "install-deps: unknown set '$1' (core|test|figures|viz|lint|bench|all)" >&2; exit 2 ;;
 esac
 
 # One dpkg-query for all packages; anything not reported as installed is missing.

@@ -144,7 +144,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_conditioning: cannot write %s\n", a.out.c_str());
     return 4;
   }
-  csv << "dim,n,seed,pressure,pressure_carried,phi,compact_seconds,compact_cpu_seconds,compact_converged,rattlers,floating,nonrattlers,"
+  csv << "dim,n,seed,pressure,pressure_carried,phi,compact_seconds,compact_cpu_seconds,compact_converged,rattlers,"
+         "floating,nonrattlers,"
          "contacts_nonrattler,z_nonrattler,dz,excess_contacts,dz_iso,zero_modes,lambda_min,lambda_max,cond,"
          "lambda_second,tol,shift,cg_iterations,cg_residual,cg_ok,cg_seconds,cg_diff_vs_ldlt,"
          "relaxation_iterations,relaxation_residual,relaxation_ok,relaxation_seconds,relaxation_diff_vs_ldlt,"
@@ -187,8 +188,7 @@ int main(int argc, char** argv) {
       mo.reference_pressure = P;
       const Measures<D> m = measure(s, mo);
       const double fscale = std::max(m.mean_normal_force, 1e-300);
-      const bool balanced =
-          converged && m.max_force_residual <= 1e-5 * fscale && std::abs(m.pressure - P) <= 1e-4 * P;
+      const bool balanced = converged && m.max_force_residual <= 1e-5 * fscale && std::abs(m.pressure - P) <= 1e-4 * P;
       const Classification cl = classify(s, mo);
       State<D> nr = without_rattlers(s, cl);
       Workspace<D> ws;
@@ -210,8 +210,8 @@ int main(int argc, char** argv) {
       const double z = np ? 2.0 * nc / np : 0.0;
       const int excess = nc - (D * (np - 1) + 1);  // over isostatic at fixed cell and pressure
 
-      std::printf("seed %d P %.0e: compacted in %.1f s (cpu %.1f s), N' = %d, Z'-2D %.4f, cond %.3e; solving\n", seed, P,
-                  tc, tcpu, np, z - 2 * D, lmax / lmin);
+      std::printf("seed %d P %.0e: compacted in %.1f s (cpu %.1f s), N' = %d, Z'-2D %.4f, cond %.3e; solving\n", seed,
+                  P, tc, tcpu, np, z - 2 * D, lmax / lmin);
       std::fflush(stdout);
       // Shifted system and a translation-free right-hand side.
       SparseMatrix Ks = K;
@@ -228,19 +228,20 @@ int main(int argc, char** argv) {
       const Solve rx = run_solver(SolverKind::kRelaxation, Ks, b, a.tol, a.max_relax);
       auto diff = [&](const Solve& x) { return (x.x - ref.x).norm() / ref.x.norm(); };
 
-      csv << D << ',' << a.n << ',' << seed << ',' << P << ',' << m.pressure << ',' << m.solid_fraction << ',' << tc << ',' << tcpu
-          << ',' << (balanced ? 1 : 0) << ',' << cl.rattlers << ',' << cl.floating_particles << ',' << np << ',' << nc
-          << ',' << z << ',' << z - 2 * D << ',' << excess << ',' << (np ? 2.0 * excess / np : 0.0) << ',' << zero << ',' << lmin << ',' << lmax << ','
-          << (lmin > 0 ? lmax / lmin : INFINITY) << ',' << lsecond << ',' << a.tol << ',' << a.shift << ','
-          << cg.iterations << ',' << cg.residual << ',' << cg.ok << ',' << cg.seconds << ',' << diff(cg) << ','
-          << rx.iterations << ',' << rx.residual << ',' << rx.ok << ',' << rx.seconds << ',' << diff(rx) << ','
-          << ref.residual << ',' << note << '\n';
+      csv << D << ',' << a.n << ',' << seed << ',' << P << ',' << m.pressure << ',' << m.solid_fraction << ',' << tc
+          << ',' << tcpu << ',' << (balanced ? 1 : 0) << ',' << cl.rattlers << ',' << cl.floating_particles << ',' << np
+          << ',' << nc << ',' << z << ',' << z - 2 * D << ',' << excess << ',' << (np ? 2.0 * excess / np : 0.0) << ','
+          << zero << ',' << lmin << ',' << lmax << ',' << (lmin > 0 ? lmax / lmin : INFINITY) << ',' << lsecond << ','
+          << a.tol << ',' << a.shift << ',' << cg.iterations << ',' << cg.residual << ',' << cg.ok << ',' << cg.seconds
+          << ',' << diff(cg) << ',' << rx.iterations << ',' << rx.residual << ',' << rx.ok << ',' << rx.seconds << ','
+          << diff(rx) << ',' << ref.residual << ',' << note << '\n';
       csv.flush();
-      std::printf("seed %d P %.0e: p %.3e phi %.4f (%.1f s, cpu %.1f s%s) rattlers %d Z'-2D %.4f excess %d zero modes %d "
-                  "lambda_min %.3e cond %.3e | cg %lld its (%.1e) | relaxation %lld its (%.1e, %.1f s)%s\n",
-                  seed, P, m.pressure, m.solid_fraction, tc, tcpu, balanced ? "" : ", NOT BALANCED", cl.rattlers,
-                  z - 2 * D, excess, zero, lmin, lmax / lmin, cg.iterations, cg.residual, rx.iterations, rx.residual,
-                  rx.seconds, rx.ok ? "" : " NOT REACHED");
+      std::printf(
+          "seed %d P %.0e: p %.3e phi %.4f (%.1f s, cpu %.1f s%s) rattlers %d Z'-2D %.4f excess %d zero modes %d "
+          "lambda_min %.3e cond %.3e | cg %lld its (%.1e) | relaxation %lld its (%.1e, %.1f s)%s\n",
+          seed, P, m.pressure, m.solid_fraction, tc, tcpu, balanced ? "" : ", NOT BALANCED", cl.rattlers, z - 2 * D,
+          excess, zero, lmin, lmax / lmin, cg.iterations, cg.residual, rx.iterations, rx.residual, rx.seconds,
+          rx.ok ? "" : " NOT REACHED");
       std::fflush(stdout);
     }
   }

@@ -32,7 +32,8 @@ double now() { return std::chrono::duration<double>(std::chrono::steady_clock::n
 
 static int run(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: bench_solvers STATE.h5 [--tile M] [--mu MU] [--tolerance T] [--budget S] [--solvers a,b]\n");
+    std::fprintf(stderr,
+                 "usage: bench_solvers STATE.h5 [--tile M] [--mu MU] [--tolerance T] [--budget S] [--solvers a,b]\n");
     return 2;
   }
   int tile = 1;
@@ -80,13 +81,15 @@ static int run(int argc, char** argv) {
   const double asym = (K - Kt).norm() / K.norm();
   int nonpos = 0;
   for (int i = 0; i < K.rows(); ++i) nonpos += !(K.coeff(i, i) > shift);
-  std::fprintf(stderr, "bench_solvers: %s: |K - K^T| / |K| = %.3g, %d diagonal entries <= the shift\n", argv[1], asym, nonpos);
+  std::fprintf(stderr, "bench_solvers: %s: |K - K^T| / |K| = %.3g, %d diagonal entries <= the shift\n", argv[1], asym,
+               nonpos);
   const int block = mu > 0 ? 6 : 3;
   std::printf("file,n,tile,dof,nnz,solver,setup_s,solve_s,total_s,iterations,residual,energy_error_vs_cholmod,ok\n");
   Eigen::VectorXd x_ref;
   for (SolverKind kind : {SolverKind::kCholmod, SolverKind::kLdlt, SolverKind::kCg, SolverKind::kRelaxation}) {
     // CHOLMOD always runs: it is the reference of the energy error.
-    if (kind != SolverKind::kCholmod && solvers.find("," + std::string(to_string(kind)) + ",") == std::string::npos) continue;
+    if (kind != SolverKind::kCholmod && solvers.find("," + std::string(to_string(kind)) + ",") == std::string::npos)
+      continue;
     SolverSettings set;
     set.block = block;
     const bool iterative = kind == SolverKind::kCg || kind == SolverKind::kRelaxation;
@@ -116,9 +119,10 @@ static int run(int argc, char** argv) {
     const Eigen::VectorXd e = x - x_ref;
     const double eK = std::sqrt(std::max(0.0, e.dot(K * e))), xK = std::sqrt(std::max(0.0, x_ref.dot(K * x_ref)));
     const double diff = xK > 0 ? eK / xK : 0.0;
-    std::printf("%s,%d,%d,%ld,%ld,%s,%.4g,%.4g,%.4g,%lld,%.3e,%.3e,%d\n", argv[1], s.size(), tile, static_cast<long>(K.rows()),
-                static_cast<long>(K.nonZeros()), std::string(to_string(kind)).c_str(), t1 - t0, t2 - t1, t2 - t0,
-                st.iterations, res, diff, int(fs.ok && st.ok && (!iterative || res <= 1.01 * tol)));
+    std::printf("%s,%d,%d,%ld,%ld,%s,%.4g,%.4g,%.4g,%lld,%.3e,%.3e,%d\n", argv[1], s.size(), tile,
+                static_cast<long>(K.rows()), static_cast<long>(K.nonZeros()), std::string(to_string(kind)).c_str(),
+                t1 - t0, t2 - t1, t2 - t0, st.iterations, res, diff,
+                int(fs.ok && st.ok && (!iterative || res <= 1.01 * tol)));
     std::fflush(stdout);
   }
   return 0;

@@ -126,7 +126,8 @@ static int run(int argc, char** argv) {
       for (int r = 0; r < reps; ++r) stiffness_matrix(s, o, ws, &g);
       const double w = tm.wall();
       if (t == threads.front()) base_k = w;
-      std::printf("assemble_K,%d,%d,%d,%.4f,%.4f,%.2f,%.3f\n", s.size(), t, reps, w, tm.cpu(), 1e6 * w / reps, base_k / w);
+      std::printf("assemble_K,%d,%d,%d,%.4f,%.4f,%.2f,%.3f\n", s.size(), t, reps, w, tm.cpu(), 1e6 * w / reps,
+                  base_k / w);
     }
     std::fflush(stdout);
   }

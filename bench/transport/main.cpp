@@ -42,7 +42,8 @@ std::vector<T> list(const std::string& option, const std::string& text) {
     } catch (const std::exception&) {
       used = 0;
     }
-    if (used != item.size() || !(v > 0)) throw std::invalid_argument(option + " " + text + ": expected positive numbers a,b,...");
+    if (used != item.size() || !(v > 0))
+      throw std::invalid_argument(option + " " + text + ": expected positive numbers a,b,...");
     out.push_back(static_cast<T>(v));
   }
   if (out.empty()) throw std::invalid_argument(option + ": empty list");
@@ -138,7 +139,9 @@ int run(int argc, char** argv) {
   for (int a = 1; a < argc; a += 2) {
     const std::string k = argv[a];
     if (k == "--help") {
-      std::printf("usage: bench_transport [--conduction-n 1000,10000,100000] [--ldlt-max-n 20000] [--rdf-n 1000000] [--rmax 3,5]\n");
+      std::printf(
+          "usage: bench_transport [--conduction-n 1000,10000,100000] [--ldlt-max-n 20000] [--rdf-n 1000000] [--rmax "
+          "3,5]\n");
       return 0;
     }
     if (a + 1 >= argc) throw std::invalid_argument(k + ": needs a value");

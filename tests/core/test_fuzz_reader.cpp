@@ -52,10 +52,10 @@ TEST(FuzzReader, MutatedFilesAreRefusedCleanly) {
     const int edits = 1 + static_cast<int>(rng() % 8);
     for (int e = 0; e < edits; ++e) {
       const size_t at = rng() % mutated.size();
-      if (kind == 0) mutated[at] = static_cast<char>(rng());                 // random byte
+      if (kind == 0) mutated[at] = static_cast<char>(rng());                    // random byte
       else if (kind == 1) mutated[at] ^= static_cast<char>(1u << (rng() % 8));  // bit flip
-      else if (kind == 2) mutated.resize(std::max<size_t>(1, at));             // truncation
-      else mutated[at] = static_cast<char>(0xff);                              // saturate
+      else if (kind == 2) mutated.resize(std::max<size_t>(1, at));              // truncation
+      else mutated[at] = static_cast<char>(0xff);                               // saturate
     }
     const fs::path f = dir / "mutated.h5";
     std::ofstream(f, std::ios::binary | std::ios::trunc) << mutated;

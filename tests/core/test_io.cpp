@@ -128,9 +128,7 @@ TEST(IO, UnwritableDirectoryIsReported) {
 TEST(IO, BadFilesGiveOneLineErrors) {
   const fs::path d = tmpdir();
   EXPECT_NE(error_of(d / "missing.h5").find("no such file"), std::string::npos);
-  {
-    std::ofstream(d / "text.h5") << "not hdf5 at all\n";
-  }
+  { std::ofstream(d / "text.h5") << "not hdf5 at all\n"; }
   EXPECT_NE(error_of(d / "text.h5").find("not an HDF5 file"), std::string::npos);
   // Truncated: the first half of a real file.
   const fs::path good = d / "good.h5";

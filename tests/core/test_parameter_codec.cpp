@@ -20,7 +20,8 @@ TEST(ParameterCodec, DoublesComeBackBitForBit) {
     io::put_exact(p, "x", v);
     EXPECT_EQ(io::get_exact(p, "x", "f.h5"), v) << p["x"];
   }
-  for (double v : {0.0, -0.0, std::numeric_limits<double>::denorm_min(), std::numeric_limits<double>::max(), 1.0 / 3.0}) {
+  for (double v :
+       {0.0, -0.0, std::numeric_limits<double>::denorm_min(), std::numeric_limits<double>::max(), 1.0 / 3.0}) {
     io::put_exact(p, "x", v);
     EXPECT_EQ(std::signbit(io::get_exact(p, "x", "f.h5")), std::signbit(v));
     EXPECT_EQ(io::get_exact(p, "x", "f.h5"), v);

@@ -108,8 +108,8 @@ TYPED_TEST(SpatialOrder, GivesContactPartnersNearIndices) {
     for (const auto& c : st.contacts) sum += std::abs(c.i - c.j);
     return sum / st.contacts.size();
   };
-  std::printf("%dD, %d particles: mean index distance of a contact %.0f in random order, %.0f along the curve\n", D,
-              n, mean_gap(s), mean_gap(r));
+  std::printf("%dD, %d particles: mean index distance of a contact %.0f in random order, %.0f along the curve\n", D, n,
+              mean_gap(s), mean_gap(r));
   EXPECT_GT(mean_gap(s), 0.25 * n);  // random order: ~N/3
   // Measured: 2685 -> 66 (2D), 2656 -> 386 (3D).
   EXPECT_LT(mean_gap(r), (D == 2 ? 0.02 : 0.08) * n) << "before: " << mean_gap(s);

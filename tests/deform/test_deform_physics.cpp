@@ -83,8 +83,10 @@ void check_rows(const DeformOptions& o, const std::vector<Row<D>>& rows, int n_p
     // sum_c delta_c n x f_t,c (the lever arms are the radii, |l| = R_i + R_j - delta), so
     // |sigma_ab - sigma_ba| <= (sum of torques + mu sum_c delta_c f_n,c) / V.
     const double asym = (m.stress - m.stress.transpose()).cwiseAbs().maxCoeff();
-    const double overlap_term = std::isfinite(o.mechanics.mu) ? o.mechanics.mu * m.max_overlap * m.contacts * m.mean_normal_force : INFINITY;
-    EXPECT_LE(asym, (n_particles * o.mechanics.tolerance * r.force_scale * 2.0 + overlap_term) / m.volume * 1.5 + 1e-15);
+    const double overlap_term =
+        std::isfinite(o.mechanics.mu) ? o.mechanics.mu * m.max_overlap * m.contacts * m.mean_normal_force : INFINITY;
+    EXPECT_LE(asym,
+              (n_particles * o.mechanics.tolerance * r.force_scale * 2.0 + overlap_term) / m.volume * 1.5 + 1e-15);
     // Coulomb cone.
     if (o.mechanics.mu > 0) EXPECT_LE(m.max_cone_ratio, 1.0 + 1e-9);
     // Nearly rigid: overlaps below a few tenths of a percent of R at P = 4e-5 (6e-5 in 2D).
@@ -166,8 +168,10 @@ const auto kPhi = [](const auto& r) { return r.measures.solid_fraction; };
 // Newton first (the paper's loop). The balance, cone and stress targets of every row are checked
 // from the stored contacts by check_rows, not taken from the engine's own convergence flag.
 class EquilibrateWays : public ::testing::TestWithParam<Equilibrate> {};
-INSTANTIATE_TEST_SUITE_P(DeformPhysics, EquilibrateWays, ::testing::Values(Equilibrate::kRelaxation, Equilibrate::kNewton),
-                         [](const auto& info) { return std::string(info.param == Equilibrate::kNewton ? "Newton" : "Relaxation"); });
+INSTANTIATE_TEST_SUITE_P(DeformPhysics, EquilibrateWays,
+                         ::testing::Values(Equilibrate::kRelaxation, Equilibrate::kNewton), [](const auto& info) {
+                           return std::string(info.param == Equilibrate::kNewton ? "Newton" : "Relaxation");
+                         });
 
 TEST_P(EquilibrateWays, EveryConvergedIncrementIsInEquilibrium3DTriaxial) {
   const State<3>& s = packing<3>({48, 1});
@@ -300,7 +304,8 @@ TEST(DeformPhysics, ShortRelaxationIsCutBeforeNewtonTakesOver) {
     o.mechanics.relaxation_first_newton_max_unknowns = c.newton_max_unknowns;
     State<3> st = s;
     const auto res = run_deform<3>(o, st);
-    ASSERT_TRUE(res.reached) << "newton after " << c.newton_after << " cuts, " << c.max_rounds << " rounds: " << res.message;
+    ASSERT_TRUE(res.reached) << "newton after " << c.newton_after << " cuts, " << c.max_rounds
+                             << " rounds: " << res.message;
     check_rows<3>(o, res.rows, st.size(), res.consolidated);
     for (std::size_t r = 1; r < res.rows.size(); ++r) {  // row 0: the consolidation (no strain to cut)
       // A budget that is merely short is cured by halving: no sub-step is kept unconverged there.
@@ -364,7 +369,6 @@ TEST(DeformPhysics, NearMissThatCuttingCannotCureIsKeptAndFlagged) {
   EXPECT_GT(flagged, 0) << "the tolerance was met: the test no longer exercises the kept sub-step";
   const auto [o0, rolled] = run(0.0, 1e-3);
   EXPECT_FALSE(rolled.reached) << "without keeping, a miss below round-off should stall the run";
-
 }
 
 TEST(DeformPhysics, EveryConvergedIncrementIsInEquilibrium2DShear) {
@@ -438,7 +442,7 @@ namespace {
 template <int D>
 State<D> rigidly_rotated(const State<D>& s0, const Mat<D>& Q, bool rotate_history = true) {
   State<D> s = s0;
-  s.box.set_edges(s0.box.edges() * Q.transpose());  // cell vectors (rows) rotated
+  s.box.set_edges(s0.box.edges() * Q.transpose());                        // cell vectors (rows) rotated
   for (int i = 0; i < s.size(); ++i) s.position[i] = Q * s0.position[i];  // fractional coordinates kept
   if constexpr (D == 3)
     for (auto& r : s.rotation) r = Q * r;
@@ -514,9 +518,11 @@ void check_step_objectivity(const State<D>& jammed, const Mat<D>& Q) {
   // Stress of the stored contacts, and its invariants.
   const auto m = mechanics::measure(s0, mo), mr = mechanics::measure(rigidly_rotated(s0, Q), mo);
   const double dsig = (mr.stress - Q * m.stress * Q.transpose()).cwiseAbs().maxCoeff() / m.pressure;
-  std::printf("%dD: %d sliding of %zu contacts, |g|max %.3e, max |g' - Q g| %.3e (round-off alone %.3e), "
-              "max |K' - Q K Q^T| %.3e (round-off alone %.3e; |K|max %.3e, f_max/r %.3e), max |sigma' - Q sigma Q^T| / p %.3e\n",
-              D, sliding, s0.contacts.size(), g.cwiseAbs().maxCoeff(), dg, dgj, dK, dKj, K.cwiseAbs().maxCoeff(), geo, dsig);
+  std::printf(
+      "%dD: %d sliding of %zu contacts, |g|max %.3e, max |g' - Q g| %.3e (round-off alone %.3e), "
+      "max |K' - Q K Q^T| %.3e (round-off alone %.3e; |K|max %.3e, f_max/r %.3e), max |sigma' - Q sigma Q^T| / p "
+      "%.3e\n",
+      D, sliding, s0.contacts.size(), g.cwiseAbs().maxCoeff(), dg, dgj, dK, dKj, K.cwiseAbs().maxCoeff(), geo, dsig);
   // Bounds. A term that did not transform (a frame-bound vector, a rotation treated as a polar
   // vector) would show at the size of what it carries: f_t ~ f_max in g, f / r in the geometric
   // entries of K. What transforms correctly differs by round-off only, which is not always small in
@@ -641,9 +647,11 @@ void check_frictionless_rotation(const State<D>& packed) {
     }
   }
   const double rms_q = after ? std::sqrt(after_q2 / after) : 0.0, rms_ev = after ? std::sqrt(after_ev2 / after) : 0.0;
-  std::printf("%dD frictionless: %d of %zu rows agree to 1e-9, the first %d on the same path; max |d q/p| %.2e, max |d eps_v| %.2e;"
-              " after the split RMS %.3f, %.2e\n",
-              D, same, ra.rows.size(), coherent, worst, worst_ev, rms_q, rms_ev);
+  std::printf(
+      "%dD frictionless: %d of %zu rows agree to 1e-9, the first %d on the same path; max |d q/p| %.2e, max |d eps_v| "
+      "%.2e;"
+      " after the split RMS %.3f, %.2e\n",
+      D, same, ra.rows.size(), coherent, worst, worst_ev, rms_q, rms_ev);
   const int n_rows = static_cast<int>(ra.rows.size());
   EXPECT_GE(same, n_rows * 3 / 4);      // objective to round-off until an instability
   EXPECT_GE(coherent, n_rows * 3 / 4);  // ... and the paths part late, if at all
@@ -686,8 +694,10 @@ TEST(DeformPhysics, RigidRotationChangesNoInvariant) {
   check_frictionless_rotation<3>(packing<3>({48, 1}));
   const double sigma_q = 0.214, sigma_ev = 1.17e-3;  // seed-to-seed scatter (see above)
   const auto r = frictional_rotation(1, 0.01);
-  std::printf("3D mu 0.5 seed 1: first increment |d q/p| %.2e; over 1 %%: RMS d q/p %.3f (bound %.3f), RMS d eps_v %.2e (bound %.2e)\n",
-              r.first_dq, r.rms_q, std::sqrt(2.0) * sigma_q, r.rms_ev, std::sqrt(2.0) * sigma_ev);
+  std::printf(
+      "3D mu 0.5 seed 1: first increment |d q/p| %.2e; over 1 %%: RMS d q/p %.3f (bound %.3f), RMS d eps_v %.2e (bound "
+      "%.2e)\n",
+      r.first_dq, r.rms_q, std::sqrt(2.0) * sigma_q, r.rms_ev, std::sqrt(2.0) * sigma_ev);
   EXPECT_LT(r.first_dq, 1e-7);
   EXPECT_LT(r.rms_q, std::sqrt(2.0) * sigma_q);
   EXPECT_LT(r.rms_ev, std::sqrt(2.0) * sigma_ev);
@@ -703,8 +713,8 @@ TEST(DeformPhysics, RotationAgainstTheEnsembleScatter) {
   std::vector<RotationRun> runs;
   for (std::uint64_t seed : {1, 2, 3, 4}) {
     runs.push_back(frictional_rotation(seed, 0.01));
-    std::printf("seed %d: first increment |d q/p| %.2e, RMS d q/p %.4f, RMS d eps_v %.3e\n", int(seed), runs.back().first_dq,
-                runs.back().rms_q, runs.back().rms_ev);
+    std::printf("seed %d: first increment |d q/p| %.2e, RMS d q/p %.4f, RMS d eps_v %.3e\n", int(seed),
+                runs.back().first_dq, runs.back().rms_q, runs.back().rms_ev);
   }
   for (const auto& r : runs) ASSERT_GE(r.rows.size(), 2u) << "a run stopped before its first increment";
   size_t n = runs[0].rows.size();
@@ -920,8 +930,9 @@ TEST(DeformPhysics, FrictionDilatancyStrengthAndCoordination) {
     z0.push_back(ensemble_at<3>(runs[k], 0.0, kZ));
     z1.push_back(ensemble_at<3>(runs[k], 0.01, kZ));
     zlate.push_back(ensemble_mean<3>(runs[k], 0.02, gmax, kZ));
-    std::printf("mu %.1f (%zu runs): ev(1%%) %+.4f ev(%g) %+.4f  q/p [2%%,%g] %.3f  Z0 %.2f Z(1%%) %.2f Z[2%%,%g] %.2f\n", mus[k],
-                runs[k].size(), ev_early[k], gmax, ev_end[k], gmax, ratio[k], z0[k], z1[k], gmax, zlate[k]);
+    std::printf(
+        "mu %.1f (%zu runs): ev(1%%) %+.4f ev(%g) %+.4f  q/p [2%%,%g] %.3f  Z0 %.2f Z(1%%) %.2f Z[2%%,%g] %.2f\n",
+        mus[k], runs[k].size(), ev_early[k], gmax, ev_end[k], gmax, ratio[k], z0[k], z1[k], gmax, zlate[k]);
   }
   // Dilatancy rises with mu, from the start.
   EXPECT_GT(ev_end[2], ev_end[1]);
@@ -998,8 +1009,8 @@ double peak_ratio(const std::vector<Row<3>>& rows) {
 // path). With relaxation first in deform and in the loose packings' compaction (compact's default
 // with friction) the 8 runs take 22 s on one core. Measured (per seed; mean, standard error):
 //   phi0 loose 0.579 0.581 0.590 0.600 (0.587) -> 0.596 at 5 %; dense 0.620 0.613 0.621 0.619 (0.618) -> 0.608
-//   eps_v(5 %) loose -0.0026 -0.0223 -0.0178 -0.0133 (-0.0140, 0.0042); dense +0.0139 +0.0270 +0.0173 +0.0069 (+0.0163, 0.0042)
-//   q/p [1, 2.5 %] loose 0.501 0.298 0.662 0.789 (0.562, 0.106); dense 0.663 0.913 0.777 0.505 (0.714, 0.086)
+//   eps_v(5 %) loose -0.0026 -0.0223 -0.0178 -0.0133 (-0.0140, 0.0042); dense +0.0139 +0.0270 +0.0173 +0.0069 (+0.0163,
+//   0.0042) q/p [1, 2.5 %] loose 0.501 0.298 0.662 0.789 (0.562, 0.106); dense 0.663 0.913 0.777 0.505 (0.714, 0.086)
 //   dense peak - q/p [4, 5 %]: 0.130 0.241 0.177 0.089 (0.159, 0.033)
 // Not shown by this recipe: the loose packing's monotonic hardening (q/p [4, 5 %] - [0.5, 1.5 %]:
 // -0.021 -0.076 +0.005 +0.002). At mu = 0.15 the loosest stable state is ~0.58, not the paper's loose
@@ -1037,12 +1048,12 @@ TEST(DeformPhysics, DenseDilatesLooseLessTowardsOneDensityDensePeaksAndSoftens) 
   const auto [wd, wd_se] = ensemble_stats(dense, peakwin, "dense q/p [1,2.5%]");
   const double wl = ensemble_stats(loose, peakwin, "loose q/p [1,2.5%]").first;
   ASSERT_LT(pl0, pd0 - 0.02) << "the recipes did not give a loose and a dense packing";
-  EXPECT_GT(evd, 0.005);                                   // dense dilates (+0.0163, se 0.0042)
-  EXPECT_GT(evd - evl, 0.01);                              // the loose one far less (it contracts: -0.0140, se 0.0042)
-  EXPECT_LT(std::abs(pl1 - pd1), 0.6 * (pd0 - pl0));       // towards a common density (0.29 of the gap)
-  EXPECT_GT(sd, 0.05);                                     // dense peaks early and softens (+0.159, se 0.033)
-  EXPECT_GT(wd, wl);                                       // dense is the stronger early on (0.714 vs 0.562)
-  EXPECT_GT(wd - wd_se, 0.3);                              // ... and strong: mean - se = 0.714 - 0.086
+  EXPECT_GT(evd, 0.005);                              // dense dilates (+0.0163, se 0.0042)
+  EXPECT_GT(evd - evl, 0.01);                         // the loose one far less (it contracts: -0.0140, se 0.0042)
+  EXPECT_LT(std::abs(pl1 - pd1), 0.6 * (pd0 - pl0));  // towards a common density (0.29 of the gap)
+  EXPECT_GT(sd, 0.05);                                // dense peaks early and softens (+0.159, se 0.033)
+  EXPECT_GT(wd, wl);                                  // dense is the stronger early on (0.714 vs 0.562)
+  EXPECT_GT(wd - wd_se, 0.3);                         // ... and strong: mean - se = 0.714 - 0.086
 }
 
 // Figs. 18-20 with a loose state that is loose: triaxial at mu = 0.5 (sigma_2 = sigma_3 = P), 48
@@ -1095,12 +1106,12 @@ TEST(DeformPhysics, LooseContractsAndHardensDenseDilatesAndSoftensToOneCriticalS
   const auto l_early = ensemble_stats(loose, early, "loose q/p [0.5,2%]");
   const auto d_early = ensemble_stats(dense, early, "dense q/p [0.5,2%]");
   ASSERT_LT(l_phi0.first, d_phi0.first - 0.04) << "the recipes did not give a loose and a dense packing";
-  EXPECT_LT(l_phi0.first, 0.57);         // loose: random loose packing (0.552)
-  EXPECT_LT(l_ev.first, -0.015);         // loose contracts (-0.044, se 0.010)
-  EXPECT_GT(d_ev.first, 0.015);          // dense dilates (+0.042, se 0.008)
-  EXPECT_GT(l_hard.first, 0.05);         // loose hardens (+0.24, se 0.09)
-  EXPECT_GT(d_peak.first, 0.2);          // dense peaks and softens (+0.39, se 0.11) ...
-  EXPECT_GT(d_soft.first - l_soft.first, 0.1);  // ... where the loose one does not (+0.13 vs -0.19)
+  EXPECT_LT(l_phi0.first, 0.57);                  // loose: random loose packing (0.552)
+  EXPECT_LT(l_ev.first, -0.015);                  // loose contracts (-0.044, se 0.010)
+  EXPECT_GT(d_ev.first, 0.015);                   // dense dilates (+0.042, se 0.008)
+  EXPECT_GT(l_hard.first, 0.05);                  // loose hardens (+0.24, se 0.09)
+  EXPECT_GT(d_peak.first, 0.2);                   // dense peaks and softens (+0.39, se 0.11) ...
+  EXPECT_GT(d_soft.first - l_soft.first, 0.1);    // ... where the loose one does not (+0.13 vs -0.19)
   EXPECT_GT(d_early.first - l_early.first, 0.3);  // dense the stronger at first (0.95 vs 0.40)
   // Towards one critical state: the density gap closes to a quarter (0.066 -> 0.017), the
   // stress-ratio gap to about 0.4 (0.55 -> 0.21).

@@ -186,7 +186,7 @@ TEST(DeformOptions, ValidateNamesTheOption) {
 TEST(DeformControl, SignsAndModes) {
   const double P = 4e-5;
   auto t = control_for<3>(Mode::kTriaxial, 1e-3, P);
-  EXPECT_EQ(t.imposed(2, 2), -1e-3);  // axial compression
+  EXPECT_EQ(t.imposed(2, 2), -1e-3);   // axial compression
   EXPECT_EQ(t.controlled.size(), 2u);  // sigma_xx, sigma_yy held separately
   auto tm = control_for<3>(Mode::kTriaxialMeanPressure, 1e-3, P);
   EXPECT_EQ(tm.controlled.size(), 1u);

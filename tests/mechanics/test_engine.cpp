@@ -275,12 +275,12 @@ TEST(Compaction, FrictionlessJammedPackingIsIsostatic) {
   RecordProperty("seconds", std::to_string(j.seconds));
   EXPECT_GT(m.solid_fraction, 0.60);
   EXPECT_LT(m.solid_fraction, 0.66);
-  EXPECT_NEAR(m.pressure, 4e-5, 4e-5 * 1e-5);            // pressure on target (stress tolerance 1e-6)
-  EXPECT_LT(m.mean_overlap, 1e-3);                       // rigid limit: overlaps ~ 0.01 % of R
-  EXPECT_GT(m.z_nonrattler, 5.85);                       // isostatic: Z = 2d = 6 without rattlers
+  EXPECT_NEAR(m.pressure, 4e-5, 4e-5 * 1e-5);  // pressure on target (stress tolerance 1e-6)
+  EXPECT_LT(m.mean_overlap, 1e-3);             // rigid limit: overlaps ~ 0.01 % of R
+  EXPECT_GT(m.z_nonrattler, 5.85);             // isostatic: Z = 2d = 6 without rattlers
   EXPECT_LT(m.z_nonrattler, 6.3);
-  EXPECT_LE(m.rattlers, 8);                              // a few percent rattlers
-  EXPECT_LT(m.max_force_residual, 2e-6 * m.mean_normal_force);  // every particle balanced
+  EXPECT_LE(m.rattlers, 8);                                                // a few percent rattlers
+  EXPECT_LT(m.max_force_residual, 2e-6 * m.mean_normal_force);             // every particle balanced
   EXPECT_LT((m.stress - m.stress.transpose()).norm(), 1e-6 * m.pressure);  // sigma symmetric
 }
 

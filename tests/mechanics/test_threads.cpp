@@ -56,7 +56,8 @@ TEST(Threads, FireRelaxationIsTheSameForAnyThreadCount) {
     EXPECT_EQ(rr[k].residual, rr[0].residual);
     ASSERT_EQ(out[k].contacts.size(), out[0].contacts.size());
     for (int i = 0; i < out[0].size(); ++i) ASSERT_EQ(out[k].position[i], out[0].position[i]) << "particle " << i;
-    for (std::size_t c = 0; c < out[0].contacts.size(); ++c) ASSERT_EQ(out[k].contacts[c].normal_force, out[0].contacts[c].normal_force);
+    for (std::size_t c = 0; c < out[0].contacts.size(); ++c)
+      ASSERT_EQ(out[k].contacts[c].normal_force, out[0].contacts[c].normal_force);
   }
 }
 

@@ -113,8 +113,7 @@ double max_particle_residual(const State<D>& s, const MechanicsOptions& o) {
   const auto b = balance(s);
   const double fs = std::max(mean_fn(s), reference_force(o, D, 1.0));
   double worst = 0.0;
-  for (int i = 0; i < s.size(); ++i)
-    worst = std::max({worst, b.force[i].norm(), b.torque[i].norm() / s.radius[i]});
+  for (int i = 0; i < s.size(); ++i) worst = std::max({worst, b.force[i].norm(), b.torque[i].norm() / s.radius[i]});
   return worst / fs;
 }
 

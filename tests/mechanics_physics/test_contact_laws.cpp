@@ -333,7 +333,8 @@ TEST(ContactLaw, CoulombConeNeverExceeded) {
   }
   const auto f0 = evaluate_contact<3>(law, 0.0, 0.8, Vec<3>(1.9, 0, 0), 1.0, 1.0, Vec<3>(0, 1, 0), Vec<3>(0, 1, 0));
   EXPECT_EQ(f0.ft.norm(), 0.0);
-  const auto open = evaluate_contact<3>(law, 0.5, 0.8, Vec<3>(2.001, 0, 0), 1.0, 1.0, Vec<3>(0, 1e-3, 0), Vec<3>(0, 1, 0));
+  const auto open =
+      evaluate_contact<3>(law, 0.5, 0.8, Vec<3>(2.001, 0, 0), 1.0, 1.0, Vec<3>(0, 1e-3, 0), Vec<3>(0, 1, 0));
   EXPECT_EQ(open.fn, 0.0);
   EXPECT_EQ(open.force().norm(), 0.0);
   EXPECT_EQ(open.k.norm(), 0.0);
@@ -392,8 +393,8 @@ TEST(ContactLaw, RollingWithoutSlidingGivesNoTangentialForce) {
     rho[0] = Ri * th + Rj * thj;
     const Vec<2> formula = -rot_cross<2>(rho, n);
     const Vec<2> exact = delta_of(th, thj);
-    EXPECT_NEAR(formula[1], exact[1], 1e-9 * th);      // tangential part: first order agrees
-    EXPECT_LT(std::abs(exact[0]), 10.0 * th * th);     // normal part O(th^2)
+    EXPECT_NEAR(formula[1], exact[1], 1e-9 * th);   // tangential part: first order agrees
+    EXPECT_LT(std::abs(exact[0]), 10.0 * th * th);  // normal part O(th^2)
   }
   // 3D: any rotation axis w, R_i w_i + R_j w_j = 0 rolls (small-rotation material points).
   const Vec<3> n3 = Vec<3>(1, 2, -1).normalized();

@@ -39,5 +39,6 @@ TEST(HeavierMasses, AreTheSameForAnyThreadCount) {
   const TriaxialRun one = triaxial(0.05, 1), two = triaxial(0.05, 2);
   EXPECT_EQ(two.fire_steps, one.fire_steps);
   ASSERT_EQ(two.state.contacts.size(), one.state.contacts.size());
-  for (int i = 0; i < one.state.size(); ++i) ASSERT_EQ(two.state.position[i], one.state.position[i]) << "particle " << i;
+  for (int i = 0; i < one.state.size(); ++i)
+    ASSERT_EQ(two.state.position[i], one.state.position[i]) << "particle " << i;
 }

@@ -11,13 +11,12 @@
 // assembled K, with the mismatch required below 1e-3 of the largest geometric entry f_max / r.
 // The elastic part alone fails it (checked below), so the comparison resolves the geometric part.
 //
-// State: the jammed fixture (3D: 64 spheres; 2D: 60 disks) made frictional (mu = 0.5), sheared in 3 increments of 5e-5 at
-// constant pressure until contacts slide and carry tangential forces, then displaced randomly by
-// 1e-6 R (translations and rotations) from it, with the history at the sheared state: Delta is
-// nonzero and every sliding contact is clear of the cone's edge by far more than the FD step.
-// The geometric terms are left out for rattlers (< 2 contacts: they would make K indefinite),
-// so the blocks of rattlers and of particles touching them are not compared; rattlers are those of
-// the contacts at the displaced point (a contact of s0 may open there and make a new rattler).
+// State: the jammed fixture (3D: 64 spheres; 2D: 60 disks) made frictional (mu = 0.5), sheared in 3 increments of 5e-5
+// at constant pressure until contacts slide and carry tangential forces, then displaced randomly by 1e-6 R
+// (translations and rotations) from it, with the history at the sheared state: Delta is nonzero and every sliding
+// contact is clear of the cone's edge by far more than the FD step. The geometric terms are left out for rattlers (< 2
+// contacts: they would make K indefinite), so the blocks of rattlers and of particles touching them are not compared;
+// rattlers are those of the contacts at the displaced point (a contact of s0 may open there and make a new rattler).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -145,9 +144,10 @@ void check_jacobian(const State<D>& jammed, double P) {
   EXPECT_LE(n_kinked, n * nd / 4) << "too many columns at a kink to test anything";
   int kept = 0;
   for (int v : compare) kept += v;
-  std::printf("%dD: particles compared %d of %d (columns at a kink %d), sliding contacts %d of %zu, max |J - K| = %.3e,"
-              " f_max/r = %.3e, |K|max = %.3e\n",
-              D, kept, n, n_kinked, sliding, s0.contacts.size(), worst, geo_scale, K.cwiseAbs().maxCoeff());
+  std::printf(
+      "%dD: particles compared %d of %d (columns at a kink %d), sliding contacts %d of %zu, max |J - K| = %.3e,"
+      " f_max/r = %.3e, |K|max = %.3e\n",
+      D, kept, n, n_kinked, sliding, s0.contacts.size(), worst, geo_scale, K.cwiseAbs().maxCoeff());
   EXPECT_GT(kept, n / 2);
   EXPECT_LT(worst, 3e-3 * geo_scale);
   // The same comparison without the geometric part must fail: the check can see it.

@@ -38,8 +38,8 @@ using namespace mphys;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 struct Response {
-  Mat<3> dsigma;           // (sigma_1 - sigma_0) / h
-  double max_fluct = 0.0;  // largest |x - affine(x0)|
+  Mat<3> dsigma;             // (sigma_1 - sigma_0) / h
+  double max_fluct = 0.0;    // largest |x - affine(x0)|
   double max_rot_err = 0.0;  // largest |theta - theta0 - spin|
   int iterations = 0;
 };
@@ -66,8 +66,8 @@ Response respond(State<3> s, const Mat<3>& mode, double mu, double h = 1e-6) {
   const Mat<3> dE = h * mode;
   const Vec<3> spin(0.5 * (dE(2, 1) - dE(1, 2)), 0.5 * (dE(0, 2) - dE(2, 0)), 0.5 * (dE(1, 0) - dE(0, 1)));
   for (int i = 0; i < s.size(); ++i) {
-    out.max_fluct = std::max(out.max_fluct,
-                             s.box.minimum_image(Vec<3>(s.position[i] - Box<3>::affine(dE, s0.position[i]))).norm());
+    out.max_fluct =
+        std::max(out.max_fluct, s.box.minimum_image(Vec<3>(s.position[i] - Box<3>::affine(dE, s0.position[i]))).norm());
     if (mu > 0.0) out.max_rot_err = std::max(out.max_rot_err, (s.rotation[i] - s0.rotation[i] - spin).norm());
   }
   return out;

@@ -36,8 +36,8 @@ void check_all_solvers(const Eigen::MatrixXd& Kd, int block, const char* what) {
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Ks);
   const double lmin = es.eigenvalues().minCoeff();
   ASSERT_GT(lmin, 0.0);
-  const Eigen::VectorXd xref = es.eigenvectors() * (es.eigenvalues().cwiseInverse().asDiagonal() *
-                                                    (es.eigenvectors().transpose() * b));
+  const Eigen::VectorXd xref =
+      es.eigenvectors() * (es.eigenvalues().cwiseInverse().asDiagonal() * (es.eigenvectors().transpose() * b));
   for (const auto& [kind, name] : kSolverNames) {
     SolverSettings set;
     set.block = block;
@@ -53,9 +53,11 @@ void check_all_solvers(const Eigen::MatrixXd& Kd, int block, const char* what) {
     ASSERT_TRUE(f.ok) << name;
     Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
     const SolveStats st = solver->solve(b, x);
-    ASSERT_TRUE(st.ok) << what << " " << name << ": residual " << st.residual << " after " << st.iterations << " iterations";
+    ASSERT_TRUE(st.ok) << what << " " << name << ": residual " << st.residual << " after " << st.iterations
+                       << " iterations";
     const double res = (K * x - b).norm() / b.norm();
-    EXPECT_NEAR(st.residual, res, 1e-6 * res + 1e-15) << what << " " << name << ": reported residual is not the true one";
+    EXPECT_NEAR(st.residual, res, 1e-6 * res + 1e-15)
+        << what << " " << name << ": reported residual is not the true one";
     const bool direct = kind == SolverKind::kLdlt || kind == SolverKind::kCholmod;
     EXPECT_LE(res, direct ? 1e-12 : 10.0 * tol) << what << " " << name;
     EXPECT_LE((x - xref).norm(), 1.01 * res * b.norm() / lmin + 1e-12 * xref.norm()) << what << " " << name;
@@ -116,7 +118,8 @@ TEST(Solvers, EngineReachesTheSameEquilibriumWithEverySolver) {
       EXPECT_LT((m.stress - ref.stress).norm(), 1e-5 * ref.stress.norm()) << "mu " << mu << " " << names[k];
       double dx = 0.0;
       for (int i = 0; i < out[k].size(); ++i)
-        if (!cl.rattler[i]) dx = std::max(dx, out[k].box.minimum_image(Vec<3>(out[k].position[i] - out.back().position[i])).norm());
+        if (!cl.rattler[i])
+          dx = std::max(dx, out[k].box.minimum_image(Vec<3>(out[k].position[i] - out.back().position[i])).norm());
       EXPECT_LT(dx, 1e-2 * ov) << "mu " << mu << " " << names[k];
     }
   }

@@ -136,8 +136,8 @@ TEST(Stiffness, EngineResidualMatchesLinearisation) {
       const auto Lc = linearise(s0c, o);
       const Eigen::VectorXd fd = (generalised(s, L.nd) - generalised(s0c, L.nd)) / h;
       const Eigen::VectorXd lin = affine_load(s0c, Lc, sym(mode), frictional);
-      EXPECT_LT((fd - lin).norm(), 1e-3 * lin.norm())
-          << (frictional ? "frictional" : "frictionless") << " mode\n" << mode << "\n|lin| " << lin.norm();
+      EXPECT_LT((fd - lin).norm(), 1e-3 * lin.norm()) << (frictional ? "frictional" : "frictionless") << " mode\n"
+                                                      << mode << "\n|lin| " << lin.norm();
     }
   }
 }

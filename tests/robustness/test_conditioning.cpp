@@ -1,7 +1,6 @@
-// Conditioning near jamming (docs/robustness.md, "Conditioning"): on one small frictionless 3D packing equilibrated at a low
-// pressure (barely rigid, Z' - 2D small), the zero modes of K are the ones the physics predicts
-// and the iterative solvers still reach the requested residual on the shifted K and agree with the
-// direct solver.
+// Conditioning near jamming (docs/robustness.md, "Conditioning"): on one small frictionless 3D packing equilibrated at
+// a low pressure (barely rigid, Z' - 2D small), the zero modes of K are the ones the physics predicts and the iterative
+// solvers still reach the requested residual on the shifted K and agree with the direct solver.
 //
 // Packing: 48 monodisperse spheres packed at phi = 0.3 (seed 4), run_compact at P = 1e-6 with no
 // shear cycles (CompactOptions::stop_at_jamming, as `compact --stop-at-jamming`). Computed once per
@@ -89,7 +88,6 @@ int nullity(const Eigen::VectorXd& ev, double scale) {
   return k;
 }
 
-
 // The packing is balanced at P and barely rigid: its load-bearing network has at most a few
 // contacts above the isostatic count D (N' - 1) + 1 (Z' - 2D is then slightly NEGATIVE in a small
 // system: Z_iso = 2D - 2 (D - 1) / N'), and K' (below) is ill-conditioned.
@@ -147,9 +145,10 @@ TEST(Conditioning, ZeroModesAreTranslationsAndRattlers) {
   EXPECT_GE(zero_rattlers, D * untouched);
   EXPECT_LE(zero_rattlers, D * p.cl.rattlers);
   if (untouched == p.cl.rattlers) EXPECT_EQ(zero_full, D * (p.cl.rattlers + 1));
-  std::printf("N = %d, rattlers %d (touching nothing %d), zero modes of K %d = D + %d (rattlers' free directions %d);"
-              " D x (rattlers + 1) = %d\n",
-              n, p.cl.rattlers, untouched, zero_full, zero_rattlers, free_dirs, D * (p.cl.rattlers + 1));
+  std::printf(
+      "N = %d, rattlers %d (touching nothing %d), zero modes of K %d = D + %d (rattlers' free directions %d);"
+      " D x (rattlers + 1) = %d\n",
+      n, p.cl.rattlers, untouched, zero_full, zero_rattlers, free_dirs, D * (p.cl.rattlers + 1));
 
   // The load-bearing network alone: exactly the D translations.
   State<D> nr = without_rattlers(p.s, p.cl);

@@ -384,6 +384,5 @@ TEST(Physical, HertzResistancesFromScaledLoads) {
   EXPECT_EQ(r.network.conducting_contacts, 3);
   EXPECT_EQ(r.exact, Mat<3>::Zero());  // broken chain
   EXPECT_GT(r.mean_field(2, 2), 0.0);
-  EXPECT_NEAR(r.mean_resistance_ohm,
-              (r.resistance_ohm[0] + r.resistance_ohm[2] + r.resistance_ohm[3]) / 3.0, 1e-9);
+  EXPECT_NEAR(r.mean_resistance_ohm, (r.resistance_ohm[0] + r.resistance_ohm[2] + r.resistance_ohm[3]) / 3.0, 1e-9);
 }

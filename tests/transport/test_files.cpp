@@ -120,7 +120,8 @@ TEST(RdfFile, SnapshotsTablesAndErrors) {
   EXPECT_EQ(run.snapshots(), 5);
   const io::FileModel m = run.model({});
   const auto& t = m.tables.at("rdf");
-  for (const char* c : {"r", "r_lower", "r_upper", "g", "g_stderr", "counts", "coordination"}) EXPECT_EQ(t.at(c).size(), 19u);
+  for (const char* c : {"r", "r_lower", "r_upper", "g", "g_stderr", "counts", "coordination"})
+    EXPECT_EQ(t.at(c).size(), 19u);
   // Simple cubic shells at 1 and sqrt2 diameters: 6 and 12 neighbours; identical snapshots -> stderr 0.
   EXPECT_DOUBLE_EQ(t.at("coordination")[10], 6.0);
   EXPECT_DOUBLE_EQ(t.at("coordination")[14], 18.0);

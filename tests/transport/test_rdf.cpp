@@ -36,7 +36,8 @@ void ideal_gas(int n, double L, double rmax, int bins, int snapshots) {
   const Box<D> box = sheared_box<D>(L, 0.4);
   std::vector<double> radius(n, 0.5);  // mean diameter 1
   RdfEnsemble ens(rmax, bins, D);
-  for (int s = 0; s < snapshots; ++s) ens.add(pair_histogram<D>(box, uniform_points<D>(box, n, rng), radius, rmax, bins));
+  for (int s = 0; s < snapshots; ++s)
+    ens.add(pair_histogram<D>(box, uniform_points<D>(box, n, rng), radius, rmax, bins));
   const auto g = ens.g(), e = ens.g_stderr();
   double chi2 = 0.0;
   for (int b = 0; b < bins; ++b) {
@@ -73,7 +74,8 @@ TEST(Rdf, FccShells) {
   RdfEnsemble ens(rmax, bins, 3);
   ens.add(h);
   const auto coord = ens.coordination();
-  const std::vector<std::pair<double, double>> shells = {{1.0, 12}, {std::sqrt(2.0), 6}, {std::sqrt(3.0), 24}, {2.0, 12}};
+  const std::vector<std::pair<double, double>> shells = {
+      {1.0, 12}, {std::sqrt(2.0), 6}, {std::sqrt(3.0), 24}, {2.0, 12}};
   double cum = 0.0;
   int nonzero = 0;
   for (int b = 0; b < bins; ++b) nonzero += h.counts[b] > 0;
@@ -103,7 +105,8 @@ TEST(Rdf, TriangularShellsInShearedCell) {
   int nonzero = 0;
   for (int b = 0; b < bins; ++b) nonzero += h.counts[b] > 0;
   EXPECT_EQ(nonzero, 4);
-  for (const auto& [r, z] : std::vector<std::pair<double, double>>{{1.0, 6}, {std::sqrt(3.0), 6}, {2.0, 6}, {std::sqrt(7.0), 12}})
+  for (const auto& [r, z] :
+       std::vector<std::pair<double, double>>{{1.0, 6}, {std::sqrt(3.0), 6}, {2.0, 6}, {std::sqrt(7.0), 12}})
     EXPECT_DOUBLE_EQ(h.counts[static_cast<int>(r / 0.03)], 0.5 * z * x.size()) << "shell at " << r;
 }
 

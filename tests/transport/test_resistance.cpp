@@ -89,16 +89,16 @@ TEST(Table, OutsideRangeIsAnErrorUnlessExtrapolating) {
 }
 
 TEST(Table, RefusesBadTables) {
-  EXPECT_THROW(parse("1,100\n"), TableError);                 // one row
-  EXPECT_THROW(parse("1,100\n2,200\n"), TableError);          // resistance increases with load
-  EXPECT_THROW(parse("2,100\n1,50\n"), TableError);           // loads not increasing
-  EXPECT_THROW(parse("1,100\n1,50\n"), TableError);           // repeated load
-  EXPECT_THROW(parse("0,100\n1,50\n"), TableError);           // zero load
-  EXPECT_THROW(parse("1,100\n2,-5\n"), TableError);           // negative resistance
-  EXPECT_THROW(parse("1,100\n2,0\n"), TableError);            // zero resistance
-  EXPECT_THROW(parse("a,b\n1,100\nx,5\n"), TableError);       // garbage after the header
-  EXPECT_THROW(parse("1,100,3\n2,50,4\n"), TableError);       // a third numeric column
-  EXPECT_NO_THROW(parse("load,res\n1,100\n2,100\n"));         // flat is allowed
+  EXPECT_THROW(parse("1,100\n"), TableError);            // one row
+  EXPECT_THROW(parse("1,100\n2,200\n"), TableError);     // resistance increases with load
+  EXPECT_THROW(parse("2,100\n1,50\n"), TableError);      // loads not increasing
+  EXPECT_THROW(parse("1,100\n1,50\n"), TableError);      // repeated load
+  EXPECT_THROW(parse("0,100\n1,50\n"), TableError);      // zero load
+  EXPECT_THROW(parse("1,100\n2,-5\n"), TableError);      // negative resistance
+  EXPECT_THROW(parse("1,100\n2,0\n"), TableError);       // zero resistance
+  EXPECT_THROW(parse("a,b\n1,100\nx,5\n"), TableError);  // garbage after the header
+  EXPECT_THROW(parse("1,100,3\n2,50,4\n"), TableError);  // a third numeric column
+  EXPECT_NO_THROW(parse("load,res\n1,100\n2,100\n"));    // flat is allowed
   try {
     parse("1,100\n2,200\n");
     FAIL();

@@ -27,14 +27,13 @@ std::string num(double v) {
   return os.str();
 }
 
-
 // How the run was asked for, as a checkpoint records it: a resume must ask for the same run.
 // --threads and --log-level may change (the result does not depend on them), and so may the input
 // path (the checkpoint holds the state).
 struct Run {
   io::Provenance prov;
-  std::string options;                               // the effective options (JSON) that must match
-  io::Parameters resume_params;                      // resume_count, resume_command_lines
+  std::string options;           // the effective options (JSON) that must match
+  io::Parameters resume_params;  // resume_count, resume_command_lines
   const mech::CompactResume<2>* resume2 = nullptr;
   const mech::CompactResume<3>* resume3 = nullptr;
   fs::path out;
@@ -62,9 +61,10 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
     m.parameters["status"] = "checkpoint (phase " + std::string(mech::to_string(c.phase)) + "): continue with --resume";
     io::write_file(run.out, m, {run.force, /*replace_incomplete=*/true});
     checkpointed = true;
-    cli::log(cli::LogLevel::kInfo, "checkpoint in phase " + std::string(mech::to_string(c.phase)) +
-                                       (before ? " (within a relaxation: " + std::to_string(c.relax_steps) + " steps)" : "") +
-                                       " after " + std::to_string(so_far.relaxation_steps) + " FIRE steps: " + run.out.string());
+    cli::log(cli::LogLevel::kInfo,
+             "checkpoint in phase " + std::string(mech::to_string(c.phase)) +
+                 (before ? " (within a relaxation: " + std::to_string(c.relax_steps) + " steps)" : "") + " after " +
+                 std::to_string(so_far.relaxation_steps) + " FIRE steps: " + run.out.string());
   };
   const mech::CompactResume<D>* resume = nullptr;
   if constexpr (D == 2) resume = run.resume2;
@@ -106,8 +106,8 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
   if (!r.converged) {
     const auto& last = r.history.empty() ? mech::CompactRecord{} : r.history.back();
     std::ostringstream fs;
-    fs << "the final equilibrium did not converge (" << last.iterations << " Newton iterations; p/P = "
-       << num(r.pressure / r.pressure_target) << "): state written with converged = 0";
+    fs << "the final equilibrium did not converge (" << last.iterations
+       << " Newton iterations; p/P = " << num(r.pressure / r.pressure_target) << "): state written with converged = 0";
     failure = fs.str();
     m.parameters["status"] = "failed: " + failure;
   } else {
@@ -120,9 +120,10 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
 
 int main(int argc, char** argv) {
   return cli::main_guard("compact", [&] {
-    CLI::App app{"compact: dense random packing by compaction under isotropic pressure with cyclic shear "
-                 "(Zhuang et al. 1995, Sec. V)",
-                 "compact"};
+    CLI::App app{
+        "compact: dense random packing by compaction under isotropic pressure with cyclic shear "
+        "(Zhuang et al. 1995, Sec. V)",
+        "compact"};
     cli::CommonOptions common;
     mech::CompactOptions opt;
     std::string input, solver = std::string(mech::to_string(opt.mechanics.solver));
@@ -148,8 +149,9 @@ int main(int argc, char** argv) {
     std::string equilibrate(mech::to_string(opt.equilibrate));
     const std::string ways = joined_names(mech::kEquilibrateNames);
     app.add_option("--equilibrate", equilibrate,
-                   ways + ": how a frictional increment reaches equilibrium (auto: relaxation first with "
-                          "friction, as deform; newton: the paper's Newton loop)")
+                   ways +
+                       ": how a frictional increment reaches equilibrium (auto: relaxation first with "
+                       "friction, as deform; newton: the paper's Newton loop)")
         ->capture_default_str();
     app.add_option("--checkpoint-every", opt.checkpoint_every,
                    "a checkpoint (the state so far, in --out with complete = 0) every K FIRE steps; 0: none. "
@@ -202,11 +204,17 @@ int main(int argc, char** argv) {
         any);
 
     // The options that decide the result (a resume must repeat them), then the provenance's.
-    nlohmann::json j = {{"phi", opt.phi_target},  {"pressure", *opt.pressure},
-                        {"mu", opt.mechanics.mu},   {"solver", solver},       {"tolerance", opt.mechanics.tolerance},
-                        {"shear_amplitude", opt.shear_amplitude}, {"cycles", opt.max_cycles},
-                        {"stop_at_jamming", opt.stop_at_jamming}, {"approach", approach},
-                        {"equilibrate", equilibrate}, {"checkpoint_every", opt.checkpoint_every}};
+    nlohmann::json j = {{"phi", opt.phi_target},
+                        {"pressure", *opt.pressure},
+                        {"mu", opt.mechanics.mu},
+                        {"solver", solver},
+                        {"tolerance", opt.mechanics.tolerance},
+                        {"shear_amplitude", opt.shear_amplitude},
+                        {"cycles", opt.max_cycles},
+                        {"stop_at_jamming", opt.stop_at_jamming},
+                        {"approach", approach},
+                        {"equilibrate", equilibrate},
+                        {"checkpoint_every", opt.checkpoint_every}};
     // (Recorded only when not the default, so that checkpoints written before the option existed resume.)
     if (opt.mechanics.spatial_order_from != mech::MechanicsOptions{}.spatial_order_from)
       j["spatial_order_from"] = opt.mechanics.spatial_order_from;
@@ -215,7 +223,8 @@ int main(int argc, char** argv) {
     run.out = common.out;
     run.force = common.force;
     const nlohmann::json resolved = {{"pressure", *opt.pressure}, {"mechanics", mech::to_json(opt.mechanics)}};
-    run.prov = cli::make_provenance(app, "compact", argc, argv, resolved, {input}, {cli::provenance_json(in.provenance)});
+    run.prov =
+        cli::make_provenance(app, "compact", argc, argv, resolved, {input}, {cli::provenance_json(in.provenance)});
     run.resume_params = {{"resume_count", 0}, {"resume_command_lines", ""}};
 
     // --resume: the checkpoint in --out, if there is one, replaces the input.
@@ -228,8 +237,8 @@ int main(int argc, char** argv) {
       if (opts == prev.parameters.end())
         throw cli::UsageError("--resume " + common.out.string() + ": not a file compact wrote");
       if (opts->second != run.options)
-        throw cli::UsageError("--resume " + common.out.string() + ": options differ (the file's: " + opts->second.text() +
-                              "; asked: " + run.options + ")");
+        throw cli::UsageError("--resume " + common.out.string() +
+                              ": options differ (the file's: " + opts->second.text() + "; asked: " + run.options + ")");
       if (prev.complete) {
         auto st = prev.parameters.find("status");
         if (st != prev.parameters.end() && st->second != "done")

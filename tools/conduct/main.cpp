@@ -98,11 +98,11 @@ int main(int argc, char** argv) {
     const auto& k = out.observables.at("conductivity_exact");
     const auto& mf = out.observables.at("conductivity_mean_field");
     const std::size_t last = (k.rows() - 1) * k.row_size() + k.row_size() - 1;  // K_zz (K_yy in 2D)
-    cli::log(cli::LogLevel::kInfo, std::to_string(in.frames.size()) + " frames, last K_" +
-                                       (in.dim == 2 ? "yy" : "zz") + " exact " + std::to_string(k.value[last]) +
-                                       " S/m, mean-field " + std::to_string(mf.value[last]) + " S/m (pressure p R/k_n " +
-                                       out.parameters.at("nondim_pressure").text() + " from " +
-                                       out.parameters.at("nondim_pressure_source").text() + ") -> " + common.out.string());
+    cli::log(cli::LogLevel::kInfo,
+             std::to_string(in.frames.size()) + " frames, last K_" + (in.dim == 2 ? "yy" : "zz") + " exact " +
+                 std::to_string(k.value[last]) + " S/m, mean-field " + std::to_string(mf.value[last]) +
+                 " S/m (pressure p R/k_n " + out.parameters.at("nondim_pressure").text() + " from " +
+                 out.parameters.at("nondim_pressure_source").text() + ") -> " + common.out.string());
     return 0;
   });
 }

@@ -92,8 +92,8 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
       cli::log(cli::LogLevel::kWarn, "increment " + std::to_string(r.step) + " (strain " + num(r.time) +
                                          ") did not converge: " + r.message + " (residual " + num(r.residual) + ")");
     cli::log(cli::LogLevel::kDebug, "increment " + std::to_string(r.step) + " strain " + num(r.time) + " p " +
-                                        num(r.measures.pressure) + " q/p " + num(r.measures.stress_ratio) +
-                                        " ev " + num(r.volumetric_strain) + " Z " + num(r.measures.z) + " it " +
+                                        num(r.measures.pressure) + " q/p " + num(r.measures.stress_ratio) + " ev " +
+                                        num(r.volumetric_strain) + " Z " + num(r.measures.z) + " it " +
                                         std::to_string(r.iterations));
     progress.update(r.time, r.step);
   };
@@ -127,12 +127,12 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
   m.parameters["nonconverged"] = res.nonconverged;
   io::write_file(out, m, wrote_once ? io::WriteOptions{true, true} : checkpoint);
   const auto& last = res.rows.empty() ? deform::Row<D>{} : res.rows.back();
-  cli::log(cli::LogLevel::kInfo,
-           std::to_string(res.increments) + " increments in " + num(res.seconds) + " s (" +
-               num(res.increments ? 1e3 * res.seconds / res.increments : 0.0) + " ms each), " +
-               std::to_string(res.nonconverged) + " not converged; strain " + num(res.cursor.time) + ": q/p " +
-               num(last.measures.stress_ratio) + ", ev " + num(last.volumetric_strain) + ", Z " +
-               num(last.measures.z) + " -> " + out.string());
+  cli::log(cli::LogLevel::kInfo, std::to_string(res.increments) + " increments in " + num(res.seconds) + " s (" +
+                                     num(res.increments ? 1e3 * res.seconds / res.increments : 0.0) + " ms each), " +
+                                     std::to_string(res.nonconverged) + " not converged; strain " +
+                                     num(res.cursor.time) + ": q/p " + num(last.measures.stress_ratio) + ", ev " +
+                                     num(last.volumetric_strain) + ", Z " + num(last.measures.z) + " -> " +
+                                     out.string());
   if (res.failed) throw cli::RunFailed(res.message);
   return 0;
 }
@@ -141,9 +141,10 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
 
 int main(int argc, char** argv) {
   return cli::main_guard("deform", [&] {
-    CLI::App app{"deform: quasi-static simple shear or triaxial compression of a packing at constant confining stress "
-                 "(Zhuang et al. 1995, Sec. VII)",
-                 "deform"};
+    CLI::App app{
+        "deform: quasi-static simple shear or triaxial compression of a packing at constant confining stress "
+        "(Zhuang et al. 1995, Sec. VII)",
+        "deform"};
     Cmd cmd;
     cmd.argc = argc;
     cmd.argv = argv;
@@ -167,10 +168,12 @@ int main(int argc, char** argv) {
                    "tolerance / 10))");
     app.add_option("--solver", solver, solvers)->capture_default_str();
     std::string equilibrate(deform::to_string(opt.equilibrate));
-    app.add_option("--equilibrate", equilibrate,
-                   ways + ": how each increment reaches equilibrium. relaxation: FIRE from the affine start "
-                   "to the tolerance, Newton only if it stops short; newton: Newton iterations from the affine start (the "
-                   "paper's Fig. 1 loop), FIRE only after cuts. auto: relaxation with friction, newton without")
+    app.add_option(
+           "--equilibrate", equilibrate,
+           ways +
+               ": how each increment reaches equilibrium. relaxation: FIRE from the affine start "
+               "to the tolerance, Newton only if it stops short; newton: Newton iterations from the affine start (the "
+               "paper's Fig. 1 loop), FIRE only after cuts. auto: relaxation with friction, newton without")
         ->capture_default_str();
     app.add_option("--predictor", opt.mechanics.predictor,
                    "start each relaxation-first increment (--equilibrate) from the affine motion plus this share of "
@@ -191,7 +194,8 @@ int main(int argc, char** argv) {
     if (cmd.common.log_level == "debug")
       mechanics::set_debug_sink([](const std::string& s) { cli::log(cli::LogLevel::kDebug, s); });
     if (opt.mechanics.spatial_order_from < 1)
-      throw cli::UsageError("--spatial-order-from " + std::to_string(opt.mechanics.spatial_order_from) + ": must be >= 1");
+      throw cli::UsageError("--spatial-order-from " + std::to_string(opt.mechanics.spatial_order_from) +
+                            ": must be >= 1");
 
     auto m = deform::mode_from_string(mode);
     if (!m) throw cli::UsageError("--mode " + mode + ": expected " + modes);
@@ -206,7 +210,8 @@ int main(int argc, char** argv) {
       opt.mechanics.lambda = *lambda;
       opt.mechanics.law = *lambda == 0.0 ? mechanics::LawKind::kLinear : mechanics::LawKind::kPower;
     }
-    if (cmd.common.threads < 0) throw cli::UsageError("--threads " + std::to_string(cmd.common.threads) + ": must be >= 0");
+    if (cmd.common.threads < 0)
+      throw cli::UsageError("--threads " + std::to_string(cmd.common.threads) + ": must be >= 0");
     opt.mechanics.threads = cli::set_threads(cmd.common.threads);
     try {
       opt.validate();

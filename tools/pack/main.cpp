@@ -46,10 +46,11 @@ int main(int argc, char** argv) {
     model.parameters["microcells_visited"] = rep.microcells_visited;
     model.parameters["placement_trials"] = rep.trials;
     io::write_file(common.out, model, {common.force});
-    cli::log(cli::LogLevel::kInfo, "placed " + std::to_string(model.n_particles()) + " particles, phi = " +
-                                       std::to_string(*model.parameters["solid_fraction"].number()) + ", " + std::to_string(rep.trials) +
-                                       " trials in " + std::to_string(rep.microcells_visited) + " of " +
-                                       std::to_string(rep.microcells) + " microcells -> " + common.out.string());
+    cli::log(cli::LogLevel::kInfo,
+             "placed " + std::to_string(model.n_particles()) +
+                 " particles, phi = " + std::to_string(*model.parameters["solid_fraction"].number()) + ", " +
+                 std::to_string(rep.trials) + " trials in " + std::to_string(rep.microcells_visited) + " of " +
+                 std::to_string(rep.microcells) + " microcells -> " + common.out.string());
     return 0;
   });
 }

@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
       } catch (const std::invalid_argument& e) {
         throw io::InputError(e.what());
       }
-      progress.update(static_cast<double>(k + 1), static_cast<long long>(k + 1));
+      progress.update(static_cast<double>(k + 1), static_cast<long long>(k) + 1);
     }
     progress.finish();
     const io::FileModel out = run.model(cli::make_provenance(app, "rdf", argc, argv, {}, inputs, parent_prov));
@@ -64,7 +64,8 @@ int main(int argc, char** argv) {
       {
         std::ofstream f(tmp);
         if (!f) throw io::OutputError(csv_path.string() + ": cannot write");
-        write_table_csv(f, out.tables.at("rdf"), {"r", "g", "g_stderr", "counts", "r_lower", "r_upper", "coordination"});
+        write_table_csv(f, out.tables.at("rdf"),
+                        {"r", "g", "g_stderr", "counts", "r_lower", "r_upper", "coordination"});
         if (!f) {
           fs::remove(tmp);
           throw io::OutputError(csv_path.string() + ": write failed");
@@ -72,9 +73,9 @@ int main(int argc, char** argv) {
       }
       fs::rename(tmp, csv_path);
     }
-    cli::log(cli::LogLevel::kInfo, out.parameters.at("snapshots").text() + " snapshots from " + std::to_string(inputs.size()) +
-                                       " inputs" + (out.parameters.at("polydisperse") == "true" ? " (polydisperse)" : "") +
-                                       " -> " + common.out.string());
+    cli::log(cli::LogLevel::kInfo,
+             out.parameters.at("snapshots").text() + " snapshots from " + std::to_string(inputs.size()) + " inputs" +
+                 (out.parameters.at("polydisperse") == "true" ? " (polydisperse)" : "") + " -> " + common.out.string());
     return 0;
   });
 }

@@ -30,9 +30,10 @@ void write_text_atomically(const std::filesystem::path& out, const std::string& 
 
 int main(int argc, char** argv) {
   return cli::main_guard("shuffle", [&] {
-    CLI::App app{"shuffle: re-randomize a loose packing (same sizes, cell and density), or write the riffle-shuffle "
-                 "autocorrelation of Fig. 3",
-                 "shuffle"};
+    CLI::App app{
+        "shuffle: re-randomize a loose packing (same sizes, cell and density), or write the riffle-shuffle "
+        "autocorrelation of Fig. 3",
+        "shuffle"};
     cli::CommonOptions common;
     std::string input;
     bool autocorr = false;

@@ -55,7 +55,8 @@ void parse(CLI::App& app, int argc, char** argv) {
   // A repeated single-valued option takes its last value, as in most Unix tools (so a script can
   // append an override to a default command line).
   for (CLI::Option* o : app.get_options())
-    if (o->get_items_expected_max() == 1 && o->get_type_size() == 1) o->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+    if (o->get_items_expected_max() == 1 && o->get_type_size() == 1)
+      o->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
@@ -72,7 +73,8 @@ void parse(CLI::App& app, int argc, char** argv) {
     // required options before it reports leftovers, and lists leftovers in reverse order.
     const std::vector<std::string> left = app.remaining();
     for (const std::string& a : left)
-      if (a.size() > 1 && a[0] == '-' && !(a[1] >= '0' && a[1] <= '9')) throw UsageError("unknown option " + a.substr(0, a.find('=')) + " (see --help)");
+      if (a.size() > 1 && a[0] == '-' && !(a[1] >= '0' && a[1] <= '9'))
+        throw UsageError("unknown option " + a.substr(0, a.find('=')) + " (see --help)");
     if (!left.empty()) throw UsageError("unexpected argument " + left.front() + " (see --help)");
     throw UsageError(std::string(e.what()) + " (see --help)");
   }

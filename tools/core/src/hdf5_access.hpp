@@ -68,17 +68,24 @@ inline H make_group(const Ctx& c, hid_t loc, const std::string& name) {
 template <class T>
 hid_t native();
 template <>
-inline hid_t native<double>() { return H5T_NATIVE_DOUBLE; }
+inline hid_t native<double>() {
+  return H5T_NATIVE_DOUBLE;
+}
 template <>
-inline hid_t native<int>() { return H5T_NATIVE_INT; }
+inline hid_t native<int>() {
+  return H5T_NATIVE_INT;
+}
 template <>
-inline hid_t native<std::int64_t>() { return H5T_NATIVE_INT64; }
+inline hid_t native<std::int64_t>() {
+  return H5T_NATIVE_INT64;
+}
 template <>
-inline hid_t native<std::uint8_t>() { return H5T_NATIVE_UINT8; }
+inline hid_t native<std::uint8_t>() {
+  return H5T_NATIVE_UINT8;
+}
 
 template <class T>
-void write_dataset(const Ctx& c, hid_t loc, const std::string& name, const std::vector<hsize_t>& dims,
-                   const T* data) {
+void write_dataset(const Ctx& c, hid_t loc, const std::string& name, const std::vector<hsize_t>& dims, const T* data) {
   const hsize_t count = std::accumulate(dims.begin(), dims.end(), hsize_t{1}, std::multiplies<>());
   H space(c.check(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), "dataspace " + name),
           H5Sclose);
@@ -87,8 +94,7 @@ void write_dataset(const Ctx& c, hid_t loc, const std::string& name, const std::
                "cannot create dataset " + name),
        H5Dclose);
   if (count > 0)
-    c.ok(H5Dwrite(ds, native<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data),
-            "write failed (disk full or I/O error)");
+    c.ok(H5Dwrite(ds, native<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "write failed (disk full or I/O error)");
 }
 
 inline H vlen_str() {
@@ -127,7 +133,7 @@ void write_attr_num(const Ctx& c, hid_t loc, const std::string& name, const std:
 
 // A time-dependent H5MD element: step, time, value[T][shape...].
 inline void write_series(const Ctx& c, hid_t loc, const std::string& name, const std::vector<std::int64_t>& step,
-                  const std::vector<double>& time, const std::vector<hsize_t>& row_shape, const double* value) {
+                         const std::vector<double>& time, const std::vector<hsize_t>& row_shape, const double* value) {
   H g = make_group(c, loc, name);
   const hsize_t T = step.size();
   write_dataset<std::int64_t>(c, g, "step", {T}, step.data());
@@ -162,7 +168,8 @@ inline std::vector<hsize_t> dims_of(const Ctx& c, hid_t ds) {
 }
 
 template <class T>
-std::vector<T> read_dataset(const Ctx& c, hid_t loc, const std::string& name, std::vector<hsize_t>* dims_out = nullptr) {
+std::vector<T> read_dataset(const Ctx& c, hid_t loc, const std::string& name,
+                            std::vector<hsize_t>* dims_out = nullptr) {
   if (!exists(loc, name)) c.fail("missing dataset " + name);
   H ds(c.check(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), "cannot open dataset " + name), H5Dclose);
   const auto dims = dims_of(c, ds);
@@ -171,7 +178,9 @@ std::vector<T> read_dataset(const Ctx& c, hid_t loc, const std::string& name, st
   if (count > (hsize_t{1} << 34) || (c.file_size > 0 && count * sizeof(T) > c.file_size + (1u << 20)))
     c.fail("dataset " + name + " claims more data than the file holds (corrupt file?)");
   std::vector<T> out(count);
-  if (count) c.ok(H5Dread(ds, native<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), "cannot read dataset " + name + " (truncated file?)");
+  if (count)
+    c.ok(H5Dread(ds, native<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()),
+         "cannot read dataset " + name + " (truncated file?)");
   if (dims_out) *dims_out = dims;
   return out;
 }
@@ -241,8 +250,7 @@ inline void write_parameter(const Ctx& c, hid_t loc, const std::string& name, co
         else if constexpr (std::is_same_v<T, double>) {
           if (std::isfinite(v)) write_attr_num<double>(c, loc, name, {v}, true);
           else write_attr(c, loc, name, p.text());
-        }
-        else if constexpr (std::is_same_v<T, std::vector<double>>) write_attr_num<double>(c, loc, name, v, false);
+        } else if constexpr (std::is_same_v<T, std::vector<double>>) write_attr_num<double>(c, loc, name, v, false);
         else write_attr_num<T>(c, loc, name, {v}, true);
       },
       p.value());

@@ -57,7 +57,7 @@ void write_contents(const Ctx& c, hid_t f, const FileModel& m) {
     std::vector<double> time, edges, pos, rot;
     bool any_rot = false;
     for (const Frame& fr : m.frames) {
-      if (fr.position.size() != N * D || fr.edges.size() != static_cast<size_t>(D * D))
+      if (fr.position.size() != N * D || fr.edges.size() != static_cast<size_t>(D) * static_cast<size_t>(D))
         c.fail("internal: frame shape does not match the particle count");
       step.push_back(fr.step);
       time.push_back(fr.time);
@@ -84,7 +84,8 @@ void write_contents(const Ctx& c, hid_t f, const FileModel& m) {
         std::vector<double> v;
         for (const Frame& fr : m.frames) {
           auto it = fr.particle_fields.find(name);
-          if (it == fr.particle_fields.end() || it->second.size() != N) c.fail("internal: particle field " + name + " missing or misshapen in a frame");
+          if (it == fr.particle_fields.end() || it->second.size() != N)
+            c.fail("internal: particle field " + name + " missing or misshapen in a frame");
           v.insert(v.end(), it->second.begin(), it->second.end());
         }
         write_series(c, g, name, step, time, {N}, v.data());
@@ -114,7 +115,8 @@ void write_contents(const Ctx& c, hid_t f, const FileModel& m) {
         std::vector<double> v;
         for (const Frame& fr : m.frames) {
           auto it = fr.contact_fields.find(name);
-          if (it == fr.contact_fields.end() || it->second.size() != fr.contact_i.size()) c.fail("internal: contact field " + name + " missing or misshapen in a frame");
+          if (it == fr.contact_fields.end() || it->second.size() != fr.contact_i.size())
+            c.fail("internal: contact field " + name + " missing or misshapen in a frame");
           v.insert(v.end(), it->second.begin(), it->second.end());
         }
         fields[name] = std::move(v);
@@ -212,7 +214,8 @@ void check_output_path(const fs::path& path, const WriteOptions& opt) {
   fs::path dir = path.parent_path();
   if (dir.empty()) dir = ".";
   if (!fs::is_directory(dir, ec)) throw OutputError(path.string() + ": directory " + dir.string() + " does not exist");
-  if (::access(dir.c_str(), W_OK) != 0) throw OutputError(path.string() + ": directory " + dir.string() + " is not writable");
+  if (::access(dir.c_str(), W_OK) != 0)
+    throw OutputError(path.string() + ": directory " + dir.string() + " is not writable");
 }
 
 // The file is built in memory (HDF5's core driver, no backing store) and its image written with
@@ -221,8 +224,12 @@ void check_output_path(const fs::path& path, const WriteOptions& opt) {
 void write_file(const fs::path& path, const FileModel& model, const WriteOptions& opt) {
   check_output_path(path, opt);
   fs::path dir = path.parent_path();
-  const fs::path tmp = (dir.empty() ? fs::path(".") : dir) /
-                       ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()));
+  // (Appended piece by piece: GCC 12 warns, wrongly, of an overlapping memcpy in "." + name + ...)
+  std::string name = ".";
+  name += path.filename().string();
+  name += ".tmp.";
+  name += std::to_string(::getpid());
+  const fs::path tmp = (dir.empty() ? fs::path(".") : dir) / name;
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   Ctx c{path.string(), true};
   std::vector<char> image;
@@ -331,8 +338,10 @@ FileModel read_file_unguarded(const fs::path& path) {
     auto times = read_dataset<double>(c, f, g + "/position/time");
     auto pos = read_dataset<double>(c, f, g + "/position/value", &pd);
     const hsize_t T = steps.size();
-    if (ed.size() != 3 || ed[0] != T || ed[1] != D || ed[2] != D) c.fail("box/edges has the wrong shape for a " + std::to_string(D) + "D cell");
-    if (pd.size() != 3 || pd[0] != T || pd[1] != N || pd[2] != D) c.fail("position has the wrong shape (expected [T][N][D] with N = radius count)");
+    if (ed.size() != 3 || ed[0] != T || ed[1] != D || ed[2] != D)
+      c.fail("box/edges has the wrong shape for a " + std::to_string(D) + "D cell");
+    if (pd.size() != 3 || pd[0] != T || pd[1] != N || pd[2] != D)
+      c.fail("position has the wrong shape (expected [T][N][D] with N = radius count)");
     if (times.size() != T) c.fail("position/time has the wrong length");
     std::vector<double> rot;
     if (exists(f, g + "/rotation/value")) {
@@ -354,7 +363,8 @@ FileModel read_file_unguarded(const fs::path& path) {
       std::vector<hsize_t> vd;
       auto v = read_dataset<double>(c, f, g + "/" + name + "/value", &vd);
       if (vd.size() != 2 || vd[0] != T || vd[1] != N) c.fail("particle field " + name + " has the wrong shape");
-      for (hsize_t t = 0; t < T; ++t) m.frames[t].particle_fields[name].assign(v.begin() + t * N, v.begin() + (t + 1) * N);
+      for (hsize_t t = 0; t < T; ++t)
+        m.frames[t].particle_fields[name].assign(v.begin() + t * N, v.begin() + (t + 1) * N);
     }
     if (exists(f, kContacts) && T > 0) {
       const std::string cg = kContacts;
@@ -371,7 +381,8 @@ FileModel read_file_unguarded(const fs::path& path) {
       if (cj.size() != M || cs.size() != M * D || fnv.size() != M || ftv.size() != M * D || sl.size() != M)
         c.fail("contact arrays differ in length");
       for (hsize_t t = 0; t < T; ++t)
-        if (offset[t + 1] < offset[t] || static_cast<hsize_t>(offset[t + 1]) > M) c.fail("contacts/offset is not monotonic or exceeds the contact count");
+        if (offset[t + 1] < offset[t] || static_cast<hsize_t>(offset[t + 1]) > M)
+          c.fail("contacts/offset is not monotonic or exceeds the contact count");
       std::map<std::string, std::vector<double>> fields;
       for (const std::string& name : list_names(c, f, cg)) {
         if (name == "offset" || name == "step" || name == "time" || name == "i" || name == "j" || name == "shift" ||
@@ -401,7 +412,8 @@ FileModel read_file_unguarded(const fs::path& path) {
     s.step = read_dataset<std::int64_t>(c, f, base + "/step");
     s.time = read_dataset<double>(c, f, base + "/time");
     s.value = read_dataset<double>(c, f, base + "/value", &vd);
-    if (vd.empty() || vd[0] != s.step.size() || s.time.size() != s.step.size()) c.fail("observable " + name + " has inconsistent lengths");
+    if (vd.empty() || vd[0] != s.step.size() || s.time.size() != s.step.size())
+      c.fail("observable " + name + " has inconsistent lengths");
     s.shape.assign(vd.begin() + 1, vd.end());
     m.observables[name] = std::move(s);
   }

@@ -53,7 +53,10 @@ void BruteForceSearch<D>::find(const Box<D>& box, std::span<const Vec<D>> x, std
           if (r2 < cut * cut) out.push_back({i, j, shift, l, std::sqrt(r2)});
         }
         int k = 0;
-        while (k < D && off[k] == reach[k]) { off[k] = -reach[k]; ++k; }
+        while (k < D && off[k] == reach[k]) {
+          off[k] = -reach[k];
+          ++k;
+        }
         if (k == D) break;
         ++off[k];
       }
@@ -62,8 +65,8 @@ void BruteForceSearch<D>::find(const Box<D>& box, std::span<const Vec<D>> x, std
 }
 
 template <int D>
-void MicrocellSearch<D>::find(const Box<D>& box, std::span<const Vec<D>> x, std::span<const double> radius,
-                              double skin, std::vector<Pair<D>>& out) {
+void MicrocellSearch<D>::find(const Box<D>& box, std::span<const Vec<D>> x, std::span<const double> radius, double skin,
+                              std::vector<Pair<D>>& out) {
   out.clear();
   const int n = static_cast<int>(x.size());
   if (n == 0) return;
@@ -82,8 +85,9 @@ void MicrocellSearch<D>::find(const Box<D>& box, std::span<const Vec<D>> x, std:
     stencil *= 2 * layers[k] + 1;
   }
   stats_.paper_microcells = true;
-  // The standard cell list unless the paper's layout is asked for; and even then, strong polydispersity (d_max / d_min well above 2) makes the paper's stencil explode:
-  // switch to the standard cell list, cells at least one cutoff wide, 3^D stencil.
+  // The standard cell list unless the paper's layout is asked for; and even then, strong polydispersity (d_max / d_min
+  // well above 2) makes the paper's stencil explode: switch to the standard cell list, cells at least one cutoff wide,
+  // 3^D stencil.
   const long long paper_limit = D == 2 ? 81 : 729;
   if (layout_ != CellLayout::kPaper || stencil > paper_limit) {
     stats_.paper_microcells = false;
@@ -155,7 +159,10 @@ void MicrocellSearch<D>::find(const Box<D>& box, std::span<const Vec<D>> x, std:
         linear_.push_back(lin);
       }
       int k = 0;
-      while (k < D && o[k] == layers[k]) { o[k] = -layers[k]; ++k; }
+      while (k < D && o[k] == layers[k]) {
+        o[k] = -layers[k];
+        ++k;
+      }
       if (k == D) break;
       ++o[k];
     }

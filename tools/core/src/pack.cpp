@@ -26,7 +26,8 @@ std::vector<RadiusClass> parse_radii(const std::string& text) {
     } catch (const std::exception&) {
       throw std::invalid_argument("--radii '" + item + "': expected RADIUS:COUNT with numbers");
     }
-    if (!(c.radius > 0) || !std::isfinite(c.radius)) throw std::invalid_argument("--radii '" + item + "': radius must be > 0");
+    if (!(c.radius > 0) || !std::isfinite(c.radius))
+      throw std::invalid_argument("--radii '" + item + "': radius must be > 0");
     if (c.count < 1) throw std::invalid_argument("--radii '" + item + "': count must be >= 1");
     out.push_back(c);
   }
@@ -70,8 +71,9 @@ State<D> pack_into(const Box<D>& box, const std::vector<double>& radii, std::mt1
   const double rmin = *std::min_element(radii.begin(), radii.end());
   const Vec<D> pd = box.nearest_plane_distances();
   if (2 * rmax >= pd.minCoeff())
-    throw PackingFailed("the cell (" + std::to_string(pd.minCoeff()) + " between faces) is too small for a particle of radius " +
-                        std::to_string(rmax) + " to avoid its own periodic image");
+    throw PackingFailed("the cell (" + std::to_string(pd.minCoeff()) +
+                        " between faces) is too small for a particle of radius " + std::to_string(rmax) +
+                        " to avoid its own periodic image");
   // Microcell side h = d_min / sqrt(D): its diagonal is the smallest diameter. In a sheared
   // cell the grid is laid in fractional coordinates with the same number of cells per axis.
   const double h = 2.0 * rmin / std::sqrt(static_cast<double>(D));
@@ -117,7 +119,10 @@ State<D> pack_into(const Box<D>& box, const std::vector<double>& radii, std::mt1
       }
       if (!orthogonal || gap2 < 4.0 * rmax * rmax) ranked.push_back({centre2, o});
       int k = 0;
-      while (k < D && o[k] == layers[k]) { o[k] = -layers[k]; ++k; }
+      while (k < D && o[k] == layers[k]) {
+        o[k] = -layers[k];
+        ++k;
+      }
       if (k == D) break;
       ++o[k];
     }
@@ -144,8 +149,8 @@ State<D> pack_into(const Box<D>& box, const std::vector<double>& radii, std::mt1
       }
       const int q = occupant[c2];
       if (q < 0) continue;
-      const Vec<D> d = thin ? box.minimum_image(st.position[q] - x)
-                            : Vec<D>(st.position[q] + box.shift_vector(img) - x);
+      const Vec<D> d =
+          thin ? box.minimum_image(st.position[q] - x) : Vec<D>(st.position[q] + box.shift_vector(img) - x);
       const double cut = r + st.radius[q];
       if (d.squaredNorm() < cut * cut) return true;
     }
@@ -159,7 +164,10 @@ State<D> pack_into(const Box<D>& box, const std::vector<double>& radii, std::mt1
     ++visited;
     IVec<D> cidx;
     long long rem = c;
-    for (int k = 0; k < D; ++k) { cidx[k] = static_cast<int>(rem % cells[k]); rem /= cells[k]; }
+    for (int k = 0; k < D; ++k) {
+      cidx[k] = static_cast<int>(rem % cells[k]);
+      rem /= cells[k];
+    }
     for (int t = 0; t < trials_per_cell; ++t) {
       ++trials;
       Vec<D> s;
@@ -181,9 +189,9 @@ State<D> pack_into(const Box<D>& box, const std::vector<double>& radii, std::mt1
     std::ostringstream os;
     os.precision(3);
     os << "random placement reached phi = " << phi_reached << " (" << placed << " of " << n
-       << " particles) and cannot reach phi = " << phi_target << "; random sequential addition jams near phi = "
-       << (D == 2 ? "0.547" : "0.38") << " for monodisperse " << (D == 2 ? "disks" : "spheres")
-       << " (use compact for denser states)";
+       << " particles) and cannot reach phi = " << phi_target
+       << "; random sequential addition jams near phi = " << (D == 2 ? "0.547" : "0.38") << " for monodisperse "
+       << (D == 2 ? "disks" : "spheres") << " (use compact for denser states)";
     throw PackingFailed(os.str());
   }
   // Number the particles in microcell order, so that neighbours in space are neighbours in

@@ -21,7 +21,8 @@ long long get_count(const Parameters& p, const std::string& key, const std::stri
   return *v;
 }
 
-std::vector<double> get_exact_list(const Parameters& p, const std::string& key, std::size_t n, const std::string& file) {
+std::vector<double> get_exact_list(const Parameters& p, const std::string& key, std::size_t n,
+                                   const std::string& file) {
   auto it = p.find(key);
   if (it == p.end()) throw InputError(file + ": no parameter '" + key + "' to resume from");
   if (const auto* v = std::get_if<std::vector<double>>(&it->second.value())) {

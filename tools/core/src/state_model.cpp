@@ -38,11 +38,13 @@ Frame to_frame(const State<D>& s, bool with_rotation) {
 
 template <int D>
 State<D> to_state(const FileModel& m, int frame_index) {
-  if (m.dim != D) throw InputError("file holds a " + std::to_string(m.dim) + "D state, expected " + std::to_string(D) + "D");
+  if (m.dim != D)
+    throw InputError("file holds a " + std::to_string(m.dim) + "D state, expected " + std::to_string(D) + "D");
   const int T = static_cast<int>(m.frames.size());
   if (T == 0) throw InputError("file holds no frames");
   const int t = frame_index < 0 ? T + frame_index : frame_index;
-  if (t < 0 || t >= T) throw InputError("frame " + std::to_string(frame_index) + " out of range (file has " + std::to_string(T) + ")");
+  if (t < 0 || t >= T)
+    throw InputError("frame " + std::to_string(frame_index) + " out of range (file has " + std::to_string(T) + ")");
   const Frame& fr = m.frames[t];
   State<D> s;
   Mat<D> h;
@@ -86,12 +88,14 @@ void validate(const State<D>& s, const std::string& name, double max_overlap) {
   if (N < 1) bad("no particles");
   for (int p = 0; p < N; ++p) {
     if (!s.position[p].allFinite()) bad("position of particle " + std::to_string(p) + " is not finite");
-    if (!std::isfinite(s.radius[p]) || !(s.radius[p] > 0)) bad("radius of particle " + std::to_string(p) + " is " + std::to_string(s.radius[p]) + " (must be > 0)");
+    if (!std::isfinite(s.radius[p]) || !(s.radius[p] > 0))
+      bad("radius of particle " + std::to_string(p) + " is " + std::to_string(s.radius[p]) + " (must be > 0)");
     if (!s.rotation[p].allFinite()) bad("rotation of particle " + std::to_string(p) + " is not finite");
   }
   for (size_t c = 0; c < s.contacts.size(); ++c) {
     const auto& ct = s.contacts[c];
-    if (ct.i < 0 || ct.j < 0 || ct.i >= N || ct.j >= N) bad("contact " + std::to_string(c) + " names a particle out of range");
+    if (ct.i < 0 || ct.j < 0 || ct.i >= N || ct.j >= N)
+      bad("contact " + std::to_string(c) + " names a particle out of range");
     if (!std::isfinite(ct.normal_force) || ct.normal_force < 0 || !ct.tangential_force.allFinite())
       bad("contact " + std::to_string(c) + " has a non-finite or tensile force");
   }

@@ -8,8 +8,8 @@
 
 namespace granular::compact_file {
 namespace mech = granular::mechanics;
-const char* const kHistory[] = {"solid_fraction", "pressure", "coordination", "coordination_nonrattler",
-                                "rattlers", "iterations", "converged"};
+const char* const kHistory[] = {"solid_fraction", "pressure",   "coordination", "coordination_nonrattler",
+                                "rattlers",       "iterations", "converged"};
 
 template <int D>
 void add_history(io::FileModel& m, const mech::CompactResult<D>& r) {
@@ -73,13 +73,15 @@ mech::CompactResume<D> resume_of(const io::FileModel& m, const std::string& file
   if (phase == p.end()) throw io::InputError(file + ": checkpoint has no 'checkpoint_phase'");
   const auto known = mech::compact_phase_from_string(phase->second.text());
   if (!known)
-    throw io::InputError(file + ": checkpoint phase '" + phase->second.text() + "' is not " + joined_names(mech::kCompactPhaseNames));
+    throw io::InputError(file + ": checkpoint phase '" + phase->second.text() + "' is not " +
+                         joined_names(mech::kCompactPhaseNames));
   c.phase = *known;
   c.approach_step = io::get_exact(p, "checkpoint_approach_step", file);
   c.approach_attempts = io::get_count(p, "checkpoint_approach_attempts", file);
   c.relax_steps = io::get_count(p, "checkpoint_relax_steps", file);
   if (c.relax_steps > 0) {
-    if (m.frames.size() != 2) throw io::InputError(file + ": checkpoint within a relaxation without the state before it");
+    if (m.frames.size() != 2)
+      throw io::InputError(file + ": checkpoint within a relaxation without the state before it");
     rs.before = std::get<State<D>>(io::state_from_model(m, file + " (state before the compression)", 0));
   } else if (m.frames.size() != 1) {
     throw io::InputError(file + ": checkpoint has " + std::to_string(m.frames.size()) + " frames, expected 1");

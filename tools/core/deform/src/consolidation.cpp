@@ -39,12 +39,13 @@ constexpr long long kConsolidationRelaxationSteps = 1000000;  // as CompactOptio
 
 template <int D>
 mechanics::IncrementResult<D> consolidate_by_relaxation(const State<D>& input, State<D>& s, double P,
-                                                        const mechanics::MechanicsOptions& m0, mechanics::Workspace<D>& ws,
+                                                        const mechanics::MechanicsOptions& m0,
+                                                        mechanics::Workspace<D>& ws,
                                                         mechanics::IncrementResult<D> total) {
   s = input;
   ws = mechanics::Workspace<D>();
-  const auto rr = mechanics::relax_under_control(s, hydrostatic_control<D>(P), m0, ws, m0.tolerance,
-                                                 kConsolidationRelaxationSteps);
+  const auto rr =
+      mechanics::relax_under_control(s, hydrostatic_control<D>(P), m0, ws, m0.tolerance, kConsolidationRelaxationSteps);
   total.relaxation_steps += rr.steps;
   ws.substep_fraction = 1.0;
   const auto ir = mechanics::advance(s, hydrostatic_control<D>(P), m0, ws);
@@ -111,8 +112,7 @@ mechanics::IncrementResult<D> consolidate(State<D>& s, double P, const DeformOpt
       s = saved;
       ++total.cuts;
       dt *= 0.5;
-      if (dt < 1.0 / (64.0 * n))
-        return m0.mu > 0.0 ? total : consolidate_by_relaxation<D>(input, s, P, m0, ws, total);
+      if (dt < 1.0 / (64.0 * n)) return m0.mu > 0.0 ? total : consolidate_by_relaxation<D>(input, s, P, m0, ws, total);
     }
   }
   total.converged = true;

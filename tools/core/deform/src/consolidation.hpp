@@ -12,8 +12,8 @@ namespace granular::deform {
 template <int D>
 struct Consolidation {
   mechanics::IncrementResult<D> result;  // the engine's accounts over every stage and attempt
-  bool hydrostatic = false;  // P I reached; else only p = P, in the input's cell shape
-  std::string message;       // why P I was not reached
+  bool hydrostatic = false;              // P I reached; else only p = P, in the input's cell shape
+  std::string message;                   // why P I was not reached
 };
 
 /// Consolidate `state` (carrying p_in) to P. When no hydrostatic state is reachable along the

@@ -100,7 +100,8 @@ void DeformOptions::validate() const {
     bad("--tolerance", mechanics.tolerance, "must be in (0, 1)");
   if (stress_tolerance && !(std::isfinite(*stress_tolerance) && *stress_tolerance > 0.0 && *stress_tolerance < 1.0))
     bad("--stress-tolerance", *stress_tolerance, "must be in (0, 1)");
-  if (!(mechanics.predictor >= 0.0 && mechanics.predictor <= 1.0)) bad("--predictor", mechanics.predictor, "must be in [0, 1]");
+  if (!(mechanics.predictor >= 0.0 && mechanics.predictor <= 1.0))
+    bad("--predictor", mechanics.predictor, "must be in [0, 1]");
   if (snapshot_every < 1) bad("--snapshot-every", snapshot_every, "must be >= 1");
   if (max_stalled < 1) bad("max_stalled", max_stalled, "must be >= 1");
   if (!(consolidation_factor > 1.0)) bad("consolidation_factor", consolidation_factor, "must be > 1");
@@ -129,9 +130,12 @@ mechanics::StrainControl<D> control_for(Mode mode, double d, double P) {
   using SC = mechanics::StrainControl<D>;
   if (d == 0.0) return hydrostatic_control<D>(P);
   switch (mode) {
-    case Mode::kSimpleShear: return SC::simple_shear(d, P);
-    case Mode::kTriaxial: return SC::triaxial(-d, P);
-    case Mode::kTriaxialMeanPressure: return SC::triaxial_mean_pressure(-d, P);
+    case Mode::kSimpleShear:
+      return SC::simple_shear(d, P);
+    case Mode::kTriaxial:
+      return SC::triaxial(-d, P);
+    case Mode::kTriaxialMeanPressure:
+      return SC::triaxial_mean_pressure(-d, P);
   }
   throw std::invalid_argument("unknown mode");
 }
@@ -229,12 +233,12 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& user_state, const O
     const bool end = cur.time >= S - eps;
     if (!ir.converged && o.strict) {
       res.failed = true;
-      res.message = "increment " + std::to_string(cur.step) + " (strain " + fmt(cur.time) +
-                    ") did not converge: " + ir.message;
+      res.message =
+          "increment " + std::to_string(cur.step) + " (strain " + fmt(cur.time) + ") did not converge: " + ir.message;
     } else if (cur.stalled >= o.max_stalled) {
       res.failed = true;
-      res.message = "no progress in " + std::to_string(cur.stalled) + " increments at strain " + fmt(cur.time) +
-                    ": " + ir.message;
+      res.message = "no progress in " + std::to_string(cur.stalled) + " increments at strain " + fmt(cur.time) + ": " +
+                    ir.message;
     }
     if (end || res.failed) snapshot(SnapshotKind::kFinal);
     else if (cur.step % o.snapshot_every == 0) snapshot(SnapshotKind::kPeriodic);

@@ -11,8 +11,6 @@
 namespace granular::deform {
 namespace {
 
-
-
 template <int D>
 std::vector<double> flat(const Mat<D>& m) {
   std::vector<double> v;
@@ -35,18 +33,34 @@ const char* const kCursorSubstep = "resume_substep_fraction";
 const char* const kCursorNonconv = "resume_nonconverged";
 const char* const kCursorStalled = "resume_stalled";
 const char* const kVolume0 = "volume0";
-const char* const kInitial = "initial_state";  // hydrostatic | isotropic-pressure
+const char* const kInitial = "initial_state";                      // hydrostatic | isotropic-pressure
 const char* const kPredictorImposed = "resume_predictor_imposed";  // D*D, with the table below
-const char* const kPredictorTable = "resume_predictor";  // columns u0.., rot0.. (caller's numbering)
+const char* const kPredictorTable = "resume_predictor";            // columns u0.., rot0.. (caller's numbering)
 
 }  // namespace
 
 const std::vector<std::string>& observable_names() {
-  static const std::vector<std::string> names{
-      "strain",       "stress",       "pressure",         "stress_ratio",  "volumetric_strain", "solid_fraction",
-      "coordination", "coordination_nonrattler", "rattlers", "sliding_fraction", "fabric",      "iterations",
-      "solver_iterations", "residual", "converged",        "cuts",          "contacts",          "max_overlap",
-      "stress_error", "substeps",     "relaxation_steps"};
+  static const std::vector<std::string> names{"strain",
+                                              "stress",
+                                              "pressure",
+                                              "stress_ratio",
+                                              "volumetric_strain",
+                                              "solid_fraction",
+                                              "coordination",
+                                              "coordination_nonrattler",
+                                              "rattlers",
+                                              "sliding_fraction",
+                                              "fabric",
+                                              "iterations",
+                                              "solver_iterations",
+                                              "residual",
+                                              "converged",
+                                              "cuts",
+                                              "contacts",
+                                              "max_overlap",
+                                              "stress_error",
+                                              "substeps",
+                                              "relaxation_steps"};
   return names;
 }
 
@@ -91,12 +105,9 @@ std::string options_mismatch(const io::Parameters& stored, const io::Parameters&
     for (const char* f : kFree) free = free || k == f;
     if (free) continue;
     auto it = stored.find(k);
-    const std::string flag = "--" + [&] {
-      std::string s = k;
-      for (char& ch : s)
-        if (ch == '_') ch = '-';
-      return s;
-    }();
+    std::string flag = "--" + k;
+    for (char& ch : flag)
+      if (ch == '_') ch = '-';
     if (it == stored.end() && kBefore.count(k) && same(kBefore.at(k), v)) continue;
     if (it == stored.end()) return flag + ": not recorded in the file";
     if (!same(it->second, v)) return flag + ": file has " + it->second.text() + ", command line " + v.text();

@@ -87,7 +87,10 @@ class Box {
         best_n = n;
       }
       int k = 0;
-      while (k < D && off[k] == reach[k]) { off[k] = -reach[k]; ++k; }
+      while (k < D && off[k] == reach[k]) {
+        off[k] = -reach[k];
+        ++k;
+      }
       if (k == D) break;
       ++off[k];
     }

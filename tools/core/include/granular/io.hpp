@@ -35,11 +35,11 @@ struct OutputError : std::runtime_error {
 /// Who made a file, and from what.
 struct Provenance {
   std::string tool;
-  std::string version;       // project version
-  std::string git_describe;  // `git describe` of the source tree at build time
-  std::string command_line;  // argv joined with spaces (shell-quoted where needed)
-  std::string options_json;  // the effective options, after defaults
-  std::vector<std::string> parents;  // input files
+  std::string version;                         // project version
+  std::string git_describe;                    // `git describe` of the source tree at build time
+  std::string command_line;                    // argv joined with spaces (shell-quoted where needed)
+  std::string options_json;                    // the effective options, after defaults
+  std::vector<std::string> parents;            // input files
   std::vector<std::string> parent_provenance;  // each parent's own provenance, as JSON
 };
 
@@ -62,10 +62,10 @@ struct Frame {
   std::vector<double> position;  // N*D
   std::vector<double> rotation;  // N*R (R = 1 in 2D, 3 in 3D), or empty when not tracked
   std::vector<int> contact_i, contact_j;
-  std::vector<int> contact_shift;        // M*D
-  std::vector<double> normal_force;      // M
-  std::vector<double> tangential_force;  // M*D
-  std::vector<std::uint8_t> sliding;     // M
+  std::vector<int> contact_shift;                              // M*D
+  std::vector<double> normal_force;                            // M
+  std::vector<double> tangential_force;                        // M*D
+  std::vector<std::uint8_t> sliding;                           // M
   std::map<std::string, std::vector<double>> particle_fields;  // each N values
   std::map<std::string, std::vector<double>> contact_fields;   // each M values
   std::size_t contact_count() const { return contact_i.size(); }
@@ -80,8 +80,8 @@ struct FileModel {
   std::vector<double> radius;  // N (time-independent)
   std::vector<Frame> frames;
   std::map<std::string, Series> observables;
-  Parameters parameters;                          // /parameters attributes, each of its own type
-  std::string rng_state;                          // generator state to resume exactly
+  Parameters parameters;  // /parameters attributes, each of its own type
+  std::string rng_state;  // generator state to resume exactly
   /// Column tables, e.g. the rdf: /tables/<name>/<column>, all columns the same length.
   std::map<std::string, std::map<std::string, std::vector<double>>> tables;
 
@@ -89,7 +89,7 @@ struct FileModel {
 };
 
 struct WriteOptions {
-  bool force = false;  // replace an existing complete file
+  bool force = false;               // replace an existing complete file
   bool replace_incomplete = false;  // replace an existing file whose `complete` flag is 0 (resume)
 };
 
@@ -124,7 +124,6 @@ AnyState state_from_model(const FileModel& m, const std::string& name, int frame
 
 /// A FileModel holding one state as its only frame.
 template <int D>
-FileModel model_from_state(const State<D>& s, const std::string& kind, const Provenance& prov,
-                           bool with_rotation);
+FileModel model_from_state(const State<D>& s, const std::string& kind, const Provenance& prov, bool with_rotation);
 
 }  // namespace granular::io

@@ -49,8 +49,8 @@ class NeighborSearch {
   virtual ~NeighborSearch() = default;
   /// All pairs with distance < R_i + R_j + skin, written to `out` (cleared first) in a
   /// deterministic order (sort with pair_less to compare sets). Positions need not be wrapped.
-  virtual void find(const Box<D>& box, std::span<const Vec<D>> x, std::span<const double> radius,
-                    double skin, std::vector<Pair<D>>& out) = 0;
+  virtual void find(const Box<D>& box, std::span<const Vec<D>> x, std::span<const double> radius, double skin,
+                    std::vector<Pair<D>>& out) = 0;
   virtual std::string name() const = 0;
 };
 
@@ -65,7 +65,7 @@ class BruteForceSearch final : public NeighborSearch<D> {
 /// Statistics of the last microcell query, for benchmarks and the paper's "searches per particle".
 struct MicrocellStats {
   int cells_per_axis[3] = {0, 0, 0};
-  int stencil_cells = 0;        // adjacency size (24 in the paper's 2D monodisperse case)
+  int stencil_cells = 0;          // adjacency size (24 in the paper's 2D monodisperse case)
   long long distance_checks = 0;  // "searches" in the paper's sense
   bool paper_microcells = true;   // false when the standard cell-list fallback is in use
 };
@@ -89,8 +89,7 @@ class MicrocellSearch final : public NeighborSearch<D> {
   const MicrocellStats& stats() const { return stats_; }
 
  private:
-  void emit(int p, int q, const IVec<D>& cell_shift, const Vec<D>& l, double r2,
-            std::vector<Pair<D>>& out) const;
+  void emit(int p, int q, const IVec<D>& cell_shift, const Vec<D>& l, double r2, std::vector<Pair<D>>& out) const;
 
   double gamma_max_;
   CellLayout layout_;
@@ -100,10 +99,10 @@ class MicrocellSearch final : public NeighborSearch<D> {
   std::vector<int> cell_start_;
   std::vector<int> sorted_;
   std::vector<int> scratch_;
-  std::vector<Vec<D>> xw_;      // wrapped Cartesian positions, in cell order
-  std::vector<double> rs_;      // radii, in cell order
+  std::vector<Vec<D>> xw_;         // wrapped Cartesian positions, in cell order
+  std::vector<double> rs_;         // radii, in cell order
   std::vector<long long> linear_;  // linear index offset of each stencil offset (interior cells)
-  std::vector<IVec<D>> wraps_;  // integer image that wraps each particle into the cell
+  std::vector<IVec<D>> wraps_;     // integer image that wraps each particle into the cell
   std::vector<IVec<D>> offsets_;
   std::vector<std::vector<Pair<D>>> thread_out_;  // per-thread output, concatenated in order
 };

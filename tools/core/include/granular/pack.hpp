@@ -28,7 +28,7 @@ struct PackOptions {
   double phi = 0.0;                // target solid fraction
   std::vector<RadiusClass> radii;  // empty: monodisperse R = 1
   std::uint64_t seed = 1;
-  int shuffles = 7;         // riffle shuffles of the microcell sequence (the paper's seven)
+  int shuffles = 7;          // riffle shuffles of the microcell sequence (the paper's seven)
   int trials_per_cell = 20;  // random points tried in one microcell before moving on
   /// Checked once, with an error that names the option and the bad value.
   void validate() const;

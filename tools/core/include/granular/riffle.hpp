@@ -53,8 +53,7 @@ struct AutocorrelationRow {
   double riffle_mean = 0, riffle_std = 0;
   double rng_mean = 0, rng_std = 0;
 };
-std::vector<AutocorrelationRow> autocorrelation_study(int length, int max_shuffles, int trials,
-                                                      std::uint64_t seed);
+std::vector<AutocorrelationRow> autocorrelation_study(int length, int max_shuffles, int trials, std::uint64_t seed);
 
 /// Time per random permutation of `length` elements (seconds), for the speed claim of Sec. IV.A.
 struct ShuffleSpeed {

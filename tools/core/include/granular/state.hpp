@@ -33,7 +33,7 @@ struct Contact {
   int i = 0;
   int j = 0;
   IVec<D> shift = IVec<D>::Zero();
-  double normal_force = 0.0;               // f_n >= 0
+  double normal_force = 0.0;                 // f_n >= 0
   Vec<D> tangential_force = Vec<D>::Zero();  // force on j, in the tangent plane
   bool sliding = false;
 };

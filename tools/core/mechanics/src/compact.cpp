@@ -33,7 +33,7 @@ struct Compactor {
   // chunks of checkpoint_every FIRE steps, each starting FIRE from rest, in both runs alike.
   WorkingOrder<D>* order = nullptr;
   const CompactCheckpoint<D>* checkpoint_fn = nullptr;
-  const CompactCursor* resume = nullptr;  // consumed by the phase it names
+  const CompactCursor* resume = nullptr;    // consumed by the phase it names
   const State<D>* resume_before = nullptr;  // with it (CompactResume::before)
   long long work_at_checkpoint = 0;
   Clock::time_point t0 = Clock::now();
@@ -57,8 +57,8 @@ struct Compactor {
   // A relaxation in chunks of checkpoint_every FIRE steps (all at once without checkpoints), with a
   // checkpoint after each chunk that leaves it unfinished; `done` of its steps were spent before a
   // resume. Adds the steps to r.relaxation_steps; returns the last chunk's result with all its steps.
-  RelaxResult relax_in_chunks(const StrainControl<D>& control, double tolerance, long long budget, double unloaded_below,
-                              long long done, CompactCursor here, State<D>* before = nullptr) {
+  RelaxResult relax_in_chunks(const StrainControl<D>& control, double tolerance, long long budget,
+                              double unloaded_below, long long done, CompactCursor here, State<D>* before = nullptr) {
     RelaxResult rr;
     while (true) {
       long long chunk = std::max(0LL, budget - done);
@@ -143,7 +143,8 @@ struct Compactor {
     const double overshoot = mech.mu > 0 ? 1.5 : 4.0;
     State<D> saved;
     long long attempts = 0;
-    if (const CompactCursor* c = resuming(CompactPhase::kApproach)) step = c->approach_step, attempts = c->approach_attempts;
+    if (const CompactCursor* c = resuming(CompactPhase::kApproach))
+      step = c->approach_step, attempts = c->approach_attempts;
     while (true) {
       CompactCursor here = at_phase(CompactPhase::kApproach);
       here.approach_step = step;
@@ -176,8 +177,8 @@ struct Compactor {
       }
       record("approach", ir);
       log("approach: " + describe(m) +
-          (o.debug ? " (" + std::to_string(ir.iterations) + " Newton iterations, " + std::to_string(ir.relaxation_steps) +
-                         " relaxation steps)"
+          (o.debug ? " (" + std::to_string(ir.iterations) + " Newton iterations, " +
+                         std::to_string(ir.relaxation_steps) + " relaxation steps)"
                    : std::string()));
       if (m.pressure >= carry * P) return true;
       if (m.pressure < 1e-3 * P) step = std::min(o.approach_increment, 1.5 * step);
@@ -227,8 +228,8 @@ struct Compactor {
         for (auto& x : s.position) x = Box<D>::affine(dE, x);
       }
       // The first packing that carries relaxes for long at fixed cell (10^4 spheres: 93 000 steps).
-      const RelaxResult rr = relax_in_chunks(StrainControl<D>::fixed(), o.fire_approach_tolerance, mech.relaxation_steps,
-                                             0.5 * carry, done, here, &saved);
+      const RelaxResult rr = relax_in_chunks(StrainControl<D>::fixed(), o.fire_approach_tolerance,
+                                             mech.relaxation_steps, 0.5 * carry, done, here, &saved);
       done = 0;
       IncrementResult<D> ir;
       ir.converged = rr.balanced;
@@ -276,12 +277,13 @@ struct Compactor {
     for (; target > P; target /= ratio, done = 0) {
       const RelaxResult lr = relax_rung(stage, target, o.fire_approach_tolerance, done);
       if (o.debug)
-        log(name(stage) + ": relaxed at p/P " + std::to_string(target / P) + " in " + std::to_string(lr.steps) + " steps");
+        log(name(stage) + ": relaxed at p/P " + std::to_string(target / P) + " in " + std::to_string(lr.steps) +
+            " steps");
     }
     const RelaxResult rr = relax_rung(stage, P, mech.tolerance, done);
     if (o.debug)
-      log(name(stage) + ": relaxed at P in " + std::to_string(rr.steps) + " steps (residual " + std::to_string(rr.residual) +
-          ", p/P " + std::to_string(rr.pressure / P) + ")");
+      log(name(stage) + ": relaxed at P in " + std::to_string(rr.steps) + " steps (residual " +
+          std::to_string(rr.residual) + ", p/P " + std::to_string(rr.pressure / P) + ")");
   }
 
   // One rung of the barostat ladder, `done` of its FIRE steps already spent (a resumed rung).
@@ -407,8 +409,8 @@ struct Compactor {
       r.jammed = false;
       r.final = m;
       std::ostringstream os;
-      os << "target phi " << o.phi_target << " is below jamming at P = " << P << ": balanced state carries p = "
-         << m.pressure << " (p/P = " << m.pressure / P << ")";
+      os << "target phi " << o.phi_target << " is below jamming at P = " << P
+         << ": balanced state carries p = " << m.pressure << " (p/P = " << m.pressure / P << ")";
       r.note = os.str();
       log(r.note);
       return;
@@ -449,8 +451,8 @@ struct Compactor {
         os.precision(4);
         os << "target phi " << o.phi_target << " not reached: densest " << best << " after " << r.cycles
            << " shear cycles at P = " << P << " (" << (since_best >= o.stall_cycles ? "no progress" : "cycle limit")
-           << "; random close packing is ~" << (D == 2 ? "0.84 for frictionless disks" : "0.64 for frictionless spheres")
-           << ")";
+           << "; random close packing is ~"
+           << (D == 2 ? "0.84 for frictionless disks" : "0.64 for frictionless spheres") << ")";
         throw CompactFailed(os.str(), best);
       }
       const auto [a, b] = planes[r.cycles % planes.size()];

@@ -87,7 +87,7 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
   double frac = std::clamp(workspace.substep_fraction, 1.0 / 1024.0, 1.0);
   int cuts = 0;
   double miss_first = std::numeric_limits<double>::infinity();  // the first failed sub-step's miss
-  double frac_first = 1.0;                                       // ... and its size
+  double frac_first = 1.0;                                      // ... and its size
   double kept_residual = 0.0, kept_stress_error = 0.0;
   std::string kept_message;
   bool last_kept = false;
@@ -103,9 +103,9 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
   const double predict = !options.relaxation_first ? 0.0 : options.predictor;
   // (The last positions are where the recorded increment ended, with the memory's size: equal
   // positions mean the same particles.)
-  const bool predicted = predict > 0.0 && w.motion_valid && !zero_imposed && w.motion.imposed == control.imposed &&
-                         w.net.continues(state);
-  const std::vector<Vec<D>> x0 = predict > 0.0 ? state.position : std::vector<Vec<D>>();  // to measure this
+  const bool predicted =
+      predict > 0.0 && w.motion_valid && !zero_imposed && w.motion.imposed == control.imposed && w.net.continues(state);
+  const std::vector<Vec<D>> x0 = predict > 0.0 ? state.position : std::vector<Vec<D>>();    // to measure this
   const std::vector<Rot<D>> rot0 = predict > 0.0 ? state.rotation : std::vector<Rot<D>>();  // one's motion
   while (done < 1.0 - 1e-12) {
     const double f = zero_imposed ? 1.0 : std::min(frac, 1.0 - done);
@@ -142,7 +142,8 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
     // plastic instabilities too (48-sphere simple shear: seeds 1 and 2 stopped at 3.0 % and 1.1 %
     // without it; both reach 4 % with it). Off by default so that the compaction, which halves its
     // way through, keeps its packings.
-    w.allow_relax = zero_imposed || ((w.scene.frictional || options.relax_frictionless) && cuts >= options.relaxation_after_cuts);
+    w.allow_relax =
+        zero_imposed || ((w.scene.frictional || options.relax_frictionless) && cuts >= options.relaxation_after_cuts);
     w.newton_after_relaxation =
         zero_imposed || (cuts >= options.relaxation_first_newton_after_cuts &&
                          static_cast<long>(n) * w.scene.ndof <= options.relaxation_first_newton_max_unknowns);
@@ -238,8 +239,10 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
 template <int D>
 RelaxResult relax_under_control(State<D>& state, const StrainControl<D>& control, const MechanicsOptions& options,
                                 Workspace<D>& workspace, double tolerance, long long max_steps, double unloaded_below) {
-  if (options.mu != 0.0) throw std::invalid_argument("relax_fixed_cell / relax_under_control are frictionless (mu = 0)");
-  if (!control.imposed.isZero(0.0)) throw std::invalid_argument("relax_under_control: no imposed strain (stress targets only)");
+  if (options.mu != 0.0)
+    throw std::invalid_argument("relax_fixed_cell / relax_under_control are frictionless (mu = 0)");
+  if (!control.imposed.isZero(0.0))
+    throw std::invalid_argument("relax_under_control: no imposed strain (stress targets only)");
   check_control(control);
   auto& w = state_of(workspace);
   w.configure(state, options);
@@ -274,7 +277,8 @@ RelaxResult relax_under_control(State<D>& state, const StrainControl<D>& control
 template <int D>
 RelaxResult relax_fixed_cell(State<D>& state, const MechanicsOptions& options, Workspace<D>& workspace,
                              double tolerance, long long max_steps, double unloaded_below) {
-  return relax_under_control(state, StrainControl<D>::fixed(), options, workspace, tolerance, max_steps, unloaded_below);
+  return relax_under_control(state, StrainControl<D>::fixed(), options, workspace, tolerance, max_steps,
+                             unloaded_below);
 }
 
 template <int D>
@@ -301,9 +305,11 @@ SparseMatrix stiffness_matrix(State<D>& state, const MechanicsOptions& options, 
     state.rotation.assign(state.size(), Rot<D>::Zero());
   w.net.ensure_list(state);
   if (reference) {
-    if (reference->size() != state.size()) throw std::invalid_argument("stiffness_matrix: reference has other particles");
+    if (reference->size() != state.size())
+      throw std::invalid_argument("stiffness_matrix: reference has other particles");
     State<D> r = *reference;
-    if (w.scene.frictional && static_cast<int>(r.rotation.size()) != r.size()) r.rotation.assign(r.size(), Rot<D>::Zero());
+    if (w.scene.frictional && static_cast<int>(r.rotation.size()) != r.size())
+      r.rotation.assign(r.size(), Rot<D>::Zero());
     const auto contacts = state.contacts;
     state.contacts = r.contacts;  // the pairs whose history is loaded
     w.net.load_refs(state, &r);
@@ -334,10 +340,10 @@ template IncrementResult<2> advance(State<2>&, const StrainControl<2>&, const Me
 template IncrementResult<3> advance(State<3>&, const StrainControl<3>&, const MechanicsOptions&, Workspace<3>&);
 template RelaxResult relax_fixed_cell(State<2>&, const MechanicsOptions&, Workspace<2>&, double, long long, double);
 template RelaxResult relax_fixed_cell(State<3>&, const MechanicsOptions&, Workspace<3>&, double, long long, double);
-template RelaxResult relax_under_control(State<2>&, const StrainControl<2>&, const MechanicsOptions&, Workspace<2>&, double,
-                                        long long, double);
-template RelaxResult relax_under_control(State<3>&, const StrainControl<3>&, const MechanicsOptions&, Workspace<3>&, double,
-                                        long long, double);
+template RelaxResult relax_under_control(State<2>&, const StrainControl<2>&, const MechanicsOptions&, Workspace<2>&,
+                                         double, long long, double);
+template RelaxResult relax_under_control(State<3>&, const StrainControl<3>&, const MechanicsOptions&, Workspace<3>&,
+                                         double, long long, double);
 template void refresh_contacts(State<2>&, const MechanicsOptions&, Workspace<2>&);
 template void refresh_contacts(State<3>&, const MechanicsOptions&, Workspace<3>&);
 

@@ -13,8 +13,9 @@
 namespace granular::mechanics {
 namespace {
 // A stored contact counts as one (for Z, rattlers, clusters, fabric) only while the particles
-// overlap (conduct, reading any state file, takes the contact list as it is): the smoothed first touch (MechanicsOptions::touch_smoothing) lets a pair at a gap below
-// eps carry a vanishing force, which is kept in every balance and stress but is not a contact.
+// overlap (conduct, reading any state file, takes the contact list as it is): the smoothed first touch
+// (MechanicsOptions::touch_smoothing) lets a pair at a gap below eps carry a vanishing force, which is kept in every
+// balance and stress but is not a contact.
 template <int D>
 bool touching(const State<D>& s, const Contact<D>& c) {
   if (!(c.normal_force > 0.0)) return false;

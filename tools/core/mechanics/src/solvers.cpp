@@ -354,19 +354,26 @@ bool lu_uses_umfpack(long rows) { return rows >= kUmfpackMinRows && optimized_bl
 
 std::unique_ptr<LinearSolver> make_lu_solver(LuBackend backend) {
   switch (backend) {
-    case LuBackend::kSparseLu: return std::make_unique<SparseLuSolver>("lu-sparselu");
-    case LuBackend::kUmfpack: return std::make_unique<UmfpackSolver>("lu-umfpack");
-    case LuBackend::kAuto: break;
+    case LuBackend::kSparseLu:
+      return std::make_unique<SparseLuSolver>("lu-sparselu");
+    case LuBackend::kUmfpack:
+      return std::make_unique<UmfpackSolver>("lu-umfpack");
+    case LuBackend::kAuto:
+      break;
   }
   return std::make_unique<AutoLuSolver>();
 }
 
 std::unique_ptr<LinearSolver> make_solver(SolverKind kind, const SolverSettings& settings) {
   switch (kind) {
-    case SolverKind::kRelaxation: return std::make_unique<RelaxationSolver>(settings);
-    case SolverKind::kCg: return std::make_unique<CgSolver>(settings);
-    case SolverKind::kLdlt: return std::make_unique<LdltSolver>("ldlt");
-    case SolverKind::kCholmod: return std::make_unique<CholmodSolver>();
+    case SolverKind::kRelaxation:
+      return std::make_unique<RelaxationSolver>(settings);
+    case SolverKind::kCg:
+      return std::make_unique<CgSolver>(settings);
+    case SolverKind::kLdlt:
+      return std::make_unique<LdltSolver>("ldlt");
+    case SolverKind::kCholmod:
+      return std::make_unique<CholmodSolver>();
   }
   return std::make_unique<CholmodSolver>();
 }

@@ -26,7 +26,6 @@ struct WindingRank {
   }
 };
 
-
 struct CgReport {
   int iterations = 0;
   bool converged = true;
@@ -38,8 +37,8 @@ struct CgReport {
 // incomplete Cholesky (fewer but far dearer iterations) and D separate solves. Each column stops
 // when |r_k| <= tol |b_k|.
 template <int D>
-CgReport block_jacobi_cg(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
-                         double tol, int max_iterations) {
+CgReport block_jacobi_cg(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& X, double tol,
+                         int max_iterations) {
   using Block = Eigen::Matrix<double, Eigen::Dynamic, D, Eigen::RowMajor>;
   const Eigen::Index u = A.rows();
   // Column-major symmetric A: column c's entries are row c's, so the product reads columns.
@@ -89,9 +88,12 @@ CgReport block_jacobi_cg(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
 
 std::string_view solver_name(Solver s) {
   switch (s) {
-    case Solver::kAuto: return "auto";
-    case Solver::kLdlt: return "ldlt";
-    case Solver::kCg: return "cg";
+    case Solver::kAuto:
+      return "auto";
+    case Solver::kLdlt:
+      return "ldlt";
+    case Solver::kCg:
+      return "cg";
   }
   return "?";
 }

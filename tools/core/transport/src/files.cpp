@@ -32,8 +32,8 @@ void positive(const char* option, double v) {
 }
 
 template <int D>
-void conduct_frames(const ConductOptions& o, const ResistanceModel& model, const io::FileModel& in,
-                    io::FileModel& out, const std::function<void(int, int)>& progress) {
+void conduct_frames(const ConductOptions& o, const ResistanceModel& model, const io::FileModel& in, io::FileModel& out,
+                    const std::function<void(int, int)>& progress) {
   const std::vector<std::size_t> scalar{}, tensor{std::size_t(D), std::size_t(D)};
   auto& obs = out.observables;
   for (const char* n : {"conductivity_exact", "conductivity_mean_field", "conductivity_mean_field_uniform",
@@ -120,7 +120,9 @@ std::pair<double, std::string> resolve_nondim_pressure(const ConductOptions& o, 
 ResistanceModel make_resistance_model(const ConductOptions& o, double p_nd, int dim) {
   ResistanceModel m;
   switch (o.law) {
-    case LawKind::kConstant: m.law = ConstantLaw{o.resistance_ohm}; break;
+    case LawKind::kConstant:
+      m.law = ConstantLaw{o.resistance_ohm};
+      break;
     case LawKind::kHertz:
       m.law = HertzLaw{o.material.youngs_modulus_pa, o.material.poisson, o.material.particle_conductivity};
       break;
@@ -202,7 +204,8 @@ SnapshotSelection SnapshotSelection::parse(const std::string& text) {
 std::vector<int> SnapshotSelection::frames(int frames, const std::string& name) const {
   if (frames <= 0) throw std::invalid_argument(name + ": holds no frames");
   switch (kind) {
-    case Kind::kLast: return {frames - 1};
+    case Kind::kLast:
+      return {frames - 1};
     case Kind::kAll: {
       std::vector<int> v(frames);
       for (int t = 0; t < frames; ++t) v[t] = t;

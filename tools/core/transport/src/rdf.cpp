@@ -22,7 +22,8 @@ template <int D>
 PairHistogram prepare(const Box<D>& box, std::size_t n, std::span<const double> radius, double rmax, int bins) {
   if (radius.size() != n) throw std::invalid_argument("rdf: positions and radii differ in number");
   if (n < 2) throw std::invalid_argument("rdf: need at least two particles");
-  if (!(rmax > 0.0) || !std::isfinite(rmax)) throw std::invalid_argument("rdf: --rmax must be positive, got " + num(rmax));
+  if (!(rmax > 0.0) || !std::isfinite(rmax))
+    throw std::invalid_argument("rdf: --rmax must be positive, got " + num(rmax));
   if (bins < 1) throw std::invalid_argument("rdf: --bins must be at least 1, got " + std::to_string(bins));
   PairHistogram h;
   double sum = 0.0, lo = radius[0], hi = radius[0];
@@ -68,12 +69,13 @@ double shell_volume(double r0, double r1) {
 // shape. Since rabs < plane_distance / 2, the pair's true image has |ds_k| < 1/2 on every axis
 // and is found by rounding the fractional difference; every other image is farther than rabs.
 template <int D>
-PairHistogram pair_histogram(const Box<D>& box, std::span<const Vec<D>> x, std::span<const double> radius,
-                             double rmax, int bins) {
+PairHistogram pair_histogram(const Box<D>& box, std::span<const Vec<D>> x, std::span<const double> radius, double rmax,
+                             int bins) {
   PairHistogram h = prepare<D>(box, x.size(), radius, rmax, bins);
   const std::size_t n = x.size();
   for (std::size_t p = 0; p < n; ++p)
-    if (!x[p].allFinite()) throw std::invalid_argument("rdf: position of particle " + std::to_string(p) + " is not finite");
+    if (!x[p].allFinite())
+      throw std::invalid_argument("rdf: position of particle " + std::to_string(p) + " is not finite");
   const double rabs = rmax * h.mean_diameter, r2max = rabs * rabs;
   const double inv_bin = 1.0 / (h.bin_width * h.mean_diameter);
   constexpr int m = 2;  // half-width cells: 5^D stencil of smaller cells, fewer distance checks
@@ -281,10 +283,8 @@ template double max_rdf_range<2>(const Box<2>&, std::span<const double>);
 template double max_rdf_range<3>(const Box<3>&, std::span<const double>);
 template double shell_volume<2>(double, double);
 template double shell_volume<3>(double, double);
-template PairHistogram pair_histogram<2>(const Box<2>&, std::span<const Vec<2>>, std::span<const double>, double,
-                                         int);
-template PairHistogram pair_histogram<3>(const Box<3>&, std::span<const Vec<3>>, std::span<const double>, double,
-                                         int);
+template PairHistogram pair_histogram<2>(const Box<2>&, std::span<const Vec<2>>, std::span<const double>, double, int);
+template PairHistogram pair_histogram<3>(const Box<3>&, std::span<const Vec<3>>, std::span<const double>, double, int);
 template PairHistogram pair_histogram<2>(NeighborSearch<2>&, const Box<2>&, std::span<const Vec<2>>,
                                          std::span<const double>, double, int);
 template PairHistogram pair_histogram<3>(NeighborSearch<3>&, const Box<3>&, std::span<const Vec<3>>,

@@ -129,16 +129,17 @@ double TableLaw::resistance(double load_n_, double, double) const {
 
 std::string_view law_name(LawKind k) {
   switch (k) {
-    case LawKind::kConstant: return "constant";
-    case LawKind::kHertz: return "hertz";
-    case LawKind::kTable: return "table";
+    case LawKind::kConstant:
+      return "constant";
+    case LawKind::kHertz:
+      return "hertz";
+    case LawKind::kTable:
+      return "table";
   }
   return "?";
 }
 
-LawKind law_kind(const ResistanceLaw& law) {
-  return static_cast<LawKind>(law.index());
-}
+LawKind law_kind(const ResistanceLaw& law) { return static_cast<LawKind>(law.index()); }
 
 double ResistanceModel::resistance(double f_nd, double ri, double rj) const {
   const double ri_m = ri * scale.length_unit_m, rj_m = rj * scale.length_unit_m;

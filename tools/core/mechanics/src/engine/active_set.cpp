@@ -45,7 +45,8 @@ int ActiveSet<D>::flag_unloading(const State<D>& s, const ContactNetwork<D>& net
 template <int D>
 template <int ND>
 int ActiveSet<D>::flag_touch_release(const State<D>& s, const ContactNetwork<D>& net, const NormalLaw& law,
-                                     const StrainControl<D>& ctl, const Eigen::VectorXd& dq, const Eigen::VectorXd& de) {
+                                     const StrainControl<D>& ctl, const Eigen::VectorXd& dq,
+                                     const Eigen::VectorXd& de) {
   stick.assign(net.pairs.size(), 0);
   int flagged = 0;
   for (std::size_t p = 0; p < net.pairs.size(); ++p) {
@@ -63,11 +64,11 @@ int ActiveSet<D>::flag_touch_release(const State<D>& s, const ContactNetwork<D>&
 
 template struct ActiveSet<2>;
 template struct ActiveSet<3>;
-#define GRANULAR_ACTIVE_SET(D, ND)                                                                              \
+#define GRANULAR_ACTIVE_SET(D, ND)                                                                                  \
   template int ActiveSet<D>::flag_unloading<ND>(const State<D>&, const ContactNetwork<D>&, const StrainControl<D>&, \
-                                                const Eigen::VectorXd&, const Eigen::VectorXd&);                \
-  template int ActiveSet<D>::flag_touch_release<ND>(const State<D>&, const ContactNetwork<D>&, const NormalLaw&,  \
-                                                    const StrainControl<D>&, const Eigen::VectorXd&,            \
+                                                const Eigen::VectorXd&, const Eigen::VectorXd&);                    \
+  template int ActiveSet<D>::flag_touch_release<ND>(const State<D>&, const ContactNetwork<D>&, const NormalLaw&,    \
+                                                    const StrainControl<D>&, const Eigen::VectorXd&,                \
                                                     const Eigen::VectorXd&);
 GRANULAR_ACTIVE_SET(2, 2)
 GRANULAR_ACTIVE_SET(2, 3)

@@ -38,8 +38,8 @@ struct ActiveSet {
   /// Relative motion of pair p's contact points under the solved step (fluctuations dq, controlled
   /// strains de, with the mean spin of each strain mode when rotations are unknowns).
   template <int ND>
-  static Vec<D> step_motion(const State<D>& s, const ContactNetwork<D>& net, const StrainControl<D>& ctl,
-                            std::size_t p, const Eigen::VectorXd& dq, const Eigen::VectorXd& de);
+  static Vec<D> step_motion(const State<D>& s, const ContactNetwork<D>& net, const StrainControl<D>& ctl, std::size_t p,
+                            const Eigen::VectorXd& dq, const Eigen::VectorXd& de);
   template <int ND>
   int flag_unloading(const State<D>& s, const ContactNetwork<D>& net, const StrainControl<D>& ctl,
                      const Eigen::VectorXd& dq, const Eigen::VectorXd& de);

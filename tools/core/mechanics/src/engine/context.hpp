@@ -15,7 +15,8 @@ struct Context {
   const StrainControl<D>& ctl;  // controlled modes (the imposed part is applied by the caller)
   StressControl<D> stress;
 
-  Context(WorkspaceState<D>& workspace, State<D>& state, const MechanicsOptions& options, const StrainControl<D>& control)
+  Context(WorkspaceState<D>& workspace, State<D>& state, const MechanicsOptions& options,
+          const StrainControl<D>& control)
       : w(workspace), s(state), o(options), ctl(control), stress(control, options, workspace.scene.frictional) {}
 
   int modes() const { return stress.modes(); }

@@ -63,7 +63,8 @@ void jacobi_masses(Context<D>& ctx, double floor_fraction, Eigen::VectorXd& mass
   w.net.ensure_list(ctx.s);
   ctx.template evaluate<ND>();
   me.resize(mm);
-  w.assembly.template assemble_diagonal<ND>(ctx.s, w.net, w.active, ctx.ctl, Kee, AssemblyChoice{0.0, false, true}, mass);
+  w.assembly.template assemble_diagonal<ND>(ctx.s, w.net, w.active, ctx.ctl, Kee, AssemblyChoice{0.0, false, true},
+                                            mass);
   double dsum = 0.0;
   int dc = 0;
   for (long d = 0; d < mass.size(); ++d)
@@ -131,7 +132,8 @@ FireOutcome fire_relax(Context<D>& ctx, const FireParams& prm) {
   const int mm = ctx.modes();
   Eigen::VectorXd mass, me;
   jacobi_masses<D, ND>(ctx, prm.mass_floor, mass, me);
-  const Eigen::VectorXd mass0 = prm.heavy_share > 0.0 ? mass : Eigen::VectorXd();  // the masses the growth is capped against
+  const Eigen::VectorXd mass0 =
+      prm.heavy_share > 0.0 ? mass : Eigen::VectorXd();  // the masses the growth is capped against
   long heavier = 0;
   Eigen::VectorXd v = Eigen::VectorXd::Zero(mass.size()), ve = Eigen::VectorXd::Zero(mm);
   Eigen::VectorXd dq(mass.size()), de(mm);  // the step, allocated once (6 N doubles: no mmap per step)
@@ -148,8 +150,9 @@ FireOutcome fire_relax(Context<D>& ctx, const FireParams& prm) {
   double moved = std::numeric_limits<double>::infinity();
   const double extent = 2.0 * s.box.edges().cwiseAbs().sum() + 2.0 * w.scene.max_radius;
   // Forces only at every step, and without friction no per-pair record (Evaluation::kBare).
-  const Evaluation step_mode =
-      !ctx.o.lean_fire_steps ? Evaluation::kSettle : w.scene.frictional ? Evaluation::kLean : Evaluation::kBare;
+  const Evaluation step_mode = !ctx.o.lean_fire_steps ? Evaluation::kSettle
+                               : w.scene.frictional   ? Evaluation::kLean
+                                                      : Evaluation::kBare;
   bool bare_records = false;  // the last evaluation was a bare step
   const bool trace = debug_enabled();
   // The vector work of a step in three fused passes over blocks of kVecBlock particles, on
@@ -181,8 +184,8 @@ FireOutcome fire_relax(Context<D>& ctx, const FireParams& prm) {
     const double residual = rmax / fs;
     if (trace && step % kTraceEvery == 0) {
       char line[200];
-      std::snprintf(line, sizeof line, "fire %lld: residual %.3e, stress error %.3e, p %.6e, dt %.3g, resets %lld", step,
-                    residual, ctx.stress_error(ge), ctx.pressure(), dt, resets);
+      std::snprintf(line, sizeof line, "fire %lld: residual %.3e, stress error %.3e, p %.6e, dt %.3g, resets %lld",
+                    step, residual, ctx.stress_error(ge), ctx.pressure(), dt, resets);
       debug_line(line);
     }
     if (residual <= prm.handoff && ctx.stress_error(ge) <= stress_handoff) break;
@@ -229,7 +232,8 @@ FireOutcome fire_relax(Context<D>& ctx, const FireParams& prm) {
 #pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
     for (long b = 0; b < nb; ++b) {
       auto vb = v.segment(lo_of(b), len_of(b));
-      if (fn > 0.0) vb = keep * vb + mix * g.segment(lo_of(b), len_of(b)).cwiseQuotient(mass.segment(lo_of(b), len_of(b)));
+      if (fn > 0.0)
+        vb = keep * vb + mix * g.segment(lo_of(b), len_of(b)).cwiseQuotient(mass.segment(lo_of(b), len_of(b)));
       dq.segment(lo_of(b), len_of(b)) = dt * vb;
       part_max[b] = particle_max<D, ND>(dq, s.radius, first_of(b), end_of(b), false);
     }
@@ -265,8 +269,9 @@ FireOutcome fire_relax(Context<D>& ctx, const FireParams& prm) {
   if (bare_records) ctx.template evaluate<ND>(Evaluation::kLean);
   if (trace) {
     char line[200];
-    std::snprintf(line, sizeof line, "fire: %lld steps, %lld resets, %lld capped, dt %.3g, residual %.3e, %ld made heavier",
-                  step, resets, capped, dt, ctx.template residual_norm<ND>(ctx.force_scale()), heavier);
+    std::snprintf(line, sizeof line,
+                  "fire: %lld steps, %lld resets, %lld capped, dt %.3g, residual %.3e, %ld made heavier", step, resets,
+                  capped, dt, ctx.template residual_norm<ND>(ctx.force_scale()), heavier);
     debug_line(line);
   }
   out.steps = step;
@@ -300,8 +305,8 @@ long long relax_first_rounds(Context<D>& ctx, bool& relaxed) {
   return steps;
 }
 
-#define GRANULAR_FIRE(D, ND)                                                       \
-  template FireOutcome fire_relax<D, ND>(Context<D>&, const FireParams&);          \
+#define GRANULAR_FIRE(D, ND)                                              \
+  template FireOutcome fire_relax<D, ND>(Context<D>&, const FireParams&); \
   template long long relax_first_rounds<D, ND>(Context<D>&, bool&);
 GRANULAR_FIRE(2, 2)
 GRANULAR_FIRE(2, 3)

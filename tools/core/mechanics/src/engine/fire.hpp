@@ -23,8 +23,8 @@ struct FireParams {
   // forming one that touches another later must still be stable at dt_max
   // (omega^2 = k / m < (2 / dt)^2 = 16).
   double mass_floor = 1e-2;
-  long long cycle_resets = 0;    // stop (to start again from rest) after this many resets (0: never)
-  double heavy_share = 0.0;      // make heavier the particles carrying this share of a reset's negative power (0: off)
+  long long cycle_resets = 0;  // stop (to start again from rest) after this many resets (0: never)
+  double heavy_share = 0.0;    // make heavier the particles carrying this share of a reset's negative power (0: off)
   double dt_max = 0.5;
   double dt_start = 0.1;
   double alpha_start = 0.1;

@@ -155,7 +155,8 @@ double capped_step(const Context<D>& ctx, const NewtonParams& p, const Eigen::Ve
   }
   double alpha = 1.0;
   double cap = p.max_displacement * w.scene.mean_radius;
-  if (p.overlap_cap > 0.0) cap = std::min(cap, std::max(p.overlap_cap * w.loop.mean_overlap, 1e-6 * w.scene.mean_radius));
+  if (p.overlap_cap > 0.0)
+    cap = std::min(cap, std::max(p.overlap_cap * w.loop.mean_overlap, 1e-6 * w.scene.mean_radius));
   if (umax > cap) alpha = cap / umax;
   const double emax = ctx.modes() ? de.cwiseAbs().maxCoeff() : 0.0;
   if (emax * alpha > p.max_strain_step) alpha = p.max_strain_step / emax;
@@ -219,13 +220,13 @@ bool line_search(Context<D>& ctx, const NewtonParams& p, NewtonMemory<D>& mem, c
   return improved;
 }
 
-#define GRANULAR_NEWTON(D, ND)                                                                                   \
-  template bool solve_correction<D, ND>(Context<D>&, const NewtonParams&, NewtonMemory<D>&,                      \
-                                        const Eigen::VectorXd&, Eigen::VectorXd&);                               \
-  template void remove_rigid_translation<D, ND>(Context<D>&);                                                    \
-  template double capped_step<D, ND>(const Context<D>&, const NewtonParams&, const Eigen::VectorXd&);            \
-  template bool line_search<D, ND>(Context<D>&, const NewtonParams&, NewtonMemory<D>&, const Eigen::VectorXd&,   \
-                                   double, const Eigen::VectorXd&);
+#define GRANULAR_NEWTON(D, ND)                                                                                         \
+  template bool solve_correction<D, ND>(Context<D>&, const NewtonParams&, NewtonMemory<D>&, const Eigen::VectorXd&,    \
+                                        Eigen::VectorXd&);                                                             \
+  template void remove_rigid_translation<D, ND>(Context<D>&);                                                          \
+  template double capped_step<D, ND>(const Context<D>&, const NewtonParams&, const Eigen::VectorXd&);                  \
+  template bool line_search<D, ND>(Context<D>&, const NewtonParams&, NewtonMemory<D>&, const Eigen::VectorXd&, double, \
+                                   const Eigen::VectorXd&);
 GRANULAR_NEWTON(2, 2)
 GRANULAR_NEWTON(2, 3)
 GRANULAR_NEWTON(3, 3)

@@ -27,7 +27,7 @@ struct NewtonMemory {
   // could not reduce the residual (unjammed, floppy or chattering configurations), lowered x10
   // after each successful one.
   double lm = 1e-9;
-  bool geometric = false;  // still assembling the geometric stiffness (off once a solver refused it)
+  bool geometric = false;            // still assembling the geometric stiffness (off once a solver refused it)
   Mat<D> trial_dE = Mat<D>::Zero();  // the line search's trial controlled strain (the enthalpy's dV)
 };
 
@@ -49,7 +49,7 @@ double capped_step(const Context<D>& ctx, const NewtonParams& p, const Eigen::Ve
 /// Take alpha times the correction from the current configuration, backtracking (halving) while
 /// the merit does not decrease; ends at the best trial. Returns whether it improved on the start.
 template <int D, int ND>
-bool line_search(Context<D>& ctx, const NewtonParams& p, NewtonMemory<D>& mem, const Eigen::VectorXd& ge,
-                 double alpha, const Eigen::VectorXd& de);
+bool line_search(Context<D>& ctx, const NewtonParams& p, NewtonMemory<D>& mem, const Eigen::VectorXd& ge, double alpha,
+                 const Eigen::VectorXd& de);
 
 }  // namespace granular::mechanics::engine

@@ -113,7 +113,8 @@ void PairLoop<D>::evaluate(const State<D>& s, ContactNetwork<D>& net, Evaluation
 #pragma omp parallel num_threads(nt) if (nt > 1)
   {
     const int t = omp_get_thread_num();
-    for (int i = static_cast<int>(static_cast<long>(n) * t / nt); i < static_cast<int>(static_cast<long>(n) * (t + 1) / nt); ++i) {
+    for (int i = static_cast<int>(static_cast<long>(n) * t / nt);
+         i < static_cast<int>(static_cast<long>(n) * (t + 1) / nt); ++i) {
       g.template segment<ND>(static_cast<long>(i) * ND).setZero();
       connected[i] = 0;
     }
@@ -199,8 +200,9 @@ void PairLoop<D>::evaluate(const State<D>& s, ContactNetwork<D>& net, Evaluation
         }
         if (!active) continue;  // the gather skips it (pair_active), as the direct sums do
         const Vec<D> f = c.force();
-        const PairTerms terms{c.fn, c.overlap, frictional ? 0.0 : law.energy(c.overlap),
-                              frictional ? 0.0 : c.fn * c.fn * l.squaredNorm(), f, l};
+        const PairTerms terms{
+            c.fn, c.overlap, frictional ? 0.0 : law.energy(c.overlap), frictional ? 0.0 : c.fn * c.fn * l.squaredNorm(),
+            f,    l};
         if (begun) acc.add(terms, frictional);
         else sl.tail.push_back(terms);
         // B_i^T f and B_j^T f written out: (-f, R_i t) and (f, R_j t) with t = (n x)^T f = f x n,
@@ -247,8 +249,8 @@ void PairLoop<D>::evaluate(const State<D>& s, ContactNetwork<D>& net, Evaluation
           const int code = net.inc[q];
           if (!pair_active_[code >> 1]) continue;  // its pair_g is stale: it adds nothing
           any = 1;
-          gi += Eigen::Map<const Eigen::Matrix<double, ND, 1>>(pair_g_.data() + static_cast<std::size_t>(code >> 1) * 2 * ND +
-                                                               (code & 1) * ND);
+          gi += Eigen::Map<const Eigen::Matrix<double, ND, 1>>(
+              pair_g_.data() + static_cast<std::size_t>(code >> 1) * 2 * ND + (code & 1) * ND);
         }
         g.template segment<ND>(static_cast<long>(i) * ND) = gi;
         connected[i] = any;

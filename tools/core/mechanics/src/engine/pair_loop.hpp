@@ -68,9 +68,9 @@ class PairLoop {
   }
 
   // Results of the last evaluation.
-  Eigen::VectorXd g;                     // out-of-balance generalised forces (ND per particle)
-  std::vector<std::uint8_t> connected;   // particle has an active contact
-  Mat<D> sigmaV = Mat<D>::Zero();        // V sigma
+  Eigen::VectorXd g;                    // out-of-balance generalised forces (ND per particle)
+  std::vector<std::uint8_t> connected;  // particle has an active contact
+  Mat<D> sigmaV = Mat<D>::Zero();       // V sigma
   double mean_fn = 0.0;
   double mean_overlap = 0.0;
   double energy = 0.0;  // elastic energy of the active contacts (frictionless only)
@@ -115,16 +115,16 @@ class PairLoop {
   void rebalance_slices(int nt);
 
   const Scene<D>& scene_;
-  std::vector<double> pair_g_;           // per pair: B_i^T f, then B_j^T f (shared particles' sides)
+  std::vector<double> pair_g_;  // per pair: B_i^T f, then B_j^T f (shared particles' sides)
   std::vector<Partial> partials_;
   std::vector<std::uint8_t> pair_active_;  // ev[p].active, packed (the gather reads it per particle)
   std::vector<Slice> slices_;
-  std::vector<std::uint8_t> owned_;      // per particle: all its pairs lie in one slice
-  std::vector<int> shared_;              // the others
-  int sliced_for_ = 0;                   // thread count the slices were cut for (0: none)
-  long sliced_generation_ = -1;          // the network generation they were cut on
-  std::vector<double> cut_at_;           // the cuts, as fractions of the pair list (0 ... 1)
-  std::vector<double> slice_seconds_;    // per thread: time in its pairs since the last rebalance
+  std::vector<std::uint8_t> owned_;    // per particle: all its pairs lie in one slice
+  std::vector<int> shared_;            // the others
+  int sliced_for_ = 0;                 // thread count the slices were cut for (0: none)
+  long sliced_generation_ = -1;        // the network generation they were cut on
+  std::vector<double> cut_at_;         // the cuts, as fractions of the pair list (0 ... 1)
+  std::vector<double> slice_seconds_;  // per thread: time in its pairs since the last rebalance
   int timed_evaluations_ = 0;
   std::optional<double> pinned_cut_;
   bool cuts_pinned_ = false;

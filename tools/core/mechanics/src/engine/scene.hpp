@@ -23,8 +23,8 @@ struct Scene {
   bool frictional = false;  // rotations are unknowns only with friction
   int ndof = D;             // unknowns per particle: D, or D + R with friction
   double mean_radius = 1.0, max_radius = 1.0;
-  double skin = 0.3;        // neighbour-list skin (absolute)
-  double f_ref = 1e-4;      // the law's reference force
+  double skin = 0.3;    // neighbour-list skin (absolute)
+  double f_ref = 1e-4;  // the law's reference force
   int threads = 1;
 
   void configure(const State<D>& s, const MechanicsOptions& o) {

@@ -86,17 +86,18 @@ double StiffnessAssembly<D>::assemble(const State<D>& s, const ContactNetwork<D>
 
 template <int D>
 template <int ND>
-void StiffnessAssembly<D>::assemble_diagonal(const State<D>& s, const ContactNetwork<D>& net, const ActiveSet<D>& active,
-                                             const StrainControl<D>& ctl, Eigen::MatrixXd& Kee,
-                                             const AssemblyChoice& choice, Eigen::VectorXd& diagonal) {
+void StiffnessAssembly<D>::assemble_diagonal(const State<D>& s, const ContactNetwork<D>& net,
+                                             const ActiveSet<D>& active, const StrainControl<D>& ctl,
+                                             Eigen::MatrixXd& Kee, const AssemblyChoice& choice,
+                                             Eigen::VectorXd& diagonal) {
   assemble_into<ND>(s, net, active, ctl, Kee, choice, &diagonal);
 }
 
 template <int D>
 template <int ND>
 void StiffnessAssembly<D>::assemble_into(const State<D>& s, const ContactNetwork<D>& net, const ActiveSet<D>& active,
-                                         const StrainControl<D>& ctl, Eigen::MatrixXd& Kee, const AssemblyChoice& choice,
-                                         Eigen::VectorXd* diagonal) {
+                                         const StrainControl<D>& ctl, Eigen::MatrixXd& Kee,
+                                         const AssemblyChoice& choice, Eigen::VectorXd* diagonal) {
   if (net.stale) throw std::logic_error("engine: K assembled after a lean FIRE evaluation (evaluate() first)");
   const int n = s.size();
   const int m = static_cast<int>(ctl.controlled.size());
@@ -135,9 +136,10 @@ void StiffnessAssembly<D>::assemble_into(const State<D>& s, const ContactNetwork
     const bool sticky = e.c.sliding && (choice.elastic_sliding || active.flagged(p));
     // A smoothed-touch contact the step releases (ActiveSet::flag_touch_release): its secant stiffness.
     const bool release = !frictional && active.flagged(p);
-    const Mat<D> k = sticky
-                         ? (e.c.kn * e.c.n * e.c.n.transpose() + e.c.kt * (Mat<D>::Identity() - e.c.n * e.c.n.transpose())).eval()
-                         : release ? (0.5 * e.c.k).eval() : e.c.k;
+    const Mat<D> k =
+        sticky ? (e.c.kn * e.c.n * e.c.n.transpose() + e.c.kt * (Mat<D>::Identity() - e.c.n * e.c.n.transpose())).eval()
+        : release ? (0.5 * e.c.k).eval()
+                  : e.c.k;
     const Eigen::Matrix<double, ND, D> BiTk = Bi.transpose() * k, BjTk = Bj.transpose() * k;
     // Geometric (initial-stress) part: left out on rattlers, where it is destabilising, and for a
     // particle's contact with its own image (its l does not change with its own motion).
@@ -220,12 +222,13 @@ void StiffnessAssembly<D>::assemble_into(const State<D>& s, const ContactNetwork
 
 template class StiffnessAssembly<2>;
 template class StiffnessAssembly<3>;
-#define GRANULAR_ASSEMBLY(D, ND)                                                                                   \
+#define GRANULAR_ASSEMBLY(D, ND)                                                                                     \
   template double StiffnessAssembly<D>::assemble<ND>(const State<D>&, const ContactNetwork<D>&, const ActiveSet<D>&, \
-                                                     const StrainControl<D>&, Eigen::MatrixXd&, const AssemblyChoice&); \
-  template void StiffnessAssembly<D>::assemble_diagonal<ND>(const State<D>&, const ContactNetwork<D>&,                \
-                                                            const ActiveSet<D>&, const StrainControl<D>&,             \
-                                                            Eigen::MatrixXd&, const AssemblyChoice&, Eigen::VectorXd&);
+                                                     const StrainControl<D>&, Eigen::MatrixXd&,                      \
+                                                     const AssemblyChoice&);                                         \
+  template void StiffnessAssembly<D>::assemble_diagonal<ND>(                                                         \
+      const State<D>&, const ContactNetwork<D>&, const ActiveSet<D>&, const StrainControl<D>&, Eigen::MatrixXd&,     \
+      const AssemblyChoice&, Eigen::VectorXd&);
 GRANULAR_ASSEMBLY(2, 2)
 GRANULAR_ASSEMBLY(2, 3)
 GRANULAR_ASSEMBLY(3, 3)

@@ -15,8 +15,8 @@ namespace granular::mechanics::engine {
 
 /// How assemble() treats the contacts' stiffness.
 struct AssemblyChoice {
-  double shift_rel = 0.0;      // diagonal shift for floppy modes, x the mean positive diagonal
-  bool geometric = false;      // add the geometric (initial-stress) stiffness (off on rattlers)
+  double shift_rel = 0.0;        // diagonal shift for floppy modes, x the mean positive diagonal
+  bool geometric = false;        // add the geometric (initial-stress) stiffness (off on rattlers)
   bool elastic_sliding = false;  // sliding contacts with their sticking stiffness (FIRE's masses)
 };
 
@@ -43,7 +43,7 @@ class StiffnessAssembly {
   /// Incremented whenever K's pattern is rebuilt (a solver's analysis is stale then).
   long pattern_generation() const { return pattern_generation_; }
 
-  Eigen::MatrixXd Kxe, Kex;  // n x m each (Kex stored transposed)
+  Eigen::MatrixXd Kxe, Kex;   // n x m each (Kex stored transposed)
   bool nonsymmetric = false;  // sliding contacts make K non-symmetric (consistent tangent)
 
  private:

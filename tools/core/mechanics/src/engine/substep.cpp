@@ -23,7 +23,8 @@ void log_worst_particle(const Context<D>& ctx, double fs) {
   double wr = -1.0;
   for (int i = 0; i < s.size(); ++i) {
     double r = w.loop.g.template segment<D>(static_cast<long>(i) * ND).norm();
-    if constexpr (ND > D) r = std::max(r, w.loop.g.template segment<ND - D>(static_cast<long>(i) * ND + D).norm() / s.radius[i]);
+    if constexpr (ND > D)
+      r = std::max(r, w.loop.g.template segment<ND - D>(static_cast<long>(i) * ND + D).norm() / s.radius[i]);
     if (r > wr) wr = r, worst = i;
   }
   char line[240];
@@ -33,8 +34,8 @@ void log_worst_particle(const Context<D>& ctx, double fs) {
     const auto& pr = w.net.pairs[p];
     if (pr.i != worst && pr.j != worst) continue;
     const auto& e = w.net.ev[p];
-    std::snprintf(line, sizeof line, "  pair %d-%d active %d r %.8f overlap %.3e fn %.3e |ft| %.3e sliding %d", pr.i, pr.j,
-                  int(e.active), e.l.norm(), s.radius[pr.i] + s.radius[pr.j] - e.l.norm(), e.c.fn, e.c.ft.norm(),
+    std::snprintf(line, sizeof line, "  pair %d-%d active %d r %.8f overlap %.3e fn %.3e |ft| %.3e sliding %d", pr.i,
+                  pr.j, int(e.active), e.l.norm(), s.radius[pr.i] + s.radius[pr.j] - e.l.norm(), e.c.fn, e.c.ft.norm(),
                   int(e.c.sliding));
     debug_line(line);
   }

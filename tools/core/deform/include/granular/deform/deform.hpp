@@ -65,15 +65,16 @@ double default_stress_tolerance(double tolerance);
 /// Options of a deform run. Defaults in this one place (docs/deform.md says why).
 struct DeformOptions {
   Mode mode = Mode::kTriaxial;
-  double strain = 0.10;            // total control strain (gamma, or axial compression)
-  std::optional<double> pressure;  // P; default_pressure(dim) when not given
-  double increment = 1e-4;         // control strain per increment (the engine sub-steps it if needed)
-  int snapshot_every = 100;        // a snapshot (frame) every K increments, plus initial and final
-  bool strict = false;             // stop at the first increment that does not converge
-  int max_stalled = 3;             // consecutive increments with no progress at all before giving up
-  double min_input_pressure = 0.2; // the input must carry p >= this x P (a jammed packing)
+  double strain = 0.10;              // total control strain (gamma, or axial compression)
+  std::optional<double> pressure;    // P; default_pressure(dim) when not given
+  double increment = 1e-4;           // control strain per increment (the engine sub-steps it if needed)
+  int snapshot_every = 100;          // a snapshot (frame) every K increments, plus initial and final
+  bool strict = false;               // stop at the first increment that does not converge
+  int max_stalled = 3;               // consecutive increments with no progress at all before giving up
+  double min_input_pressure = 0.2;   // the input must carry p >= this x P (a jammed packing)
   double consolidation_step = 0.05;  // initial stress path to P I: largest target change per step (x P)
-  double consolidation_factor = 10.0;  // an input far from P is consolidated in geometric pressure stages of at most this factor
+  double consolidation_factor =
+      10.0;  // an input far from P is consolidated in geometric pressure stages of at most this factor
   mechanics::MechanicsOptions mechanics;  // mu, law/lambda, tolerance, solver, threads
   // The controlled (lateral, normal) stresses relative to max(|target|, p). Default:
   // default_stress_tolerance(tolerance), so a loose force balance is not paid for by FIRE steps
@@ -90,7 +91,9 @@ struct DeformOptions {
   /// reference pressure and the equilibration path resolved.
   mechanics::MechanicsOptions engine_options(int dim) const;
   /// The stress tolerance the run uses.
-  double stress_tolerance_used() const { return stress_tolerance.value_or(default_stress_tolerance(mechanics.tolerance)); }
+  double stress_tolerance_used() const {
+    return stress_tolerance.value_or(default_stress_tolerance(mechanics.tolerance));
+  }
 };
 
 /// The initial equilibrium: every normal stress held at P by its own normal strain, every shear
@@ -106,35 +109,35 @@ mechanics::StrainControl<D> control_for(Mode mode, double d, double P);
 template <int D>
 struct Row {
   std::int64_t step = 0;
-  double time = 0.0;                  // accumulated control strain
-  Mat<D> strain = Mat<D>::Zero();     // accumulated applied displacement gradient
-  double volumetric_strain = 0.0;     // ln V / V0
-  mechanics::Measures<D> measures;    // stress, p, ratio, phi, Z, rattlers, fabric, residuals...
-  int iterations = 0;                 // Newton iterations of this increment
-  long long solver_iterations = 0;    // linear-solver iterations of this increment
-  double residual = 0.0;              // final force/torque residual relative to the force scale
-  double stress_error = 0.0;          // final relative error of the controlled stresses
+  double time = 0.0;                // accumulated control strain
+  Mat<D> strain = Mat<D>::Zero();   // accumulated applied displacement gradient
+  double volumetric_strain = 0.0;   // ln V / V0
+  mechanics::Measures<D> measures;  // stress, p, ratio, phi, Z, rattlers, fabric, residuals...
+  int iterations = 0;               // Newton iterations of this increment
+  long long solver_iterations = 0;  // linear-solver iterations of this increment
+  double residual = 0.0;            // final force/torque residual relative to the force scale
+  double stress_error = 0.0;        // final relative error of the controlled stresses
   double force_scale = 0.0;
   bool converged = false;
-  int cuts = 0;                       // halvings of a failing sub-step
+  int cuts = 0;  // halvings of a failing sub-step
   int substeps = 0;
-  long long relaxation_steps = 0;     // FIRE steps of the engine's relaxation fallback
-  double seconds = 0.0;               // wall time of the increment (not written: not reproducible)
+  long long relaxation_steps = 0;  // FIRE steps of the engine's relaxation fallback
+  double seconds = 0.0;            // wall time of the increment (not written: not reproducible)
   double solver_seconds = 0.0;
-  std::string message;                // engine's reason when not converged
+  std::string message;  // engine's reason when not converged
 };
 
 /// Everything beyond the State that a run needs to continue exactly from a snapshot.
 template <int D>
 struct Cursor {
-  std::int64_t step = 0;          // increments done
-  double time = 0.0;              // accumulated control strain
-  Mat<D> strain = Mat<D>::Zero(); // accumulated applied strain
-  double volume0 = 0.0;           // V0 of ln V/V0
-  double substep_fraction = 1.0;  // the engine's sub-step memory
-  int nonconverged = 0;           // increments that did not converge so far
-  int stalled = 0;                // consecutive increments without progress
-  bool consolidated = false;      // the initial state is hydrostatic (P I), else p = P only
+  std::int64_t step = 0;           // increments done
+  double time = 0.0;               // accumulated control strain
+  Mat<D> strain = Mat<D>::Zero();  // accumulated applied strain
+  double volume0 = 0.0;            // V0 of ln V/V0
+  double substep_fraction = 1.0;   // the engine's sub-step memory
+  int nonconverged = 0;            // increments that did not converge so far
+  int stalled = 0;                 // consecutive increments without progress
+  bool consolidated = false;       // the initial state is hydrostatic (P I), else p = P only
   // The engine's predictor memory, in the caller's numbering (Workspace::predictor_memory): the
   // increment after a snapshot starts as it would have without one.
   mechanics::PredictorMemory<D> predictor;
@@ -159,19 +162,19 @@ struct InputStateError : std::runtime_error {
 /// Outcome of run_deform.
 template <int D>
 struct DeformResult {
-  bool reached = false;        // the requested strain was reached
-  bool failed = false;         // stopped early (--strict non-convergence, or stalled)
-  std::string message;         // why it failed
-  int increments = 0;          // increments done in this call
-  int nonconverged = 0;        // over the whole run (including before a resume)
-  long long iterations = 0;    // in this call
+  bool reached = false;      // the requested strain was reached
+  bool failed = false;       // stopped early (--strict non-convergence, or stalled)
+  std::string message;       // why it failed
+  int increments = 0;        // increments done in this call
+  int nonconverged = 0;      // over the whole run (including before a resume)
+  long long iterations = 0;  // in this call
   long long solver_iterations = 0;
   double seconds = 0.0;
   double solver_seconds = 0.0;
-  bool consolidated = false;   // the initial state reached P I (else only p = P, cell shape kept)
+  bool consolidated = false;          // the initial state reached P I (else only p = P, cell shape kept)
   std::string consolidation_message;  // why the hydrostatic consolidation failed
-  Cursor<D> cursor;            // at the end
-  std::vector<Row<D>> rows;    // rows produced in this call
+  Cursor<D> cursor;                   // at the end
+  std::vector<Row<D>> rows;           // rows produced in this call
 };
 
 /// Run (or, with `resume`, continue from a snapshot) the deformation of `state` in place.

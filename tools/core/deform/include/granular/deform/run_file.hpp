@@ -48,9 +48,9 @@ class RunRecorder {
 /// Where an incomplete run file can be continued from: its last snapshot.
 template <int D>
 struct ResumePoint {
-  State<D> state;      // the last snapshot, with its contact history
+  State<D> state;  // the last snapshot, with its contact history
   Cursor<D> cursor;
-  io::FileModel model; // the file content truncated to that snapshot (no later rows)
+  io::FileModel model;  // the file content truncated to that snapshot (no later rows)
 };
 
 /// Resume point of a run file. Throws io::InputError if it is not a deform run of dimension D

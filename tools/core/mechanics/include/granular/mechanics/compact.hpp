@@ -32,25 +32,25 @@ namespace granular::mechanics {
 
 /// Options of the compaction (tool `compact`).
 struct CompactOptions {
-  double phi_target = 0.6;            // wanted solid fraction
-  std::optional<double> pressure;     // P R / k_n; default 4e-5 (3D), 6e-5 (2D)
-  MechanicsOptions mechanics;         // mu is the compaction friction (default 0)
-  double shear_amplitude = 0.005;     // cyclic shear amplitude a
-  double shear_increment = 2.5e-4;    // shear strain per increment during a cycle
-  double approach_increment = 0.02;   // largest volumetric strain per approach increment
-  double approach_tolerance = 1e-3;   // force balance of the approach increments (x force scale)
-  double jam_fraction = 1e-3;         // approach ends once the balanced packing carries this x P
-  double frictional_jam_fraction = 0.5;  // the same with friction (compact.cpp approach() says why)
-  int max_cycles = 24;                // shear cycles (one plane each) before giving up
-  int stall_cycles = 6;               // cycles without densification (> stall_dphi) before giving up
-  double stall_dphi = 2e-4;           // densification that counts as progress over stall_cycles
-  double phi_tolerance = 2e-3;        // shear cycles that stop progressing (stall_cycles, max_cycles)
-                                      // within this of the target count as reaching it
-  bool stop_at_jamming = false;       // stop once balanced at P (no shear cycles): the jammed state
-                                      // at P, whatever its phi (phi_target then only caps the approach)
-  double fire_jam_fraction = 0.5;     // the same, frictionless approach by FIRE (compact.cpp approach_relaxed())
-  double fire_overshoot = 100.0;      // FIRE approach: a relaxed packing above this x P is undone
-                                      // (1000 spheres at P = 4e-5 land at 20-35 P and settle from there)
+  double phi_target = 0.6;                // wanted solid fraction
+  std::optional<double> pressure;         // P R / k_n; default 4e-5 (3D), 6e-5 (2D)
+  MechanicsOptions mechanics;             // mu is the compaction friction (default 0)
+  double shear_amplitude = 0.005;         // cyclic shear amplitude a
+  double shear_increment = 2.5e-4;        // shear strain per increment during a cycle
+  double approach_increment = 0.02;       // largest volumetric strain per approach increment
+  double approach_tolerance = 1e-3;       // force balance of the approach increments (x force scale)
+  double jam_fraction = 1e-3;             // approach ends once the balanced packing carries this x P
+  double frictional_jam_fraction = 0.5;   // the same with friction (compact.cpp approach() says why)
+  int max_cycles = 24;                    // shear cycles (one plane each) before giving up
+  int stall_cycles = 6;                   // cycles without densification (> stall_dphi) before giving up
+  double stall_dphi = 2e-4;               // densification that counts as progress over stall_cycles
+  double phi_tolerance = 2e-3;            // shear cycles that stop progressing (stall_cycles, max_cycles)
+                                          // within this of the target count as reaching it
+  bool stop_at_jamming = false;           // stop once balanced at P (no shear cycles): the jammed state
+                                          // at P, whatever its phi (phi_target then only caps the approach)
+  double fire_jam_fraction = 0.5;         // the same, frictionless approach by FIRE (compact.cpp approach_relaxed())
+  double fire_overshoot = 100.0;          // FIRE approach: a relaxed packing above this x P is undone
+                                          // (1000 spheres at P = 4e-5 land at 20-35 P and settle from there)
   double fire_approach_tolerance = 1e-3;  // FIRE approach: balance of its relaxations (x force scale)
   // FIRE path, final stage: the barostat relaxation at P to the full tolerance takes at most this
   // many FIRE steps; Newton then checks the result (and takes over if it is not balanced).
@@ -59,13 +59,13 @@ struct CompactOptions {
   // factor this apart, each relaxed to fire_approach_tolerance, the last (P) to the full tolerance
   // (compact.cpp settle_by_relaxation says why); <= 1: straight to P.
   double barostat_ladder_ratio = 3.0;
-  bool newton_approach = false;       // frictionless approach by Newton (the paper's; --approach newton)
+  bool newton_approach = false;  // frictionless approach by Newton (the paper's; --approach newton)
   // Frictional compaction: every increment relaxes first (auto, the default; 48 spheres at
   // mu 0.15: 0.14 s against 10.5 s Newton first, and looser, phi 0.572 against 0.589: the friction
   // law integrated along the relaxation path, as in DEM) or is Newton's (newton, the paper's loop).
   Equilibrate equilibrate = Equilibrate::kAuto;
   std::function<void(const std::string&)> log;  // progress lines (nullptr = silent)
-  bool debug = false;                 // also log every increment
+  bool debug = false;                           // also log every increment
   // Checkpoints (run_compact's `checkpoint`): every this many FIRE steps within a relaxation, and at
   // the first safe point after this much work (FIRE steps + Newton iterations) otherwise; 0: none.
   // A relaxation is then done in chunks of this many steps (each starts FIRE from rest), and at
@@ -107,14 +107,14 @@ struct CompactCursor {
 
 /// One record of the compaction history.
 struct CompactRecord {
-  std::string stage;      // "approach", "equilibrate", "shear", "final"
+  std::string stage;  // "approach", "equilibrate", "shear", "final"
   long long increment = 0;
   double phi = 0.0;
   double pressure = 0.0;
   double z = 0.0;
   double z_nonrattler = 0.0;
   int rattlers = 0;
-  int iterations = 0;     // Newton iterations of this increment
+  int iterations = 0;  // Newton iterations of this increment
   long long solver_iterations = 0;
   bool converged = false;
 };
@@ -122,12 +122,12 @@ struct CompactRecord {
 /// Outcome of run_compact.
 template <int D>
 struct CompactResult {
-  bool jammed = false;            // true if the final state carries the pressure P
-  double pressure_target = 0.0;   // P used
-  double pressure = 0.0;          // pressure the final state carries
-  double phi = 0.0;               // final solid fraction
-  bool converged = false;         // the final equilibrium converged
-  Measures<D> final;              // observables of the final state
+  bool jammed = false;           // true if the final state carries the pressure P
+  double pressure_target = 0.0;  // P used
+  double pressure = 0.0;         // pressure the final state carries
+  double phi = 0.0;              // final solid fraction
+  bool converged = false;        // the final equilibrium converged
+  Measures<D> final;             // observables of the final state
   std::vector<CompactRecord> history;
   int increments = 0;
   long long iterations = 0;
@@ -137,7 +137,7 @@ struct CompactResult {
   long long relaxation_steps = 0;  // FIRE steps (frictionless approach)
   int cycles = 0;
   double seconds = 0.0;
-  std::string note;               // e.g. "target below jamming at P: carries p = ..."
+  std::string note;  // e.g. "target below jamming at P: carries p = ..."
 };
 
 /// The target could not be reached (above random close packing, or no progress): names the density.
@@ -166,8 +166,8 @@ struct CompactResume {
 /// With options.checkpoint_every > 0, `checkpoint` is called at each checkpoint; with `resume`,
 /// the run continues from a checkpoint's cursor (state = the checkpoint's state).
 template <int D>
-CompactResult<D> run_compact(const CompactOptions& options, State<D>& state, const CompactCheckpoint<D>& checkpoint = {},
-                             const CompactResume<D>* resume = nullptr);
+CompactResult<D> run_compact(const CompactOptions& options, State<D>& state,
+                             const CompactCheckpoint<D>& checkpoint = {}, const CompactResume<D>* resume = nullptr);
 
 /// The pressure when none is given: the paper's (paper_pressure.hpp).
 double default_compact_pressure(int dim);

@@ -50,12 +50,12 @@ namespace granular::mechanics {
 /// Normal force as a function of overlap, with its tangent stiffness.
 struct NormalLaw {
   LawKind kind = LawKind::kLinear;
-  double kn = 1.0;       // linear stiffness
-  double lambda = 0.0;   // power-law exponent
-  double C = 1.0;        // power-law prefactor, k_n = C F^lambda
-  double f_floor = 0.0;  // below this force the stiffness is C f_floor^lambda
-  double k_floor = 1.0;  // the floor stiffness
-  double delta0 = 0.0;   // overlap at which F = f_floor
+  double kn = 1.0;                                         // linear stiffness
+  double lambda = 0.0;                                     // power-law exponent
+  double C = 1.0;                                          // power-law prefactor, k_n = C F^lambda
+  double f_floor = 0.0;                                    // below this force the stiffness is C f_floor^lambda
+  double k_floor = 1.0;                                    // the floor stiffness
+  double delta0 = 0.0;                                     // overlap at which F = f_floor
   double f_cap = std::numeric_limits<double>::infinity();  // linear continuation beyond this force
   double delta_cap = std::numeric_limits<double>::infinity();
   double k_cap = 0.0;
@@ -185,15 +185,15 @@ NormalLaw make_normal_law(const MechanicsOptions& options, int dim, double mean_
 template <int D>
 struct ContactResponse {
   double overlap = 0.0;
-  double fn = 0.0;                 // normal force magnitude
-  double kn = 0.0;                 // normal tangent stiffness
-  double kt = 0.0;                 // tangential stiffness k_t (before the sliding reduction)
-  Vec<D> n = Vec<D>::Zero();       // unit normal i -> j
-  Vec<D> ft = Vec<D>::Zero();      // tangential force on j
+  double fn = 0.0;             // normal force magnitude
+  double kn = 0.0;             // normal tangent stiffness
+  double kt = 0.0;             // tangential stiffness k_t (before the sliding reduction)
+  Vec<D> n = Vec<D>::Zero();   // unit normal i -> j
+  Vec<D> ft = Vec<D>::Zero();  // tangential force on j
   bool sliding = false;
-  double ratio = 1.0;              // mu f_n / |f_trial| when sliding (the return map's shrink), else 1
-  Mat<D> k = Mat<D>::Zero();       // tangent stiffness w.r.t. Delta (force on j = ... - k Delta);
-                                   // non-symmetric when sliding
+  double ratio = 1.0;         // mu f_n / |f_trial| when sliding (the return map's shrink), else 1
+  Mat<D> k = Mat<D>::Zero();  // tangent stiffness w.r.t. Delta (force on j = ... - k Delta);
+                              // non-symmetric when sliding
   /// Total force on j.
   Vec<D> force() const { return fn * n + ft; }
 };
@@ -274,8 +274,8 @@ inline ContactResponse<D> evaluate_contact_along(const NormalLaw& law, double mu
 
 /// The same from the branch vector l itself.
 template <int D>
-inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, double kt_ratio, const Vec<D>& l,
-                                           double Ri, double Rj, const Vec<D>& ft_ref, const Vec<D>& Delta,
+inline ContactResponse<D> evaluate_contact(const NormalLaw& law, double mu, double kt_ratio, const Vec<D>& l, double Ri,
+                                           double Rj, const Vec<D>& ft_ref, const Vec<D>& Delta,
                                            bool with_stiffness = true) {
   const double r = l.norm();
   return evaluate_contact_along<D>(law, mu, kt_ratio, r, Vec<D>(l / r), Ri, Rj, ft_ref, Delta, with_stiffness);

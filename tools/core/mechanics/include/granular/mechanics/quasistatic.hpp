@@ -85,21 +85,21 @@ struct MechanicsOptions {
   // at the edge of opening chatters open/shut between Newton iterates and frictional increments
   // stall at a residual set by its force. 0 = the plain law (contacts exist for overlap > 0 only).
   double touch_smoothing = 1e-3;
-  double floor_fraction = 1e-2;           // power-law stiffness floor at f_floor = floor_fraction f_ref
+  double floor_fraction = 1e-2;  // power-law stiffness floor at f_floor = floor_fraction f_ref
 
   double tolerance = 1e-6;         // force/torque residual relative to the force scale
   double stress_tolerance = 1e-6;  // |sigma:S - target| relative to max(|target|, p)
   SolverKind solver = SolverKind::kCholmod;
-  std::optional<double> solver_tolerance;         // iterative solvers' relative residual (default: cg 1e-10, relaxation 1e-6)
+  std::optional<double> solver_tolerance;  // iterative solvers' relative residual (default: cg 1e-10, relaxation 1e-6)
   std::optional<long long> solver_max_iterations;  // default: a multiple of the system size
-  int max_iterations = 60;          // Newton iterations per (sub-)increment before it is cut
-  int max_cuts = 10;                // halvings of a failing increment before giving up
-  double max_displacement = 0.05;   // cap on any particle's move per Newton iteration (x mean R)
-  double max_strain_step = 0.02;    // cap on a controlled strain component per Newton iteration
-  double overlap_cap = 0.0;         // if > 0: also cap moves at this many mean overlaps per iteration
-  double skin = 0.4;                // neighbour-list skin (x mean R); must exceed 2 x the per-iteration caps
-  double shift = 1e-9;              // diagonal shift for floppy modes (x mean diagonal of K)
-  bool line_search = true;          // backtrack on the residual norm when a step makes it worse
+  int max_iterations = 60;                         // Newton iterations per (sub-)increment before it is cut
+  int max_cuts = 10;                               // halvings of a failing increment before giving up
+  double max_displacement = 0.05;                  // cap on any particle's move per Newton iteration (x mean R)
+  double max_strain_step = 0.02;                   // cap on a controlled strain component per Newton iteration
+  double overlap_cap = 0.0;                        // if > 0: also cap moves at this many mean overlaps per iteration
+  double skin = 0.4;        // neighbour-list skin (x mean R); must exceed 2 x the per-iteration caps
+  double shift = 1e-9;      // diagonal shift for floppy modes (x mean diagonal of K)
+  bool line_search = true;  // backtrack on the residual norm when a step makes it worse
   // Add the geometric (initial-stress) stiffness -(f_n / r)(I - n n) of the normal forces to K.
   // It makes K indefinite for rattlers but restores fast Newton convergence near jamming, where
   // the elastic stiffness alone leaves soft modes comparable to f_n / r; off by default because with
@@ -217,7 +217,7 @@ struct MechanicsOptions {
   // at 2e-5..1e-4, the same at 1/1024 of the increment), and rolling back stalls the whole run on it.
   // 0: never keep (every miss is rolled back).
   double relaxation_accept_factor = 100.0;
-  int threads = 1;                  // OpenMP threads for assembly/residual (0 = all)
+  int threads = 1;  // OpenMP threads for assembly/residual (0 = all)
   // deform and compact work on the particles renumbered along a space-filling curve
   // (granular/spatial_order.hpp) from this many particles on, and give them back in the input's
   // order, so that the contact loops read neighbouring memory. Measured (triaxial mu 0.5, one
@@ -248,8 +248,8 @@ struct StressTarget {
 /// What one increment imposes: a strain increment on some components, stress targets on others.
 template <int D>
 struct StrainControl {
-  Mat<D> imposed = Mat<D>::Zero();           // imposed (upper-triangular) strain increment
-  std::vector<StressTarget<D>> controlled;   // unknown strain modes and their stress targets
+  Mat<D> imposed = Mat<D>::Zero();          // imposed (upper-triangular) strain increment
+  std::vector<StressTarget<D>> controlled;  // unknown strain modes and their stress targets
 
   /// No strain, nothing controlled: re-equilibrate the current cell.
   static StrainControl fixed();
@@ -268,35 +268,35 @@ struct StrainControl {
 /// Outcome of one call to `advance` (one requested increment, possibly done in sub-steps).
 template <int D>
 struct IncrementResult {
-  bool converged = false;         // false: the state is the last converged (or kept) sub-step (recorded, not thrown)
-  int kept = 0;                   // sub-steps kept unconverged (MechanicsOptions::relaxation_accept_factor)
-  int iterations = 0;             // Newton iterations, all sub-steps and attempts
+  bool converged = false;           // false: the state is the last converged (or kept) sub-step (recorded, not thrown)
+  int kept = 0;                     // sub-steps kept unconverged (MechanicsOptions::relaxation_accept_factor)
+  int iterations = 0;               // Newton iterations, all sub-steps and attempts
   long long solver_iterations = 0;  // linear-solver iterations (1 per solve for direct solvers)
-  double solver_seconds = 0.0;    // time inside the linear solver (factorisation + solves)
-  double seconds = 0.0;           // wall time of the whole call
-  double residual = 0.0;          // final max force/torque residual / force scale
-  double stress_error = 0.0;      // final max relative error of the controlled stresses
-  double force_scale = 0.0;       // the force scale the residual is relative to
-  int substeps = 0;               // sub-steps the increment was done in
-  int cuts = 0;                   // times a failing sub-step was halved
-  long long relaxation_steps = 0;  // FIRE steps of the relaxation fallback (0: Newton alone)
-  int contacts = 0;               // contacts at the end
-  int contacts_made = 0;          // contacts that exist at the end but not at the start
-  int contacts_broken = 0;        // contacts that existed at the start but not at the end
-  double fraction_done = 0.0;     // fraction of the requested imposed strain applied (1 if converged)
+  double solver_seconds = 0.0;      // time inside the linear solver (factorisation + solves)
+  double seconds = 0.0;             // wall time of the whole call
+  double residual = 0.0;            // final max force/torque residual / force scale
+  double stress_error = 0.0;        // final max relative error of the controlled stresses
+  double force_scale = 0.0;         // the force scale the residual is relative to
+  int substeps = 0;                 // sub-steps the increment was done in
+  int cuts = 0;                     // times a failing sub-step was halved
+  long long relaxation_steps = 0;   // FIRE steps of the relaxation fallback (0: Newton alone)
+  int contacts = 0;                 // contacts at the end
+  int contacts_made = 0;            // contacts that exist at the end but not at the start
+  int contacts_broken = 0;          // contacts that existed at the start but not at the end
+  double fraction_done = 0.0;       // fraction of the requested imposed strain applied (1 if converged)
   Mat<D> applied = Mat<D>::Zero();  // total strain increment applied, imposed + controlled
-  std::string message;            // why it did not converge, empty otherwise
+  std::string message;              // why it did not converge, empty otherwise
 };
 
 /// Macroscopic observables of a state (all computed from State::contacts as stored).
 template <int D>
 struct Measures {
-  Mat<D> stress = Mat<D>::Zero();  // compression positive
-  double pressure = 0.0;           // tr(sigma) / D
+  Mat<D> stress = Mat<D>::Zero();     // compression positive
+  double pressure = 0.0;              // tr(sigma) / D
   Vec<D> principal = Vec<D>::Zero();  // principal stresses, descending (sigma_1 first)
-  double stress_ratio = 0.0;       // (sigma_1 - sigma_D) / p (0 when p <= 0)
-  double deviator = 0.0;           // sigma_1 - sigma_D
-  double volume = 0.0;             // cell volume (area in 2D)
+  double stress_ratio = 0.0;          // (sigma_1 - sigma_D) / p (0 when p <= 0)
+  double deviator = 0.0;              // sigma_1 - sigma_D
+  double volume = 0.0;                // cell volume (area in 2D)
   double solid_fraction = 0.0;
   int particles = 0;
   int contacts = 0;                // contacts with f_n > 0
@@ -313,7 +313,7 @@ struct Measures {
   double mean_normal_force = 0.0;
   double max_force_residual = 0.0;   // largest |net force| on a particle (absolute)
   double max_torque_residual = 0.0;  // largest |net torque| / R (absolute; 0 when frictionless)
-  double max_cone_ratio = 0.0;     // largest |f_t| / (mu f_n) (<= 1 + 1e-12 always)
+  double max_cone_ratio = 0.0;       // largest |f_t| / (mu f_n) (<= 1 + 1e-12 always)
 };
 
 /// Per-particle load-bearing classification of a state (what `measure` counts).
@@ -333,19 +333,20 @@ class Workspace;
 /// iterate to equilibrium. On success the state holds the new converged configuration with its
 /// contacts; on failure (after max_cuts halvings) it holds the last converged sub-step and
 /// result.converged is false. A near miss that cutting does not cure may be kept instead
-/// (MechanicsOptions::relaxation_accept_factor): the strain advances, result.converged is false. Never throws for non-convergence; throws std::invalid_argument for
-/// an invalid control (non-upper-triangular mode, or non-finite values).
+/// (MechanicsOptions::relaxation_accept_factor): the strain advances, result.converged is false. Never throws for
+/// non-convergence; throws std::invalid_argument for an invalid control (non-upper-triangular mode, or non-finite
+/// values).
 template <int D>
 IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, const MechanicsOptions& options,
                            Workspace<D>& workspace);
 
 /// Outcome of relax_fixed_cell.
 struct RelaxResult {
-  bool balanced = false;  // max residual <= tolerance x force scale
-  bool unloaded = false;  // stopped early: the pressure fell below `unloaded_below`
-  long long steps = 0;    // FIRE steps
-  double residual = 0.0;  // max residual / force scale at the end
-  double pressure = 0.0;  // p at the end
+  bool balanced = false;      // max residual <= tolerance x force scale
+  bool unloaded = false;      // stopped early: the pressure fell below `unloaded_below`
+  long long steps = 0;        // FIRE steps
+  double residual = 0.0;      // max residual / force scale at the end
+  double pressure = 0.0;      // p at the end
   double stress_error = 0.0;  // max relative error of the controlled stresses (relax_under_control)
 };
 
@@ -368,7 +369,8 @@ RelaxResult relax_fixed_cell(State<D>& state, const MechanicsOptions& options, W
 /// changes (compact.cpp's final stage).
 template <int D>
 RelaxResult relax_under_control(State<D>& state, const StrainControl<D>& control, const MechanicsOptions& options,
-                                Workspace<D>& workspace, double tolerance, long long max_steps, double unloaded_below = 0.0);
+                                Workspace<D>& workspace, double tolerance, long long max_steps,
+                                double unloaded_below = 0.0);
 
 /// Make the stored contacts consistent with the geometry: detect contacts, set normal forces from
 /// the overlaps, keep stored tangential forces (rotated, on the cone). No motion.

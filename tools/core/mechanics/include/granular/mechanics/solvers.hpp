@@ -39,9 +39,9 @@ class LinearSolver {
 
 /// Settings shared by the solvers.
 struct SolverSettings {
-  std::optional<double> tolerance;         // relative residual of iterative solvers (default: the solver's)
+  std::optional<double> tolerance;          // relative residual of iterative solvers (default: the solver's)
   std::optional<long long> max_iterations;  // default: a multiple of the system size
-  int block = 3;           // block size of the block-Jacobi preconditioner (DOFs per particle)
+  int block = 3;                            // block size of the block-Jacobi preconditioner (DOFs per particle)
 };
 
 /// A solver of the given kind.

@@ -21,15 +21,15 @@ namespace granular::transport {
 /// Everything computed for one snapshot.
 template <int D>
 struct SnapshotConduction {
-  Mat<D> exact = Mat<D>::Zero();                 // K* in S/m
-  Mat<D> mean_field = Mat<D>::Zero();            // K_MF = (1/V) sum g l (x) l, S/m
-  Mat<D> mean_field_uniform = Mat<D>::Zero();    // eq. 17: (1/V) sum l (x) l / Rbar_c, S/m
-  Mat<D> exact_reduced = Mat<D>::Zero();         // K* V_nd-reduced (see header), dimensionless
-  Mat<D> mean_field_reduced = Mat<D>::Zero();    // K_MF reduced, dimensionless
-  double mean_resistance_ohm = 0.0;              // Rbar_c over conducting contacts (0 if none)
-  ConductionResult<D> network;                   // counts, solver report; fields in SI (V, A)
-  std::vector<double> resistance_ohm;            // per contact (+inf for an open contact)
-  std::vector<double> load_n;                    // per contact normal force in newtons
+  Mat<D> exact = Mat<D>::Zero();               // K* in S/m
+  Mat<D> mean_field = Mat<D>::Zero();          // K_MF = (1/V) sum g l (x) l, S/m
+  Mat<D> mean_field_uniform = Mat<D>::Zero();  // eq. 17: (1/V) sum l (x) l / Rbar_c, S/m
+  Mat<D> exact_reduced = Mat<D>::Zero();       // K* V_nd-reduced (see header), dimensionless
+  Mat<D> mean_field_reduced = Mat<D>::Zero();  // K_MF reduced, dimensionless
+  double mean_resistance_ohm = 0.0;            // Rbar_c over conducting contacts (0 if none)
+  ConductionResult<D> network;                 // counts, solver report; fields in SI (V, A)
+  std::vector<double> resistance_ohm;          // per contact (+inf for an open contact)
+  std::vector<double> load_n;                  // per contact normal force in newtons
 };
 
 /// Resistances of every contact of `s` under `model` (ohm; +inf when open).

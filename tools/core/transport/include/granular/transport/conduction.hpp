@@ -56,20 +56,20 @@ template <int D>
 struct ConductionResult {
   Mat<D> exact = Mat<D>::Zero();       // K*, column k = <J> for a unit G along axis k
   Mat<D> mean_field = Mat<D>::Zero();  // K_MF = (1/V) sum_c g_c l_c (x) l_c
-  int conducting_contacts = 0;   // contacts with g > 0 (self-contacts with a particle's own image included)
-  int components = 0;            // connected components of the conducting graph (isolated particles count)
-  int spanning_rank = 0;         // largest winding rank of any component (0: nothing wraps the cell)
-  int spanning_particles = 0;    // particles in components of winding rank >= 1
-  int spanning_contacts = 0;     // conducting contacts inside those components
-  int floating_particles = 0;    // particles in components of rank 0 (finite clusters and isolated)
-  int unknowns = 0;              // size of the grounded system solved
+  int conducting_contacts = 0;         // contacts with g > 0 (self-contacts with a particle's own image included)
+  int components = 0;                  // connected components of the conducting graph (isolated particles count)
+  int spanning_rank = 0;               // largest winding rank of any component (0: nothing wraps the cell)
+  int spanning_particles = 0;          // particles in components of winding rank >= 1
+  int spanning_contacts = 0;           // conducting contacts inside those components
+  int floating_particles = 0;          // particles in components of rank 0 (finite clusters and isolated)
+  int unknowns = 0;                    // size of the grounded system solved
   Solver solver_used = Solver::kLdlt;
-  int iterations = 0;            // CG iterations (largest over the D solves); 0 for LDL^T
-  bool converged = true;         // false if CG stopped at its iteration limit
-  double kirchhoff_residual = 0;  // max over particles and axes of |net current| / largest contact current
-  std::vector<double> potential;  // phi_i for the unit G along field_axis (empty unless fields)
-  std::vector<double> current;    // Q_c for that G, from i to j (0 for open contacts)
-  std::vector<int> component;     // component id of each particle
+  int iterations = 0;               // CG iterations (largest over the D solves); 0 for LDL^T
+  bool converged = true;            // false if CG stopped at its iteration limit
+  double kirchhoff_residual = 0;    // max over particles and axes of |net current| / largest contact current
+  std::vector<double> potential;    // phi_i for the unit G along field_axis (empty unless fields)
+  std::vector<double> current;      // Q_c for that G, from i to j (0 for open contacts)
+  std::vector<int> component;       // component id of each particle
   std::vector<int> component_rank;  // winding rank of each component
 };
 

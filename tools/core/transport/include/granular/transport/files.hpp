@@ -32,14 +32,14 @@ namespace granular::transport {
 /// Options of `conduct`, defaults in one place (materials in Material).
 struct ConductOptions {
   LawKind law = LawKind::kConstant;
-  double resistance_ohm = 1.0;             // constant law R_c
-  TableLaw table;                          // table law rows (parsed by the tool from its CSV)
-  std::string table_name;                  // the CSV's path, for the record
-  bool extrapolate = false;                // table law: extend the end segments log-log
-  Material material;                       // Table I defaults
-  std::optional<double> nondim_pressure;   // p R / k_n of the run; default: the input's "pressure"
-  double bulk_resistance_ohm = 0.0;        // per particle half, radius 1, in series
-  ConductionOptions solve;                 // solver choice and tolerance
+  double resistance_ohm = 1.0;            // constant law R_c
+  TableLaw table;                         // table law rows (parsed by the tool from its CSV)
+  std::string table_name;                 // the CSV's path, for the record
+  bool extrapolate = false;               // table law: extend the end segments log-log
+  Material material;                      // Table I defaults
+  std::optional<double> nondim_pressure;  // p R / k_n of the run; default: the input's "pressure"
+  double bulk_resistance_ohm = 0.0;       // per particle half, radius 1, in series
+  ConductionOptions solve;                // solver choice and tolerance
 
   /// Throws std::invalid_argument naming the option and the bad value.
   void validate() const;
@@ -79,7 +79,7 @@ struct RdfOptions {
 /// `rdf` over several inputs, one file at a time so that only one is in memory.
 class RdfRun {
  public:
-  explicit RdfRun(RdfOptions o) : options_(std::move(o)) { options_.validate(); }
+  explicit RdfRun(const RdfOptions& o) : options_(o) { options_.validate(); }
   /// Add the selected frames of one input. Throws RangeError (rmax too large for a cell, naming
   /// the file and frame) or std::invalid_argument (mixed dimensions, no frames).
   void add(const std::string& name, const io::FileModel& model);

@@ -36,7 +36,7 @@ struct PairHistogram {
   double mean_diameter = 0.0;  // dbar of this snapshot, in its length units
   double volume = 0.0;         // cell volume (area in 2D)
   int particles = 0;
-  bool polydisperse = false;   // radii differ by more than 1e-9 relative
+  bool polydisperse = false;  // radii differ by more than 1e-9 relative
 };
 
 /// The largest rmax (in mean diameters) the minimum image allows for this cell and radii.
@@ -46,8 +46,8 @@ double max_rdf_range(const Box<D>& box, std::span<const double> radius);
 /// Pair histogram by the streaming cell-list kernel: O(N) memory, no pair list. Throws
 /// RangeError if rmax (mean diameters) is too large, std::invalid_argument on bad input.
 template <int D>
-PairHistogram pair_histogram(const Box<D>& box, std::span<const Vec<D>> x, std::span<const double> radius,
-                             double rmax, int bins);
+PairHistogram pair_histogram(const Box<D>& box, std::span<const Vec<D>> x, std::span<const double> radius, double rmax,
+                             int bins);
 
 /// The same histogram from a NeighborSearch pair list (microcell or brute force): the reference
 /// path for tests, O(pairs) memory.
@@ -96,10 +96,10 @@ class RdfEnsemble {
 
 extern template double max_rdf_range<2>(const Box<2>&, std::span<const double>);
 extern template double max_rdf_range<3>(const Box<3>&, std::span<const double>);
-extern template PairHistogram pair_histogram<2>(const Box<2>&, std::span<const Vec<2>>, std::span<const double>,
-                                                double, int);
-extern template PairHistogram pair_histogram<3>(const Box<3>&, std::span<const Vec<3>>, std::span<const double>,
-                                                double, int);
+extern template PairHistogram pair_histogram<2>(const Box<2>&, std::span<const Vec<2>>, std::span<const double>, double,
+                                                int);
+extern template PairHistogram pair_histogram<3>(const Box<3>&, std::span<const Vec<3>>, std::span<const double>, double,
+                                                int);
 extern template PairHistogram pair_histogram<2>(NeighborSearch<2>&, const Box<2>&, std::span<const Vec<2>>,
                                                 std::span<const double>, double, int);
 extern template PairHistogram pair_histogram<3>(NeighborSearch<3>&, const Box<3>&, std::span<const Vec<3>>,

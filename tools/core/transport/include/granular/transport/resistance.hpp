@@ -47,12 +47,12 @@ struct OutOfRangeError : std::runtime_error {
 /// roughly self-consistent: with it, the linear contact stiffness implied by p R / k_n = 4e-5 is
 /// ~3.5e6 N/m, close to the Hertz stiffness of 200 GPa steel balls at the mean contact load.
 struct Material {
-  double radius_m = 1.39e-3;            // physical radius of a particle of nondimensional radius 1
-  double pressure_pa = 1.0e5;           // physical confining pressure (assumed, see above)
-  double youngs_modulus_pa = 1.999e10;  // E, Table I as printed
-  double poisson = 0.29;                // nu, Table I
-  double particle_conductivity = 166.7; // k_p in S/m, Table I as printed
-  double slab_thickness_radii = 1.0;    // 2D only: disks are read as cylinders this long (in radii)
+  double radius_m = 1.39e-3;             // physical radius of a particle of nondimensional radius 1
+  double pressure_pa = 1.0e5;            // physical confining pressure (assumed, see above)
+  double youngs_modulus_pa = 1.999e10;   // E, Table I as printed
+  double poisson = 0.29;                 // nu, Table I
+  double particle_conductivity = 166.7;  // k_p in S/m, Table I as printed
+  double slab_thickness_radii = 1.0;     // 2D only: disks are read as cylinders this long (in radii)
 };
 
 /// Nondimensional -> SI scaling (Sec. VIII: "a scaling based on the particle radius and ambient
@@ -130,8 +130,8 @@ LawKind law_kind(const ResistanceLaw& law);
 /// Everything that turns one contact's nondimensional load and radii into a resistance in ohm.
 struct ResistanceModel {
   ResistanceLaw law = ConstantLaw{};
-  ForceScale scale;                 // nondimensional -> SI
-  double bulk_resistance_ohm = 0.0; // centre-to-surface resistance of a reference particle (radius 1)
+  ForceScale scale;                  // nondimensional -> SI
+  double bulk_resistance_ohm = 0.0;  // centre-to-surface resistance of a reference particle (radius 1)
 
   /// Total resistance (ohm) of a contact with nondimensional load f_nd and radii ri, rj (in radii).
   double resistance(double f_nd, double ri, double rj) const;
