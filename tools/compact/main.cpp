@@ -222,7 +222,8 @@ int main(int argc, char** argv) {
     run.options = j.dump();
     run.out = common.out;
     run.force = common.force;
-    const nlohmann::json resolved = {{"pressure", *opt.pressure}, {"mechanics", mech::to_json(opt.mechanics)}};
+    const nlohmann::json resolved = {
+        {"pressure", *opt.pressure}, {"compact", mech::to_json(opt)}, {"mechanics", mech::to_json(opt.mechanics)}};
     run.prov =
         cli::make_provenance(app, "compact", argc, argv, resolved, {input}, {cli::provenance_json(in.provenance)});
     run.resume_params = {{"resume_count", 0}, {"resume_command_lines", ""}};

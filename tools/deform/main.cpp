@@ -69,6 +69,7 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
         (lines.empty() ? "" : lines + "\n") + cli::make_provenance("deform", cmd.argc, cmd.argv, "", {}).command_line;
   } else {
     const nlohmann::json resolved = {{"pressure", opt.pressure_for(D)},
+                                     {"deform", deform::to_json(opt, D)},
                                      {"mechanics", mechanics::to_json(opt.engine_options(D))}};
     base.provenance = cli::make_provenance(*cmd.app, "deform", cmd.argc, cmd.argv, resolved, {cmd.input},
                                            {cli::provenance_json(in.provenance)});

@@ -64,6 +64,23 @@ const std::vector<std::string>& observable_names() {
   return names;
 }
 
+nlohmann::json to_json(const DeformOptions& o, int dim) {
+  nlohmann::json j;
+  j["mode"] = std::string(to_string(o.mode));
+  j["strain"] = o.strain;
+  j["pressure"] = o.pressure_for(dim);
+  j["increment"] = o.increment;
+  j["snapshot_every"] = o.snapshot_every;
+  j["strict"] = o.strict;
+  j["max_stalled"] = o.max_stalled;
+  j["min_input_pressure"] = o.min_input_pressure;
+  j["consolidation_step"] = o.consolidation_step;
+  j["consolidation_factor"] = o.consolidation_factor;
+  j["stress_tolerance"] = o.stress_tolerance_used();
+  j["equilibrate"] = std::string(to_string(o.equilibrate));
+  return j;
+}
+
 io::Parameters option_parameters(const DeformOptions& o, int dim) {
   const auto& m = o.mechanics;
   return {

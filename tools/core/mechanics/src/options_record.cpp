@@ -64,4 +64,30 @@ nlohmann::json to_json(const MechanicsOptions& o) {
   return j;
 }
 
+nlohmann::json to_json(const CompactOptions& o) {
+  nlohmann::json j;
+  j["phi_target"] = o.phi_target;
+  j["pressure"] = optional_number(o.pressure);
+  j["shear_amplitude"] = o.shear_amplitude;
+  j["shear_increment"] = o.shear_increment;
+  j["approach_increment"] = o.approach_increment;
+  j["approach_tolerance"] = o.approach_tolerance;
+  j["jam_fraction"] = o.jam_fraction;
+  j["frictional_jam_fraction"] = o.frictional_jam_fraction;
+  j["max_cycles"] = o.max_cycles;
+  j["stall_cycles"] = o.stall_cycles;
+  j["stall_dphi"] = o.stall_dphi;
+  j["phi_tolerance"] = o.phi_tolerance;
+  j["stop_at_jamming"] = o.stop_at_jamming;
+  j["fire_jam_fraction"] = o.fire_jam_fraction;
+  j["fire_overshoot"] = o.fire_overshoot;
+  j["fire_approach_tolerance"] = o.fire_approach_tolerance;
+  j["final_relaxation_steps"] = o.final_relaxation_steps;
+  j["barostat_ladder_ratio"] = o.barostat_ladder_ratio;
+  j["newton_approach"] = o.newton_approach;
+  j["equilibrate"] = std::string(to_string(o.equilibrate));
+  j["checkpoint_every"] = o.checkpoint_every;
+  return j;
+}
+
 }  // namespace granular::mechanics

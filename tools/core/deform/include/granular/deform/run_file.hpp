@@ -10,6 +10,7 @@
 //
 // every one an H5MD series with step = increment number and time = accumulated control strain.
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,9 @@ namespace granular::deform {
 
 /// The observable names every run file holds, in the documented order.
 const std::vector<std::string>& observable_names();
+
+/// Every field of a run's options but the engine's (mechanics::to_json), for the provenance.
+nlohmann::json to_json(const DeformOptions& o, int dim);
 
 /// The /parameters entries that describe the options of a run (compared on --resume).
 io::Parameters option_parameters(const DeformOptions& o, int dim);
