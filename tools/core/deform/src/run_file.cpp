@@ -1,6 +1,5 @@
 // Run file layout of `deform` (run_file.hpp).
 #include "granular/deform/run_file.hpp"
-#include "granular/exact_number.hpp"
 #include "granular/parameter_codec.hpp"
 
 #include <cmath>

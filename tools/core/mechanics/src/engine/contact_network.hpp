@@ -15,7 +15,6 @@ namespace granular::mechanics::engine {
 template <int D>
 class ContactNetwork {
  public:
-  static constexpr int R = kRotDofs<D>;
   // Tangential history of a candidate pair, alive while the pair is in contact.
   struct Ref {
     bool has = false;

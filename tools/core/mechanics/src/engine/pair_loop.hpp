@@ -79,12 +79,6 @@ class PairLoop {
   double energy_noise = 0.0;
   int n_active = 0;
 
-  int n_connected() const {
-    int c = 0;
-    for (auto v : connected) c += v;
-    return c;
-  }
-
  private:
   struct PairTerms {  // one active pair's terms of the scalar sums
     double fn, overlap, energy, noise2;

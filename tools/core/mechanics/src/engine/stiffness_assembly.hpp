@@ -23,7 +23,6 @@ struct AssemblyChoice {
 template <int D>
 class StiffnessAssembly {
  public:
-  static constexpr int R = kRotDofs<D>;
   explicit StiffnessAssembly(const Scene<D>& scene) : scene_(scene) {}
 
   /// K (on the pattern, rebuilt when the network was), Kxe, Kex and Kee from the last full

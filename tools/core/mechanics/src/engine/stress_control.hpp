@@ -28,7 +28,6 @@ class StressControl {
 
   /// Whether the scene derives from the potential U + P_eff V.
   bool potential() const { return potential_; }
-  double p_eff() const { return p_eff_; }
   /// Enthalpy relative to the line search's base cell: U + P_eff (V - V_base), with V - V_base =
   /// V_base (det(I + dE) - 1) evaluated without cancellation (dE the trial's controlled strain).
   /// Evaluating P_eff V itself loses eps_mach P V ~ 1e-18 (48 spheres at P = 4e-5), as much as the
