@@ -5,3 +5,7 @@ add_executable(test_threads test_threads.cpp)
 target_link_libraries(test_threads PRIVATE granular_mechanics granular_core GTest::gtest_main)
 gtest_discover_tests(test_threads DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine ENVIRONMENT "OPENBLAS_NUM_THREADS=1")
 target_link_libraries(test_mechanics PRIVATE granular_mechanics granular_core)
+# Elastic moduli from the stiffness: lattices' closed forms, the engine's own linear response.
+add_executable(test_moduli test_moduli.cpp)
+target_link_libraries(test_moduli PRIVATE granular_mechanics granular_core GTest::gtest_main)
+gtest_discover_tests(test_moduli DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine ENVIRONMENT "OPENBLAS_NUM_THREADS=1")

@@ -2,7 +2,7 @@
 # measures and the compaction protocol. The engine's modules are in src/engine/ (docs/architecture.md).
 add_library(granular_mechanics STATIC
   src/laws.cpp src/solvers.cpp src/measures.cpp src/rattlers.cpp src/diagnostics.cpp src/options_record.cpp
-  src/compact.cpp
+  src/compact.cpp src/moduli.cpp
   src/increment.cpp
   src/engine/contact_network.cpp src/engine/pair_loop.cpp src/engine/block_pattern.cpp
   src/engine/active_set.cpp src/engine/stiffness_assembly.cpp src/engine/stress_control.cpp
