@@ -22,18 +22,18 @@ dispersity:
   poly: "0.8:27,1:14,1.25:7"               # Sec. VII A (48 particles)
 
 deform:                      # numerical controls of every deform run (per-study overrides allowed)
-  increment: 2.0e-3          # 48 spheres: every increment converges to 1e-6 until a run stalls (below)
-  tolerance: 1.0e-6
+  accuracy: standard         # deform --accuracy (docs/deform.md "Accuracy presets"); a study may name its own,
+                             # and explicit `increment` / `tolerance` keys override the preset's values
   solver: null               # null: the tool's default
-  snapshot_every: 5          # frames kept for conduct (every K increments)
+  snapshot_strain: 0.01      # control strain between the frames kept for conduct
 # Initial states of the mechanics studies (the paper, Sec. V/VII, does not say how its loose states
 # were held at P). Two protocols, chosen per nominal phi0 by the study's `prep_mu` map:
 #  - phi0 NOT in the map: frictionless compaction with cyclic shear to phi0 (`compact --phi phi0
 #    --mu 0`), the paper's route. Only for phi0 at or above frictionless jamming (~0.62 for 48-200
 #    spheres, ~0.84-0.88 for 132 disks): below it the state written is not jammed at P and deform
 #    refuses it.
-#  - phi0 in the map: compaction to the pressure with a preparation friction mu_prep (`compact
-#    --phi jamming_cap --stop-at-jamming --mu mu_prep`), the standard DEM protocol: the packing jams
+#  - phi0 in the map: compaction to jamming at the pressure with a preparation friction mu_prep
+#    (`compact --mu mu_prep`, no --phi), the standard DEM protocol: the packing jams
 #    at P at a density that falls with mu_prep. phi0 stays the label (wildcard, legend) and every
 #    figure shows the MEASURED ensemble-mean phi0 next to it. mu_prep = 0 is frictionless jamming.
 #  Measured (48 monodisperse spheres, P = 4e-5, seeds 1-3; the frictional compaction relaxes
@@ -47,7 +47,6 @@ deform:                      # numerical controls of every deform run (per-study
 #  for the friction study (its mu = 0 case).
 compact:
   extra: {}                  # extra compact options, e.g. {cycles: 20}; passed as --key value
-  jamming_cap: {"2": 0.90, "3": 0.75}   # --phi of a --stop-at-jamming compaction (only caps the approach)
 
 # Crystallized starts: monodisperse 48-sphere cells sometimes order during the frictionless
 # compaction (or a frictionless deform's consolidation). A realization whose start of deform has a

@@ -2,10 +2,8 @@
 # N). For a cluster: snakemake --profile workflow/profiles/slurm --configfile config/large.yaml
 profile: large
 tool_threads: 4
-# N >= 1000: increments of 3e-4 at tolerance 1e-2, the measured setting for curves at this size (1000
-# spheres, triaxial mu = 0.5 to 10 %: 7.5x cheaper than 1e-4 / 1e-6, q/p and eps_v within one
-# realization's scatter; docs/deform.md, "Speed and accuracy").
-deform: {increment: 3.0e-4, tolerance: 1.0e-2, solver: null, snapshot_every: 30}
+# The standard preset, measured at 48 and 1000 spheres (docs/deform.md, "Accuracy presets").
+deform: {accuracy: standard, solver: null, snapshot_strain: 0.01}
 dispersity:
   mono: ""
   poly: "0.8:270,1:140,1.25:70"            # the paper's proportions at N = 480

@@ -2,12 +2,8 @@
 # 51 CPU-min on 2 cores (`snakemake --cores 2 --configfile config/paper.yaml`); also runs on a cluster:
 # snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml
 profile: paper
-# Increment 3e-4: at 1000 spheres the stress ratio depends on it (triaxial mu = 0.5 to 10 %, against
-# 1e-4: -0.03 on average at 3e-4, -0.12 at 1e-3; eps_v within 1e-3; docs/deform.md, "Speed and accuracy").
-# Tolerance 1e-6: at the paper's 48-200 spheres a looser one saves little (48 spheres, 1e-4: 0.6x the
-# CPU); the `large` study at N >= 1000 is where 1e-2 pays (6x less at 1000 spheres, curves within the
-# realization scatter; docs/deform.md, "Speed and accuracy").
-deform: {increment: 3.0e-4, tolerance: 1.0e-6, solver: null, snapshot_every: 30}
+# The standard preset at every N (docs/deform.md, "Accuracy presets"); frames every 1 % of strain.
+deform: {accuracy: standard, solver: null, snapshot_strain: 0.01}
 # Initial states as in config/config.yaml (prep_mu maps): the density study's phi0 are the loosest
 # states that hold P at mu = 0.15 (the paper's 0.52 and 0.56 do not, see config.yaml), the friction
 # study starts from frictionless jamming. Frictional preparation of 100 spheres takes ~2 s each.
@@ -31,10 +27,7 @@ studies:
   density:
     {dim: 3, n: 100, phi0: [0.58, 0.60, 0.62], mode: triaxial, strain: 0.20, mu: 0.15, lambda: 0.0,
      dispersity: [mono], realizations: 5, conduct: {law: hertz}}
-  # The sample-size study runs at tolerance 1e-2 at every N, so that N is the only thing that changes
-  # along it: the measured setting for curves at N >= 1000 (see `large`). At 1e-6 its 2000-sphere
-  # runs alone would cost hours of CPU.
   sample_size:
     {dim: 3, n: [48, 100, 200, 500, 1000, 2000], phi0: 0.60, mode: triaxial, strain: 0.20, mu: 0.15,
-     lambda: 0.0, dispersity: [mono], realizations: 5, tolerance: 1.0e-2}
+     lambda: 0.0, dispersity: [mono], realizations: 5}
 monte_carlo: {n: 132, phi: 0.80, seeds: [1, 2, 3, 4], sweeps_equilibrate: 5000, sweeps_sample: 50000, sample_every: 10}

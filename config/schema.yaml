@@ -27,7 +27,7 @@ definitions:
       prep_mu:
         description: >
           nominal phi0 (as text, e.g. "0.60") -> preparation friction: that phi0's states are
-          compacted to the pressure with this friction (compact --stop-at-jamming --mu), 0 =
+          compacted to jamming at the pressure with this friction (compact --mu, no --phi), 0 =
           frictionless jamming; a phi0 not listed is compacted frictionlessly to phi0
         type: ["object", "null"]
         propertyNames: {pattern: "^[0-9]*[.]?[0-9]+$"}
@@ -42,10 +42,11 @@ definitions:
         minItems: 1
       realizations: {type: integer, minimum: 1}
       pressure: {type: number, exclusiveMinimum: 0}
+      accuracy: {enum: [draft, standard, reference]}
       increment: {type: number, exclusiveMinimum: 0}
       tolerance: {type: number, exclusiveMinimum: 0}
       solver: {type: ["string", "null"]}
-      snapshot_every: {type: integer, minimum: 1}
+      snapshot_strain: {type: number, exclusiveMinimum: 0}
       conduct:
         type: ["object", "null"]
         properties:
@@ -88,23 +89,20 @@ properties:
       pattern: "^$|^[0-9.]+:[0-9]+(,[0-9.]+:[0-9]+)*$"
   deform:
     type: object
-    required: [increment, tolerance, solver, snapshot_every]
+    required: [accuracy, solver, snapshot_strain]
     properties:
-      increment: {type: number, exclusiveMinimum: 0}
-      tolerance: {type: number, exclusiveMinimum: 0}
+      accuracy:
+        description: deform --accuracy preset of every run (a study may name its own)
+        enum: [draft, standard, reference]
+      increment: {type: ["number", "null"], exclusiveMinimum: 0}   # explicit --increment (overrides the preset's)
+      tolerance: {type: ["number", "null"], exclusiveMinimum: 0}   # explicit --tolerance (overrides the preset's)
       solver: {type: ["string", "null"]}
-      snapshot_every: {type: integer, minimum: 1}
+      snapshot_strain: {type: number, exclusiveMinimum: 0}       # control strain between kept frames
     additionalProperties: false
   compact:
     type: object
     properties:
       extra: {type: object}
-      jamming_cap:
-        description: --phi of a --stop-at-jamming compaction, per dimension (caps the approach)
-        type: object
-        required: ["2", "3"]
-        additionalProperties: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
-    required: [jamming_cap]
     additionalProperties: false
   studies:
     type: object

@@ -3,10 +3,9 @@
 # frictional preparation in the density study.
 profile: test
 deform:
-  increment: 2.0e-3
-  tolerance: 1.0e-6
+  accuracy: draft
   solver: null
-  snapshot_every: 2
+  snapshot_strain: 0.002
 studies:
   autocorrelation: {length: 20, max_shuffles: 8, trials: 50, seed: 1}
   pictures: {dim: 2, n: 40, phi_loose: 0.43, phi_dense: 0.80, prep_mu: 0.1, seed: 1}

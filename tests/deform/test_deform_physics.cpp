@@ -608,6 +608,9 @@ void check_frictionless_rotation(const State<D>& packed) {
   o.mechanics.mu = 0.0;
   o.mechanics.tolerance = 1e-9;
   o.increment = 5e-4;
+  // Newton lands on the energy minimum to round-off, so the two copies agree row by row; a
+  // relaxation stops anywhere within the tolerance of it, along a path the summation order shapes.
+  o.equilibrate = Equilibrate::kNewton;
   const Mat<D> R = symmetric_rotation<D>();
   const State<D> a = consolidated(packed, o);
   const State<D> b = rotated_copy(a, R);
@@ -824,6 +827,7 @@ TEST(DeformPhysics, SpatialOrderIsInvisible) {
   o.mechanics.tolerance = 1e-9;
   o.increment = 5e-4;
   o.strain = 0.003;
+  o.equilibrate = Equilibrate::kNewton;  // the same minimum to round-off (a relaxation: to the tolerance)
   State<3> plain = s0, ordered = s0;
   o.mechanics.spatial_order_from = 1 << 30;
   const auto a = run_deform<3>(o, plain);

@@ -99,3 +99,25 @@ def test_figure_source_unknown_kind_is_an_error(repo, monkeypatch):
     monkeypatch.setitem(planlib.FIGURES, "fig_x", {"data": "nowhere:x"})
     with pytest.raises(ValueError, match="unknown source"):
         p.figure_inputs("fig_x")
+
+
+def test_accuracy_presets_mirror_the_tool(repo):
+    """plan.ACCURACY_PRESETS (snapshot spacing, runtime estimates, the aggregated tables) holds the
+    same increments and tolerances as deform's presets in accuracy.hpp."""
+    import re
+    with open(os.path.join(repo, "tools/core/deform/include/granular/deform/accuracy.hpp")) as fh:
+        text = fh.read()
+    found = {name.lower(): (float(inc), float(tol)) for name, inc, tol in
+             re.findall(r"case Accuracy::k(\w+):\s*return \{([0-9.e+-]+), ([0-9.e+-]+)\};", text)}
+    assert found == planlib.ACCURACY_PRESETS
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_deform_runs_name_a_preset_and_frames_by_strain(repo, profile):
+    p = planlib.build(merged(repo, profile))
+    for study in planlib.MECHANICS_STUDIES:
+        for r in p.study_cases(study):
+            assert r.accuracy in planlib.ACCURACY_PRESETS
+            every = planlib.snapshot_every(r)
+            assert every >= 1
+            assert abs(every * planlib.increment_of(r) - r.snapshot_strain) <= 0.5 * planlib.increment_of(r)

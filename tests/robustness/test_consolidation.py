@@ -23,7 +23,8 @@ HEX = np.pi / (2 * np.sqrt(3))  # densest packing of equal disks (triangular lat
 
 
 def deform(inp, out, *args, mode="simple-shear", strain=1e-4, increment=1e-4):
-    r = run("deform", inp, "--mode", mode, "--strain", strain, "--increment", increment,
+    # the converged limit (the balance checks below are at 2e-6), not the tool's standard preset
+    r = run("deform", inp, "--mode", mode, "--strain", strain, "--increment", increment, "--tolerance", "1e-6",
             "--snapshot-every", 1, "--threads", 1, "--log-level", "warn", *args, "--out", out, check=False)
     assert r.returncode == 0, r.stderr
     assert all_finite(out) == [], all_finite(out)

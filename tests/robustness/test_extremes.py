@@ -28,7 +28,8 @@ P3 = 4e-5           # ... in 3D
 
 
 def deform(inp, out, *args, strain=0.005, increment=1e-3, every=1, mode="simple-shear"):
-    return run("deform", inp, "--mode", mode, "--strain", strain, "--increment", increment,
+    # at the converged limit's tolerance (the balance checks here are at it); args may override it
+    return run("deform", inp, "--mode", mode, "--strain", strain, "--increment", increment, "--tolerance", "1e-6",
                "--snapshot-every", every, "--threads", 1, "--log-level", "warn", *args, "--out", out,
                check=False)
 

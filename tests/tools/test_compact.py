@@ -39,6 +39,51 @@ def test_stop_at_jamming_writes_the_jammed_state_at_p(tmp):
     assert json.loads(prov["options"])["command_line_options"]["stop-at-jamming"] is True
 
 
+def test_without_phi_compact_jams_at_p_as_stop_at_jamming_does(tmp):
+    """No --phi: compressed to jamming at P and written there; the same state, bit for bit, as the
+    older spelling --phi CAP --stop-at-jamming with the cap at close packing."""
+    run("pack", "--dim", "3", "--n", "50", "--phi", "0.30", "--seed", "3", "--out", tmp / "loose.h5")
+    common = ["--pressure", "4e-5", "--threads", "1", "--log-level", "warn"]
+    run("compact", tmp / "loose.h5", *common, "--out", tmp / "a.h5")
+    run("compact", tmp / "loose.h5", "--phi", str(np.pi / np.sqrt(18.0)), "--stop-at-jamming", *common,
+        "--out", tmp / "b.h5")
+    p, _ = attrs(tmp / "a.h5")
+    assert p["jammed"] == "1" and p["status"] == "done"
+    assert float(p["pressure_carried"]) == pytest.approx(4e-5, rel=1e-5)
+    with h5py.File(tmp / "a.h5") as fa, h5py.File(tmp / "b.h5") as fb:
+        assert np.array_equal(fa["particles/trajectory/position/value"][()], fb["particles/trajectory/position/value"][()])
+
+
+def test_a_target_below_jamming_says_not_jammed_and_strict_exits_1(tmp):
+    """--phi below jamming: the packing carries (almost) no pressure; stderr and the file's status say
+    so, and --strict makes it a failure (the state is still written)."""
+    run("pack", "--dim", "3", "--n", "50", "--phi", "0.30", "--seed", "3", "--out", tmp / "loose.h5")
+    common = ["--phi", "0.45", "--pressure", "4e-5", "--threads", "1"]
+    r = run("compact", tmp / "loose.h5", *common, "--out", tmp / "a.h5")
+    assert "not jammed" in r.stderr
+    p, _ = attrs(tmp / "a.h5")
+    assert p["jammed"] == "0" and p["status"].startswith("done: not jammed")
+    r = run("compact", tmp / "loose.h5", *common, "--strict", "--out", tmp / "b.h5", check=False)
+    assert r.returncode == 1 and "not jammed" in r.stderr
+    p, _ = attrs(tmp / "b.h5")
+    assert p["status"].startswith("failed: not jammed")
+
+
+def test_progress_lines_when_stderr_is_a_file(tmp):
+    """Off a terminal, a long run writes a progress line every --progress-every seconds, within its
+    increments too (the engine's heartbeat), naming the stage, the increments and the rate."""
+    run("pack", "--dim", "3", "--n", "400", "--phi", "0.30", "--seed", "3", "--out", tmp / "loose.h5")
+    r = run("compact", tmp / "loose.h5", "--threads", "1", "--progress-every", "0.2", "--out", tmp / "dense.h5")
+    lines = [l for l in r.stderr.splitlines() if l.startswith("compact: compact phi ")]
+    assert len(lines) >= 3, r.stderr
+    assert any("approach, p/P" in l for l in lines) and all(" increments, " in l for l in lines)
+    r = run("deform", tmp / "dense.h5", "--strain", "0.02", "--mu", "0.5", "--threads", "1", "--progress-every", "0.2",
+            "--out", tmp / "run.h5")
+    lines = [l for l in r.stderr.splitlines() if l.startswith("deform: deform triaxial strain ")]
+    assert len(lines) >= 3, r.stderr
+    assert all(" of 0.02 (" in l and " increments, " in l and " left" in l for l in lines)
+
+
 def test_without_stop_at_jamming_a_target_above_jamming_fails(tmp):
     run("pack", "--dim", "3", "--n", "50", "--phi", "0.30", "--seed", "3", "--out", tmp / "loose.h5")
     r = run("compact", tmp / "loose.h5", "--phi", "0.70", "--cycles", "0", "--pressure", "4e-5", "--threads", "1",

@@ -1,6 +1,7 @@
 """End-to-end tests of `deform`: exit codes, file layout, and crash safety:
 SIGKILL at random moments, the output path is absent or a complete readable file, and --resume
 reaches the same numbers as an uninterrupted run, bit for bit, without duplicated rows."""
+import json
 import os
 import random
 import signal
@@ -37,7 +38,7 @@ def dense(tmp_path_factory):
     return d / "dense.h5"
 
 
-BASE = ["--mode", "simple-shear", "--mu", "0.3", "--log-level", "warn", "--threads", "1"]
+BASE = ["--mode", "simple-shear", "--mu", "0.3", "--tolerance", "1e-6", "--log-level", "warn", "--threads", "1"]
 SHEAR = BASE + ["--increment", "5e-4"]
 
 
@@ -133,11 +134,12 @@ def test_run_file_layout(tmp, dense):
 
 def test_stress_tolerance_default_follows_the_force_tolerance(tmp, dense):
     """The lateral stress of a triaxial test is held to --stress-tolerance, by default
-    max(1e-6, tolerance / 10); checked on the stored stress tensor, not on the engine's own residual."""
+    max(1e-6, tolerance / 10) (with the standard preset's tolerance 5e-2 when none is given); checked on
+    the stored stress tensor, not on the engine's own residual."""
     triax = ["--mode", "triaxial", "--mu", "0.3", "--log-level", "warn", "--threads", "1", "--increment", "5e-4",
              "--strain", "0.003"]
     for extra, expected in ((["--tolerance", "1e-2"], 1e-3), (["--tolerance", "1e-2", "--stress-tolerance", "1e-5"], 1e-5),
-                            ([], 1e-6)):
+                            (["--tolerance", "1e-6"], 1e-6), ([], 5e-3)):
         out = tmp / f"triax-{expected:g}.h5"
         run("deform", dense, *triax, *extra, "--out", out)
         with h5py.File(out) as f:
@@ -241,3 +243,27 @@ def test_the_snapshot_interval_does_not_change_the_run(tmp):
         assert np.array_equal(f["particles/trajectory/position/value"][-1], g["particles/trajectory/position/value"][-1])
         # the checkpoint's predictor memory: one row per particle
         assert f["tables/resume_predictor/u0"].shape == (200,)
+
+
+def test_defaults_are_the_standard_preset_and_relax_without_friction(tmp, dense):
+    """deform's defaults: --accuracy standard (increment 4e-4, tolerance 5e-2) and, with and without
+    friction, increments equilibrated by relaxation first (FIRE steps in every converged increment);
+    an explicit --increment overrides the preset's and the file says the setting was by hand."""
+    run("deform", dense, "--mode", "triaxial", "--mu", "0", "--strain", "0.002", "--threads", "1", "--out", tmp / "a.h5")
+    with h5py.File(tmp / "a.h5") as f:
+        a = f["parameters"].attrs
+        assert str(a["equilibrate"]) == "relaxation"
+        assert float(a["increment"]) == 4e-4 and float(a["tolerance"]) == 5e-2
+        resolved = json.loads(f["parameters/provenance"].attrs["options"])
+        assert resolved["deform"]["accuracy"] == "standard"
+    obs = observables(tmp / "a.h5")
+    assert obs["converged"]["value"].all()
+    assert (obs["relaxation_steps"]["value"][1:] > 0).all()
+    run("deform", dense, "--mode", "triaxial", "--mu", "0", "--strain", "0.002", "--accuracy", "draft", "--increment",
+        "5e-4", "--threads", "1", "--out", tmp / "b.h5")
+    with h5py.File(tmp / "b.h5") as f:
+        a = f["parameters"].attrs
+        assert float(a["increment"]) == 5e-4 and float(a["tolerance"]) == 1e-1
+        assert json.loads(f["parameters/provenance"].attrs["options"])["deform"]["accuracy"] == "none"
+    r = run("deform", dense, "--strain", "0.002", "--accuracy", "best", "--out", tmp / "c.h5", check=False)
+    assert r.returncode == 2 and "--accuracy best: expected draft|standard|reference" in r.stderr

@@ -105,7 +105,7 @@ def tool_files(tmp_path_factory):
             if int(jammed.decode() if isinstance(jammed, bytes) else jammed) != 1:
                 pytest.fail(f"compact did not jam the {dim}D fixture {loose} at P = 1e-3")
         files["compact" + suffix] = dense
-        run_tool("deform", dense, "--mode", "simple-shear", "--strain", "0.002", "--increment", "1e-3",
+        run_tool("deform", dense, "--mode", "simple-shear", "--strain", "0.002", "--increment", "1e-3", "--tolerance", "1e-6",
                  "--mu", "0.3", "--pressure", "1e-3", "--snapshot-every", "1", "--out", d / f"deform{suffix}.h5")
         files["deform" + suffix] = d / f"deform{suffix}.h5"
         run_tool("conduct", files["deform" + suffix], "--out", d / f"conduct{suffix}.h5")

@@ -38,6 +38,7 @@ struct Run {
   const mech::CompactResume<3>* resume3 = nullptr;
   fs::path out;
   bool force = false;
+  bool strict = false;  // a result that does not carry P is a failure (exit 1, the state still written)
 };
 
 template <int D>
@@ -69,9 +70,18 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
   const mech::CompactResume<D>* resume = nullptr;
   if constexpr (D == 2) resume = run.resume2;
   else resume = run.resume3;
+  // Progress: the solid fraction and the stage of the last record, the pressure it carries.
+  mech::CompactOptions o = opt;
+  cli::Progress progress("compact phi", 0.0, "increments");
+  o.on_record = [&](const mech::CompactRecord& c) {
+    progress.stage(c.stage + ", p/P " + num(c.pressure / *opt.pressure));
+    progress.update(c.phi, c.increment);
+  };
+  const mech::ScopedHeartbeat beat([&] { progress.tick(); });
   mech::CompactResult<D> r;
   try {
-    r = mech::run_compact<D>(opt, s, checkpoint, resume);
+    r = mech::run_compact<D>(o, s, checkpoint, resume);
+    progress.finish();
   } catch (const mech::CompactFailed& e) {
     // A checkpoint of a run that cannot reach its target would only fail again: it goes.
     std::error_code ec;
@@ -103,6 +113,11 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
   cli::log(cli::LogLevel::kInfo, os.str());
   // The state is kept (hours of compaction are not thrown away) but the run failed: an unattended
   // sweep must not take an unbalanced packing for a result (docs/robustness.md, finding 10).
+  if (!r.jammed) {
+    const std::string why = "not jammed: carries p = " + num(r.pressure) + " of P = " + num(r.pressure_target);
+    cli::log(cli::LogLevel::kWarn, why + " (deform refuses it: compact without --phi jams it at P)");
+    if (run.strict) failure = why;
+  }
   if (!r.converged) {
     const auto& last = r.history.empty() ? mech::CompactRecord{} : r.history.back();
     std::ostringstream fs;
@@ -110,6 +125,9 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
        << " Newton iterations; p/P = " << num(r.pressure / r.pressure_target) << "): state written with converged = 0";
     failure = fs.str();
     m.parameters["status"] = "failed: " + failure;
+  } else if (!r.jammed) {
+    m.parameters["status"] = "done: not jammed, carries p = " + num(r.pressure) + " of P = " + num(r.pressure_target);
+    if (!failure.empty()) m.parameters["status"] = "failed: " + failure;
   } else {
     m.parameters["status"] = "done";
   }
@@ -129,7 +147,10 @@ int main(int argc, char** argv) {
     std::string input, solver = std::string(mech::to_string(opt.mechanics.solver));
     std::optional<double> pressure;
     app.add_option("input", input, "loose packing (from pack or shuffle)")->required();
-    app.add_option("--phi", opt.phi_target, "target solid fraction")->required();
+    std::optional<double> phi;
+    app.add_option("--phi", phi,
+                   "target solid fraction, reached by shear cycles at P (the paper's protocol); without it the "
+                   "packing is compressed to jamming at P and written there, whatever its solid fraction");
     app.add_option("--pressure", pressure, "confining pressure P R / k_n (default 4e-5 in 3D, 6e-5 in 2D)");
     app.add_option("--mu", opt.mechanics.mu, "compaction friction (0: frictionless, as in the paper)")
         ->capture_default_str();
@@ -139,8 +160,10 @@ int main(int argc, char** argv) {
     app.add_option("--shear-amplitude", opt.shear_amplitude, "cyclic shear amplitude")->capture_default_str();
     app.add_option("--cycles", opt.max_cycles, "largest number of shear cycles")->capture_default_str();
     app.add_flag("--stop-at-jamming", opt.stop_at_jamming,
-                 "compress to the pressure and stop there, no shear cycles: writes the jammed state at P "
-                 "whatever its solid fraction (--phi then only caps the approach)");
+                 "with --phi: compress to the pressure and stop there, no shear cycles (--phi then only caps the "
+                 "approach); without --phi this is what compact does");
+    bool strict = false;
+    app.add_flag("--strict", strict, "exit 1 when the result does not carry the pressure P (the state is written)");
     std::string approach = "relaxation";
     app.add_option("--approach", approach,
                    "frictionless approach to jamming: relaxation (FIRE at fixed cell, fast) or newton (the "
@@ -188,6 +211,13 @@ int main(int argc, char** argv) {
     AnyState any = io::state_from_model(in, input);
     const int dim = std::visit([](auto& s) { return std::decay_t<decltype(s.box)>::kDim; }, any);
     opt.pressure = pressure.value_or(mech::default_compact_pressure(dim));
+    // Without a target: jam at P, the approach capped only by the densest packing of equal spheres.
+    if (phi) {
+      opt.phi_target = *phi;
+    } else {
+      opt.phi_target = mech::close_packing_fraction(dim);
+      opt.stop_at_jamming = true;
+    }
     opt.mechanics.reference_pressure = *opt.pressure;
     if (common.log_level == "debug") {
       opt.log = [](const std::string& s) { cli::log(cli::LogLevel::kDebug, s); };
@@ -197,7 +227,7 @@ int main(int argc, char** argv) {
 
     std::visit(
         [&](auto& s) {
-          if (opt.phi_target <= s.solid_fraction() + 1e-12)
+          if (phi && opt.phi_target <= s.solid_fraction() + 1e-12)
             throw cli::UsageError("--phi " + num(opt.phi_target) + " is not above the input's current solid fraction " +
                                   num(s.solid_fraction()) + " (compaction only densifies)");
         },
@@ -222,6 +252,7 @@ int main(int argc, char** argv) {
     run.options = j.dump();
     run.out = common.out;
     run.force = common.force;
+    run.strict = strict;
     const nlohmann::json resolved = {
         {"pressure", *opt.pressure}, {"compact", mech::to_json(opt)}, {"mechanics", mech::to_json(opt.mechanics)}};
     run.prov =
@@ -242,7 +273,7 @@ int main(int argc, char** argv) {
                               ": options differ (the file's: " + opts->second.text() + "; asked: " + run.options + ")");
       if (prev.complete) {
         auto st = prev.parameters.find("status");
-        if (st != prev.parameters.end() && st->second != "done")
+        if (st != prev.parameters.end() && st->second.text().rfind("done", 0) != 0)
           throw cli::RunFailed(common.out.string() + ": the run already ended: " + st->second.text());
         cli::log(cli::LogLevel::kInfo, common.out.string() + " is complete: nothing to resume");
         return 0;

@@ -83,7 +83,7 @@ int main(int argc, char** argv) {
     const io::Provenance prov =
         cli::make_provenance(app, "conduct", argc, argv, {}, {input}, {cli::provenance_json(in.provenance)});
 
-    cli::Progress progress("conduct frames", static_cast<double>(in.frames.size()));
+    cli::Progress progress("conduct frames", static_cast<double>(in.frames.size()), "frames");
     io::FileModel out;
     try {
       out = conduct_file(opt, in, prov, [&](int done, int) { progress.update(done, done); });

@@ -83,7 +83,9 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
   deform::RunRecorder<D> rec(std::move(base));
 
   const double S = opt.strain;
-  cli::Progress progress("deform " + std::string(deform::to_string(opt.mode)) + " strain", S);
+  cli::Progress progress("deform " + std::string(deform::to_string(opt.mode)) + " strain", S, "increments");
+  progress.stage(rp ? "" : "consolidating to P");
+  const mechanics::ScopedHeartbeat beat([&] { progress.tick(); });
   const io::WriteOptions checkpoint{cmd.common.force, /*replace_incomplete=*/true};
   bool wrote_once = false;
   deform::Observer<D> obs;
@@ -96,6 +98,7 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
                                         num(r.measures.pressure) + " q/p " + num(r.measures.stress_ratio) + " ev " +
                                         num(r.volumetric_strain) + " Z " + num(r.measures.z) + " it " +
                                         std::to_string(r.iterations));
+    progress.stage("");
     progress.update(r.time, r.step);
   };
   obs.snapshot = [&](const State<D>& s, const deform::Cursor<D>& c, deform::SnapshotKind kind) {
@@ -161,9 +164,20 @@ int main(int argc, char** argv) {
     app.add_option("--mu", opt.mechanics.mu, "Coulomb friction coefficient (inf: no sliding)")->capture_default_str();
     app.add_option("--pressure", opt.pressure, "confining pressure p R / k_n (default 4e-5 in 3D, 6e-5 in 2D)");
     app.add_option("--lambda", lambda, "power-law contact k_n = C f_n^lambda (0 = linear, 1/3 Hertz-like)");
-    app.add_option("--increment", opt.increment, "control strain per increment")->capture_default_str();
-    app.add_option("--tolerance", opt.mechanics.tolerance, "force/torque balance relative to the mean contact force")
+    std::string accuracy(deform::to_string(deform::Accuracy::kStandard));
+    const std::string accuracies = joined_names(deform::kAccuracyNames);
+    app.add_option("--accuracy", accuracy,
+                   accuracies +
+                       ": the increment and tolerance of a measured point of the speed/accuracy front. "
+                       "draft (1e-3, 1e-1): a first look, peak q/p biased low; standard (4e-4, 5e-2): "
+                       "ensemble curves within the scatter between packings of the reference; reference "
+                       "(1e-4, 1e-2): the yardstick, ~7x standard's CPU (docs/deform.md, \"Accuracy "
+                       "presets\")")
         ->capture_default_str();
+    std::optional<double> increment, tolerance;
+    app.add_option("--increment", increment, "control strain per increment (overrides --accuracy's)");
+    app.add_option("--tolerance", tolerance,
+                   "force/torque balance relative to the mean contact force (overrides --accuracy's)");
     app.add_option("--stress-tolerance", opt.stress_tolerance,
                    "controlled (lateral, normal) stresses relative to max(|target|, p) (default: max(1e-6, "
                    "tolerance / 10))");
@@ -174,7 +188,8 @@ int main(int argc, char** argv) {
            ways +
                ": how each increment reaches equilibrium. relaxation: FIRE from the affine start "
                "to the tolerance, Newton only if it stops short; newton: Newton iterations from the affine start (the "
-               "paper's Fig. 1 loop), FIRE only after cuts. auto: relaxation with friction, newton without")
+               "paper's Fig. 1 loop), FIRE only after cuts; auto: relaxation with friction, newton without (the "
+               "older default)")
         ->capture_default_str();
     app.add_option("--predictor", opt.mechanics.predictor,
                    "start each relaxation-first increment (--equilibrate) from the affine motion plus this share of "
@@ -198,6 +213,12 @@ int main(int argc, char** argv) {
       throw cli::UsageError("--spatial-order-from " + std::to_string(opt.mechanics.spatial_order_from) +
                             ": must be >= 1");
 
+    const auto acc = deform::accuracy_from_string(accuracy);
+    if (!acc) throw cli::UsageError("--accuracy " + accuracy + ": expected " + accuracies);
+    opt.apply(*acc);
+    if (increment) opt.increment = *increment;
+    if (tolerance) opt.mechanics.tolerance = *tolerance;
+    if (increment || tolerance) opt.accuracy.reset();  // set by hand (the preset only filled the rest)
     auto m = deform::mode_from_string(mode);
     if (!m) throw cli::UsageError("--mode " + mode + ": expected " + modes);
     opt.mode = *m;

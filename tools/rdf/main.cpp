@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
 
     RdfRun run(opt);
     std::vector<std::string> parent_prov;
-    cli::Progress progress("rdf inputs", static_cast<double>(inputs.size()));
+    cli::Progress progress("rdf inputs", static_cast<double>(inputs.size()), "inputs");
     for (std::size_t k = 0; k < inputs.size(); ++k) {
       const io::FileModel m = io::read_file(inputs[k]);
       parent_prov.push_back(cli::provenance_json(m.provenance));

@@ -92,10 +92,11 @@ class Run:
     mu: float
     lam: float
     pressure: float
-    increment: float
-    tolerance: float
+    accuracy: str                  # deform --accuracy preset
+    increment: float | None        # explicit --increment (None: the preset's)
+    tolerance: float | None        # explicit --tolerance (None: the preset's)
     solver: str | None
-    snapshot_every: int
+    snapshot_strain: float         # control strain between the frames deform keeps
     seeds: list[int]
     swept: dict[str, Any]
     conduct_law: str | None = None
@@ -143,7 +144,7 @@ class Plan:
 
     def jammed(self, scene: str, prep_mu: float | str, seed: int | str) -> str:
         """Compaction to the confining pressure with preparation friction prep_mu
-        (`compact --stop-at-jamming --mu prep_mu`): jammed at P at whatever density that gives."""
+        (`compact --mu prep_mu`, no --phi): jammed at P at whatever density that gives."""
         return f"{self.root}/packings/{scene}/jammed_mu{fmt(prep_mu)}_s{seed}.h5"
 
     def start_of_run(self, run: "Run", seed: int | str) -> str:
@@ -276,10 +277,11 @@ def build(config: dict) -> Plan:
             run = Run(study=study, case=case, scene=scene, phi0=float(p["phi0"]), mode=st["mode"],
                       strain=float(st["strain"]), mu=float(p["mu"]), lam=float(p["lambda"]),
                       pressure=float(st.get("pressure", config["pressure"][str(dim)])),
-                      increment=float(st.get("increment", dcfg["increment"])),
-                      tolerance=float(st.get("tolerance", dcfg["tolerance"])),
+                      accuracy=str(st.get("accuracy", dcfg["accuracy"])),
+                      increment=optional_float(st.get("increment", dcfg.get("increment"))),
+                      tolerance=optional_float(st.get("tolerance", dcfg.get("tolerance"))),
                       solver=st.get("solver", dcfg.get("solver")),
-                      snapshot_every=int(st.get("snapshot_every", dcfg["snapshot_every"])),
+                      snapshot_strain=float(st.get("snapshot_strain", dcfg["snapshot_strain"])),
                       seeds=plan.seeds(st["realizations"]),
                       swept={k: p[k] for k in swept_keys},
                       conduct_law=(conduct or {}).get("law"),
@@ -300,8 +302,31 @@ def build(config: dict) -> Plan:
     return plan
 
 
+# deform's accuracy presets (tools/core/deform/include/granular/deform/accuracy.hpp; a test holds the
+# two equal): increment and force tolerance.
+ACCURACY_PRESETS = {"draft": (1e-3, 1e-1), "standard": (4e-4, 5e-2), "reference": (1e-4, 1e-2)}
+
+
+def optional_float(v):
+    return None if v is None else float(v)
+
+
+def increment_of(run: Run) -> float:
+    """The strain increment a run takes: the explicit one, else its preset's."""
+    return run.increment if run.increment is not None else ACCURACY_PRESETS[run.accuracy][0]
+
+
+def tolerance_of(run: Run) -> float:
+    return run.tolerance if run.tolerance is not None else ACCURACY_PRESETS[run.accuracy][1]
+
+
+def snapshot_every(run: Run) -> int:
+    """deform --snapshot-every for frames every run.snapshot_strain of control strain."""
+    return max(1, int(round(run.snapshot_strain / increment_of(run))))
+
+
 def deform_runtime_minutes(config: dict, run: Run) -> int:
     """Walltime estimate of one deform run: 3x the measured cost per increment, ~N^2 from 48 spheres."""
     s48 = float(config["resources"]["deform_increment_seconds_n48"])
-    increments = run.strain / run.increment
+    increments = run.strain / increment_of(run)
     return int(10 + 3.0 * increments * s48 * (run.scene.n / 48.0) ** 2 / 60.0)

@@ -31,8 +31,12 @@ def option_flags(extra):
 
 def deform_flags(run):
     f = [f"--mode {run.mode}", f"--strain {run.strain}", f"--mu {run.mu}",
-         f"--pressure {run.pressure}", f"--increment {run.increment}",
-         f"--tolerance {run.tolerance}", f"--snapshot-every {run.snapshot_every}"]
+         f"--pressure {run.pressure}", f"--accuracy {run.accuracy}",
+         f"--snapshot-every {planlib.snapshot_every(run)}"]
+    if run.increment is not None:
+        f.append(f"--increment {run.increment}")
+    if run.tolerance is not None:
+        f.append(f"--tolerance {run.tolerance}")
     if run.lam:
         f.append(f"--lambda {run.lam}")
     if run.solver:
@@ -74,8 +78,9 @@ def study_table(study):
             "parameters": {"dim": run.scene.dim, "n": run.scene.n, "dispersity": run.scene.dispersity,
                            "radii": run.scene.radii, "phi0": run.phi0, "mode": run.mode,
                            "strain": run.strain, "mu": run.mu, "lambda": run.lam,
-                           "pressure": run.pressure, "increment": run.increment,
-                           "tolerance": run.tolerance, "conduct_law": run.conduct_law or "",
+                           "pressure": run.pressure, "accuracy": run.accuracy,
+                           "increment": planlib.increment_of(run), "tolerance": planlib.tolerance_of(run),
+                           "conduct_law": run.conduct_law or "",
                            "prep_mu": run.prep_mu},
         })
     return cases

@@ -25,7 +25,7 @@
 #                {enabled, n, phi_loose, phi_dense, pressure, strain, increment, mu,
 #                 snapshot_every, seed, prep_mu}; with enabled: true it is animated as "shear2d".
 #                prep_mu null: frictionless compaction to phi_dense (jammed only above ~0.84);
-#                a number: compaction to the pressure with that friction (--stop-at-jamming).
+#                a number: compaction to jamming at the pressure with that friction (no --phi).
 # The project's config/schema.yaml must allow the `render` key (top level is closed); a schema:
 #   render: {type: object}   (the keys above are checked here, at parse time)
 include: "render_common.smk"
@@ -127,7 +127,7 @@ rule render_shear2d_compact:
         bin=RENDER_BIN,
         pressure=RENDER["shear2d"]["pressure"],
         how=(f"--phi {RENDER['shear2d']['phi_dense']} --mu 0" if RENDER["shear2d"]["prep_mu"] is None
-             else f"--phi 0.90 --stop-at-jamming --mu {RENDER['shear2d']['prep_mu']}"),
+             else f"--mu {RENDER['shear2d']['prep_mu']}"),
     shell:
         "{params.bin}/compact {input} {params.how} --pressure {params.pressure} --threads 1 --out {output} > {log} 2>&1"
 

@@ -100,7 +100,7 @@ rule compact:
 
 rule compact_jammed:
     """A state jammed at the confining pressure, compacted with preparation friction prep_mu
-    (`--stop-at-jamming`): the loose states of a nominal phi0 below frictionless jamming (the
+    (compact without --phi): the loose states of a nominal phi0 below frictionless jamming (the
     study's prep_mu map; the measured phi0 is what the figures report)."""
     input:
         PLAN.loose("{scene}", "{seed}"),
@@ -111,13 +111,12 @@ rule compact_jammed:
     params:
         bin=BIN,
         pressure=lambda w: config["pressure"][str(scene_of(w).dim)],
-        cap=lambda w: config["compact"]["jamming_cap"][str(scene_of(w).dim)],
         log_level=config["log_level"],
     threads: config["tool_threads"]
     resources:
         runtime=lambda w: 10 + scene_of(w).n // 5,
     shell:
-        "{params.bin}/compact {input} --phi {params.cap} --stop-at-jamming --pressure {params.pressure}"
+        "{params.bin}/compact {input} --pressure {params.pressure}"
         " --mu {wildcards.prep_mu} --threads {threads} --log-level {params.log_level} --out {output} > {log} 2>&1"
 
 

@@ -18,6 +18,7 @@ namespace {
 
 std::string g_tool = "granular";
 LogLevel g_level = LogLevel::kInfo;
+std::chrono::duration<double> g_progress_period{30.0};
 
 // Thrown by parse() for --help/--version, caught by main_guard.
 struct EarlyExit {
@@ -48,6 +49,16 @@ void add_common(CLI::App& app, CommonOptions& common, bool seed, bool threads) {
   app.add_option("--log-level", common.log_level, "quiet|warn|info|debug")->capture_default_str();
   if (seed) app.add_option("--seed", common.seed, "random seed (reproducible runs)");
   if (threads) app.add_option("--threads", common.threads, "threads (0 = all cores)")->capture_default_str();
+  app.add_option("--progress-every", common.progress_every,
+                 "seconds between progress lines on stderr when it is not a terminal")
+      ->capture_default_str()
+      ->check([](const std::string& v) {
+        char* end = nullptr;
+        const double x = std::strtod(v.c_str(), &end);
+        return end && *end == '\0' && x > 0 && std::isfinite(x) ? std::string()
+                                                                : v + ": must be a positive number of seconds";
+      })
+      ->each([](const std::string& v) { set_progress_period(std::stod(v)); });
   app.set_version_flag("--version", std::string(kVersion) + " (" + kGitDescribe + ")");
 }
 
@@ -209,6 +220,8 @@ int set_threads(int requested) {
   return requested > 0 ? requested : omp_get_max_threads();
 }
 
+void set_progress_period(double seconds) { g_progress_period = std::chrono::duration<double>(seconds); }
+
 void set_log_level(const std::string& name) {
   if (name == "quiet") g_level = LogLevel::kQuiet;
   else if (name == "warn") g_level = LogLevel::kWarn;
@@ -223,23 +236,45 @@ void log(LogLevel level, const std::string& message) {
     std::cerr << g_tool << ": " << message << "\n";
 }
 
-Progress::Progress(std::string what, double total, std::chrono::seconds period)
-    : what_(std::move(what)), total_(total), period_(period), tty_(isatty(STDERR_FILENO) != 0) {
-  start_ = last_ = std::chrono::steady_clock::now();
+Progress::Progress(std::string what, double total, std::string unit)
+    : what_(std::move(what)),
+      total_(total),
+      unit_(std::move(unit)),
+      period_(g_progress_period),
+      tty_(isatty(STDERR_FILENO) != 0) {
+  start_ = last_ = step_start_ = std::chrono::steady_clock::now();
 }
 
 void Progress::update(double done, long long count) {
-  if (g_level < LogLevel::kInfo) return;
   const auto now = std::chrono::steady_clock::now();
-  const double elapsed = std::chrono::duration<double>(now - start_).count();
+  done_ = done;
+  count_ = count;
+  step_start_ = now;
+  print(now, false);
+}
+
+void Progress::tick() { print(std::chrono::steady_clock::now(), true); }
+
+void Progress::stage(std::string name) { stage_ = std::move(name); }
+
+void Progress::print(std::chrono::steady_clock::time_point now, bool within_step) {
+  if (g_level < LogLevel::kInfo) return;
   if (tty_ ? (now - last_) < std::chrono::milliseconds(200) : (now - last_) < period_) return;
   last_ = now;
-  const double rate = elapsed > 0 ? count / elapsed : 0.0;
-  const double frac = total_ > 0 ? done / total_ : 0.0;
+  const double elapsed = std::chrono::duration<double>(now - start_).count();
+  const double rate = elapsed > 0 ? count_ / elapsed : 0.0;
+  const double frac = total_ > 0 ? done_ / total_ : 0.0;
   const double left = frac > 0 ? elapsed * (1.0 - frac) / frac : 0.0;
-  char buf[256];
-  std::snprintf(buf, sizeof buf, "%s %.4g of %.4g (%.1f%%), %.2f increments/s, %.0f s left", what_.c_str(), done,
-                total_, 100.0 * frac, rate, left);
+  char buf[384];
+  int k = std::snprintf(buf, sizeof buf, "%s %.4g", what_.c_str(), done_);
+  if (total_ > 0) k += std::snprintf(buf + k, sizeof buf - k, " of %.4g (%.1f%%)", total_, 100.0 * frac);
+  if (!stage_.empty()) k += std::snprintf(buf + k, sizeof buf - k, " (%s)", stage_.c_str());
+  k += std::snprintf(buf + k, sizeof buf - k, ", %lld %s, %.3g/s, ", count_, unit_.c_str(), rate);
+  if (frac > 0) k += std::snprintf(buf + k, sizeof buf - k, "%.0f s left", left);
+  else k += std::snprintf(buf + k, sizeof buf - k, "%.0f s so far", elapsed);
+  const double step_s = std::chrono::duration<double>(now - step_start_).count();
+  if (within_step && step_s >= 1.0 && k > 0 && k < static_cast<int>(sizeof buf))
+    std::snprintf(buf + k, sizeof buf - k, " (the next one under way for %.0f s)", step_s);
   if (tty_) {
     std::cerr << "\r" << g_tool << ": " << buf << "   " << std::flush;
     printed_ = true;

@@ -55,6 +55,15 @@ std::optional<Mode> mode_from_string(std::string_view name) { return value_in(kM
 double default_pressure(int dim) { return paper_pressure(dim); }
 double default_stress_tolerance(double tolerance) { return std::max(1e-6, 0.1 * tolerance); }
 
+std::string_view to_string(Accuracy a) { return name_in(kAccuracyNames, a); }
+std::optional<Accuracy> accuracy_from_string(std::string_view name) { return value_in(kAccuracyNames, name); }
+
+void DeformOptions::apply(Accuracy a) {
+  increment = accuracy_preset(a).increment;
+  mechanics.tolerance = accuracy_preset(a).tolerance;
+  accuracy = a;
+}
+
 DeformOptions::DeformOptions() {
   // The engine's numerics as deform uses them by default (docs/deform.md, "Defaults").
   mechanics.tolerance = 1e-6;

@@ -69,6 +69,7 @@ nlohmann::json to_json(const DeformOptions& o, int dim) {
   j["strain"] = o.strain;
   j["pressure"] = o.pressure_for(dim);
   j["increment"] = o.increment;
+  j["accuracy"] = o.accuracy ? std::string(to_string(*o.accuracy)) : std::string("none");
   j["snapshot_every"] = o.snapshot_every;
   j["strict"] = o.strict;
   j["max_stalled"] = o.max_stalled;
@@ -110,6 +111,15 @@ bool same(const io::Parameter& a, const io::Parameter& b) {
   if (x && y && (!a.is_text() || !b.is_text())) return *x == *y;
   return a.text() == b.text();
 }
+// Two --equilibrate names that take the same path at the run's friction (auto is relaxation
+// with friction): a run written with the one resumes with the other.
+bool same_path(const io::Parameters& stored, const io::Parameters& now) {
+  const auto a = stored.find("equilibrate"), b = now.find("equilibrate"), mu = now.find("mu");
+  if (a == stored.end() || b == now.end() || mu == now.end() || !mu->second.number()) return false;
+  const auto ea = mechanics::equilibrate_from_string(a->second.text()),
+             eb = mechanics::equilibrate_from_string(b->second.text());
+  return ea && eb && relaxes_first(*ea, *mu->second.number()) == relaxes_first(*eb, *mu->second.number());
+}
 }  // namespace
 
 std::string options_mismatch(const io::Parameters& stored, const io::Parameters& now) {
@@ -126,6 +136,7 @@ std::string options_mismatch(const io::Parameters& stored, const io::Parameters&
       if (ch == '_') ch = '-';
     if (it == stored.end() && kBefore.count(k) && same(kBefore.at(k), v)) continue;
     if (it == stored.end()) return flag + ": not recorded in the file";
+    if (k == "equilibrate" && same_path(stored, now)) continue;
     if (!same(it->second, v)) return flag + ": file has " + it->second.text() + ", command line " + v.text();
   }
   return "";

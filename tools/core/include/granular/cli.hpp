@@ -42,6 +42,7 @@ struct CommonOptions {
   int threads = 0;  // 0 = all cores
   std::string log_level = "info";
   bool force = false;
+  double progress_every = 30.0;  // seconds between progress lines when stderr is not a terminal
 };
 
 enum class Want { kOut = 1, kSeed = 2, kThreads = 4 };
@@ -90,21 +91,36 @@ void set_log_level(const std::string& name);  // throws UsageError on an unknown
 LogLevel log_level();
 /// One log line `tool: message` on stderr if the level is enabled.
 void log(LogLevel level, const std::string& message);
+/// Seconds between progress lines when stderr is not a terminal (--progress-every).
+void set_progress_period(double seconds);
 
 /// Progress of a long run: a live line on a terminal, a line every `period` otherwise.
 class Progress {
  public:
-  Progress(std::string what, double total, std::chrono::seconds period = std::chrono::seconds(30));
+  /// `what` names the run and the unit of total (total <= 0: no known end, no time left shown);
+  /// `unit` names what update()'s count counts.
+  /// Lines come every --progress-every seconds (set_progress_period) when stderr is not a terminal.
+  Progress(std::string what, double total, std::string unit = "steps");
   /// Report that `done` (in the units of total) is reached after `count` steps.
   void update(double done, long long count);
+  /// Within a long step: the same line, when due, saying how long the current step has run.
+  void tick();
+  /// Name the stage the run is in (shown before the numbers; empty: none).
+  void stage(std::string name);
   void finish();
 
  private:
+  void print(std::chrono::steady_clock::time_point now, bool within_step);
+
   std::string what_;
   double total_;
-  std::chrono::seconds period_;
+  std::string unit_;
+  std::chrono::duration<double> period_;
   bool tty_;
-  std::chrono::steady_clock::time_point start_, last_;
+  std::chrono::steady_clock::time_point start_, last_, step_start_;
+  double done_ = 0.0;
+  long long count_ = 0;
+  std::string stage_;
   bool printed_ = false;
 };
 

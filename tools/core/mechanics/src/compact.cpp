@@ -115,6 +115,7 @@ struct Compactor {
     c.solver_iterations = ir.solver_iterations;
     c.converged = ir.converged;
     r.history.push_back(c);
+    if (o.on_record) o.on_record(c);
     return m;
   }
   std::string describe(const Measures<D>& m) const {
@@ -475,6 +476,7 @@ struct Compactor {
 }  // namespace
 
 double default_compact_pressure(int dim) { return paper_pressure(dim); }
+double close_packing_fraction(int dim) { return dim == 2 ? M_PI / std::sqrt(12.0) : M_PI / std::sqrt(18.0); }
 
 template <int D>
 CompactResult<D> run_compact(const CompactOptions& options, State<D>& state, const CompactCheckpoint<D>& checkpoint,

@@ -169,6 +169,7 @@ FireOutcome fire_relax(Context<D>& ctx, const FireParams& prm) {
   auto len_of = [&](long b) { return end_of(b) * ND - lo_of(b); };
   Eigen::VectorXd& g = w.loop.g;
   for (; step < prm.max_steps; ++step) {
+    if ((step & 63) == 0) heartbeat();
     const Eigen::VectorXd ge = ctx.stress_residual();
     const double fs = ctx.force_scale();
     double rmax = 0.0, P = 0.0;  // the residual norm (x fs) and the power g . v

@@ -59,6 +59,7 @@ SubResult run(Context<D>& ctx) {
   int it_limit = np.max_iterations, relax_rounds = 0;
   const bool restart_history = w.scene.frictional && o.history == TangentialHistory::kPerIteration;
   for (int it = 0;; ++it) {
+    heartbeat();
     w.net.ensure_list(s);
     ctx.template evaluate<ND>();
     ge = ctx.stress_residual();

@@ -28,6 +28,7 @@
 #include <utility>
 #include <vector>
 
+#include "granular/deform/accuracy.hpp"
 #include "granular/mechanics/quasistatic.hpp"
 #include "granular/state.hpp"
 
@@ -62,12 +63,15 @@ double default_pressure(int dim);
 /// of 75 s (held at 1e-6) with curves as close to the reference (docs/deform.md, "Defaults").
 double default_stress_tolerance(double tolerance);
 
-/// Options of a deform run. Defaults in this one place (docs/deform.md says why).
+/// Options of a deform run. Defaults in this one place (docs/deform.md says why). The increment
+/// and tolerance default to the converged limit the tests use (1e-4 at 1e-6); the tool applies
+/// --accuracy (accuracy.hpp; standard unless asked) and then any explicit --increment / --tolerance.
 struct DeformOptions {
   Mode mode = Mode::kTriaxial;
   double strain = 0.10;              // total control strain (gamma, or axial compression)
   std::optional<double> pressure;    // P; default_pressure(dim) when not given
   double increment = 1e-4;           // control strain per increment (the engine sub-steps it if needed)
+  std::optional<Accuracy> accuracy;  // the preset the increment and tolerance came from (none: set by hand)
   int snapshot_every = 100;          // a snapshot (frame) every K increments, plus initial and final
   bool strict = false;               // stop at the first increment that does not converge
   int max_stalled = 3;               // consecutive increments with no progress at all before giving up
@@ -80,9 +84,14 @@ struct DeformOptions {
   // default_stress_tolerance(tolerance), so a loose force balance is not paid for by FIRE steps
   // that only move the cell (docs/deform.md, "Defaults"). Overrides mechanics.stress_tolerance.
   std::optional<double> stress_tolerance;
-  Equilibrate equilibrate = Equilibrate::kAuto;  // sets mechanics.relaxation_first in run_deform
+  // How each increment reaches equilibrium (sets mechanics.relaxation_first). Relaxation first with
+  // and without friction: frictionless triaxial tests take 6-12x less CPU than by Newton at the same
+  // curves (docs/deform.md, "Relaxation first"); auto is the older choice, Newton without friction.
+  Equilibrate equilibrate = Equilibrate::kRelaxation;
 
   DeformOptions();
+  /// Set the increment and the force tolerance of a preset (and remember which).
+  void apply(Accuracy a);
   /// Checked once; throws std::invalid_argument naming the option and its bad value.
   void validate() const;
   /// The confining pressure used in dimension dim.

@@ -30,6 +30,20 @@
 
 namespace granular::mechanics {
 
+/// One record of the compaction history.
+struct CompactRecord {
+  std::string stage;  // "approach", "equilibrate", "shear", "final"
+  long long increment = 0;
+  double phi = 0.0;
+  double pressure = 0.0;
+  double z = 0.0;
+  double z_nonrattler = 0.0;
+  int rattlers = 0;
+  int iterations = 0;  // Newton iterations of this increment
+  long long solver_iterations = 0;
+  bool converged = false;
+};
+
 /// Options of the compaction (tool `compact`).
 struct CompactOptions {
   double phi_target = 0.6;                // wanted solid fraction
@@ -64,8 +78,9 @@ struct CompactOptions {
   // mu 0.15: 0.14 s against 10.5 s Newton first, and looser, phi 0.572 against 0.589: the friction
   // law integrated along the relaxation path, as in DEM) or is Newton's (newton, the paper's loop).
   Equilibrate equilibrate = Equilibrate::kAuto;
-  std::function<void(const std::string&)> log;  // progress lines (nullptr = silent)
-  bool debug = false;                           // also log every increment
+  std::function<void(const std::string&)> log;          // progress lines (nullptr = silent)
+  std::function<void(const CompactRecord&)> on_record;  // each history record as it is made (may be empty)
+  bool debug = false;                                   // also log every increment
   // Checkpoints (run_compact's `checkpoint`): every this many FIRE steps within a relaxation, and at
   // the first safe point after this much work (FIRE steps + Newton iterations) otherwise; 0: none.
   // A relaxation is then done in chunks of this many steps (each starts FIRE from rest), and at
@@ -103,20 +118,6 @@ struct CompactCursor {
   int since_best = 0;               // cycles: cycles without progress
   double best_phi = 0.0;            // cycles: densest solid fraction so far
   long long records = 0;            // history records so far (the next one's increment index - 1)
-};
-
-/// One record of the compaction history.
-struct CompactRecord {
-  std::string stage;  // "approach", "equilibrate", "shear", "final"
-  long long increment = 0;
-  double phi = 0.0;
-  double pressure = 0.0;
-  double z = 0.0;
-  double z_nonrattler = 0.0;
-  int rattlers = 0;
-  int iterations = 0;  // Newton iterations of this increment
-  long long solver_iterations = 0;
-  bool converged = false;
 };
 
 /// Outcome of run_compact.
@@ -171,5 +172,9 @@ CompactResult<D> run_compact(const CompactOptions& options, State<D>& state,
 
 /// The pressure when none is given: the paper's (paper_pressure.hpp).
 double default_compact_pressure(int dim);
+
+/// The densest packing of equal disks (pi / sqrt 12) or spheres (pi / sqrt 18): the cap of an
+/// approach to jamming that has no target solid fraction.
+double close_packing_fraction(int dim);
 
 }  // namespace granular::mechanics
