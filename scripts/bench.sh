@@ -25,6 +25,7 @@ rm -rf "$tmp"
 # Benchmarks of the other parts register themselves here (one script each, same conventions):
 #   bench/conditioning.sh      conditioning of K near jamming, solver iterations against Z' - 2D
 #   bench/deform_tradeoff.sh   deform increments: speed vs accuracy
+#   bench/deform_presets.sh    deform --accuracy presets on the front, frictionless relaxation against Newton
 #   bench/scaling_compact.sh   compaction time / memory vs N and solver, fitted exponents
 #   bench/scaling_triaxial.sh  triaxial time per increment vs N, fitted exponents, 2 threads
 #   bench/yade_compare.sh      compaction against YADE, speed ratio (installs yade if missing)

@@ -29,7 +29,7 @@ def command(name, inputs):
         return [i, "--seed", 4], [i]
     if name == "compact":
         i = inputs.loose(2)
-        return [i, "--phi", 0.80, "--log-level", "warn"], [i]
+        return [i, "--phi", 0.80, "--log-level", "quiet"], [i]  # below jamming: quick (its warning silenced)
     if name == "deform":
         i = inputs.dense(2)
         return [i, "--mode", "simple-shear", "--strain", 0.002, "--increment", 1e-3, "--threads", 1,
