@@ -141,6 +141,7 @@ void expect_lattice(const State<D>& lattice, double kappa, const Eigen::MatrixXd
   EXPECT_EQ(md.rattlers_excluded, 0) << what;
   EXPECT_LT(md.solve_residual, 1e-12) << what;
   EXPECT_LT(md.force_residual, 1e-10) << what;
+  EXPECT_EQ(md.excluded_force, 0.0) << what;
 }
 
 constexpr double kDelta = 0.02;
@@ -296,6 +297,7 @@ void linear_response(int n, double P, double mu_prep, std::uint64_t seed) {
   EXPECT_EQ(md.symmetric, !frictional) << "the stored tangential forces make K non-symmetric";
   EXPECT_LT(md.solve_residual, 1e-12);
   EXPECT_LT(md.force_residual, 1e-9);
+  EXPECT_LT(md.excluded_force, 1e-3) << "the rattlers of these packings carry nothing";
   int changes = 0;
   Eigen::VectorXd u(m);
   for (int c = 0; c < m; ++c) u[c] = std::sin(1.0 + 2.0 * c);  // a mixed direction
@@ -476,6 +478,11 @@ TEST(ModuliNetwork, RattlersAndFloatingClustersAreLeftOut) {
     EXPECT_EQ(md.rattlers_excluded, kappa > 0.0 ? 3 : 6);
     EXPECT_EQ(md.floating_excluded, kappa > 0.0 ? 3 : 0);
     EXPECT_EQ(md.contacts_used, 6 * 32);
+    // The dimer's contact (overlap 0.02, as the crystal's) is the largest force left out; the mean
+    // is over the crystal's 192 contacts, the dimer's and the triangle's three (overlap 0.01).
+    const double mean = (193 * 0.02 + 3 * 0.01) / 196;
+    EXPECT_NEAR(md.excluded_force, 0.02 / mean, 1e-9);
+    EXPECT_NEAR(md.force_residual, 0.02 / mean, 1e-9) << "the dimer pushes itself apart";
     const double kt = kappa;
     const auto want =
         cubic<3>(s2 * (1.0 + kt) / L - 1.5 * p, (1.0 - kt) / (s2 * L) + 0.25 * p, (1.0 + kt) / (s2 * L) - 0.75 * p);

@@ -144,15 +144,6 @@ void compute(const State<D>& net_state, const MechanicsOptions& options, engine:
   out.contacts_used = w.loop.n_active;
   out.unknowns = rows;
   out.symmetric = !w.assembly.nonsymmetric;
-  double worst = 0.0;
-  for (int i = 0; i < n; ++i) {
-    worst = std::max(worst, w.loop.g.template segment<D>(static_cast<long>(i) * ND).norm());
-    if constexpr (ND > D)
-      worst = std::max(worst,
-                       w.loop.g.template segment<ND - D>(static_cast<long>(i) * ND + D).norm() / net_state.radius[i]);
-  }
-  out.force_residual = w.loop.mean_fn > 0.0 ? worst / w.loop.mean_fn : 0.0;
-
   const std::vector<int> pinned = pinned_particles<D>(n, w.net);
   std::vector<std::uint8_t> pinned_dof(rows, 0);
   for (int i : pinned)
@@ -245,6 +236,14 @@ Moduli<D> elastic_moduli(const State<D>& state, const MechanicsOptions& options,
   for (int i = 0; i < n; ++i) keep[i] = !cl.rattler[i] && !cl.floating[i];
   out.rattlers_excluded = cl.rattlers;
   out.floating_excluded = cl.floating_particles;
+  const Measures<D> ms = measure(state, options);
+  double excluded = 0.0;
+  for (const auto& c : state.contacts)
+    if (!keep[c.i] || !keep[c.j]) excluded = std::max(excluded, c.normal_force);
+  if (ms.mean_normal_force > 0.0) {
+    out.force_residual = std::max(ms.max_force_residual, ms.max_torque_residual) / ms.mean_normal_force;
+    out.excluded_force = excluded / ms.mean_normal_force;
+  }
   const State<D> net_state = network_of(state, keep, frictional);
   out.particles_used = net_state.size();
   if (out.particles_used > 0) {

@@ -36,7 +36,9 @@
 // the state records as sliding (the moduli of the elastic network, what an infinitesimal probe
 // sees when no contact slips). The stored tangential forces are kept as the pre-stress.
 // The state must be balanced and its contacts current (advance, a relaxation, refresh_contacts):
-// force_residual says how well it is.
+// force_residual says how well it is. A rattler by the rule may still carry force (held by three
+// nearly coplanar contacts and a fourth in the smoothed-touch zone, which the rule does not count):
+// excluded_force says how much the network's balance lost with it.
 //
 // Zero modes. Each connected group of the network has D rigid translations, which K_xe and K_ex
 // are orthogonal to: one particle of each group is pinned, which removes them exactly. Any other
@@ -100,7 +102,8 @@ struct Moduli {
   int contacts_used = 0;        // active contacts of the network (force > 0)
   long unknowns = 0;            // rows of K (particles_used x unknowns per particle)
   int zero_modes_pinned = 0;    // D per connected group of the network
-  double force_residual = 0.0;  // max |net force| (and torque / R) over the network / mean contact force
+  double force_residual = 0.0;  // the state's balance: max |net force| (torque / R) / mean contact force
+  double excluded_force = 0.0;  // largest normal force on a contact left out / mean contact force
   double solve_residual = 0.0;  // max over the modes of |K y - K_xe| / |K_xe| (unshifted K)
   double shift = 0.0;           // absolute diagonal shift of the factorised matrix
   bool symmetric = true;        // K symmetric (false: LU; the tangential pre-stress)
