@@ -20,6 +20,7 @@ bench/results/deform_tradeoff.csv's grid when present).
 import argparse
 import csv
 import pathlib
+import signal
 import sys
 
 import h5py
@@ -36,9 +37,11 @@ FULL = {
     1000: dict(seeds=[1, 2, 3, 4, 5, 6], strain=0.10, extra=[]),
 }
 QUICK = {48: dict(seeds=[1, 2, 3], strain=0.03, extra=[])}
-# Frictionless: relaxation against Newton (size: seeds, strain, modes).
+# Frictionless: relaxation against Newton (size: seeds, strain); each run capped at CAP CPU seconds
+# (Newton at 1000 spheres is; the table then gives its CPU as a lower bound, to the strain reached).
 FRICTIONLESS = {48: ([1, 2, 3], 0.05), 1000: ([1], 0.004)}
 FRICTIONLESS_QUICK = {48: ([1], 0.01)}
+CAP = 300
 
 
 def curves(path):
@@ -49,10 +52,13 @@ def curves(path):
             o["converged/value"][()]
 
 
-def deform(bin_dir, inp, out, strain, mu, setting, mode, log, equilibrate=None):
-    """One run; setting is a preset name or INCREMENT/TOLERANCE. Cached in out (+ .cpu)."""
+def deform(bin_dir, inp, out, strain, mu, setting, mode, log, equilibrate=None, cap=None):
+    """One run; setting is a preset name or INCREMENT/TOLERANCE. Cached in out (+ .cpu). cap: CPU
+    seconds after which the run is stopped (its snapshots kept: one per increment then); returns
+    (CPU seconds, curves, capped)."""
+    every = 1 if cap else 10 ** 6
     cmd = [bin_dir / "deform", inp, "--mode", mode, "--strain", strain, "--mu", mu, "--pressure", PRESSURE,
-           "--threads", 1, "--snapshot-every", 10 ** 6, "--log-level", "warn", "--out", out, "--force"]
+           "--threads", 1, "--snapshot-every", every, "--log-level", "warn", "--out", out, "--force"]
     if "/" in setting:
         inc, tol = setting.split("/")
         cmd += ["--increment", inc, "--tolerance", tol]
@@ -62,14 +68,18 @@ def deform(bin_dir, inp, out, strain, mu, setting, mode, log, equilibrate=None):
         cmd += ["--equilibrate", equilibrate]
     side = out.with_suffix(".cpu")
     key = " ".join(map(str, cmd)) + f" @{(bin_dir / 'deform').stat().st_mtime_ns}"
-    if out.exists() and side.exists() and side.read_text().split("\n", 1)[1] == key:
-        cpu = float(side.read_text().split("\n", 1)[0])
+    cached = side.read_text().split("\n", 2) if side.exists() else []
+    if len(cached) == 2:  # CPU and command only: a run that was never capped
+        cached = [cached[0], "0", cached[1]]
+    if out.exists() and len(cached) == 3 and cached[2] == key:
+        cpu, capped = float(cached[0]), cached[1] == "1"
     else:
-        p, _, cpu = sh(cmd, log)
-        if p.returncode != 0:
+        p, _, cpu = sh(cmd, log, cpu_cap=cap)
+        capped = p.returncode in (-signal.SIGXCPU, -signal.SIGKILL) and out.exists()
+        if p.returncode != 0 and not capped:
             sys.exit(f"deform failed: {' '.join(map(str, cmd))}\n{p.stderr}")
-        side.write_text(f"{cpu}\n{key}")
-    return cpu, curves(out)
+        side.write_text(f"{cpu}\n{int(capped)}\n{key}")
+    return cpu, curves(out), capped
 
 
 def on_grid(x, c):
@@ -88,7 +98,7 @@ def preset_rows(bin_dir, work, sizes, grid, log):
             cpu, qs, es, zs, nc = [], [], [], [], 0
             for s in g["seeds"]:
                 out = work / f"preset_{n}_{s}_{setting.replace('/', '_')}.h5"
-                c, cur = deform(bin_dir, inputs[s], out, g["strain"], 0.5, setting, "triaxial", log)
+                c, cur, _ = deform(bin_dir, inputs[s], out, g["strain"], 0.5, setting, "triaxial", log)
                 q, e, z, k = on_grid(x, cur)
                 cpu.append(c)
                 qs.append(q)
@@ -113,7 +123,7 @@ def preset_rows(bin_dir, work, sizes, grid, log):
     return rows
 
 
-def frictionless_rows(bin_dir, work, table, log):
+def frictionless_rows(bin_dir, work, table, log, cap=CAP):
     rows = []
     for n, (seeds, strain) in table.items():
         x = np.linspace(0.0, strain, 101)
@@ -121,19 +131,24 @@ def frictionless_rows(bin_dir, work, table, log):
         for mode in ("triaxial", "simple-shear"):
             res = {}
             for way in ("relaxation", "newton"):
-                cpu, qs = [], []
+                cpu, qs, reached, capped = [], [], [], 0
                 for s in seeds:
                     out = work / f"frictionless_{n}_{s}_{mode}_{way}.h5"
-                    c, cur = deform(bin_dir, inputs[s], out, strain, 0.0, "standard", mode, log, way)
+                    c, cur, k = deform(bin_dir, inputs[s], out, strain, 0.0, "standard", mode, log, way, cap=cap)
                     cpu.append(c)
                     qs.append(on_grid(x, cur)[0])
-                res[way] = (float(np.mean(cpu)), np.array(qs))
-                print(f"frictionless n={n} {mode} {way}: {np.mean(cpu):.1f} s CPU", flush=True)
-            diff = float(np.sqrt(np.mean((res["relaxation"][1].mean(0) - res["newton"][1].mean(0)) ** 2)))
+                    reached.append(float(cur[0][-1]))
+                    capped += k
+                res[way] = (float(np.mean(cpu)), np.array(qs), min(reached), capped)
+                print(f"frictionless n={n} {mode} {way}: {np.mean(cpu):.1f} s CPU to strain {min(reached):.4g}"
+                      f"{f' ({capped} capped at {cap} s)' if capped else ''}", flush=True)
+            upto = min(res["relaxation"][2], res["newton"][2])
+            ok = x <= upto + 1e-12
+            diff = float(np.sqrt(np.mean((res["relaxation"][1].mean(0)[ok] - res["newton"][1].mean(0)[ok]) ** 2)))
             for way in ("relaxation", "newton"):
                 rows.append(dict(table="frictionless", n=n, packings=len(seeds), mu=0.0, mode=mode, strain=strain,
-                                 setting="standard", equilibrate=way, cpu_s=res[way][0],
-                                 rms_ratio=diff if way == "relaxation" else 0.0,
+                                 setting="standard", equilibrate=way, cpu_s=res[way][0], strain_reached=res[way][2],
+                                 capped=res[way][3], rms_ratio=diff if way == "relaxation" else 0.0,
                                  speedup=res["newton"][0] / res[way][0]))
     return rows
 

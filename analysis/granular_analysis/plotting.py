@@ -561,9 +561,17 @@ def scene_caption(ds: xr.Dataset, dims: list[str]) -> str:
     rs = sorted(set(reals.values()))
     ens = f"{'/'.join(map(str, rs))} realization{'s' if max(rs) > 1 else ''} per curve"
     return (f"{MODE_TEXT.get(first['mode'], first['mode'])}, p R/k_n = {first['pressure']:g}, "
-            + ", ".join(parts) + f", strain increment {first['increment']:g}; {ens} ({a.get('profile')} profile); "
+            + ", ".join(parts) + f", {accuracy_text(first)}; {ens} ({a.get('profile')} profile); "
             "line = ensemble mean, band = +-1 s.d. over realizations, thin lines = realizations. "
             + run_notes(ds, dims) + synthetic_note(a))
+
+
+def accuracy_text(params: dict) -> str:
+    """The deform setting of a case: its --accuracy preset, increment and force tolerance."""
+    acc = params.get("accuracy")
+    tol = params.get("tolerance")
+    setting = f"strain increment {params['increment']:g}" + (f", tolerance {tol:g}" if tol is not None else "")
+    return f"deform --accuracy {acc} ({setting})" if acc else setting
 
 
 def mechanics_figure(snakemake, number, var: str, dims: list[str], title: str, finding_fn,

@@ -134,12 +134,12 @@ def test_run_file_layout(tmp, dense):
 
 def test_stress_tolerance_default_follows_the_force_tolerance(tmp, dense):
     """The lateral stress of a triaxial test is held to --stress-tolerance, by default
-    max(1e-6, tolerance / 10) (with the standard preset's tolerance 5e-2 when none is given); checked on
+    max(1e-6, tolerance / 10) (with the standard preset's tolerance 2e-2 when none is given); checked on
     the stored stress tensor, not on the engine's own residual."""
     triax = ["--mode", "triaxial", "--mu", "0.3", "--log-level", "warn", "--threads", "1", "--increment", "5e-4",
              "--strain", "0.003"]
     for extra, expected in ((["--tolerance", "1e-2"], 1e-3), (["--tolerance", "1e-2", "--stress-tolerance", "1e-5"], 1e-5),
-                            (["--tolerance", "1e-6"], 1e-6), ([], 5e-3)):
+                            (["--tolerance", "1e-6"], 1e-6), ([], 2e-3)):
         out = tmp / f"triax-{expected:g}.h5"
         run("deform", dense, *triax, *extra, "--out", out)
         with h5py.File(out) as f:
@@ -246,14 +246,14 @@ def test_the_snapshot_interval_does_not_change_the_run(tmp):
 
 
 def test_defaults_are_the_standard_preset_and_relax_without_friction(tmp, dense):
-    """deform's defaults: --accuracy standard (increment 4e-4, tolerance 5e-2) and, with and without
+    """deform's defaults: --accuracy standard (increment 4e-4, tolerance 2e-2) and, with and without
     friction, increments equilibrated by relaxation first (FIRE steps in every converged increment);
     an explicit --increment overrides the preset's and the file says the setting was by hand."""
     run("deform", dense, "--mode", "triaxial", "--mu", "0", "--strain", "0.002", "--threads", "1", "--out", tmp / "a.h5")
     with h5py.File(tmp / "a.h5") as f:
         a = f["parameters"].attrs
         assert str(a["equilibrate"]) == "relaxation"
-        assert float(a["increment"]) == 4e-4 and float(a["tolerance"]) == 5e-2
+        assert float(a["increment"]) == 4e-4 and float(a["tolerance"]) == 2e-2
         resolved = json.loads(f["parameters/provenance"].attrs["options"])
         assert resolved["deform"]["accuracy"] == "standard"
     obs = observables(tmp / "a.h5")

@@ -304,7 +304,7 @@ def build(config: dict) -> Plan:
 
 # deform's accuracy presets (tools/core/deform/include/granular/deform/accuracy.hpp; a test holds the
 # two equal): increment and force tolerance.
-ACCURACY_PRESETS = {"draft": (1e-3, 1e-1), "standard": (4e-4, 5e-2), "reference": (1e-4, 1e-2)}
+ACCURACY_PRESETS = {"draft": (1e-3, 1e-1), "standard": (4e-4, 2e-2), "reference": (1e-4, 1e-2)}
 
 
 def optional_float(v):

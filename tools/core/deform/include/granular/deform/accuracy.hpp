@@ -35,7 +35,7 @@ constexpr AccuracyPreset accuracy_preset(Accuracy a) {
     case Accuracy::kDraft:
       return {1e-3, 1e-1};
     case Accuracy::kStandard:
-      return {4e-4, 5e-2};
+      return {4e-4, 2e-2};
     case Accuracy::kReference:
       return {1e-4, 1e-2};
   }
