@@ -171,7 +171,8 @@ def plot(rows, path):
 
     pr = [r for r in rows if r["table"] == "preset"]
     sizes = sorted({r["n"] for r in pr})
-    fig, axes = plt.subplots(1, 2 * len(sizes), figsize=(5.2 * 2 * len(sizes), 4.4), squeeze=False)
+    curves = (("ratio", "stress ratio q/p"), ("ev", "volumetric strain ε_v"), ("z", "coordination Z"))
+    fig, axes = plt.subplots(len(sizes), 3, figsize=(15, 4.3 * len(sizes)), squeeze=False)
     grid = []
     tradeoff = RESULTS / "deform_tradeoff.csv"
     if tradeoff.exists():
@@ -179,10 +180,10 @@ def plot(rows, path):
             grid = [r for r in csv.DictReader(f) if r["reference"] == "0"]
     for k, n in enumerate(sizes):
         rs = [r for r in pr if r["n"] == n]
-        for j, (key, label) in enumerate((("ratio", "stress ratio q/p"), ("ev", "volumetric strain ε_v"))):
-            ax = axes[0][2 * k + j]
+        for j, (key, label) in enumerate(curves):
+            ax = axes[k][j]
             g = [r for r in grid if int(r["n"]) == n and r["solver"] == "cholmod"]
-            if g:
+            if g and key != "z":  # the grid has no Z column
                 ax.scatter([float(r["cpu_s"]) for r in g], [float(r[f"err_{'ratio' if key == 'ratio' else 'ev'}_rms"])
                                                           for r in g],
                            s=12, color="0.7", label="grid (deform_tradeoff.csv; its own reference)")
