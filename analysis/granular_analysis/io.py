@@ -11,7 +11,7 @@ additions (docs/file-format.md):
   /particles/trajectory/<field>/{step,time,value[T][N]}        per-particle fields ("potential")
   /connectivity/contacts/{offset[T+1],step[T],time[T],i[M],j[M],shift[M][D],normal_force[M],
                           tangential_force[M][D],sliding[M],<field>[M]}
-  /observables/<name>/{step,time,value[T...]}
+  /observables/<name>/{step,time,value[T...]}   each series with its own steps
   /tables/<name>/<column>
   /parameters (attrs), /parameters/provenance (attrs)
   frame t's contacts are rows offset[t]..offset[t+1]; branch vector l = x_j + shift.H - x_i.
@@ -29,12 +29,14 @@ Dataset conventions of `load`'s Dataset
 dims      frame (snapshots), particle, axis (x, y[, z]), cell_vector (a, b[, c]), rot (rotation
           components), contact (all frames' contacts concatenated; `contact_frame` says which),
           row (one row per observable sample; observables sharing their `step` share `row`),
-          <table>_row for tables.
+          moduli_row (the elastic moduli, MODULI_OBSERVABLES: one row per frame, their own
+          steps `moduli_step`, never `row`), <table>_row for tables.
 variables edges[frame, cell_vector, axis], position[frame, particle, axis], radius[particle],
           rotation[frame, particle, rot], <particle field>[frame, particle];
           contact_i, contact_j, contact_shift[contact, axis], normal_force, tangential_force
           [contact, axis], sliding, <contact field> (prefixed `contact_`), contact_frame;
-          observables by name: scalar [row] or tensor [row, axis, axis2];
+          observables by name: scalar [row] or tensor [row, axis, axis2]; the stiffness
+          tensors [moduli_row, axis, axis2, axis3, axis4];
           tables as <table>_<column> over <table>_row.
 attrs     kind, schema, complete, dim, provenance_* (tool, version, git_describe,
           command_line, options, parents, parent_provenance), param_<key> for /parameters.
@@ -121,6 +123,17 @@ OBSERVABLE_ALIASES: dict[str, tuple[str, ...]] = {
     "conducting_contacts": ("conducting_contacts",),
     "spanning_particles": ("spanning_particles", "spanning_cluster_particles"),
 }
+
+
+# The elastic moduli (`compact --moduli`, `deform --moduli`; the C++ names in
+# tools/core/compact/include/granular/compact/moduli_series.hpp): one row per trajectory frame, with
+# the frame's step and time, so not on the `row` of the per-increment observables. Units: the file's
+# parameter moduli_unit (k_n/R).
+MODULI_OBSERVABLES = ("stiffness_tensor", "affine_stiffness_tensor", "bulk_modulus", "shear_modulus",
+                      "affine_bulk_modulus", "affine_shear_modulus", "moduli_pressure", "moduli_min_eigenvalue",
+                      "moduli_asymmetry", "moduli_force_residual", "moduli_excluded_force", "moduli_solve_residual",
+                      "moduli_particles", "moduli_contacts")
+MODULI_TENSORS = ("stiffness_tensor", "affine_stiffness_tensor")
 
 
 class LayoutError(ValueError):
@@ -243,10 +256,14 @@ def load(path: str | os.PathLike, require_complete: bool = True) -> xr.Dataset:
 
 
 def _read_observables(g: h5py.Group, data: dict, coords: dict) -> None:
-    """Observables sharing their `step` array share the `row` dimension; others get their own."""
+    """Observables sharing their `step` array share the `row` dimension; others get their own. The
+    moduli (MODULI_OBSERVABLES) are on `moduli_row`, so that they never decide what `row` is."""
     shared_step = None
     for name, og in g.items():
         if not isinstance(og, h5py.Group) or "value" not in og:
+            continue
+        if name in MODULI_OBSERVABLES:
+            _read_moduli(name, og, data, coords)
             continue
         step, time, value = _series(og)
         if shared_step is None:
@@ -263,6 +280,22 @@ def _read_observables(g: h5py.Group, data: dict, coords: dict) -> None:
         if value.dtype.kind in "iub":
             value = value.astype(np.int64 if value.dtype.kind != "b" else np.uint8)
         data[name] = ((rdim,) + extra, value)
+
+
+def _read_moduli(name: str, og: h5py.Group, data: dict, coords: dict) -> None:
+    step, time, value = _series(og)
+    if "moduli_step" not in coords:
+        coords["moduli_step"] = ("moduli_row", step)
+        coords["moduli_time"] = ("moduli_row", time)
+    elif not np.array_equal(coords["moduli_step"][1], step):
+        raise LayoutError(f"{og.file.filename}: moduli series {name} has other steps than the others")
+    if name in MODULI_TENSORS:
+        for k in (3, 4):
+            coords.setdefault(f"axis{k}", coords.get("axis", list(AXES[: value.shape[-1]])))
+        extra = ("axis", "axis2", "axis3", "axis4")
+    else:
+        extra = ()
+    data[name] = (("moduli_row",) + extra, value.astype(float))
 
 
 def observable(ds: xr.Dataset, name: str) -> xr.DataArray:

@@ -48,16 +48,26 @@ def observables(path):
                 for name in f["observables"]}
 
 
+# deform --moduli: one row per snapshot, at the frames' steps (docs/file-format.md, "Elastic moduli")
+MODULI = {"stiffness_tensor", "affine_stiffness_tensor", "bulk_modulus", "shear_modulus", "affine_bulk_modulus",
+          "affine_shear_modulus", "moduli_pressure", "moduli_min_eigenvalue", "moduli_asymmetry",
+          "moduli_force_residual", "moduli_excluded_force", "moduli_solve_residual", "moduli_particles",
+          "moduli_contacts"}
+
+
 def check_consistent(path):
-    """A run file, complete or a checkpoint: readable, every series the same rows, no duplicate."""
+    """A run file, complete or a checkpoint: readable, every per-increment series the same rows, no
+    duplicate; the moduli series (if any) one row per frame."""
     with h5py.File(path) as f:
         assert f.attrs["granular_kind"] == "run"
         assert int(f.attrs["complete"]) in (0, 1)
-        rows = {name: f[f"observables/{name}/step"].shape[0] for name in f["observables"]}
+        rows = {name: f[f"observables/{name}/step"].shape[0] for name in f["observables"] if name not in MODULI}
         assert len(set(rows.values())) == 1, rows
         steps = f["observables/pressure/step"][()]
         assert np.all(np.diff(steps) == 1) and steps[0] == 0, steps
         frames = f["particles/trajectory/position/step"][()]
+        for name in MODULI & set(f["observables"]):
+            assert np.array_equal(f[f"observables/{name}/step"][()], frames), name
         assert np.all(np.diff(frames) > 0), frames
         assert frames[-1] == steps[-1]  # the checkpoint ends at its last snapshot
         for name in f["observables"]:

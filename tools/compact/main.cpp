@@ -8,10 +8,12 @@
 
 #include "granular/cli.hpp"
 #include "granular/compact/compact_file.hpp"
+#include "granular/compact/moduli_series.hpp"
 #include "granular/parameter_codec.hpp"
 #include "granular/mechanics/diagnostics.hpp"
 #include "granular/mechanics/options_record.hpp"
 #include "granular/mechanics/compact.hpp"
+#include "granular/mechanics/moduli.hpp"
 #include "granular/name_table.hpp"
 
 using namespace granular;
@@ -39,7 +41,30 @@ struct Run {
   fs::path out;
   bool force = false;
   bool strict = false;  // a result that does not carry P is a failure (exit 1, the state still written)
+  bool moduli = false;  // the elastic moduli of the final state into the output
 };
+
+// The moduli of the final state, in the series deform writes at its snapshots (moduli_series.hpp):
+// one row, with the step and time of the file's one frame. A failure leaves the state written without
+// them, and the run failed.
+template <int D>
+void add_moduli(io::FileModel& m, const State<D>& s, const mech::MechanicsOptions& options, std::string& failure) {
+  try {
+    mech::Workspace<D> ws;
+    const mech::Moduli<D> mod = mech::elastic_moduli(s, options, ws);
+    moduli_series::add_row<D>(m, mod, s.step, s.time);
+    cli::log(cli::LogLevel::kInfo,
+             "moduli (" + std::string(moduli_series::kUnit) + "): B = " + num(mod.bulk_modulus) +
+                 ", G = " + num(mod.shear_modulus) +
+                 ", G/B = " + num(mod.bulk_modulus != 0.0 ? mod.shear_modulus / mod.bulk_modulus : 0.0) + " (affine " +
+                 num(mod.affine_bulk_modulus) + ", " + num(mod.affine_shear_modulus) + "), network " +
+                 std::to_string(mod.particles_used) + "/" + std::to_string(s.size()) + " particles, force residual " +
+                 num(mod.force_residual) + ", largest force left out " + num(mod.excluded_force) + ", " +
+                 num(mod.total_seconds) + " s");
+  } catch (const std::runtime_error& e) {
+    failure = std::string("--moduli: ") + e.what();
+  }
+}
 
 template <int D>
 io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const Run& run, std::string& failure) {
@@ -111,6 +136,7 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
      << " increments, " << num(r.seconds) << " s";
   if (!r.note.empty()) os << "; " << r.note;
   cli::log(cli::LogLevel::kInfo, os.str());
+  if (run.moduli) add_moduli(m, s, opt.mechanics, failure);
   // The state is kept (hours of compaction are not thrown away) but the run failed: an unattended
   // sweep must not take an unbalanced packing for a result (docs/robustness.md, finding 10).
   if (!r.jammed) {
@@ -131,6 +157,7 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
   } else {
     m.parameters["status"] = "done";
   }
+  if (!failure.empty() && m.parameters["status"] == "done") m.parameters["status"] = "failed: " + failure;
   return m;
 }
 
@@ -185,6 +212,10 @@ int main(int argc, char** argv) {
                    "memory access at large N; changes the round-off, not the physics)")
         ->capture_default_str()
         ->group("Numerics");
+    bool moduli = false;
+    app.add_flag("--moduli", moduli,
+                 "the elastic moduli of the final state: relaxed and affine stiffness tensors, B and G of the "
+                 "load-bearing network at fixed cell (k_n/R), as observables (docs/file-format.md)");
     bool resume = false;
     app.add_flag("--resume", resume, "continue an interrupted run from the checkpoint in --out (same options)");
     cli::add_common(app, common, /*seed=*/false, /*threads=*/true);
@@ -248,11 +279,13 @@ int main(int argc, char** argv) {
     // (Recorded only when not the default, so that checkpoints written before the option existed resume.)
     if (opt.mechanics.spatial_order_from != mech::MechanicsOptions{}.spatial_order_from)
       j["spatial_order_from"] = opt.mechanics.spatial_order_from;
+    if (moduli) j["moduli"] = true;
     Run run;
     run.options = j.dump();
     run.out = common.out;
     run.force = common.force;
     run.strict = strict;
+    run.moduli = moduli;
     const nlohmann::json resolved = {
         {"pressure", *opt.pressure}, {"compact", mech::to_json(opt)}, {"mechanics", mech::to_json(opt.mechanics)}};
     run.prov =

@@ -1,2 +1,2 @@
 add_executable(deform main.cpp)
-target_link_libraries(deform PRIVATE granular_deform nlohmann_json::nlohmann_json)
+target_link_libraries(deform PRIVATE granular_deform granular_compact_file nlohmann_json::nlohmann_json)

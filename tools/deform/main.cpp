@@ -5,7 +5,9 @@
 #include <sstream>
 
 #include "granular/cli.hpp"
+#include "granular/compact/moduli_series.hpp"
 #include "granular/mechanics/diagnostics.hpp"
+#include "granular/mechanics/moduli.hpp"
 #include "granular/mechanics/options_record.hpp"
 #include "granular/deform/deform.hpp"
 #include "granular/deform/run_file.hpp"
@@ -29,6 +31,7 @@ struct Cmd {
   deform::DeformOptions opt;
   cli::CommonOptions common;
   bool resume = false;
+  bool moduli = false;  // the elastic moduli of every snapshot into the run file
   const CLI::App* app = nullptr;
   int argc;
   char** argv;
@@ -38,7 +41,7 @@ template <int D>
 int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
   const deform::DeformOptions& opt = cmd.opt;
   const fs::path& out = cmd.common.out;
-  const auto params = deform::option_parameters(opt, D);
+  const auto params = deform::option_parameters(opt, D, cmd.moduli);
 
   // Resume point, if asked and there is something to resume.
   std::optional<deform::ResumePoint<D>> rp;
@@ -101,8 +104,18 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
     progress.stage("");
     progress.update(r.time, r.step);
   };
+  // The moduli get a workspace of their own, outside the run: its rows are then the same bits with
+  // and without --moduli.
+  const mechanics::MechanicsOptions moduli_options = opt.engine_options(D);
+  mechanics::Workspace<D> moduli_ws;
   obs.snapshot = [&](const State<D>& s, const deform::Cursor<D>& c, deform::SnapshotKind kind) {
     rec.add_snapshot(s, c);
+    if (cmd.moduli) {
+      const auto mod = mechanics::elastic_moduli(s, moduli_options, moduli_ws);
+      moduli_series::add_row<D>(rec.model(), mod, c.step, c.time);
+      cli::log(cli::LogLevel::kDebug, "moduli at step " + std::to_string(c.step) + ": B " + num(mod.bulk_modulus) +
+                                          " G " + num(mod.shear_modulus) + " (" + num(mod.total_seconds) + " s)");
+    }
     if (kind == deform::SnapshotKind::kFinal) return;
     rec.model().complete = false;
     rec.model().parameters["status"] = "running";
@@ -137,6 +150,13 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
                                      num(res.cursor.time) + ": q/p " + num(last.measures.stress_ratio) + ", ev " +
                                      num(last.volumetric_strain) + ", Z " + num(last.measures.z) + " -> " +
                                      out.string());
+  if (cmd.moduli && m.observables.count("bulk_modulus")) {
+    const auto& b = m.observables.at("bulk_modulus");
+    const auto& g = m.observables.at("shear_modulus");
+    cli::log(cli::LogLevel::kInfo, "moduli at " + std::to_string(b.rows()) + " snapshots; at strain " +
+                                       num(b.time.back()) + ": B " + num(b.value.back()) + ", G " +
+                                       num(g.value.back()) + " (" + moduli_series::kUnit + ")");
+  }
   if (res.failed) throw cli::RunFailed(res.message);
   return 0;
 }
@@ -204,6 +224,10 @@ int main(int argc, char** argv) {
         ->group("Numerics");
     app.add_flag("--resume", cmd.resume, "continue an interrupted run from the last snapshot in --out");
     app.add_flag("--strict", opt.strict, "stop with exit 1 at the first increment that does not converge");
+    app.add_flag("--moduli", cmd.moduli,
+                 "at every snapshot, the elastic moduli of the load-bearing network at fixed cell (relaxed and "
+                 "affine stiffness tensors, B, G; k_n/R) as series of their own, one row per frame "
+                 "(docs/file-format.md)");
     cli::add_common(app, cmd.common, /*seed=*/true, /*threads=*/true);
     cli::parse(app, argc, argv);
     cli::set_log_level(cmd.common.log_level);

@@ -81,7 +81,7 @@ nlohmann::json to_json(const DeformOptions& o, int dim) {
   return j;
 }
 
-io::Parameters option_parameters(const DeformOptions& o, int dim) {
+io::Parameters option_parameters(const DeformOptions& o, int dim, bool moduli) {
   const auto& m = o.mechanics;
   return {
       {"mode", std::string(to_string(o.mode))},
@@ -101,6 +101,7 @@ io::Parameters option_parameters(const DeformOptions& o, int dim) {
       {"equilibrate", std::string(to_string(o.equilibrate))},
       {"max_iterations", m.max_iterations},
       {"max_cuts", m.max_cuts},
+      {"moduli", moduli},
   };
 }
 
@@ -125,7 +126,7 @@ bool same_path(const io::Parameters& stored, const io::Parameters& now) {
 std::string options_mismatch(const io::Parameters& stored, const io::Parameters& now) {
   static const char* const kFree[] = {"strain", "strict"};
   // Options added later: a file written before them ran at the value given here.
-  static const io::Parameters kBefore = {{"predictor", 0.0}};
+  static const io::Parameters kBefore = {{"predictor", 0.0}, {"moduli", false}};
   for (const auto& [k, v] : now) {
     bool free = false;
     for (const char* f : kFree) free = free || k == f;

@@ -9,6 +9,8 @@
 //   (+ contacts, max_overlap, stress_error, substeps: diagnostics)
 //
 // every one an H5MD series with step = increment number and time = accumulated control strain.
+// With --moduli the tool adds the elastic moduli of each snapshot, series of their own with one
+// row per frame (granular/compact/moduli_series.hpp).
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -25,8 +27,9 @@ const std::vector<std::string>& observable_names();
 /// Every field of a run's options but the engine's (mechanics::to_json), for the provenance.
 nlohmann::json to_json(const DeformOptions& o, int dim);
 
-/// The /parameters entries that describe the options of a run (compared on --resume).
-io::Parameters option_parameters(const DeformOptions& o, int dim);
+/// The /parameters entries that describe the options of a run (compared on --resume); `moduli`:
+/// the tool computes the elastic moduli at every snapshot (--moduli), which adds series to the file.
+io::Parameters option_parameters(const DeformOptions& o, int dim, bool moduli = false);
 
 /// "" if a run with `now` may continue one made with `stored`, else the first difference
 /// ("--mu: file has 0.3, command line 0.5"). --strain, --strict and threads may change.
