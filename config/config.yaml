@@ -124,6 +124,24 @@ studies:
     lambda: 0.0
     dispersity: [mono]
     realizations: 2
+  tangent_moduli:            # beyond the paper: the tangent elastic moduli along the triaxial test
+    dim: 3                   # of Figs. 17-20 (its dense, frictionless-jammed start; deform --moduli
+    n: 100                   # at every snapshot, every 0.25 % of strain)
+    phi0: 0.62
+    prep_mu: {"0.62": 0.0}   # frictionless jamming: the sample-size study's 100-sphere packings
+    mode: triaxial
+    strain: 0.05
+    mu: 0.15
+    lambda: 0.0
+    dispersity: [mono]
+    realizations: 4
+    snapshot_strain: 0.0025
+    moduli: true
+  moduli_pressure:           # beyond the paper: B and G of frictionless packings jammed at each
+    dim: 3                   # pressure (compact --pressure P --moduli, no --phi), against the
+    n: [100, 500]            # jamming scaling (O'Hern et al. 2003); 500 spheres at 1e-5: ~3 s each
+    pressure: [1.0e-5, 1.0e-4, 1.0e-3, 1.0e-2]
+    realizations: 3
 
 monte_carlo:                 # hard-disk Metropolis reference for Fig. 7 (analysis/, cached)
   n: 132

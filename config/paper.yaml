@@ -30,4 +30,10 @@ studies:
   sample_size:
     {dim: 3, n: [48, 100, 200, 500, 1000, 2000], phi0: 0.60, mode: triaxial, strain: 0.20, mu: 0.15,
      lambda: 0.0, dispersity: [mono], realizations: 5}
+  tangent_moduli:
+    {dim: 3, n: 100, phi0: 0.62, mode: triaxial, strain: 0.20, mu: 0.15, lambda: 0.0, dispersity: [mono],
+     realizations: 5, snapshot_strain: 0.0025, moduli: true}
+  moduli_pressure:
+    {dim: 3, n: [100, 500, 1000], pressure: [1.0e-5, 3.16e-5, 1.0e-4, 3.16e-4, 1.0e-3, 3.16e-3, 1.0e-2],
+     realizations: 5}
 monte_carlo: {n: 132, phi: 0.80, seeds: [1, 2, 3, 4], sweeps_equilibrate: 5000, sweeps_sample: 50000, sample_every: 10}

@@ -47,6 +47,9 @@ definitions:
       tolerance: {type: number, exclusiveMinimum: 0}
       solver: {type: ["string", "null"]}
       snapshot_strain: {type: number, exclusiveMinimum: 0}
+      moduli:
+        description: deform --moduli, the elastic moduli at every snapshot (one row per frame)
+        type: boolean
       conduct:
         type: ["object", "null"]
         properties:
@@ -106,7 +109,8 @@ properties:
     additionalProperties: false
   studies:
     type: object
-    required: [autocorrelation, pictures, rdf, friction, nonlinearity, density, sample_size]
+    required: [autocorrelation, pictures, rdf, friction, nonlinearity, density, sample_size, tangent_moduli,
+               moduli_pressure]
     additionalProperties: false
     properties:
       autocorrelation:
@@ -156,6 +160,24 @@ properties:
       nonlinearity: {$ref: "#/definitions/mechanics_study"}
       density: {$ref: "#/definitions/mechanics_study"}
       sample_size: {$ref: "#/definitions/mechanics_study"}
+      tangent_moduli: {$ref: "#/definitions/mechanics_study"}
+      moduli_pressure:
+        description: >
+          frictionless packings jammed at each pressure with their elastic moduli (compact --pressure P
+          --moduli): the realizations' loose packings of each n, every pressure
+        type: object
+        required: [dim, n, pressure, realizations]
+        properties:
+          dim: {enum: [2, 3]}
+          n: {$ref: "#/definitions/int_or_list"}
+          pressure:
+            oneOf:
+              - {type: number, exclusiveMinimum: 0}
+              - type: array
+                items: {type: number, exclusiveMinimum: 0}
+                minItems: 1
+          realizations: {type: integer, minimum: 1}
+        additionalProperties: false
   monte_carlo:
     type: object
     required: [n, phi, seeds, sweeps_equilibrate, sweeps_sample, sample_every]

@@ -29,6 +29,10 @@ studies:
   sample_size:
     {dim: 3, n: [30, 60], phi0: 0.60, prep_mu: {"0.60": 0.0}, mode: triaxial, strain: 0.006, mu: 0.15,
      lambda: 0.0, dispersity: [mono], realizations: 1}
+  tangent_moduli:
+    {dim: 3, n: 30, phi0: 0.62, prep_mu: {"0.62": 0.0}, mode: triaxial, strain: 0.006, mu: 0.15, lambda: 0.0,
+     dispersity: [mono], realizations: 1, snapshot_strain: 0.002, moduli: true}
+  moduli_pressure: {dim: 3, n: [30], pressure: [1.0e-4, 1.0e-2], realizations: 2}
 monte_carlo: {n: 40, phi: 0.80, seeds: [1], sweeps_equilibrate: 20, sweeps_sample: 40, sample_every: 5}
 render:
   from_plan: true

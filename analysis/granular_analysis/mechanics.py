@@ -106,3 +106,50 @@ def conductivity_table(path: str, run: xr.Dataset | None = None) -> xr.Dataset:
         out["coordination_k"] = (("row",), np.interp(strain, x[order], run["coordination"].values[order])) \
             if "coordination" in run else (("row",), np.full(strain.shape, np.nan))
     return xr.Dataset(out, attrs={k: v for k, v in ds.attrs.items() if isinstance(v, (str, int, float))})
+
+
+def tangent_components(c: np.ndarray) -> dict[str, np.ndarray]:
+    """The components of stiffness tensors c[..., i, j, k, l] a triaxial test looks at: C_zzzz
+    (the axial one), C_xxxx (lateral: mean of xx and yy in 3D), C_xzxz (mean of xz and yz in 3D:
+    the shear moduli in the planes through the axis) and C_xxzz (the axial-lateral coupling)."""
+    d = c.shape[-1]
+    z = d - 1
+    lat = range(d - 1)
+    return {"C_zzzz": c[..., z, z, z, z],
+            "C_xxxx": np.mean([c[..., a, a, a, a] for a in lat], axis=0),
+            "C_xzxz": np.mean([c[..., a, z, a, z] for a in lat], axis=0),
+            "C_xxzz": np.mean([c[..., a, a, z, z] for a in lat], axis=0)}
+
+
+MODULI_SCALARS = ("bulk_modulus", "shear_modulus", "affine_bulk_modulus", "affine_shear_modulus",
+                  "moduli_pressure", "moduli_min_eigenvalue", "moduli_force_residual", "moduli_excluded_force",
+                  "moduli_solve_residual", "moduli_particles", "moduli_contacts")
+
+
+def moduli_table(path: str, run: xr.Dataset | None = None) -> xr.Dataset:
+    """The elastic moduli of a state or run file (compact / deform --moduli) -> Dataset over `row`
+    (one per frame): strain (from the run's step -> strain map when given, else |time|), the scalars
+    of MODULI_SCALARS, G_over_B, and tangent_components of the relaxed tensor (C_*) and of the affine
+    one (affine_C_*). Units as the file's parameter moduli_unit (k_n/R). Empty (no rows) when the file
+    holds no moduli."""
+    ds = io.load(path)
+    if "bulk_modulus" not in ds:
+        return xr.Dataset({"strain": (("row",), np.zeros(0))}, attrs={})
+    step = ds["moduli_step"].values
+    strain = np.abs(ds["moduli_time"].values.astype(float))
+    if run is not None and "step" in run:
+        lookup = dict(zip(run["step"].values.tolist(), run["strain"].values.tolist()))
+        mapped = np.array([lookup.get(int(k), np.nan) for k in step], dtype=float)
+        if not np.isnan(mapped).any():
+            strain = mapped
+    out: dict[str, tuple] = {"strain": (("row",), strain), "step": (("row",), step)}
+    for name in MODULI_SCALARS:
+        if name in ds:
+            out[name] = (("row",), ds[name].values.astype(float))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out["G_over_B"] = (("row",), out["shear_modulus"][1] / out["bulk_modulus"][1])
+    for prefix, name in (("", "stiffness_tensor"), ("affine_", "affine_stiffness_tensor")):
+        if name in ds:
+            for k, v in tangent_components(ds[name].values.astype(float)).items():
+                out[prefix + k] = (("row",), v)
+    return xr.Dataset(out, attrs={k: v for k, v in ds.attrs.items() if isinstance(v, (str, int, float))})

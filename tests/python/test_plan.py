@@ -121,3 +121,20 @@ def test_deform_runs_name_a_preset_and_frames_by_strain(repo, profile):
             every = planlib.snapshot_every(r)
             assert every >= 1
             assert abs(every * planlib.increment_of(r) - r.snapshot_strain) <= 0.5 * planlib.increment_of(r)
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_moduli_studies(repo, profile):
+    """Fig. S4's packings: every N x pressure x realization, one path each, the pressure readable back
+    from it (compact --pressure takes the wildcard); Fig. S5's runs ask deform for --moduli."""
+    cfg = merged(repo, profile)
+    p = planlib.build(cfg)
+    mp = cfg["studies"]["moduli_pressure"]
+    want = len(planlib.as_list(mp["n"])) * len(planlib.as_list(mp["pressure"])) * mp["realizations"]
+    paths = [p.moduli_packing(m.scene.key, m.pressure, m.seed) for m in p.moduli_packings]
+    assert len(paths) == len(set(paths)) == want
+    for m, path in zip(p.moduli_packings, paths):
+        assert float(path.rsplit("/moduli_p", 1)[1].split("_s")[0]) == m.pressure
+        assert m.scene.key in p.scenes
+    assert all(r.moduli for r in p.study_cases("tangent_moduli"))
+    assert not any(r.moduli for s in ("friction", "density") for r in p.study_cases(s))

@@ -46,11 +46,13 @@ FIGURES = {
     "figS1_sample_size": {"data": "data:sample_size"},
     "figS2_conductivity_anisotropy": {"data": "data:density"},
     "figS3_active_contacts": {"friction": "data:friction", "density": "data:density"},
+    "figS4_moduli_pressure": {"data": "data:moduli_pressure"},
+    "figS5_tangent_moduli_triaxial": {"data": "data:tangent_moduli"},
 }
-MECHANICS_STUDIES = ("friction", "nonlinearity", "density", "sample_size")
+MECHANICS_STUDIES = ("friction", "nonlinearity", "density", "sample_size", "tangent_moduli")
 # the dimensions each study's Dataset always has (even with one value), besides any swept ones
 PRIMARY = {"friction": ("dispersity", "mu"), "nonlinearity": ("lambda",), "density": ("phi0",),
-           "sample_size": ("n",)}
+           "sample_size": ("n",), "tangent_moduli": ("phi0",)}
 
 
 def fmt(v: Any) -> str:
@@ -101,6 +103,15 @@ class Run:
     swept: dict[str, Any]
     conduct_law: str | None = None
     prep_mu: float | None = None   # None: frictionless compaction to phi0; else jammed at P with this mu
+    moduli: bool = False           # deform --moduli: the elastic moduli at every snapshot
+
+
+@dataclass(frozen=True)
+class ModuliPacking:
+    """A frictionless packing jammed at one pressure with its elastic moduli (compact --moduli)."""
+    scene: Scene
+    pressure: float
+    seed: int
 
 
 @dataclass
@@ -123,6 +134,7 @@ class Plan:
     runs: dict[tuple[str, str], Run] = field(default_factory=dict)
     rdf_sets: dict[str, RdfSet] = field(default_factory=dict)
     py_refs: set[tuple[int, float]] = field(default_factory=set)
+    moduli_packings: list[ModuliPacking] = field(default_factory=list)
 
     # ---- paths (under results_dir/profile) ----------------------------------------------
     @property
@@ -152,6 +164,10 @@ class Plan:
         if run.prep_mu is None:
             return self.dense(run.scene.key, run.phi0, seed)
         return self.jammed(run.scene.key, run.prep_mu, seed)
+
+    def moduli_packing(self, scene: str, pressure: float | str, seed: int | str) -> str:
+        """Frictionless jamming at `pressure` with the moduli of the jammed state (compact --moduli)."""
+        return f"{self.root}/packings/{scene}/moduli_p{fmt(pressure)}_s{seed}.h5"
 
     def run_file(self, study: str, case: str, seed: int | str) -> str:
         return f"{self.root}/runs/{study}/{case}/s{seed}.h5"
@@ -285,8 +301,15 @@ def build(config: dict) -> Plan:
                       seeds=plan.seeds(st["realizations"]),
                       swept={k: p[k] for k in swept_keys},
                       conduct_law=(conduct or {}).get("law"),
-                      prep_mu=prep_mu_of(st.get("prep_mu"), p["phi0"]))
+                      prep_mu=prep_mu_of(st.get("prep_mu"), p["phi0"]),
+                      moduli=bool(st.get("moduli", False)))
             plan.runs[(study, case)] = run
+    mp = studies["moduli_pressure"]
+    for n in as_list(mp["n"]):
+        scene = plan.scene(int(mp["dim"]), int(n), "mono")
+        for pressure in as_list(mp["pressure"]):
+            for seed in plan.seeds(mp["realizations"]):
+                plan.moduli_packings.append(ModuliPacking(scene, float(pressure), seed))
     rd = studies["rdf"]
     for name, s in rd["sets"].items():
         dim = int(s["dim"])

@@ -68,6 +68,22 @@ rule aggregate_mechanics:
         "../scripts/aggregate_mechanics.py"
 
 
+rule aggregate_moduli_pressure:
+    """Fig. S4 data: B, G, G/B and Z of the frictionless packings jammed at each pressure, per N,
+    over the realizations -> <root>/data/moduli_pressure.nc."""
+    input:
+        moduli_packings(),
+    output:
+        PLAN.data("moduli_pressure"),
+    log:
+        PLAN.log("aggregate/moduli_pressure"),
+    params:
+        packings=moduli_packing_table(),
+        profile=config["profile"],
+    script:
+        "../scripts/aggregate_moduli_pressure.py"
+
+
 rule contact_resistance:
     """Fig. 11 data: Hertz resistance vs load for the steel balls (+ a measured table if given)."""
     input:

@@ -41,6 +41,8 @@ def deform_flags(run):
         f.append(f"--lambda {run.lam}")
     if run.solver:
         f.append(f"--solver {run.solver}")
+    if run.moduli:
+        f.append("--moduli")
     return " ".join(f)
 
 
@@ -75,13 +77,14 @@ def study_table(study):
             "runs": [PLAN.run_file(study, run.case, s) for s in run.seeds],
             "starts": [PLAN.start_of_run(run, s) for s in run.seeds],
             "conductivity": [PLAN.cond_file(study, run.case, s) for s in run.seeds] if run.conduct_law else [],
+            "moduli": run.moduli,
             "parameters": {"dim": run.scene.dim, "n": run.scene.n, "dispersity": run.scene.dispersity,
                            "radii": run.scene.radii, "phi0": run.phi0, "mode": run.mode,
                            "strain": run.strain, "mu": run.mu, "lambda": run.lam,
                            "pressure": run.pressure, "accuracy": run.accuracy,
                            "increment": planlib.increment_of(run), "tolerance": planlib.tolerance_of(run),
                            "conduct_law": run.conduct_law or "",
-                           "prep_mu": run.prep_mu},
+                           "prep_mu": run.prep_mu, "moduli": run.moduli},
         })
     return cases
 
@@ -127,3 +130,14 @@ def fig_script(name):
 
 
 COMMON = {"profile": config["profile"], "steel": config["steel_balls"], "measured": config["measured"]}
+
+
+def moduli_packings():
+    """Every packing of the moduli-pressure study (Fig. S4), as paths."""
+    return [PLAN.moduli_packing(m.scene.key, m.pressure, m.seed) for m in PLAN.moduli_packings]
+
+
+def moduli_packing_table():
+    """JSON-able description of the moduli-pressure packings for the aggregation script."""
+    return [{"path": PLAN.moduli_packing(m.scene.key, m.pressure, m.seed), "n": m.scene.n, "dim": m.scene.dim,
+             "pressure": m.pressure, "seed": m.seed} for m in PLAN.moduli_packings]

@@ -120,6 +120,28 @@ rule compact_jammed:
         " --mu {wildcards.prep_mu} --threads {threads} --log-level {params.log_level} --out {output} > {log} 2>&1"
 
 
+rule compact_moduli:
+    """Frictionless jamming at the pressure P of the moduli study (compact without --phi) and the
+    elastic moduli of the jammed state (--moduli): one packing of Fig. S4."""
+    input:
+        PLAN.loose("{scene}", "{seed}"),
+    output:
+        PLAN.moduli_packing("{scene}", "{pressure}", "{seed}"),
+    log:
+        PLAN.log("compact/{scene}_moduli_p{pressure}_s{seed}"),
+    wildcard_constraints:
+        pressure=r"[0-9][0-9.e+-]{0,15}",
+    params:
+        bin=BIN,
+        log_level=config["log_level"],
+    threads: config["tool_threads"]
+    resources:
+        runtime=lambda w: 10 + scene_of(w).n // 5,
+    shell:
+        "{params.bin}/compact {input} --pressure {wildcards.pressure} --mu 0 --moduli"
+        " --threads {threads} --log-level {params.log_level} --out {output} > {log} 2>&1"
+
+
 rule deform:
     """Quasi-static deformation of a dense packing (simple shear or triaxial), one realization."""
     input:

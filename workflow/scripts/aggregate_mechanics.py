@@ -14,6 +14,9 @@ phi_prepared (solid fraction of the compacted packing the run started from), and
 the compacted packing), crystallized (1: q6_initial > the crystal_q6 param) and excluded (1: left
 out of v_mean, v_std, v_sem, v_min, v_max, v_n: the crystallized ones, unless every realization of
 the case is; docs/workflow.md "Crystallized starts"). The per-realization data keep every run.
+A study run with deform --moduli also has the elastic moduli of every snapshot on their own grid,
+strain_m (mechanics.moduli_table: B, G, G/B, C_zzzz, C_xxxx, C_xzxz, C_xxzz, relaxed and affine,
+in k_n/R, and their checks).
 """
 import json
 
@@ -72,7 +75,7 @@ def run_facts(r):
     }, status
 
 
-mech, cond, loaded, statuses = {}, {}, [], {}
+mech, cond, moduli, loaded, statuses = {}, {}, {}, [], {}
 for c in cases:
     key = tuple(c["swept"][k] for k in names)
     raw = [mechanics.run_table(p) for p in c["runs"]]
@@ -106,6 +109,20 @@ for c in cases:
         tabs = [mechanics.conductivity_table(p, r) for p, r in zip(c["conductivity"], raw)]
         loaded += tabs
         cond[key] = tabs
+    if c.get("moduli"):
+        moduli[key] = [mechanics.moduli_table(p, r).drop_vars("step") for p, r in zip(c["runs"], raw)]
+
+
+def snapshot_grid(tables):
+    """The snapshot strains of every realization of every case (as for strain_k below)."""
+    xs = np.concatenate([t["strain"].values for tabs in tables.values() for t in tabs])
+    return np.unique(np.round(xs[np.isfinite(xs)], 12))
+
+
+if moduli:
+    grid_m = snapshot_grid(moduli)
+    moduli = {key: ensemble.stack_runs(tabs, x="strain", grid=grid_m).rename(strain="strain_m")
+              for key, tabs in moduli.items()}
 
 if cond:
     # one strain_k grid for every case: the snapshot strains of every realization (runs that
@@ -119,6 +136,8 @@ if cond:
 ds = ensemble.combine_cases(mech, names)
 if cond:
     ds = xr.merge([ds, ensemble.combine_cases(cond, names)])
+if moduli:
+    ds = xr.merge([ds, ensemble.combine_cases(moduli, names)])
 flags = ds[STRUCTURE]
 # padded realizations (a case with fewer runs) are NaN: not excluded, they hold no data anyway
 ds = xr.merge([ensemble.with_summary(ds.drop_vars(STRUCTURE), keep=flags["excluded"] != 1), flags],
@@ -130,6 +149,8 @@ ds["q6_initial"].attrs.update({"long_name": "global Steinhardt Q6 of the start o
 ds["crystallized"].attrs["long_name"] = f"q6_initial > {crystal_q6:g} (a crystal, not a random packing)"
 ds["excluded"].attrs["long_name"] = "left out of the ensemble statistics (v_mean ... v_n)"
 ds["strain"].attrs["long_name"] = "|control strain| (gamma in simple shear, eps_zz in triaxial)"
+if "strain_m" in ds.coords:
+    ds["strain_m"].attrs["long_name"] = "|control strain| of the snapshots with elastic moduli (deform --moduli)"
 p0 = cases[0]["parameters"]
 ds.attrs.update({
     "study": snakemake.wildcards.study,  # noqa: F821
