@@ -1,4 +1,4 @@
-# Every figure of the paper and three beyond it (docs/workflow.md, "Figure index"), from scratch, by chaining the tools.
+# Every figure of the paper and five beyond it (docs/workflow.md, "Figure index"), from scratch, by chaining the tools.
 #
 #   /usr/bin/snakemake --cores all                                  # default = quick profile
 #   /usr/bin/snakemake --cores all --configfile config/paper.yaml   # paper's N and ensembles
