@@ -526,3 +526,22 @@ TEST(ModuliNetwork, SingularChainHasOnlyItsAxialStiffness) {
   EXPECT_EQ(none.relaxed_voigt.cwiseAbs().maxCoeff(), 0.0);
   EXPECT_EQ(none.bulk_modulus, 0.0);
 }
+
+// options.solver == kCg: block-Jacobi CG instead of the factorisation, for a symmetric K, gives
+// the same moduli (the solves to 1e-12; a packing compacted without friction has no tangential
+// force, so its sticking K is symmetric too).
+TEST(ModuliNetwork, ConjugateGradientsAgreeWithTheFactorisation) {
+  State<3> s = jammed<3>(100, 1e-3, 0.0, 1);
+  for (bool sticking : {false, true}) {
+    MechanicsOptions o = probe_options(1e-3, sticking);
+    Workspace<3> ws;
+    const Moduli<3> direct = elastic_moduli(s, o, ws);
+    o.solver = SolverKind::kCg;
+    const Moduli<3> cg = elastic_moduli(s, o, ws);
+    EXPECT_EQ(direct.solver, "cholmod");
+    EXPECT_EQ(cg.solver, "cg");
+    EXPECT_LT(cg.solve_residual, 1e-11);
+    const double scale = direct.relaxed_voigt.cwiseAbs().maxCoeff();
+    EXPECT_LT((cg.relaxed_voigt - direct.relaxed_voigt).cwiseAbs().maxCoeff(), 1e-9 * scale) << "sticking " << sticking;
+  }
+}

@@ -29,6 +29,10 @@ double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock:
 constexpr double kShift = 1e-12;
 constexpr int kRefinements = 4;
 constexpr double kRefineUntil = 1e-14;
+// CG's relative residual (options.solver == kCg, unless options.solver_tolerance): the Schur
+// complement cancels up to 95 % of the affine shear modulus near jamming, so the solves must be
+// far more accurate than the moduli wanted.
+constexpr double kCgTolerance = 1e-12;
 
 // The kept particles in their order (a pair's i < j stays so, as the neighbour search lists
 // pairs), with the contacts among them and their tangential histories.
@@ -161,10 +165,19 @@ void compute(const State<D>& net_state, const MechanicsOptions& options, engine:
   const SparseMatrix Ks = pinned_matrix(K, pinned_dof, dmean, out.shift);
 
   const auto t0 = Clock::now();
-  std::unique_ptr<LinearSolver> solver = !out.symmetric ? make_lu_solver()
-                                         : options.solver == SolverKind::kLdlt
-                                             ? make_solver(SolverKind::kLdlt, SolverSettings{})
-                                             : make_solver(SolverKind::kCholmod, SolverSettings{});
+  std::unique_ptr<LinearSolver> solver;
+  const bool iterative = out.symmetric && options.solver == SolverKind::kCg;
+  const double cg_tolerance = options.solver_tolerance.value_or(kCgTolerance);
+  const double refine_until = iterative ? std::max(kRefineUntil, cg_tolerance) : kRefineUntil;
+  if (!out.symmetric) {
+    solver = make_lu_solver();
+  } else if (options.solver == SolverKind::kLdlt) {
+    solver = make_solver(SolverKind::kLdlt, SolverSettings{});
+  } else if (iterative) {
+    solver = make_solver(SolverKind::kCg, SolverSettings{cg_tolerance, options.solver_max_iterations, ND});
+  } else {
+    solver = make_solver(SolverKind::kCholmod, SolverSettings{});
+  }
   solver->analyze(Ks);
   if (!solver->factorize(Ks).ok) throw std::runtime_error("elastic_moduli: the factorisation of K failed");
   out.solver = solver->name();
@@ -179,12 +192,15 @@ void compute(const State<D>& net_state, const MechanicsOptions& options, engine:
     if (bn > 0.0) {
       // The shifted solve, then refinement against the unshifted K: a mode of stiffness lambda
       // keeps a relative error shift / (lambda + shift) per step.
-      if (!solver->solve(b, y).ok) throw std::runtime_error("elastic_moduli: a solve with K failed");
+      // An iterative solve short of its tolerance is kept: solve_residual reports it.
+      solver->solve(b, y);
+      if (!y.allFinite()) throw std::runtime_error("elastic_moduli: a solve with K failed");
       double res = (b - K0 * y).norm() / bn;
-      for (int it = 0; it < kRefinements && res > kRefineUntil; ++it) {
+      for (int it = 0; it < kRefinements && res > refine_until; ++it) {
         r = b - K0 * y;
         dy.setZero(rows);
-        if (!solver->solve(r, dy).ok) break;
+        solver->solve(r, dy);
+        if (!dy.allFinite()) break;
         y += dy;
         const double next = (b - K0 * y).norm() / bn;
         if (!(next < res)) {

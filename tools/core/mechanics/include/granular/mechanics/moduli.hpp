@@ -46,7 +46,10 @@
 // 1e-12 of K's mean diagonal and iterative refinement against the unshifted K; solve_residual
 // reports how well the solves hold. One factorisation (CHOLMOD's LL^T, or LDL^T for an indefinite
 // K; options.solver == kLdlt: Eigen's simplicial LDL^T; sparse LU when the tangential pre-stress
-// makes K non-symmetric) and d(d+1)/2 solves.
+// makes K non-symmetric) and d(d+1)/2 solves. options.solver == kCg: block-Jacobi CG to a relative
+// residual of 1e-12 (options.solver_tolerance) instead, for a symmetric K: far cheaper for sticking
+// networks, which are well conditioned; near jamming frictionless it needs many iterations, and an
+// indefinite K (a packing unstable somewhere) stops it (solve_residual then says so).
 #include <array>
 #include <string>
 
