@@ -34,3 +34,8 @@ if(NOT "transport" IN_LIST GRANULAR_SKIP)
   add_executable(bench_transport transport/main.cpp)
   target_link_libraries(bench_transport PRIVATE granular_transport)
 endif()
+# Cost of elastic_moduli (time, peak memory) on compacted packings (plain program, CSV; docs/moduli.md).
+if(NOT "mechanics" IN_LIST GRANULAR_SKIP)
+  add_executable(bench_moduli moduli/main.cpp)
+  target_link_libraries(bench_moduli PRIVATE granular_mechanics granular_core)
+endif()

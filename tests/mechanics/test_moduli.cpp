@@ -39,6 +39,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 #include <string>
@@ -55,6 +56,13 @@ using namespace granular::mechanics;
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// A measured number for the test report (RecordProperty).
+std::string sci(double x) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", x);
+  return b;
+}
 
 State<3> simple_cubic(int m, double a) {
   State<3> s;
@@ -310,8 +318,7 @@ void linear_response(int n, double P, double mu_prep, std::uint64_t seed) {
                                                                               << md.relaxed_voigt;
   EXPECT_LT((R.col(m) - md.relaxed_voigt * u).cwiseAbs().maxCoeff(), 1e-5 * scale * u.cwiseAbs().sum());
   EXPECT_GT((md.affine_voigt - md.relaxed_voigt).cwiseAbs().maxCoeff(), 0.1 * scale);
-  ::testing::Test::RecordProperty("relative_error",
-                                  std::to_string((columns - md.relaxed_voigt).cwiseAbs().maxCoeff() / scale));
+  ::testing::Test::RecordProperty("relative_error", sci((columns - md.relaxed_voigt).cwiseAbs().maxCoeff() / scale));
 }
 
 }  // namespace
@@ -363,7 +370,7 @@ Moduli<D> balanced_moduli(State<D>& s, const MechanicsOptions& o) {
 // fluctuations, symmetric, so relaxed_voigt - relaxed_voigt^T = -sigma : [B_r, B_c] exactly (up
 // to the net forces left by the balance, 1e-11 of the force scale here). The packings jammed at
 // fixed shape carry shear stresses of ~1e-4 p (finite size), which the identity resolves:
-// measured 9e-5 (2D) and 5e-4 (3D) of the largest modulus of asymmetry, removed to 1e-12.
+// measured 9e-5 (2D) and 5e-4 (3D) of the largest modulus of asymmetry, removed to 2e-15.
 template <int D>
 void frictionless_symmetry(int n, std::uint64_t seed) {
   State<D> s = jammed<D>(n, 1e-3, 0.0, seed);
@@ -373,6 +380,7 @@ void frictionless_symmetry(int n, std::uint64_t seed) {
   const Eigen::MatrixXd comm = commutator<D>(md.stress);
   EXPECT_GT(comm.cwiseAbs().maxCoeff(), 1e-6 * scale) << "the shear stresses are resolved";
   EXPECT_LT((M - M.transpose() + comm).cwiseAbs().maxCoeff(), 1e-10 * scale);
+  ::testing::Test::RecordProperty("commutator_defect", sci((M - M.transpose() + comm).cwiseAbs().maxCoeff() / scale));
   const Eigen::MatrixXd H = M + md.prestress_voigt, Ha = md.affine_voigt + md.prestress_voigt;
   EXPECT_LT((H - H.transpose()).cwiseAbs().maxCoeff(), 1e-10 * scale);
   EXPECT_LT((Ha - Ha.transpose()).cwiseAbs().maxCoeff(), 1e-12 * scale);
@@ -390,6 +398,7 @@ void stable_below_affine(int n, std::uint64_t seed) {
   const double scale = md.relaxed_voigt.cwiseAbs().maxCoeff();
   EXPECT_LT(md.stress.cwiseAbs().maxCoeff() - md.pressure, 1e-7 * md.pressure) << "stress isotropic, on P";
   EXPECT_GT(md.min_eigenvalue, 1e-3 * scale);
+  ::testing::Test::RecordProperty("min_eigenvalue", sci(md.min_eigenvalue));
   EXPECT_GT(md.shear_modulus, 0.0);
   EXPECT_LT(md.asymmetry, 1e-8);
   EXPECT_GT(min_eigenvalue(md.affine_voigt - md.relaxed_voigt), -1e-12 * scale);
@@ -408,7 +417,9 @@ void frictional_properties(int n, std::uint64_t seed) {
   const Moduli<D> md = balanced_moduli(s, probe_options(1e-3, true));
   const Eigen::MatrixXd& M = md.relaxed_voigt;
   const double scale = M.cwiseAbs().maxCoeff();
-  EXPECT_LT((M - M.transpose() + commutator<D>(md.stress)).cwiseAbs().maxCoeff(), 1e-3 * scale);
+  const double defect = (M - M.transpose() + commutator<D>(md.stress)).cwiseAbs().maxCoeff() / scale;
+  EXPECT_LT(defect, 1e-3);
+  ::testing::Test::RecordProperty("asymmetry_beyond_commutator", sci(defect));
   EXPECT_GT(md.min_eigenvalue, 1e-2 * scale);
   EXPECT_GT(min_eigenvalue(md.affine_voigt - md.relaxed_voigt), 0.0);
 }

@@ -29,9 +29,9 @@ double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock:
 constexpr double kShift = 1e-12;
 constexpr int kRefinements = 4;
 constexpr double kRefineUntil = 1e-14;
-// CG's relative residual (options.solver == kCg, unless options.solver_tolerance): the Schur
-// complement cancels up to 95 % of the affine shear modulus near jamming, so the solves must be
-// far more accurate than the moduli wanted.
+// CG's relative residual (options.solver == kCg, unless options.solver_tolerance): near jamming the
+// Schur complement cancels most of the affine shear modulus (98 % for 10^4 spheres at P = 4e-5),
+// so the solves must be far more accurate than the moduli wanted.
 constexpr double kCgTolerance = 1e-12;
 
 // The kept particles in their order (a pair's i < j stays so, as the neighbour search lists
