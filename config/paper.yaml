@@ -1,5 +1,5 @@
-# `paper`: the paper's N and ensemble sizes (docs/workflow.md, "Profiles"). 521 jobs, 33 min wall and
-# 51 CPU-min on 2 cores (`snakemake --cores 2 --configfile config/paper.yaml`); also runs on a cluster:
+# `paper`: the paper's N and ensemble sizes (docs/workflow.md, "Profiles": jobs and measured time).
+# `snakemake --cores 2 --configfile config/paper.yaml`; also runs on a cluster:
 # snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml
 profile: paper
 # The standard preset at every N (docs/deform.md, "Accuracy presets"); frames every 1 % of strain.
