@@ -39,3 +39,8 @@ if(NOT "mechanics" IN_LIST GRANULAR_SKIP)
   add_executable(bench_moduli moduli/main.cpp)
   target_link_libraries(bench_moduli PRIVATE granular_mechanics granular_core)
 endif()
+# The local error of one strain increment against a fine path, and its candidate estimates (CSV).
+if(NOT "deform" IN_LIST GRANULAR_SKIP)
+  add_executable(bench_increment_error increment_error/main.cpp)
+  target_link_libraries(bench_increment_error PRIVATE granular_deform granular_core)
+endif()

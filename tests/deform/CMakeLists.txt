@@ -5,7 +5,7 @@
 # (FrictionDilatancyStrengthAndCoordination), 39 s (RigidRotationChangesNoInvariant), 35 s and 31 s
 # (the loose/dense triaxial ensembles) and 25 s (RotationAgainstTheEnsembleScatter); all 17 together
 # about 4 min (`ctest -R DeformPhysics` prints each one's time).
-granular_test(test_deform test_run_file.cpp)
+granular_test(test_deform test_run_file.cpp test_increment_control.cpp)
 target_link_libraries(test_deform PRIVATE granular_deform)
 
 add_executable(test_deform_physics test_deform_physics.cpp)
@@ -16,4 +16,10 @@ target_link_libraries(test_deform_physics PRIVATE granular_deform GTest::gtest_m
 # 0.005 limit; the dense triaxial run of LooseContracts stalls before 5 %). The values in the tests'
 # comments are for one thread.
 gtest_discover_tests(test_deform_physics DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS engine TIMEOUT 900 ENVIRONMENT "OPENBLAS_NUM_THREADS=1")
+
+# Adaptive increments in runs of 48 spheres (landing, undo and redo, resume); label `engine`.
+add_executable(test_adaptive_increments test_adaptive_increments.cpp)
+target_link_libraries(test_adaptive_increments PRIVATE granular_deform GTest::gtest_main)
+gtest_discover_tests(test_adaptive_increments DISCOVERY_TIMEOUT 60
                      PROPERTIES LABELS engine TIMEOUT 900 ENVIRONMENT "OPENBLAS_NUM_THREADS=1")

@@ -1,5 +1,6 @@
 // deform: simple shear or triaxial compression of a dense packing at constant confining stress,
 // with friction (paper Sec. VII, Figs. 12-20). Parses, reads, calls run_deform, writes.
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -142,11 +143,14 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
   m.parameters["status"] = res.failed ? "failed: " + res.message : "done";
   m.parameters["increments"] = res.cursor.step;
   m.parameters["nonconverged"] = res.nonconverged;
+  if (opt.adaptive) m.parameters["rejected_increments"] = res.cursor.rejected;
   io::write_file(out, m, wrote_once ? io::WriteOptions{true, true} : checkpoint);
   const auto& last = res.rows.empty() ? deform::Row<D>{} : res.rows.back();
   cli::log(cli::LogLevel::kInfo, std::to_string(res.increments) + " increments in " + num(res.seconds) + " s (" +
                                      num(res.increments ? 1e3 * res.seconds / res.increments : 0.0) + " ms each), " +
-                                     std::to_string(res.nonconverged) + " not converged; strain " +
+                                     std::to_string(res.nonconverged) + " not converged" +
+                                     (opt.adaptive ? ", " + std::to_string(res.rejected) + " redone smaller" : "") +
+                                     "; strain " +
                                      num(res.cursor.time) + ": q/p " + num(last.measures.stress_ratio) + ", ev " +
                                      num(last.volumetric_strain) + ", Z " + num(last.measures.z) + " -> " +
                                      out.string());
@@ -217,6 +221,16 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     app.add_option("--snapshot-every", opt.snapshot_every, "a snapshot (frame + checkpoint) every K increments")
         ->capture_default_str();
+    app.add_option("--snapshot-strain", opt.snapshot_strain,
+                   "a snapshot (frame + checkpoint) at every multiple of this control strain, the increments "
+                   "landing on them (instead of --snapshot-every)");
+    std::optional<double> increment_tolerance, min_increment, max_increment;
+    app.add_option("--increment-tolerance", increment_tolerance,
+                   "adaptive increments: each sized so that it makes and breaks about this fraction of the "
+                   "contacts, which is about its error in q/p (overrides --accuracy's; docs/deform.md, "
+                   "\"Adaptive increments\")");
+    app.add_option("--min-increment", min_increment, "adaptive increments: the smallest (default 1e-5)");
+    app.add_option("--max-increment", max_increment, "adaptive increments: the largest (default 5e-3)");
     app.add_option("--spatial-order-from", opt.mechanics.spatial_order_from,
                    "work on the particles renumbered along a space-filling curve from this many on (faster "
                    "memory access at large N; changes the round-off, not the physics)")
@@ -240,9 +254,31 @@ int main(int argc, char** argv) {
     const auto acc = deform::accuracy_from_string(accuracy);
     if (!acc) throw cli::UsageError("--accuracy " + accuracy + ": expected " + accuracies);
     opt.apply(*acc);
-    if (increment) opt.increment = *increment;
+    if (increment && increment_tolerance)
+      throw cli::UsageError("--increment " + num(*increment) + " and --increment-tolerance " +
+                            num(*increment_tolerance) + ": fixed or adaptive increments, not both");
+    if (app.count("--snapshot-every") && opt.snapshot_strain)
+      throw cli::UsageError("--snapshot-every and --snapshot-strain: give one");
+    if (increment) {
+      opt.increment = *increment;
+      opt.adaptive.reset();
+    }
+    if (increment_tolerance) {
+      if (!opt.adaptive) opt.adaptive = deform::IncrementControl{};
+      opt.adaptive->tolerance = *increment_tolerance;
+    }
+    if ((min_increment || max_increment) && !opt.adaptive)
+      throw cli::UsageError(std::string(min_increment ? "--min-increment" : "--max-increment") +
+                            ": only with adaptive increments (not with --increment or a fixed preset)");
+    if (opt.adaptive) {
+      auto& a = *opt.adaptive;
+      if (min_increment) a.min_increment = *min_increment;
+      if (max_increment) a.max_increment = *max_increment;
+      if (a.min_increment <= a.max_increment) a.first_increment = std::clamp(a.first_increment, a.min_increment, a.max_increment);
+    }
+    // Set by hand (the preset only filled the rest).
+    if (increment || tolerance || increment_tolerance || min_increment || max_increment) opt.accuracy.reset();
     if (tolerance) opt.mechanics.tolerance = *tolerance;
-    if (increment || tolerance) opt.accuracy.reset();  // set by hand (the preset only filled the rest)
     auto m = deform::mode_from_string(mode);
     if (!m) throw cli::UsageError("--mode " + mode + ": expected " + modes);
     opt.mode = *m;

@@ -59,8 +59,15 @@ std::string_view to_string(Accuracy a) { return name_in(kAccuracyNames, a); }
 std::optional<Accuracy> accuracy_from_string(std::string_view name) { return value_in(kAccuracyNames, name); }
 
 void DeformOptions::apply(Accuracy a) {
-  increment = accuracy_preset(a).increment;
-  mechanics.tolerance = accuracy_preset(a).tolerance;
+  const AccuracyPreset p = accuracy_preset(a);
+  increment = p.increment;
+  mechanics.tolerance = p.tolerance;
+  adaptive.reset();
+  if (p.increment_tolerance > 0.0) {
+    adaptive = IncrementControl{};
+    adaptive->tolerance = p.increment_tolerance;
+    adaptive->first_increment = p.increment;
+  }
   accuracy = a;
 }
 
@@ -112,6 +119,9 @@ void DeformOptions::validate() const {
   if (!(mechanics.predictor >= 0.0 && mechanics.predictor <= 1.0))
     bad("--predictor", mechanics.predictor, "must be in [0, 1]");
   if (snapshot_every < 1) bad("--snapshot-every", snapshot_every, "must be >= 1");
+  if (snapshot_strain && !(std::isfinite(*snapshot_strain) && *snapshot_strain > 0.0))
+    bad("--snapshot-strain", *snapshot_strain, "must be a positive strain");
+  if (adaptive) adaptive->validate();
   if (max_stalled < 1) bad("max_stalled", max_stalled, "must be >= 1");
   if (!(consolidation_factor > 1.0)) bad("consolidation_factor", consolidation_factor, "must be > 1");
 }
@@ -174,8 +184,11 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& user_state, const O
     ws.set_predictor_memory(pm, state);
   };
   mechanics::Workspace<D> ws;
-  auto emit = [&](const mechanics::IncrementResult<D>& ir) {
+  auto emit = [&](const mechanics::IncrementResult<D>& ir, double increment, double estimate, int rejected) {
     Row<D> row = make_row(state, cur, ir, mech);
+    row.increment = increment;
+    row.error_estimate = estimate;
+    row.rejected = rejected;
     res.iterations += ir.iterations;
     res.solver_iterations += ir.solver_iterations;
     res.solver_seconds += ir.solver_seconds;
@@ -214,7 +227,7 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& user_state, const O
     cur.volume0 = state.box.volume();
     cur.substep_fraction = 1.0;
     if (!ir.converged) ++cur.nonconverged;
-    emit(ir);
+    emit(ir, 0.0, 0.0, 0);
     if (!ir.converged && o.strict) {
       res.failed = true;
       res.message = "initial equilibrium at p = " + fmt(P) + " did not converge: " + ir.message;
@@ -225,9 +238,48 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& user_state, const O
 
   const double S = o.strain;
   const double eps = 1e-12 * S;
+  // The next stop: the end, or the next multiple of snapshot_strain (a snapshot lands on it).
+  auto next_stop = [&] {
+    if (!o.snapshot_strain) return S;
+    const double k = std::floor(cur.time / *o.snapshot_strain + 1e-9) + 1.0;
+    return std::min(S, k * *o.snapshot_strain);
+  };
+  const IncrementControl* ctl = o.adaptive ? &*o.adaptive : nullptr;
+  if (ctl && !(cur.next_increment > 0.0)) cur.next_increment = ctl->first_increment;
+  State<D> before;
+  int rejected = 0;  // tries of the coming increment undone
   while (!res.failed && cur.time < S - eps) {
-    const double d = std::min(o.increment, S - cur.time);
+    const double stop = next_stop();
+    const double h = ctl ? cur.next_increment : o.increment;
+    // Fixed increments keep their size unless a stop falls inside one (the same bits as always).
+    const double d = ctl ? landed_increment(h, stop - cur.time)
+                         : (stop - cur.time < h * (1.0 - 1e-9) ? stop - cur.time : std::min(h, S - cur.time));
+    mechanics::PredictorMemory<D> memory;
+    const double substep_fraction = ws.substep_fraction;
+    if (ctl) {
+      before = state;
+      memory = ws.predictor_memory();
+    }
     const auto ir = mechanics::advance(state, control_for<D>(o.mode, d, P), mech, ws);
+    double estimate = 0.0;
+    if (ctl) {
+      estimate = turnover_estimate(ir.contacts, ir.contacts_made, ir.contacts_broken);
+      // Too large: undo and try again smaller (not below the floor; an increment the engine could not
+      // converge is kept as it is, with its own record).
+      if (ir.converged && estimate > ctl->reject_factor * ctl->tolerance && d > ctl->min_increment * (1.0 + 1e-9)) {
+        state = std::move(before);
+        ws = mechanics::Workspace<D>();
+        ws.substep_fraction = substep_fraction;
+        ws.set_predictor_memory(memory, state);
+        cur.next_increment = std::max(ctl->min_increment, std::min(0.5 * d, next_increment(*ctl, d, estimate)));
+        ++cur.rejected;
+        ++res.rejected;
+        ++rejected;
+        continue;
+      }
+      // One shortened to land on a stop says what the wanted size would have given.
+      cur.next_increment = next_increment(*ctl, h, estimate_at(*ctl, estimate, d, h));
+    }
     ++cur.step;
     ++res.increments;
     cur.time += ir.fraction_done * d;
@@ -238,7 +290,8 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& user_state, const O
     } else {
       cur.stalled = 0;
     }
-    emit(ir);
+    emit(ir, d, estimate, rejected);
+    rejected = 0;
     const bool end = cur.time >= S - eps;
     if (!ir.converged && o.strict) {
       res.failed = true;
@@ -249,8 +302,9 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& user_state, const O
       res.message = "no progress in " + std::to_string(cur.stalled) + " increments at strain " + fmt(cur.time) + ": " +
                     ir.message;
     }
+    const bool at_stop = o.snapshot_strain && std::abs(cur.time - stop) <= 1e-9 * d;
     if (end || res.failed) snapshot(SnapshotKind::kFinal);
-    else if (cur.step % o.snapshot_every == 0) snapshot(SnapshotKind::kPeriodic);
+    else if (o.snapshot_strain ? at_stop : cur.step % o.snapshot_every == 0) snapshot(SnapshotKind::kPeriodic);
   }
   if (resume && !res.failed && res.increments == 0) snapshot(SnapshotKind::kFinal);
   user_state = order.leave(state);

@@ -31,6 +31,8 @@ const char* const kCursorStrain = "resume_strain";
 const char* const kCursorSubstep = "resume_substep_fraction";
 const char* const kCursorNonconv = "resume_nonconverged";
 const char* const kCursorStalled = "resume_stalled";
+const char* const kCursorNext = "resume_next_increment";  // adaptive increments only
+const char* const kCursorRejected = "resume_rejected";    // adaptive increments only
 const char* const kVolume0 = "volume0";
 const char* const kInitial = "initial_state";                      // hydrostatic | isotropic-pressure
 const char* const kPredictorImposed = "resume_predictor_imposed";  // D*D, with the table below
@@ -63,6 +65,18 @@ const std::vector<std::string>& observable_names() {
   return names;
 }
 
+const std::vector<std::string>& adaptive_observable_names() {
+  static const std::vector<std::string> names{"increment", "error_estimate", "rejected_increments"};
+  return names;
+}
+
+namespace {
+bool is_adaptive(const io::Parameters& p) {
+  auto it = p.find("increments");
+  return it != p.end() && it->second.text() == "adaptive";
+}
+}  // namespace
+
 nlohmann::json to_json(const DeformOptions& o, int dim) {
   nlohmann::json j;
   j["mode"] = std::string(to_string(o.mode));
@@ -70,7 +84,17 @@ nlohmann::json to_json(const DeformOptions& o, int dim) {
   j["pressure"] = o.pressure_for(dim);
   j["increment"] = o.increment;
   j["accuracy"] = o.accuracy ? std::string(to_string(*o.accuracy)) : std::string("none");
+  j["increments"] = o.adaptive ? "adaptive" : "fixed";
+  if (o.adaptive) {
+    const auto& a = *o.adaptive;
+    j["increment_control"] = {{"tolerance", a.tolerance},         {"min_increment", a.min_increment},
+                              {"max_increment", a.max_increment}, {"first_increment", a.first_increment},
+                              {"reject_factor", a.reject_factor}, {"safety", a.safety},
+                              {"order", a.order},                 {"max_growth", a.max_growth},
+                              {"max_shrink", a.max_shrink},       {"estimate", "contact turnover"}};
+  }
   j["snapshot_every"] = o.snapshot_every;
+  j["snapshot_strain"] = o.snapshot_strain.value_or(0.0);
   j["strict"] = o.strict;
   j["max_stalled"] = o.max_stalled;
   j["min_input_pressure"] = o.min_input_pressure;
@@ -83,12 +107,14 @@ nlohmann::json to_json(const DeformOptions& o, int dim) {
 
 io::Parameters option_parameters(const DeformOptions& o, int dim, bool moduli) {
   const auto& m = o.mechanics;
-  return {
+  io::Parameters p{
       {"mode", std::string(to_string(o.mode))},
       {"strain", o.strain},
       {"pressure", o.pressure_for(dim)},
       {"increment", o.increment},
+      {"increments", std::string(o.adaptive ? "adaptive" : "fixed")},
       {"snapshot_every", o.snapshot_every},
+      {"snapshot_strain", o.snapshot_strain.value_or(0.0)},
       {"strict", o.strict},
       {"mu", m.mu},
       {"law", std::string(mechanics::to_string(m.law))},
@@ -103,6 +129,13 @@ io::Parameters option_parameters(const DeformOptions& o, int dim, bool moduli) {
       {"max_cuts", m.max_cuts},
       {"moduli", moduli},
   };
+  if (o.adaptive) {
+    p["increment_tolerance"] = o.adaptive->tolerance;
+    p["min_increment"] = o.adaptive->min_increment;
+    p["max_increment"] = o.adaptive->max_increment;
+    p["first_increment"] = o.adaptive->first_increment;
+  }
+  return p;
 }
 
 namespace {
@@ -126,7 +159,8 @@ bool same_path(const io::Parameters& stored, const io::Parameters& now) {
 std::string options_mismatch(const io::Parameters& stored, const io::Parameters& now) {
   static const char* const kFree[] = {"strain", "strict"};
   // Options added later: a file written before them ran at the value given here.
-  static const io::Parameters kBefore = {{"predictor", 0.0}, {"moduli", false}};
+  static const io::Parameters kBefore = {
+      {"predictor", 0.0}, {"moduli", false}, {"increments", std::string("fixed")}, {"snapshot_strain", 0.0}};
   for (const auto& [k, v] : now) {
     bool free = false;
     for (const char* f : kFree) free = free || k == f;
@@ -152,6 +186,8 @@ RunRecorder<D>::RunRecorder(io::FileModel base) : model_(std::move(base)) {
     io::Series& s = model_.observables[n];
     s.shape = (n == "strain" || n == "stress" || n == "fabric") ? tensor : scalar;
   }
+  if (is_adaptive(model_.parameters))
+    for (const auto& n : adaptive_observable_names()) model_.observables[n].shape = scalar;
 }
 
 template <int D>
@@ -179,6 +215,11 @@ void RunRecorder<D>::add_row(const Row<D>& r) {
   put("stress_error", {r.stress_error});
   put("substeps", {double(r.substeps)});
   put("relaxation_steps", {double(r.relaxation_steps)});
+  if (model_.observables.count("increment")) {
+    put("increment", {r.increment});
+    put("error_estimate", {r.error_estimate});
+    put("rejected_increments", {double(r.rejected)});
+  }
 }
 
 template <int D>
@@ -197,6 +238,10 @@ void RunRecorder<D>::add_snapshot(const State<D>& s, const Cursor<D>& c) {
   io::put_count(p, kCursorStalled, c.stalled);
   io::put_exact(p, kVolume0, c.volume0);
   p[kInitial] = c.consolidated ? "hydrostatic" : "isotropic-pressure";
+  if (c.next_increment > 0.0) {
+    io::put_exact(p, kCursorNext, c.next_increment);
+    io::put_count(p, kCursorRejected, c.rejected);
+  }
   // The predictor memory of the last snapshot only (a resume starts from there).
   model_.tables.erase(kPredictorTable);
   p.erase(kPredictorImposed);
@@ -232,6 +277,10 @@ ResumePoint<D> resume_point(io::FileModel m, const std::string& name) {
   c.stalled = p.count(kCursorStalled) ? static_cast<int>(io::get_count(p, kCursorStalled, name)) : 0;
   c.volume0 = io::get_exact(p, kVolume0, name);
   c.consolidated = p.count(kInitial) && p.at(kInitial) == "hydrostatic";
+  if (p.count(kCursorNext)) {
+    c.next_increment = io::get_exact(p, kCursorNext, name);
+    c.rejected = io::get_count(p, kCursorRejected, name);
+  }
   if (p.count(kPredictorImposed)) {  // (a run without predictor memory has none: the affine start)
     c.predictor.imposed = unflat<D>(io::get_exact_list(p, kPredictorImposed, D * D, name));
     auto t = m.tables.find(kPredictorTable);

@@ -103,8 +103,20 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
   const double predict = !options.relaxation_first ? 0.0 : options.predictor;
   // (The last positions are where the recorded increment ended, with the memory's size: equal
   // positions mean the same particles.)
-  const bool predicted =
-      predict > 0.0 && w.motion_valid && !zero_imposed && w.motion.imposed == control.imposed && w.net.continues(state);
+  // An increment of another size along the same path (deform's adaptive increments) predicts the
+  // last one's motion in proportion: c dE_last (c = 1 exactly when it repeats it).
+  double proportion = 0.0;
+  if (predict > 0.0 && w.motion_valid && !zero_imposed) {
+    if (w.motion.imposed == control.imposed) {
+      proportion = 1.0;
+    } else {
+      const double c = (control.imposed.array() * w.motion.imposed.array()).sum() / w.motion.imposed.squaredNorm();
+      if (c > 0.0 && std::isfinite(c) && (control.imposed - c * w.motion.imposed).norm() <= 1e-12 * control.imposed.norm())
+        proportion = c;
+    }
+  }
+  const bool predicted = proportion > 0.0 && w.net.continues(state);
+  const double predicted_share = predict * proportion;
   const std::vector<Vec<D>> x0 = predict > 0.0 ? state.position : std::vector<Vec<D>>();    // to measure this
   const std::vector<Rot<D>> rot0 = predict > 0.0 ? state.rotation : std::vector<Rot<D>>();  // one's motion
   while (done < 1.0 - 1e-12) {
@@ -127,9 +139,9 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
       }
     }
     if (predicted && done == 0.0 && f == 1.0 && cuts == 0) {
-      for (int i = 0; i < n; ++i) state.position[i] += predict * w.motion.u[i];
+      for (int i = 0; i < n; ++i) state.position[i] += predicted_share * w.motion.u[i];
       if (w.scene.frictional && static_cast<int>(w.motion.rot.size()) == n)
-        for (int i = 0; i < n; ++i) state.rotation[i] += predict * w.motion.rot[i];
+        for (int i = 0; i < n; ++i) state.rotation[i] += predicted_share * w.motion.rot[i];
     }
     // The tangential references are the contact geometry BEFORE the imposed strain: the affine
     // motion is part of the relative displacement a frictional contact must feel.

@@ -31,6 +31,7 @@ struct Context {
   double pressure() const { return w.loop.sigmaV.trace() / (D * s.box.volume()); }
   template <int ND>
   void evaluate(Evaluation mode = Evaluation::kFull) {
+    w.loop.keep_history = o.history == TangentialHistory::kPerIncrement;
     w.loop.template evaluate<ND>(s, w.net, mode);
   }
 };

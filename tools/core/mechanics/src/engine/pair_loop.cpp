@@ -186,7 +186,7 @@ void PairLoop<D>::evaluate(const State<D>& s, ContactNetwork<D>& net, Evaluation
         if (settle && !bare) {
           e.was_active = active;
           e.fn_prev = active ? c.fn : 0.0;
-          if (frictional) {
+          if (frictional && !keep_history) {
             auto& rf = ref[p];
             if (active) {
               rf.has = true;

@@ -67,6 +67,11 @@ class PairLoop {
     cut_at_.clear();
   }
 
+  // Settling evaluations (kSettle, kLean: FIRE's steps) leave the tangential references where the
+  // sub-step began (TangentialHistory::kPerIncrement): the friction law then acts on the total
+  // relative displacement of the sub-step, a return map, and not along the relaxation's path.
+  bool keep_history = false;
+
   // Results of the last evaluation.
   Eigen::VectorXd g;                    // out-of-balance generalised forces (ND per particle)
   std::vector<std::uint8_t> connected;  // particle has an active contact

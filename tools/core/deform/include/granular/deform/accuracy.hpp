@@ -15,8 +15,9 @@ enum class Accuracy { kDraft, kStandard, kReference };
 
 /// What a preset sets.
 struct AccuracyPreset {
-  double increment;  // control strain per increment
-  double tolerance;  // force/torque balance relative to the force scale
+  double increment;            // control strain per increment (adaptive: the first increment)
+  double tolerance;            // force/torque balance relative to the force scale
+  double increment_tolerance;  // adaptive increments at this contact turnover each; 0: fixed
 };
 
 inline constexpr std::array<std::pair<Accuracy, std::string_view>, 3> kAccuracyNames{{
@@ -33,11 +34,11 @@ inline constexpr std::array<std::pair<Accuracy, std::string_view>, 3> kAccuracyN
 constexpr AccuracyPreset accuracy_preset(Accuracy a) {
   switch (a) {
     case Accuracy::kDraft:
-      return {1e-3, 1e-1};
+      return {1e-3, 1e-1, 0.0};
     case Accuracy::kStandard:
-      return {4e-4, 2e-2};
+      return {4e-4, 2e-2, 0.0};
     case Accuracy::kReference:
-      return {1e-4, 1e-2};
+      return {1e-4, 1e-2, 0.0};
   }
   return {1e-4, 1e-2};
 }

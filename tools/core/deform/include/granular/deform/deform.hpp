@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "granular/deform/accuracy.hpp"
+#include "granular/deform/increment_control.hpp"
 #include "granular/mechanics/quasistatic.hpp"
 #include "granular/state.hpp"
 
@@ -71,8 +72,12 @@ struct DeformOptions {
   double strain = 0.10;              // total control strain (gamma, or axial compression)
   std::optional<double> pressure;    // P; default_pressure(dim) when not given
   double increment = 1e-4;           // control strain per increment (the engine sub-steps it if needed)
+  // Increments sized by an error estimate (increment_control.hpp) instead of `increment` each.
+  std::optional<IncrementControl> adaptive;
   std::optional<Accuracy> accuracy;  // the preset the increment and tolerance came from (none: set by hand)
   int snapshot_every = 100;          // a snapshot (frame) every K increments, plus initial and final
+  // A snapshot at every multiple of this control strain instead, the increments landing on them.
+  std::optional<double> snapshot_strain;
   bool strict = false;               // stop at the first increment that does not converge
   int max_stalled = 3;               // consecutive increments with no progress at all before giving up
   double min_input_pressure = 0.2;   // the input must carry p >= this x P (a jammed packing)
@@ -131,6 +136,9 @@ struct Row {
   int cuts = 0;  // halvings of a failing sub-step
   int substeps = 0;
   long long relaxation_steps = 0;  // FIRE steps of the engine's relaxation fallback
+  double increment = 0.0;          // control strain asked of this increment
+  double error_estimate = 0.0;     // its estimate (adaptive increments; increment_control.hpp)
+  int rejected = 0;                // larger tries of it undone (adaptive increments)
   double seconds = 0.0;            // wall time of the increment (not written: not reproducible)
   double solver_seconds = 0.0;
   std::string message;  // engine's reason when not converged
@@ -147,6 +155,8 @@ struct Cursor {
   int nonconverged = 0;            // increments that did not converge so far
   int stalled = 0;                 // consecutive increments without progress
   bool consolidated = false;       // the initial state is hydrostatic (P I), else p = P only
+  double next_increment = 0.0;     // adaptive increments: the size the next one is tried at
+  std::int64_t rejected = 0;       // adaptive increments: tries undone so far
   // The engine's predictor memory, in the caller's numbering (Workspace::predictor_memory): the
   // increment after a snapshot starts as it would have without one.
   mechanics::PredictorMemory<D> predictor;
@@ -175,6 +185,7 @@ struct DeformResult {
   bool failed = false;       // stopped early (--strict non-convergence, or stalled)
   std::string message;       // why it failed
   int increments = 0;        // increments done in this call
+  int rejected = 0;          // adaptive increments: tries undone in this call
   int nonconverged = 0;      // over the whole run (including before a resume)
   long long iterations = 0;  // in this call
   long long solver_iterations = 0;

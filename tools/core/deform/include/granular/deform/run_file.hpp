@@ -8,7 +8,8 @@
 //   iterations, solver_iterations, residual, converged, cuts
 //   (+ contacts, max_overlap, stress_error, substeps: diagnostics)
 //
-// every one an H5MD series with step = increment number and time = accumulated control strain.
+// every one an H5MD series with step = increment number and time = accumulated control strain;
+// with adaptive increments also increment, error_estimate, rejected_increments.
 // With --moduli the tool adds the elastic moduli of each snapshot, series of their own with one
 // row per frame (granular/compact/moduli_series.hpp).
 #include <map>
@@ -23,6 +24,10 @@ namespace granular::deform {
 
 /// The observable names every run file holds, in the documented order.
 const std::vector<std::string>& observable_names();
+
+/// The series a run with adaptive increments adds: the control strain asked of each increment,
+/// its error estimate and the larger tries of it undone (increment_control.hpp).
+const std::vector<std::string>& adaptive_observable_names();
 
 /// Every field of a run's options but the engine's (mechanics::to_json), for the provenance.
 nlohmann::json to_json(const DeformOptions& o, int dim);

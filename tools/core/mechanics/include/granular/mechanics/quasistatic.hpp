@@ -183,9 +183,10 @@ struct MechanicsOptions {
   // (docs/deform.md, "Relaxation first"). Every caller keeps 0.1 and 5.
   double relaxation_first_alpha_start = 0.1;
   int relaxation_first_delay = 5;
-  // A relaxation-first increment that repeats the last one's imposed strain from where it ended
-  // starts from the affine motion plus this share of the last increment's non-affine motion (the
-  // particles' displacements and rotations; not the controlled strains). 0: the affine start.
+  // A relaxation-first increment that continues the last one's imposed strain (the same, or in
+  // proportion c to it) from where it ended starts from the affine motion plus this share (x c) of
+  // the last increment's non-affine motion (the particles' displacements and rotations; not the
+  // controlled strains). 0: the affine start.
   // deform sets 0.5 (docs/deform.md "The predictor").
   double predictor = 0.0;
   // FIRE steps evaluate forces only and keep of each pair what the next step reads
