@@ -118,9 +118,7 @@ def test_deform_runs_name_a_preset_and_frames_by_strain(repo, profile):
     for study in planlib.MECHANICS_STUDIES:
         for r in p.study_cases(study):
             assert r.accuracy in planlib.ACCURACY_PRESETS
-            every = planlib.snapshot_every(r)
-            assert every >= 1
-            assert abs(every * planlib.increment_of(r) - r.snapshot_strain) <= 0.5 * planlib.increment_of(r)
+            assert 0 < r.snapshot_strain <= r.strain
 
 
 @pytest.mark.parametrize("profile", PROFILES)

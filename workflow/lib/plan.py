@@ -343,11 +343,6 @@ def tolerance_of(run: Run) -> float:
     return run.tolerance if run.tolerance is not None else ACCURACY_PRESETS[run.accuracy][1]
 
 
-def snapshot_every(run: Run) -> int:
-    """deform --snapshot-every for frames every run.snapshot_strain of control strain."""
-    return max(1, int(round(run.snapshot_strain / increment_of(run))))
-
-
 def deform_runtime_minutes(config: dict, run: Run) -> int:
     """Walltime estimate of one deform run: 3x the measured cost per increment, ~N^2 from 48 spheres."""
     s48 = float(config["resources"]["deform_increment_seconds_n48"])

@@ -32,7 +32,7 @@ def option_flags(extra):
 def deform_flags(run):
     f = [f"--mode {run.mode}", f"--strain {run.strain}", f"--mu {run.mu}",
          f"--pressure {run.pressure}", f"--accuracy {run.accuracy}",
-         f"--snapshot-every {planlib.snapshot_every(run)}"]
+         f"--snapshot-strain {run.snapshot_strain}"]
     if run.increment is not None:
         f.append(f"--increment {run.increment}")
     if run.tolerance is not None:

@@ -72,7 +72,7 @@ const std::vector<std::string>& adaptive_observable_names() {
 
 namespace {
 bool is_adaptive(const io::Parameters& p) {
-  auto it = p.find("increments");
+  auto it = p.find("increment_control");
   return it != p.end() && it->second.text() == "adaptive";
 }
 }  // namespace
@@ -84,10 +84,11 @@ nlohmann::json to_json(const DeformOptions& o, int dim) {
   j["pressure"] = o.pressure_for(dim);
   j["increment"] = o.increment;
   j["accuracy"] = o.accuracy ? std::string(to_string(*o.accuracy)) : std::string("none");
-  j["increments"] = o.adaptive ? "adaptive" : "fixed";
+  j["increment_control"] = "fixed";
   if (o.adaptive) {
     const auto& a = *o.adaptive;
-    j["increment_control"] = {{"tolerance", a.tolerance},         {"min_increment", a.min_increment},
+    j["increment_control"] = {{"kind", "adaptive"},
+                              {"tolerance", a.tolerance},         {"min_increment", a.min_increment},
                               {"max_increment", a.max_increment}, {"first_increment", a.first_increment},
                               {"reject_factor", a.reject_factor}, {"safety", a.safety},
                               {"order", a.order},                 {"max_growth", a.max_growth},
@@ -112,7 +113,7 @@ io::Parameters option_parameters(const DeformOptions& o, int dim, bool moduli) {
       {"strain", o.strain},
       {"pressure", o.pressure_for(dim)},
       {"increment", o.increment},
-      {"increments", std::string(o.adaptive ? "adaptive" : "fixed")},
+      {"increment_control", std::string(o.adaptive ? "adaptive" : "fixed")},
       {"snapshot_every", o.snapshot_every},
       {"snapshot_strain", o.snapshot_strain.value_or(0.0)},
       {"strict", o.strict},
@@ -160,7 +161,7 @@ std::string options_mismatch(const io::Parameters& stored, const io::Parameters&
   static const char* const kFree[] = {"strain", "strict"};
   // Options added later: a file written before them ran at the value given here.
   static const io::Parameters kBefore = {
-      {"predictor", 0.0}, {"moduli", false}, {"increments", std::string("fixed")}, {"snapshot_strain", 0.0}};
+      {"predictor", 0.0}, {"moduli", false}, {"increment_control", std::string("fixed")}, {"snapshot_strain", 0.0}};
   for (const auto& [k, v] : now) {
     bool free = false;
     for (const char* f : kFree) free = free || k == f;
