@@ -8,6 +8,7 @@ benchmark script under `set -e` stopped after its first table. The build now ref
 import csv
 import io
 
+import numpy as np
 import pytest
 
 from conftest import run
@@ -60,3 +61,15 @@ def test_bench_transport_times_every_kernel_and_exits_0():
 def test_bench_transport_refuses_a_bad_option():
     p = run("bench_transport", "--conduction-n", "x", check=False)
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "--conduction-n x" in p.stderr
+
+
+def test_bench_increment_error_compares_one_increment_with_a_fine_path_and_exits_0(jammed):
+    header = run("bench_increment_error", "--header").stdout.strip().split(",")
+    p = run("bench_increment_error", jammed, "--strains", "2e-4", "--increments", "1e-4,2e-4", "--base", "1e-4")
+    r = list(csv.DictReader(io.StringIO(",".join(header) + "\n" + p.stdout)))
+    assert [float(x["h"]) for x in r] == [1e-4, 2e-4]
+    assert [int(x["truth_increments"]) for x in r] == [4, 8]
+    for x in r:
+        for k in ("err_ratio", "turnover", "nonaffine_overlap", "dstress"):
+            assert float(x[k]) >= 0 and np.isfinite(float(x[k])), k
+    assert run("bench_increment_error", jammed, "--bogus", check=False).returncode == 2

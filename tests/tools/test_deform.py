@@ -277,3 +277,51 @@ def test_defaults_are_the_standard_preset_and_relax_without_friction(tmp, dense)
         assert json.loads(f["parameters/provenance"].attrs["options"])["deform"]["accuracy"] == "none"
     r = run("deform", dense, "--strain", "0.002", "--accuracy", "best", "--out", tmp / "c.h5", check=False)
     assert r.returncode == 2 and "--accuracy best: expected draft|standard|reference" in r.stderr
+
+
+def test_adaptive_increments_land_on_the_snapshot_strains_and_are_recorded(tmp, dense):
+    """--increment-tolerance: increments sized by their contact turnover, recorded per row
+    (increment, error_estimate, rejected_increments), landing on every multiple of
+    --snapshot-strain; the options are in the file and a resume with another tolerance is refused."""
+    out = tmp / "adaptive.h5"
+    args = [dense, "--mode", "simple-shear", "--mu", "0.3", "--strain", "0.006", "--increment-tolerance", "0.05",
+            "--snapshot-strain", "0.002", "--threads", "1", "--log-level", "warn"]
+    run("deform", *args, "--out", out)
+    assert check_consistent(out)[0] == 1
+    obs = observables(out)
+    inc = obs["increment"]["value"]
+    assert inc[0] == 0.0 and np.all(inc[1:] > 0)
+    assert abs(inc.sum() - 0.006) < 1e-14
+    assert np.allclose(np.cumsum(inc), obs["stress_ratio"]["time"], rtol=0, atol=1e-14)
+    assert len(set(np.round(inc[1:], 12))) > 1, "the increments did not adapt"
+    assert np.all(obs["error_estimate"]["value"] >= 0)
+    with h5py.File(out) as f:
+        frames = f["particles/trajectory/position/time"][()]
+        assert np.allclose(frames, [0.0, 0.002, 0.004, 0.006], rtol=0, atol=1e-15), frames
+        a = f["parameters"].attrs
+        assert str(a["increment_control"]) == "adaptive" and float(a["increment_tolerance"]) == 0.05
+        resolved = json.loads(f["parameters/provenance"].attrs["options"])["deform"]
+        assert resolved["increment_control"]["kind"] == "adaptive"
+        assert resolved["accuracy"] == "none"
+    with h5py.File(out, "r+") as f:  # what a run killed after its second frame leaves
+        f.attrs["complete"] = np.int32(0) if f.attrs["complete"].dtype == np.int32 else 0
+        f["parameters"].attrs["status"] = "running"
+    r = run("deform", *[a if a != "0.05" else "0.1" for a in args], "--out", out, "--resume", check=False)
+    assert r.returncode == 2 and "--increment-tolerance: file has 0.05" in r.stderr, r.stderr
+
+
+def test_adaptive_increment_options_refuse_what_they_cannot_mean(tmp, dense):
+    out = tmp / "r.h5"
+    for args, needle in [
+        (["--increment", "1e-4", "--increment-tolerance", "0.1"], "fixed or adaptive increments, not both"),
+        (["--increment", "1e-4", "--min-increment", "1e-5"], "--min-increment: only with adaptive increments"),
+        (["--increment-tolerance", "-1"], "--increment-tolerance -1"),
+        (["--increment-tolerance", "0.1", "--max-increment", "0.2"], "--max-increment 0.2"),
+        (["--snapshot-strain", "0"], "--snapshot-strain 0"),
+        (["--snapshot-strain", "0.001", "--snapshot-every", "3"], "--snapshot-every and --snapshot-strain"),
+    ]:
+        r = run("deform", dense, "--strain", "0.01", *args, "--out", out, check=False)
+        assert r.returncode == 2, (args, r.stderr)
+        assert needle in r.stderr and r.stderr.startswith("deform: "), (args, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert not out.exists()
