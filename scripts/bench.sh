@@ -26,6 +26,7 @@ rm -rf "$tmp"
 #   bench/conditioning.sh      conditioning of K near jamming, solver iterations against Z' - 2D
 #   bench/deform_tradeoff.sh   deform increments: speed vs accuracy
 #   bench/deform_presets.sh    deform --accuracy presets on the front, frictionless relaxation against Newton
+#   bench/adaptive_increments.sh  adaptive increments against fixed ones and YADE; the local error study
 #   bench/scaling_compact.sh   compaction time / memory vs N and solver, fitted exponents
 #   bench/scaling_triaxial.sh  triaxial time per increment vs N, fitted exponents, 2 threads
 #   bench/yade_compare.sh      compaction against YADE, speed ratio (installs yade if missing)

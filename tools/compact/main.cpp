@@ -139,10 +139,10 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
   if (run.moduli) add_moduli(m, s, opt.mechanics, failure);
   // The state is kept (hours of compaction are not thrown away) but the run failed: an unattended
   // sweep must not take an unbalanced packing for a result (docs/robustness.md, finding 10).
+  const std::string carries = "carries p = " + num(r.pressure) + " of P = " + num(r.pressure_target);
   if (!r.jammed) {
-    const std::string why = "not jammed: carries p = " + num(r.pressure) + " of P = " + num(r.pressure_target);
-    cli::log(cli::LogLevel::kWarn, why + " (deform refuses it: compact without --phi jams it at P)");
-    if (run.strict) failure = why;
+    cli::log(cli::LogLevel::kWarn, "not jammed: " + carries + " (deform refuses it: compact without --phi jams it at P)");
+    if (run.strict) failure = "not jammed: " + carries;
   }
   if (!r.converged) {
     const auto& last = r.history.empty() ? mech::CompactRecord{} : r.history.back();
@@ -150,14 +150,8 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
     fs << "the final equilibrium did not converge (" << last.iterations
        << " Newton iterations; p/P = " << num(r.pressure / r.pressure_target) << "): state written with converged = 0";
     failure = fs.str();
-    m.parameters["status"] = "failed: " + failure;
-  } else if (!r.jammed) {
-    m.parameters["status"] = "done: not jammed, carries p = " + num(r.pressure) + " of P = " + num(r.pressure_target);
-    if (!failure.empty()) m.parameters["status"] = "failed: " + failure;
-  } else {
-    m.parameters["status"] = "done";
   }
-  if (!failure.empty() && m.parameters["status"] == "done") m.parameters["status"] = "failed: " + failure;
+  m.parameters["status"] = !failure.empty() ? "failed: " + failure : !r.jammed ? "done: not jammed, " + carries : "done";
   return m;
 }
 
