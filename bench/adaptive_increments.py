@@ -38,11 +38,13 @@ RESULTS = HERE / "results"
 REFERENCE = "fixed:1e-4:1e-2"
 # Settings: fixed:INCREMENT:TOLERANCE, adaptive:TURNOVER:TOLERANCE, or a preset name.
 # fixed:4e-4:2e-2 is the standard preset.
-SETTINGS = [REFERENCE, "fixed:4e-4:2e-2", "adaptive:0.06:2e-2", "adaptive:0.08:3e-2", "adaptive:0.1:2e-2"]
+SETTINGS = [REFERENCE, "fixed:4e-4:2e-2", "fixed:2e-4:2e-2", "adaptive:0.06:2e-2", "adaptive:0.08:3e-2",
+            "adaptive:0.1:2e-2"]
 FULL = {1000: dict(seeds=[1, 2, 3, 4, 5, 6], strain=0.10, modes=["triaxial"]),
         48: dict(seeds=[1, 2, 3, 4, 5, 6], strain=0.10, modes=["triaxial", "simple-shear"])}
 QUICK = {48: dict(seeds=[1, 2, 3], strain=0.03, modes=["triaxial"])}
 YADE_INERTIAL = 3e-4
+JOBS = 2  # deform runs at once (--jobs); nothing else should run beside them, or the CPU times grow
 
 
 def setting_args(setting):
@@ -102,7 +104,7 @@ def front_rows(bin_dir, work, grid, yade, log):
         x = np.linspace(g["strain"] / 200, g["strain"], 200)
         for mode in g["modes"]:
             jobs = [(s, st) for st in SETTINGS for s in g["seeds"]]
-            with ThreadPoolExecutor(2) as ex:
+            with ThreadPoolExecutor(JOBS) as ex:
                 done = list(ex.map(lambda j: run_ours(bin_dir, work, inputs[j[0]], n, j[0], mode, g["strain"], j[1],
                                                       log), jobs))
             per = {}
@@ -160,72 +162,98 @@ def plot(rows, examples, local, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(2, 3, figsize=(16, 9))
-    # (a) the front: CPU against the q/p and Z differences, per size and mode.
-    for j, (key, label) in enumerate((("ratio", "q/p"), ("z", "Z"))):
-        a = ax[0][j]
-        for (n, mode), marker in zip(sorted({(r["n"], r["mode"]) for r in rows}), "os^D"):
-            rs = [r for r in rows if r["n"] == n and r["mode"] == mode and r["setting"] != REFERENCE]
-            for r in rs:
-                color = "tab:red" if r["setting"].startswith("YADE") else \
-                    "tab:blue" if r["setting"].startswith("adaptive") else "tab:gray"
-                a.scatter(r["cpu_s"], max(r[f"rms_{key}"], 1e-4), marker=marker, color=color, zorder=3)
-                a.annotate(r["setting"], (r["cpu_s"], max(r[f"rms_{key}"], 1e-4)), fontsize=7, xytext=(3, 3),
-                           textcoords="offset points")
-            if rs:
-                a.axhline(rs[0][f"scatter_{key}"], ls=":", lw=1, color="k")
-                a.annotate(f"scatter, {n} {mode}", (a.get_xlim()[0] if a.get_xlim()[0] > 0 else 0.1,
-                                                    rs[0][f"scatter_{key}"]), fontsize=7)
+    fig, ax = plt.subplots(2, 3, figsize=(16, 9.5))
+    scenes = sorted({(r["n"], r["mode"]) for r in rows}, key=lambda k: (-k[0], k[1]))
+    big = scenes[0]
+
+    def color(setting):
+        return "tab:red" if setting.startswith("YADE") else "tab:blue" if setting.startswith("adaptive") else "0.4"
+
+    def front(a, scene, key, label):
+        rs = [r for r in rows if (r["n"], r["mode"]) == scene and r["setting"] != REFERENCE]
+        for r in rs:
+            a.scatter(r["cpu_s"], max(r[f"rms_{key}"], 1e-4), color=color(r["setting"]), zorder=3)
+            a.annotate(r["setting"], (r["cpu_s"], max(r[f"rms_{key}"], 1e-4)), fontsize=7, xytext=(3, 3),
+                       textcoords="offset points")
+        ref = [r for r in rows if (r["n"], r["mode"]) == scene and r["setting"] == REFERENCE][0]
+        a.axhline(ref[f"scatter_{key}"], ls=":", lw=1, color="k", label="scatter between packings")
+        a.axvline(ref["cpu_s"], ls="-.", lw=0.8, color="k", label=f"reference {REFERENCE} ({ref['cpu_s']:.0f} s)")
         a.set_xscale("log")
         a.set_yscale("log")
         a.set_xlabel("CPU per packing [s] (one thread)")
         a.set_ylabel(f"RMS difference of the mean {label} from the reference")
-        a.set_title(f"the front: {label} (markers: size and mode; blue adaptive, red YADE)", fontsize=9)
+        a.set_title(f"{scene[0]} spheres, {scene[1]} μ 0.5, {ref['packings']} packings, to {ref['strain']:g}: {label}",
+                    fontsize=9)
         a.grid(True, which="both", alpha=0.3)
-    # (b) local error against the candidates.
+        a.legend(fontsize=7, loc="upper center")
+
+    front(ax[0][0], big, "ratio", "q/p")
+    front(ax[0][1], big, "z", "Z")
+    # The local error against the candidates.
     a = ax[0][2]
     if local:
         y = np.array([float(r["err_ratio"]) for r in local])
-        for key, label, color in (("turnover", "contact turnover", "tab:blue"),
-                                  ("dstress", "|Δσ|/p", "tab:orange"),
-                                  ("nonaffine_overlap", "non-affine RMS / overlap / 100", "tab:green")):
+        for key, label, c in (("turnover", "contact turnover", "tab:blue"),
+                              ("dstress", "|Δσ|/p", "tab:orange"),
+                              ("nonaffine_overlap", "non-affine RMS / mean overlap / 100", "tab:green")):
             xs = np.array([float(r[key]) for r in local]) / (100.0 if key == "nonaffine_overlap" else 1.0)
             r = np.corrcoef(np.log(np.maximum(xs, 1e-9)), np.log(y))[0, 1]
-            a.scatter(xs, y, s=14, color=color, label=f"{label} (log-log r = {r:.2f})")
-        lim = [1e-3, 1]
-        a.plot(lim, lim, "k--", lw=0.8, label="error = estimate")
+            a.scatter(xs, y, s=12, color=c, label=f"{label} (log-log r = {r:.2f})")
+        a.plot([1e-3, 1], [1e-3, 1], "k--", lw=0.8, label="error = estimate")
         a.set_xscale("log")
         a.set_yscale("log")
-        a.set_xlabel("candidate estimate of one increment")
+        a.set_xlabel("estimate of one increment h (h = 1e-4 ... 2e-3)")
         a.set_ylabel("its error in q/p against increments of 2.5e-5")
-        a.set_title(f"local error, {local[0]['n']} spheres, increments 1e-4..2e-3 at "
+        a.set_title(f"local error of one increment, {local[0]['n']} spheres, at "
                     f"{len({r['strain'] for r in local})} strains", fontsize=9)
         a.legend(fontsize=7)
         a.grid(True, which="both", alpha=0.3)
-    # (c) one packing's increments against strain beside its q/p.
-    (n, mode) = max(examples, key=lambda k: (k[1] == "triaxial", k[0]))
-    ex = examples[(n, mode)]
-    for st, color in (("adaptive:0.06:2e-2", "tab:blue"), ("fixed:4e-4:2e-2", "tab:gray"), (REFERENCE, "k")):
-        if st not in ex:
-            continue
-        c = ex[st]
-        ax[1][0].plot(c["strain"], c["stress_ratio"], color=color, lw=1, label=st)
-        if st.startswith("adaptive"):
-            ax[1][1].step(c["strain"][1:], c["increment"][1:], where="pre", color=color, lw=1, label=st)
-    for yname, yex in ((f"YADE I={YADE_INERTIAL:g}", "tab:red"),):
-        if yname in ex:
-            ax[1][0].plot(ex[yname]["strain"], ex[yname]["stress_ratio"], color=yex, lw=1, label=yname)
+    # One packing: q/p, and the adaptive increments with their running median.
+    ex = examples[big]
+    for st, c in ((REFERENCE, "k"), ("fixed:4e-4:2e-2", "0.5"), ("adaptive:0.06:2e-2", "tab:blue"),
+                  (f"YADE I={YADE_INERTIAL:g}", "tab:red")):
+        if st in ex:
+            ax[1][0].plot(ex[st]["strain"], ex[st]["stress_ratio"], color=c, lw=0.9, label=st)
     ax[1][0].set_xlabel("axial strain")
     ax[1][0].set_ylabel("q/p")
-    ax[1][0].set_title(f"packing 1 of {n} spheres, {mode} μ 0.5", fontsize=9)
+    ax[1][0].set_title(f"packing 1 of {big[0]} spheres, {big[1]} μ 0.5", fontsize=9)
     ax[1][0].legend(fontsize=7)
-    ax[1][1].set_yscale("log")
-    ax[1][1].set_xlabel("axial strain")
-    ax[1][1].set_ylabel("increment taken (adaptive)")
-    ax[1][1].set_title("where the packing rearranges, the increments are small", fontsize=9)
+    a = ax[1][1]
+    for st, c in (("adaptive:0.06:2e-2", "tab:blue"), ("adaptive:0.1:2e-2", "tab:cyan")):
+        if st not in ex:
+            continue
+        t, h = ex[st]["strain"][1:], ex[st]["increment"][1:]
+        a.scatter(t, h, s=3, color=c, alpha=0.5)
+        k = 15
+        med = np.array([np.median(h[max(0, i - k):i + k + 1]) for i in range(len(h))])
+        a.plot(t, med, color=c, lw=1.5, label=f"{st} (running median of 31)")
+    a.axhline(4e-4, color="0.5", ls="--", lw=1, label="standard preset's fixed 4e-4")
+    a.set_yscale("log")
+    a.set_xlabel("axial strain")
+    a.set_ylabel("increment taken")
+    a.set_title("adaptive increments along the test (packing 1): small while the deviator builds up",
+                fontsize=9)
+    a.legend(fontsize=7)
     for a in ax[1][:2]:
-        a.grid(True, alpha=0.3)
-    ax[1][2].axis("off")
+        a.grid(True, which="both", alpha=0.3)
+    # The small scenes: every setting's q/p difference against its CPU.
+    a = ax[1][2]
+    for scene, marker in zip(scenes[1:], "os^"):
+        rs = [r for r in rows if (r["n"], r["mode"]) == scene and r["setting"] != REFERENCE]
+        for r in rs:
+            a.scatter(r["cpu_s"], r["rms_ratio"], marker=marker, color=color(r["setting"]), zorder=3)
+            a.annotate(r["setting"], (r["cpu_s"], r["rms_ratio"]), fontsize=6, xytext=(3, 2),
+                       textcoords="offset points")
+        if rs:
+            a.axhline(rs[0]["scatter_ratio"], ls=":", lw=1, color="k")
+            a.scatter([], [], marker=marker, color="k", label=f"{scene[0]} spheres, {scene[1]} "
+                                                             f"(scatter {rs[0]['scatter_ratio']:.2f}, dotted)")
+    a.set_xscale("log")
+    a.set_xlabel("CPU per packing [s]")
+    a.set_ylabel("RMS difference of the mean q/p from the reference")
+    a.set_title("small packings: every setting within the scatter", fontsize=9)
+    a.legend(fontsize=7)
+    a.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
@@ -238,7 +266,9 @@ def main():
     ap.add_argument("--local", action="store_true", help="the local error study (bench_increment_error)")
     ap.add_argument("--sizes", help="comma-separated sizes (default: all of the grid)")
     ap.add_argument("--work", default="/tmp/granular_adaptive_increments")
+    ap.add_argument("--jobs", type=int, default=JOBS, help="deform runs at once (default 2)")
     a = ap.parse_args()
+    globals()["JOBS"] = a.jobs
     grid = QUICK if a.quick else FULL
     if a.sizes:
         grid = {n: g for n, g in grid.items() if n in {int(s) for s in a.sizes.split(",")}}

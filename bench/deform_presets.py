@@ -1,5 +1,7 @@
 #!/usr/bin/python3
-"""deform's accuracy presets (--accuracy draft|standard|reference) on the speed/accuracy front.
+"""deform's fixed-increment settings on the speed/accuracy front: the draft and reference presets
+and fixed 4e-4 at tolerance 2e-2 (the standard preset, adaptive increments, is measured against
+them by bench/adaptive_increments.py).
 
 For each size, an ensemble of packings jammed at P (mu_prep 0.1, as bench/deform_tradeoff.py) is
 sheared in a triaxial test (mu 0.5, sigma_2 = sigma_3 = P) to 10 % axial strain with each preset,
@@ -9,7 +11,7 @@ ensemble-mean curves (q/p, eps_v, Z) and the reference preset's, beside the scat
 of the reference (the standard deviation over packings, RMS over strain) and the standard error of
 its mean. A setting "agrees" when both differences are below the scatter between packings.
 
-Also: frictionless runs (mu 0) by relaxation and by Newton at the standard preset, triaxial and
+Also: frictionless runs (mu 0) by relaxation and by Newton at fixed 4e-4, tolerance 2e-2, triaxial and
 simple shear, which --equilibrate relaxation (deform's default) is chosen by.
 
 Writes bench/results/deform_presets.csv and deform_presets.png (the presets on the front of
@@ -31,7 +33,7 @@ from deform_tradeoff import PRESSURE, make_input, sh  # noqa: E402  (the same pa
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results"
-PRESETS = ["reference", "standard", "draft"]  # the first is the yardstick
+PRESETS = ["reference", "4e-4/2e-2", "draft"]  # the first is the yardstick
 FULL = {
     48: dict(seeds=[1, 2, 3, 4, 5, 6], strain=0.10, extra=["1e-4/1e-6"]),
     1000: dict(seeds=[1, 2, 3, 4, 5, 6], strain=0.10, extra=[]),
@@ -42,6 +44,7 @@ QUICK = {48: dict(seeds=[1, 2, 3], strain=0.03, extra=[])}
 FRICTIONLESS = {48: ([1, 2, 3], 0.05), 1000: ([1], 0.004)}
 FRICTIONLESS_QUICK = {48: ([1], 0.01)}
 CAP = 300
+FRICTIONLESS_SETTING = "4e-4/2e-2"
 
 
 def curves(path):
@@ -134,7 +137,8 @@ def frictionless_rows(bin_dir, work, table, log, cap=CAP):
                 cpu, qs, reached, capped = [], [], [], 0
                 for s in seeds:
                     out = work / f"frictionless_{n}_{s}_{mode}_{way}.h5"
-                    c, cur, k = deform(bin_dir, inputs[s], out, strain, 0.0, "standard", mode, log, way, cap=cap)
+                    c, cur, k = deform(bin_dir, inputs[s], out, strain, 0.0, FRICTIONLESS_SETTING, mode, log, way,
+                                       cap=cap)
                     cpu.append(c)
                     qs.append(on_grid(x, cur)[0])
                     reached.append(float(cur[0][-1]))
@@ -147,7 +151,7 @@ def frictionless_rows(bin_dir, work, table, log, cap=CAP):
             diff = float(np.sqrt(np.mean((res["relaxation"][1].mean(0)[ok] - res["newton"][1].mean(0)[ok]) ** 2)))
             for way in ("relaxation", "newton"):
                 rows.append(dict(table="frictionless", n=n, packings=len(seeds), mu=0.0, mode=mode, strain=strain,
-                                 setting="standard", equilibrate=way, cpu_s=res[way][0], strain_reached=res[way][2],
+                                 setting=FRICTIONLESS_SETTING, equilibrate=way, cpu_s=res[way][0], strain_reached=res[way][2],
                                  capped=res[way][3], rms_ratio=diff if way == "relaxation" else 0.0,
                                  speedup=res["newton"][0] / res[way][0]))
     return rows

@@ -2,8 +2,12 @@
 # `snakemake --cores 2 --configfile config/paper.yaml`; also runs on a cluster:
 # snakemake --profile workflow/profiles/slurm --configfile config/paper.yaml
 profile: paper
-# The standard preset at every N (docs/deform.md, "Accuracy presets"); frames every 1 % of strain.
-deform: {accuracy: standard, solver: null, snapshot_strain: 0.01}
+# Fixed increments of 4e-4 at tolerance 2e-2 at every N: at the paper's sizes (N <= 2000) their
+# ensemble curves are within the scatter between packings of the reference (docs/
+# adaptive-increments.md), and the profile's measured cost (docs/workflow.md) is at this setting. The
+# standard preset (adaptive increments) is the closer one where the scatter is small, N >~ 1000.
+# Frames every 1 % of strain.
+deform: {accuracy: standard, increment: 4.0e-4, tolerance: 2.0e-2, solver: null, snapshot_strain: 0.01}
 # Initial states as in config/config.yaml (prep_mu maps): the density study's phi0 are the loosest
 # states that hold P at mu = 0.15 (the paper's 0.52 and 0.56 do not, see config.yaml), the friction
 # study starts from frictionless jamming. Frictional preparation of 100 spheres takes ~2 s each.

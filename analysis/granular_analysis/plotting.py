@@ -567,10 +567,12 @@ def scene_caption(ds: xr.Dataset, dims: list[str]) -> str:
 
 
 def accuracy_text(params: dict) -> str:
-    """The deform setting of a case: its --accuracy preset, increment and force tolerance."""
+    """The deform setting of a case: its --accuracy preset, increments and force tolerance."""
     acc = params.get("accuracy")
     tol = params.get("tolerance")
-    setting = f"strain increment {params['increment']:g}" + (f", tolerance {tol:g}" if tol is not None else "")
+    eta = params.get("increment_tolerance") or 0.0
+    setting = (f"adaptive increments at a contact turnover of {eta:g}" if eta > 0 else
+               f"strain increment {params['increment']:g}") + (f", tolerance {tol:g}" if tol is not None else "")
     return f"deform --accuracy {acc} ({setting})" if acc else setting
 
 

@@ -1,4 +1,5 @@
-// An increment that repeats the last one's imposed strain starts from the affine motion plus a
+// An increment that continues the last one's imposed strain (the same, or in proportion) starts
+// from the affine motion plus a
 // share of the last increment's non-affine motion (MechanicsOptions::predictor, increment.cpp
 // advance). The start only shapes the path a relaxation takes, so what is tested is that the path
 // still ends where it must: every increment balanced over the whole packing, forces and torques,
@@ -65,28 +66,30 @@ TEST(Predictor, NearlyLinearIncrementsRelaxInFewerFireSteps) {
   EXPECT_LT(predicted.fire_steps, 0.85 * affine.fire_steps);
 }
 
-// Without a last increment to repeat there is nothing to predict from: the first increment, one
-// with another imposed strain, and one from a state changed outside all take the affine start,
-// the same bits as without the predictor. An increment that does repeat the last takes another path.
-TEST(Predictor, PredictsOnlyAnIncrementThatRepeatsTheLastFromWhereItEnded) {
+// Without a last increment to continue there is nothing to predict from: the first increment, one
+// with an imposed strain not in proportion to the last, and one from a state changed outside all
+// take the affine start, the same bits as without the predictor. An increment that continues the
+// last in proportion (twice it: deform's adaptive increments) takes another path.
+TEST(Predictor, PredictsOnlyAnIncrementThatContinuesTheLastFromWhereItEnded) {
   State<3> with = jammed3_frictional(), without = with;
   Workspace<3> wa, wb;
   const MechanicsOptions on = triaxial_options(0.5), off = triaxial_options(0.0);
-  auto both = [&](double de) {
-    advance(with, StrainControl<3>::triaxial(de, kJammed3FrictionalPressure), on, wa);
-    advance(without, StrainControl<3>::triaxial(de, kJammed3FrictionalPressure), off, wb);
+  auto both = [&](const StrainControl<3>& c) {
+    advance(with, c, on, wa);
+    advance(without, c, off, wb);
   };
-  both(-3e-4);
+  const double P = kJammed3FrictionalPressure;
+  both(StrainControl<3>::triaxial(-3e-4, P));
   EXPECT_TRUE(same_bits(with, without)) << "the first increment";
-  both(-2e-4);
-  EXPECT_TRUE(same_bits(with, without)) << "another imposed strain";
+  both(StrainControl<3>::simple_shear(2e-4, P));
+  EXPECT_TRUE(same_bits(with, without)) << "another imposed strain, not in proportion";
   // The same small change outside the engine to both states (a user's edit between increments).
   with.position[0][0] += 1e-9;
   without.position[0][0] += 1e-9;
-  both(-2e-4);
+  both(StrainControl<3>::triaxial(-2e-4, P));
   EXPECT_TRUE(same_bits(with, without)) << "a state changed outside";
-  both(-2e-4);
-  EXPECT_FALSE(same_bits(with, without)) << "the repeated increment was not predicted";
+  both(StrainControl<3>::triaxial(-4e-4, P));
+  EXPECT_FALSE(same_bits(with, without)) << "the increment in proportion to the last was not predicted";
 }
 
 // A relaxation between two increments moves the particles and refreshes the engine's fingerprint of

@@ -107,8 +107,8 @@ def test_accuracy_presets_mirror_the_tool(repo):
     import re
     with open(os.path.join(repo, "tools/core/deform/include/granular/deform/accuracy.hpp")) as fh:
         text = fh.read()
-    found = {name.lower(): (float(inc), float(tol)) for name, inc, tol in
-             re.findall(r"case Accuracy::k(\w+):\s*return \{([0-9.e+-]+), ([0-9.e+-]+)\};", text)}
+    found = {name.lower(): (float(inc), float(tol), float(eta)) for name, inc, tol, eta in
+             re.findall(r"case Accuracy::k(\w+):\s*return \{([0-9.e+-]+), ([0-9.e+-]+), ([0-9.e+-]+)\};", text)}
     assert found == planlib.ACCURACY_PRESETS
 
 

@@ -256,16 +256,19 @@ def test_the_snapshot_interval_does_not_change_the_run(tmp):
 
 
 def test_defaults_are_the_standard_preset_and_relax_without_friction(tmp, dense):
-    """deform's defaults: --accuracy standard (increment 4e-4, tolerance 2e-2) and, with and without
-    friction, increments equilibrated by relaxation first (FIRE steps in every converged increment);
-    an explicit --increment overrides the preset's and the file says the setting was by hand."""
+    """deform's defaults: --accuracy standard (adaptive increments at a contact turnover of 0.06, the
+    first 1e-4, tolerance 2e-2) and, with and without friction, increments equilibrated by relaxation
+    first (FIRE steps in every converged increment); an explicit --increment makes them fixed, overrides
+    the preset's and the file says the setting was by hand."""
     run("deform", dense, "--mode", "triaxial", "--mu", "0", "--strain", "0.002", "--threads", "1", "--out", tmp / "a.h5")
     with h5py.File(tmp / "a.h5") as f:
         a = f["parameters"].attrs
         assert str(a["equilibrate"]) == "relaxation"
-        assert float(a["increment"]) == 4e-4 and float(a["tolerance"]) == 2e-2
+        assert str(a["increment_control"]) == "adaptive" and float(a["increment_tolerance"]) == 0.06
+        assert float(a["first_increment"]) == 1e-4 and float(a["tolerance"]) == 2e-2
         resolved = json.loads(f["parameters/provenance"].attrs["options"])
         assert resolved["deform"]["accuracy"] == "standard"
+        assert f["observables/increment/value"][1] == 1e-4
     obs = observables(tmp / "a.h5")
     assert obs["converged"]["value"].all()
     assert (obs["relaxation_steps"]["value"][1:] > 0).all()
@@ -274,6 +277,7 @@ def test_defaults_are_the_standard_preset_and_relax_without_friction(tmp, dense)
     with h5py.File(tmp / "b.h5") as f:
         a = f["parameters"].attrs
         assert float(a["increment"]) == 5e-4 and float(a["tolerance"]) == 1e-1
+        assert str(a["increment_control"]) == "fixed" and "increment" not in f["observables"]
         assert json.loads(f["parameters/provenance"].attrs["options"])["deform"]["accuracy"] == "none"
     r = run("deform", dense, "--strain", "0.002", "--accuracy", "best", "--out", tmp / "c.h5", check=False)
     assert r.returncode == 2 and "--accuracy best: expected draft|standard|reference" in r.stderr

@@ -193,7 +193,8 @@ int main(int argc, char** argv) {
     app.add_option("--accuracy", accuracy,
                    accuracies +
                        ": the increment and tolerance of a measured point of the speed/accuracy front. "
-                       "draft (1e-3, 1e-1): a first look, peak q/p biased low; standard (4e-4, 2e-2): "
+                       "draft (1e-3, 1e-1): a first look, peak q/p biased low; standard (adaptive increments at "
+                       "a contact turnover of 0.06, tolerance 2e-2): "
                        "ensemble curves within the scatter between packings of the reference; reference "
                        "(1e-4, 1e-2): the yardstick, ~3.5x standard's CPU (docs/deform.md, \"Accuracy "
                        "presets\")")

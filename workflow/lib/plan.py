@@ -327,7 +327,10 @@ def build(config: dict) -> Plan:
 
 # deform's accuracy presets (tools/core/deform/include/granular/deform/accuracy.hpp; a test holds the
 # two equal): increment and force tolerance.
-ACCURACY_PRESETS = {"draft": (1e-3, 1e-1), "standard": (4e-4, 2e-2), "reference": (1e-4, 1e-2)}
+ACCURACY_PRESETS = {"draft": (1e-3, 1e-1, 0.0), "standard": (1e-4, 2e-2, 0.06), "reference": (1e-4, 1e-2, 0.0)}
+# The mean increment adaptive increments take (1000 spheres, triaxial mu 0.5 to 10 %: 411 increments
+# at a turnover of 0.06, bench/results/adaptive_increments.csv): runtime estimates only.
+ADAPTIVE_MEAN_INCREMENT = 2.4e-4
 
 
 def optional_float(v):
@@ -339,6 +342,12 @@ def increment_of(run: Run) -> float:
     return run.increment if run.increment is not None else ACCURACY_PRESETS[run.accuracy][0]
 
 
+def increment_tolerance_of(run: Run) -> float:
+    """The contact turnover a run's adaptive increments aim at; 0 for fixed increments (an explicit
+    increment, or a preset of fixed increments)."""
+    return 0.0 if run.increment is not None else ACCURACY_PRESETS[run.accuracy][2]
+
+
 def tolerance_of(run: Run) -> float:
     return run.tolerance if run.tolerance is not None else ACCURACY_PRESETS[run.accuracy][1]
 
@@ -346,5 +355,6 @@ def tolerance_of(run: Run) -> float:
 def deform_runtime_minutes(config: dict, run: Run) -> int:
     """Walltime estimate of one deform run: 3x the measured cost per increment, ~N^2 from 48 spheres."""
     s48 = float(config["resources"]["deform_increment_seconds_n48"])
-    increments = run.strain / increment_of(run)
+    mean = ADAPTIVE_MEAN_INCREMENT if increment_tolerance_of(run) > 0 else increment_of(run)
+    increments = run.strain / mean
     return int(10 + 3.0 * increments * s48 * (run.scene.n / 48.0) ** 2 / 60.0)

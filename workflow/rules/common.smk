@@ -81,8 +81,11 @@ def study_table(study):
             "parameters": {"dim": run.scene.dim, "n": run.scene.n, "dispersity": run.scene.dispersity,
                            "radii": run.scene.radii, "phi0": run.phi0, "mode": run.mode,
                            "strain": run.strain, "mu": run.mu, "lambda": run.lam,
-                           "pressure": run.pressure, "accuracy": run.accuracy,
+                           "pressure": run.pressure,
+                           # (a setting given by hand is no preset's: the caption names the values alone)
+                           "accuracy": run.accuracy if run.increment is None and run.tolerance is None else None,
                            "increment": planlib.increment_of(run), "tolerance": planlib.tolerance_of(run),
+                           "increment_tolerance": planlib.increment_tolerance_of(run),
                            "conduct_law": run.conduct_law or "",
                            "prep_mu": run.prep_mu, "moduli": run.moduli},
         })

@@ -27,20 +27,23 @@ inline constexpr std::array<std::pair<Accuracy, std::string_view>, 3> kAccuracyN
 }};
 
 /// The presets. draft: a first look (the curves' shape, biased: the stress ratio's peak low);
-/// standard (the tool's default): the cheapest setting whose ensemble-mean curves stay within the
-/// scatter between packings of the reference; reference: the yardstick of the ensemble studies,
-/// the smallest increment measured to matter, at the force tolerance below which the curves of an
-/// ensemble no longer move (the library's own default, 1e-4 at 1e-6, is the tests' converged limit).
+/// standard (the tool's default): adaptive increments at a contact turnover of 0.06 each
+/// (increment_control.hpp), the first 1e-4, the cheapest measured setting whose ensemble-mean curves
+/// stay within the scatter between packings of the reference at 1000 spheres, and the closest of
+/// them at 10^4, where the scatter is smaller and a fixed 4e-4 is outside it (docs/
+/// adaptive-increments.md); reference: the yardstick of the ensemble studies, fixed increments of
+/// 1e-4 at the force tolerance below which the curves of an ensemble no longer move (the library's
+/// own default, 1e-4 at 1e-6, is the tests' converged limit).
 constexpr AccuracyPreset accuracy_preset(Accuracy a) {
   switch (a) {
     case Accuracy::kDraft:
       return {1e-3, 1e-1, 0.0};
     case Accuracy::kStandard:
-      return {4e-4, 2e-2, 0.0};
+      return {1e-4, 2e-2, 0.06};
     case Accuracy::kReference:
       return {1e-4, 1e-2, 0.0};
   }
-  return {1e-4, 1e-2};
+  return {1e-4, 1e-2, 0.0};
 }
 
 std::string_view to_string(Accuracy a);
