@@ -163,8 +163,8 @@ static int run(int argc, char** argv) {
         if (!keys1.count(kv.first)) ++broken;
       const double nc = std::max<double>(1.0, static_cast<double>(keys0.size()));
       std::printf("%s,%d,%g,%g,%.6g,%g,%d,%.6e,%.6e,%.6e,%.6e,%.6e,%.6e,%.6e,%.6e,%lld,%lld,%.6f,%.6f,%.6f,%d\n",
-                  label.c_str(), p.state.size(), mu, tol, p.cursor.time, h, m,
-                  (a.stress - b.stress).norm() / p0, std::abs(a.stress_ratio - b.stress_ratio),
+                  label.c_str(), p.state.size(), mu, tol, p.cursor.time, h, m, (a.stress - b.stress).norm() / p0,
+                  std::abs(a.stress_ratio - b.stress_ratio),
                   std::abs(trial.row.volumetric_strain - ref.row.volumetric_strain), std::abs(a.z - b.z),
                   (a.stress - m0.stress).norm() / p0, nonaffine, (made + broken) / nc, changed / nc, trial.fire,
                   ref.fire, m0.stress_ratio, b.stress_ratio, m0.z, trial.row.converged ? 1 : 0);

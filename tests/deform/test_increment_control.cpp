@@ -27,10 +27,10 @@ TEST(IncrementControl, NextIncrementAimsAtTheToleranceWithinItsBounds) {
 }
 
 TEST(IncrementControl, IncrementsLandOnTheStopWithoutSlivers) {
-  EXPECT_DOUBLE_EQ(landed_increment(1e-3, 5e-3), 1e-3);     // far: the wanted size
-  EXPECT_DOUBLE_EQ(landed_increment(1e-3, 1.5e-3), 7.5e-4);  // two would leave a sliver: halves
+  EXPECT_DOUBLE_EQ(landed_increment(1e-3, 5e-3), 1e-3);                              // far: the wanted size
+  EXPECT_DOUBLE_EQ(landed_increment(1e-3, 1.5e-3), 7.5e-4);                          // two would leave a sliver: halves
   EXPECT_DOUBLE_EQ(landed_increment(1e-3, 1e-3 * (1 + 1e-12)), 1e-3 * (1 + 1e-12));  // round-off: lands
-  EXPECT_DOUBLE_EQ(landed_increment(1e-3, 2e-4), 2e-4);     // what is left
+  EXPECT_DOUBLE_EQ(landed_increment(1e-3, 2e-4), 2e-4);                              // what is left
 }
 
 TEST(IncrementControl, TurnoverIsMadeAndBrokenOverTheContactsAtTheStart) {

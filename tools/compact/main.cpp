@@ -141,7 +141,8 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
   // sweep must not take an unbalanced packing for a result (docs/robustness.md, finding 10).
   const std::string carries = "carries p = " + num(r.pressure) + " of P = " + num(r.pressure_target);
   if (!r.jammed) {
-    cli::log(cli::LogLevel::kWarn, "not jammed: " + carries + " (deform refuses it: compact without --phi jams it at P)");
+    cli::log(cli::LogLevel::kWarn,
+             "not jammed: " + carries + " (deform refuses it: compact without --phi jams it at P)");
     if (run.strict) failure = "not jammed: " + carries;
   }
   if (!r.converged) {
@@ -151,7 +152,9 @@ io::FileModel compact_state(State<D>& s, const mech::CompactOptions& opt, const 
        << " Newton iterations; p/P = " << num(r.pressure / r.pressure_target) << "): state written with converged = 0";
     failure = fs.str();
   }
-  m.parameters["status"] = !failure.empty() ? "failed: " + failure : !r.jammed ? "done: not jammed, " + carries : "done";
+  m.parameters["status"] = !failure.empty() ? "failed: " + failure
+                           : !r.jammed      ? "done: not jammed, " + carries
+                                            : "done";
   return m;
 }
 

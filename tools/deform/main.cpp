@@ -150,9 +150,8 @@ int run(const Cmd& cmd, const io::FileModel& in, State<D> state) {
                                      num(res.increments ? 1e3 * res.seconds / res.increments : 0.0) + " ms each), " +
                                      std::to_string(res.nonconverged) + " not converged" +
                                      (opt.adaptive ? ", " + std::to_string(res.rejected) + " redone smaller" : "") +
-                                     "; strain " +
-                                     num(res.cursor.time) + ": q/p " + num(last.measures.stress_ratio) + ", ev " +
-                                     num(last.volumetric_strain) + ", Z " + num(last.measures.z) + " -> " +
+                                     "; strain " + num(res.cursor.time) + ": q/p " + num(last.measures.stress_ratio) +
+                                     ", ev " + num(last.volumetric_strain) + ", Z " + num(last.measures.z) + " -> " +
                                      out.string());
   if (cmd.moduli && m.observables.count("bulk_modulus")) {
     const auto& b = m.observables.at("bulk_modulus");
@@ -275,7 +274,8 @@ int main(int argc, char** argv) {
       auto& a = *opt.adaptive;
       if (min_increment) a.min_increment = *min_increment;
       if (max_increment) a.max_increment = *max_increment;
-      if (a.min_increment <= a.max_increment) a.first_increment = std::clamp(a.first_increment, a.min_increment, a.max_increment);
+      if (a.min_increment <= a.max_increment)
+        a.first_increment = std::clamp(a.first_increment, a.min_increment, a.max_increment);
     }
     // Set by hand (the preset only filled the rest).
     if (increment || tolerance || increment_tolerance || min_increment || max_increment) opt.accuracy.reset();

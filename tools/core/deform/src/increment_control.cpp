@@ -16,8 +16,7 @@ void IncrementControl::validate() const {
     throw std::invalid_argument(os.str());
   };
   if (!(std::isfinite(tolerance) && tolerance > 0.0)) bad("--increment-tolerance", tolerance, "must be positive");
-  if (!(std::isfinite(min_increment) && min_increment > 0.0))
-    bad("--min-increment", min_increment, "must be positive");
+  if (!(std::isfinite(min_increment) && min_increment > 0.0)) bad("--min-increment", min_increment, "must be positive");
   if (!(std::isfinite(max_increment) && max_increment >= min_increment))
     bad("--max-increment", max_increment, "must be at least --min-increment");
   if (max_increment > 0.05) bad("--max-increment", max_increment, "must be at most 0.05");

@@ -88,11 +88,16 @@ nlohmann::json to_json(const DeformOptions& o, int dim) {
   if (o.adaptive) {
     const auto& a = *o.adaptive;
     j["increment_control"] = {{"kind", "adaptive"},
-                              {"tolerance", a.tolerance},         {"min_increment", a.min_increment},
-                              {"max_increment", a.max_increment}, {"first_increment", a.first_increment},
-                              {"reject_factor", a.reject_factor}, {"safety", a.safety},
-                              {"order", a.order},                 {"max_growth", a.max_growth},
-                              {"max_shrink", a.max_shrink},       {"estimate", "contact turnover"}};
+                              {"tolerance", a.tolerance},
+                              {"min_increment", a.min_increment},
+                              {"max_increment", a.max_increment},
+                              {"first_increment", a.first_increment},
+                              {"reject_factor", a.reject_factor},
+                              {"safety", a.safety},
+                              {"order", a.order},
+                              {"max_growth", a.max_growth},
+                              {"max_shrink", a.max_shrink},
+                              {"estimate", "contact turnover"}};
   }
   j["snapshot_every"] = o.snapshot_every;
   j["snapshot_strain"] = o.snapshot_strain.value_or(0.0);

@@ -111,7 +111,8 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
       proportion = 1.0;
     } else {
       const double c = (control.imposed.array() * w.motion.imposed.array()).sum() / w.motion.imposed.squaredNorm();
-      if (c > 0.0 && std::isfinite(c) && (control.imposed - c * w.motion.imposed).norm() <= 1e-12 * control.imposed.norm())
+      if (c > 0.0 && std::isfinite(c) &&
+          (control.imposed - c * w.motion.imposed).norm() <= 1e-12 * control.imposed.norm())
         proportion = c;
     }
   }

@@ -69,9 +69,9 @@ double default_stress_tolerance(double tolerance);
 /// --accuracy (accuracy.hpp; standard unless asked) and then any explicit --increment / --tolerance.
 struct DeformOptions {
   Mode mode = Mode::kTriaxial;
-  double strain = 0.10;              // total control strain (gamma, or axial compression)
-  std::optional<double> pressure;    // P; default_pressure(dim) when not given
-  double increment = 1e-4;           // control strain per increment (the engine sub-steps it if needed)
+  double strain = 0.10;            // total control strain (gamma, or axial compression)
+  std::optional<double> pressure;  // P; default_pressure(dim) when not given
+  double increment = 1e-4;         // control strain per increment (the engine sub-steps it if needed)
   // Increments sized by an error estimate (increment_control.hpp) instead of `increment` each.
   std::optional<IncrementControl> adaptive;
   std::optional<Accuracy> accuracy;  // the preset the increment and tolerance came from (none: set by hand)

@@ -21,15 +21,15 @@ namespace granular::deform {
 
 /// The settings of adaptive increments (DeformOptions::adaptive).
 struct IncrementControl {
-  double tolerance = 0.1;          // target of the estimate (contact turnover per increment)
-  double min_increment = 1e-5;     // no increment smaller (then accepted whatever its estimate)
-  double max_increment = 5e-3;     // no increment larger
-  double first_increment = 1e-4;   // the first increment after the consolidation
-  double reject_factor = 2.0;      // an estimate above this x tolerance: undo, redo smaller
-  double safety = 0.9;             // the next increment aims at this x tolerance
-  double order = 0.6;              // the estimate grows as h^order (measured)
-  double max_growth = 2.0;         // the next increment at most this x the last
-  double max_shrink = 0.2;         // ... and at least this x
+  double tolerance = 0.1;         // target of the estimate (contact turnover per increment)
+  double min_increment = 1e-5;    // no increment smaller (then accepted whatever its estimate)
+  double max_increment = 5e-3;    // no increment larger
+  double first_increment = 1e-4;  // the first increment after the consolidation
+  double reject_factor = 2.0;     // an estimate above this x tolerance: undo, redo smaller
+  double safety = 0.9;            // the next increment aims at this x tolerance
+  double order = 0.6;             // the estimate grows as h^order (measured)
+  double max_growth = 2.0;        // the next increment at most this x the last
+  double max_shrink = 0.2;        // ... and at least this x
 
   /// Throws std::invalid_argument naming the option and its bad value.
   void validate() const;
