@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 #include "consolidation.hpp"
@@ -267,7 +268,7 @@ DeformResult<D> run_deform(const DeformOptions& o, State<D>& user_state, const O
       // Too large: undo and try again smaller (not below the floor; an increment the engine could not
       // converge is kept as it is, with its own record).
       if (ir.converged && estimate > ctl->reject_factor * ctl->tolerance && d > ctl->min_increment * (1.0 + 1e-9)) {
-        state = std::move(before);
+        std::swap(state, before);  // (before is taken again at the next try)
         ws = mechanics::Workspace<D>();
         ws.substep_fraction = substep_fraction;
         ws.set_predictor_memory(memory, state);
