@@ -21,7 +21,6 @@ packing's increments against strain beside its q/p.
 Cost (2 cores, --yade --local): ~25 CPU-min at 1000 spheres (YADE ~100 s per packing).
 """
 import argparse
-import csv
 import pathlib
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -33,6 +32,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from deform_tradeoff import PRESSURE, make_input, sh  # noqa: E402  (the same packings and runner)
 import yade_triaxial_compare as ytc  # noqa: E402  (YADE's triaxial job)
+from deform_presets import write  # noqa: E402  (the same CSV layout)
 
 RESULTS = HERE / "results"
 REFERENCE = "fixed:1e-4:1e-2"
@@ -144,17 +144,6 @@ def local_rows(bin_dir, work, quick, log):
     lines = p.stdout.strip().split("\n")
     hp = sh([bin_dir / "bench_increment_error", "--header"])[0].stdout.strip().split(",")
     return [dict(zip(hp, ln.split(","))) for ln in lines]
-
-
-def write(rows, path):
-    keys = []
-    for r in rows:
-        keys += [k for k in r if k not in keys]
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()})
 
 
 def plot(rows, examples, local, path):

@@ -49,6 +49,8 @@
 #include "granular/mechanics/solvers.hpp"
 #include "granular/pack.hpp"
 
+#include "../common/number_list.hpp"
+
 using namespace granular;
 using namespace granular::mechanics;
 
@@ -71,14 +73,6 @@ struct Args {
   bool fresh = false;
 };
 
-std::vector<double> parse_list(const std::string& s) {
-  std::vector<double> v;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) v.push_back(std::stod(item));
-  return v;
-}
-
 Args parse(int argc, char** argv) {
   Args a;
   for (int i = 1; i < argc; ++i) {
@@ -92,7 +86,7 @@ Args parse(int argc, char** argv) {
     };
     if (k == "--n") a.n = std::stoi(val());
     else if (k == "--seeds") a.seeds = std::stoi(val());
-    else if (k == "--pressures") a.pressures = parse_list(val());
+    else if (k == "--pressures") a.pressures = granular::bench::parse_list(val());
     else if (k == "--tol") a.tol = std::stod(val());
     else if (k == "--shift") a.shift = std::stod(val());
     else if (k == "--max-relax") a.max_relax = std::stoll(val());

@@ -22,6 +22,7 @@
 #include "granular/deform/deform.hpp"
 #include "granular/io.hpp"
 #include "../common/guarded_main.hpp"
+#include "../common/number_list.hpp"
 
 using namespace granular;
 using namespace granular::deform;
@@ -34,14 +35,6 @@ constexpr const char* kHeader =
     "label,n,mu,tolerance,strain,h,truth_increments,err_stress,err_ratio,err_ev,err_z,"
     "dstress,nonaffine_overlap,turnover,sliding_changed,fire_steps,truth_fire_steps,"
     "ratio0,ratio_truth,z0,converged";
-
-std::vector<double> parse_list(const std::string& s) {
-  std::vector<double> v;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) v.push_back(std::stod(item));
-  return v;
-}
 
 using Key = std::tuple<int, int, int, int, int>;
 std::map<Key, bool> sliding_by_key(const State<D>& s) {
@@ -98,8 +91,8 @@ static int run(int argc, char** argv) {
     else if (k == "--tolerance") tol = std::stod(next());
     else if (k == "--base") base_inc = std::stod(next());
     else if (k == "--truth") truth = std::stod(next());
-    else if (k == "--strains") strains = parse_list(next());
-    else if (k == "--increments") hs = parse_list(next());
+    else if (k == "--strains") strains = granular::bench::parse_list(next());
+    else if (k == "--increments") hs = granular::bench::parse_list(next());
     else if (k == "--label") label = next();
     else if (k == "--history") per_increment = next() == "per-increment";
     else throw std::invalid_argument("unknown option " + k);

@@ -227,8 +227,8 @@ int main(int argc, char** argv) {
     std::optional<double> increment_tolerance, min_increment, max_increment;
     app.add_option("--increment-tolerance", increment_tolerance,
                    "adaptive increments: each sized so that it makes and breaks about this fraction of the "
-                   "contacts, which is about its error in q/p (overrides --accuracy's; docs/deform.md, "
-                   "\"Adaptive increments\")");
+                   "contacts, which is about its error in q/p (overrides --accuracy's; "
+                   "docs/adaptive-increments.md)");
     app.add_option("--min-increment", min_increment, "adaptive increments: the smallest (default 1e-5)");
     app.add_option("--max-increment", max_increment, "adaptive increments: the largest (default 5e-3)");
     app.add_option("--spatial-order-from", opt.mechanics.spatial_order_from,

@@ -1,9 +1,9 @@
 #pragma once
-// Strain increments sized by an error estimate (docs/deform.md, "Adaptive increments").
+// Strain increments sized by an error estimate (docs/adaptive-increments.md).
 //
 // The estimate of an increment is its contact turnover: the contacts made and broken in it over
 // the contacts it started with. Measured against a fine path from the same state (bench/
-// increment_error, docs/deform.md "Adaptive increments"), it predicts the increment's error in
+// increment_error, docs/adaptive-increments.md), it predicts the increment's error in
 // the stress ratio q/p, about one to one, along the whole triaxial test, better than the increment
 // itself, the relative stress change, the non-affine displacement over the mean overlap and the
 // contacts whose sliding changed: a step that makes and breaks many contacts at once skips the
@@ -11,11 +11,10 @@
 // engine counts the contacts made and broken) and grows as ~h^0.6.
 //
 // The controller is an ODE integrator's: an increment whose estimate exceeds reject_factor x the
-// tolerance is undone and redone smaller; an accepted one sets the next h = h (tolerance /
-// estimate)^exponent, bounded by the growth and shrink limits and by [min_increment,
+// tolerance is undone and redone smaller; an accepted one sets the next h = h (safety x tolerance /
+// estimate)^(1 / order), bounded by the growth and shrink limits and by [min_increment,
 // max_increment]. Increments land on the requested snapshot strains and on the end: nothing is
 // interpolated.
-#include <cmath>
 
 namespace granular::deform {
 
