@@ -1,4 +1,4 @@
-# Sourced by the issue-7 bench scripts (bench/threads.sh, bench/solvers.sh): BIN_DIR as $1, the
+# Sourced by bench/threads.sh, bench/solvers.sh and bench/moduli.sh: BIN_DIR as $1, the
 # results directory $out, a scratch directory $tmp removed on exit, and `jammed N OUT`, a 3D
 # packing of N spheres (pack seed 1 at phi 0.30) jammed at P = 4e-5 by compact on one thread.
 set -euo pipefail

@@ -10,6 +10,7 @@
 // thread, as ctest sets), so equal K and g make equal Newton iterations.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <random>
 #include <string>
@@ -179,6 +180,39 @@ TEST(Threads, LeanFireStepsGiveTheBitsOfFullEvaluations) {
     expect_same_increment(ir[0], ir[1]);
     expect_same_state(triax[0], triax[1], true);
   }
+}
+
+// The relaxation's regions (MechanicsOptions::relaxation_region_share): which particles a region
+// holds follows from g alone, and a region's evaluation is serial in pair order, so a frictional
+// increment whose tail is relaxed by regions gives the same bits on any thread count, and it ends
+// in balance as the whole relaxation does.
+TEST(Threads, FireRegionsAreTheSameForAnyThreadCount) {
+  const Balanced balanced = balanced_from(squeezed(5000));
+  std::vector<State<3>> out;
+  std::vector<IncrementResult<3>> ir;
+  for (int t : {1, 2, 1}) {
+    MechanicsOptions o = with_threads(t, 0.5);
+    o.relaxation_region_share = ir.size() == 2 ? 0.0 : 0.25;  // deform's; 0: the whole relaxation
+    // A long tail: a larger increment than relaxed_increment's, to a tighter force balance.
+    o.relaxation_first = true;
+    o.tolerance = 2e-3;
+    o.stress_tolerance = 1e-2;
+    o.max_cuts = 0;
+    State<3> s = balanced.state;
+    Workspace<3> ws;
+    ir.push_back(advance(s, StrainControl<3>::triaxial(-4e-3, balanced.pressure), o, ws));
+    EXPECT_TRUE(ir.back().converged) << ir.back().message;
+    out.push_back(std::move(s));
+  }
+  EXPECT_GT(ir[0].region_steps, 0);
+  expect_same_increment(ir[0], ir[1]);
+  EXPECT_EQ(ir[1].region_steps, ir[0].region_steps);
+  expect_same_state(out[0], out[1], true);
+  EXPECT_EQ(ir[2].region_steps, 0);
+  EXPECT_LE(ir[0].residual, 2e-3);
+  EXPECT_LE(ir[2].residual, 2e-3);
+  std::printf("FIRE steps %lld (%lld in regions) against %lld without regions\n", ir[0].relaxation_steps,
+              ir[0].region_steps, ir[2].relaxation_steps);
 }
 
 // On 2 threads the pairs are cut where each thread's share of the time is even, and the cut moves

@@ -6,7 +6,7 @@ add_library(granular_mechanics STATIC
   src/increment.cpp
   src/engine/contact_network.cpp src/engine/pair_loop.cpp src/engine/block_pattern.cpp
   src/engine/active_set.cpp src/engine/stiffness_assembly.cpp src/engine/stress_control.cpp
-  src/engine/fire.cpp src/engine/newton.cpp src/engine/substep.cpp)
+  src/engine/fire.cpp src/engine/fire_region.cpp src/engine/newton.cpp src/engine/substep.cpp)
 target_include_directories(granular_mechanics PUBLIC include PRIVATE src)
 target_link_libraries(granular_mechanics PUBLIC granular_geometry nlohmann_json::nlohmann_json PRIVATE cholmod)
 target_compile_options(granular_mechanics PRIVATE -Wall -Wextra)

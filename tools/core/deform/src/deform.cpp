@@ -90,6 +90,10 @@ DeformOptions::DeformOptions() {
   // ... and start each relaxation-first increment from the affine motion plus half the last one's
   // non-affine motion (increment.cpp, MechanicsOptions::predictor).
   mechanics.predictor = 0.5;
+  // ... and relax the tail of each relaxation by regions once few particles are out of balance
+  // (engine/fire_region.hpp): 19 % fewer instructions over two 10^4-sphere increments, 3 % over a
+  // 1000-sphere test to 2 % (docs/engine.md, "FIRE").
+  mechanics.relaxation_region_share = 0.25;
 }
 
 mechanics::MechanicsOptions DeformOptions::engine_options(int dim) const {

@@ -79,6 +79,7 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
   if (w.scene.frictional && static_cast<int>(state.rotation.size()) != n) state.rotation.assign(n, Rot<D>::Zero());
   w.solver_iterations = 0;
   w.solver_seconds = 0.0;
+  w.region_steps = 0;
 
   IncrementResult<D> r;
   const auto keys0 = engine::contact_keys(state);
@@ -220,6 +221,7 @@ IncrementResult<D> advance(State<D>& state, const StrainControl<D>& control, con
   r.message = r.converged ? std::string() : (last.converged || last_kept) ? kept_message : last.message;
   r.solver_iterations = w.solver_iterations;
   r.solver_seconds = w.solver_seconds;
+  r.region_steps = w.region_steps;
   r.contacts = static_cast<int>(state.contacts.size());
   const auto keys1 = engine::contact_keys(state);
   std::vector<std::uint64_t> diff;

@@ -6,7 +6,7 @@ namespace granular::mechanics {
 namespace {
 // A field added to MechanicsOptions must be added to to_json below: its size changes, and this
 // check stops the build until the record and the expected size are updated together.
-static_assert(sizeof(MechanicsOptions) == 368, "MechanicsOptions changed: record the new field in to_json");
+static_assert(sizeof(MechanicsOptions) == 376, "MechanicsOptions changed: record the new field in to_json");
 
 nlohmann::json optional_number(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); }
 }  // namespace
@@ -51,6 +51,7 @@ nlohmann::json to_json(const MechanicsOptions& o) {
   j["relaxation_first_delay"] = o.relaxation_first_delay;
   j["predictor"] = o.predictor;
   j["lean_fire_steps"] = o.lean_fire_steps;
+  j["relaxation_region_share"] = o.relaxation_region_share;
   j["relaxation_first_rounds"] = o.relaxation_first_rounds;
   j["relaxation_first_max_rounds"] = o.relaxation_first_max_rounds;
   j["relaxation_first_newton_after_cuts"] = o.relaxation_first_newton_after_cuts;

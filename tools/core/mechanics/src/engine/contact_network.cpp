@@ -41,7 +41,7 @@ void ContactNetwork<D>::ensure_list(const State<D>& s, double* moved) {
   // approach (~1 M pairs, a node allocation each).
   std::vector<Carried> saved;
   for (std::size_t p = 0; p < pairs.size(); ++p)
-    if (ref[p].has || ev[p].was_active) saved.push_back({pairs[p], ref[p], ev[p].was_active});
+    if (ev[p].has_ref || ev[p].was_active) saved.push_back({pairs[p], ref[p], ev[p].has_ref, ev[p].was_active});
   search_.find(s.box, s.position, s.radius, skin, pairs);
   x_build_ = s.position;
   H_build_ = s.box.edges();
@@ -54,6 +54,7 @@ void ContactNetwork<D>::ensure_list(const State<D>& s, double* moved) {
     const int p = pair_index(c.pair.i, c.pair.j, c.pair.shift);
     if (p < 0) continue;
     ref[p] = c.ref;
+    ev[p].has_ref = c.has_ref;
     ev[p].was_active = c.was_active;
   }
 }
@@ -88,13 +89,14 @@ void ContactNetwork<D>::load_refs(const State<D>& s, const State<D>* before) {
   const State<D>& b = before ? *before : s;
   for (auto& r : ref) r = Ref{};
   for (auto& e : ev) {
+    e.has_ref = false;
     e.was_active = false;
     e.fn_prev = 0.0;
   }
   for (const auto& c : s.contacts) {
     const int p = pair_index(c.i, c.j, c.shift);
     if (p < 0) continue;
-    ref[p].has = true;
+    ev[p].has_ref = true;
     ref[p].ft = scene_.frictional ? c.tangential_force : Vec<D>::Zero();
     ref[p].l = branch(b, pairs[p]);
     ref[p].rho = rho_of(b, c.i, c.j);
@@ -123,13 +125,13 @@ template <int D>
 void ContactNetwork<D>::restart_history(const State<D>& s) {
   if (stale) throw std::logic_error("engine: history restarted after a lean FIRE evaluation");
   for (std::size_t p = 0; p < pairs.size(); ++p) {
-    const Eval& e = ev[p];
+    Eval& e = ev[p];
     Ref& rf = ref[p];
+    e.has_ref = e.active;
     if (!e.active) {
       rf = Ref{};
       continue;
     }
-    rf.has = true;
     rf.ft = e.c.ft;
     rf.l = e.l;
     rf.rho = rho_of(s, pairs[p].i, pairs[p].j);

@@ -15,23 +15,28 @@ namespace granular::mechanics::engine {
 template <int D>
 class ContactNetwork {
  public:
-  // Tangential history of a candidate pair, alive while the pair is in contact.
+  // Tangential history of a candidate pair, alive while the pair is in contact (Eval::has_ref;
+  // all zeros without one).
   struct Ref {
-    bool has = false;
     Vec<D> ft = Vec<D>::Zero();
     Vec<D> l = Vec<D>::Zero();
     Rot<D> rho = Rot<D>::Zero();
   };
   // Evaluation of a candidate pair at the current configuration.
   struct Eval {
+    // What a separated pair reads and writes at every FIRE step comes first, in one cache line,
+    // and nothing else of it or of its Ref: at 10^4 frictional spheres the load of c_default at the
+    // record's end (256 bytes on) was a fifth of the pair loop's time, and that of Ref::has in the
+    // other array a tenth.
     bool active = false;
     bool was_active = false;  // at the previous accepted configuration
+    bool c_default = true;    // c == ContactResponse{}: a separated pair then writes nothing (PairLoop)
+    bool has_ref = false;     // the pair's Ref holds a tangential history
     double fn_prev = 0.0;     // normal force there
     Vec<D> l = Vec<D>::Zero();
     Vec<D> Delta = Vec<D>::Zero();  // relative contact-point displacement since the reference
     Rot<D> drho = Rot<D>::Zero();   // rho - rho_ref
     ContactResponse<D> c;
-    bool c_default = true;  // c == ContactResponse{}: a separated pair then writes nothing (PairLoop)
   };
 
   explicit ContactNetwork(const Scene<D>& scene) : scene_(scene) {}
@@ -103,6 +108,7 @@ class ContactNetwork {
   struct Carried {
     Pair<D> pair;
     Ref ref;
+    bool has_ref;
     bool was_active;
   };
   const Scene<D>& scene_;

@@ -6,6 +6,7 @@
 #include <limits>
 #include <vector>
 
+#include "engine/fire_region.hpp"
 #include "engine/kinematics.hpp"
 #include "granular/mechanics/diagnostics.hpp"
 
@@ -97,6 +98,107 @@ void move_by(State<D>& s, const Mat<D>& dE, double scale, Eigen::VectorXd& dq, E
   }
 }
 
+// The region relaxed alone (fire_region.hpp): the particles above the tolerance and those within
+// kRegionHops candidate pairs of them; tried when at most one particle in kRegionSeedRoom is above
+// it, again kRegionPause steps after a try that was not worth it or after a region's relaxation.
+// Measured on 10^4 spheres (triaxial, mu 0.5, increments 4e-4 at 2e-2, 5 increments; FIRE steps
+// with each region step counted at its share of the pairs): 1667 without regions; 1346, 1402,
+// 1427 and 1417 at 1, 2, 3 and 4 hops. A region's motion unbalances the held particles around
+// it (a few hundred above the tolerance after a region of 700), so a wider one does not pay.
+constexpr int kRegionHops = 1;
+constexpr long kRegionSeedRoom = 256;
+constexpr long long kRegionPause = 10;
+
+// FIRE's dynamic state, shared by the whole relaxation's steps and a region's.
+struct FireMotion {
+  double dt, alpha;
+  int npos = 0;
+  long long resets = 0;
+};
+
+enum class RegionEnd { kBalanced, kGrow, kStopped };
+
+// A region's relaxation: FIRE's steps on the region's mobile particles alone, the cell and every
+// other particle held, until every member is in balance (kBalanced), or the mobile ones are and
+// some of their neighbours are not (kGrow: a region around those comes next), or the step budget,
+// a cycle's restarts or a rebuild of the neighbour list ends it (kStopped). The members' forces are
+// exact at every step (PairLoop::evaluate_region), and no other particle's changes.
+template <int D, int ND>
+RegionEnd relax_region(Context<D>& ctx, const FireParams& prm, const Region& rg, const Eigen::VectorXd& mass, double fs,
+                       Evaluation mode, Eigen::VectorXd& v, FireMotion& m, double& moved, long long& steps,
+                       long long max_steps) {
+  auto& w = ctx.w;
+  State<D>& s = ctx.s;
+  Eigen::VectorXd& g = w.loop.g;
+  const double cap = 0.01 * w.scene.mean_radius;
+  const double extent = 2.0 * s.box.edges().cwiseAbs().sum() + 2.0 * w.scene.max_radius;
+  auto seg = [](Eigen::VectorXd& x, int i) { return x.template segment<ND>(static_cast<long>(i) * ND); };
+  auto mass_of = [&](int i) { return mass.template segment<ND>(static_cast<long>(i) * ND); };
+  for (; steps < max_steps; ++steps) {
+    if ((steps & 63) == 0) heartbeat();
+    double P = 0.0, r_mobile = 0.0, r_all = 0.0;
+    for (int i : rg.mobile) {
+      P += seg(g, i).dot(seg(v, i));
+      r_mobile = std::max(r_mobile, particle_max<D, ND>(g, s.radius, i, i + 1, true));
+    }
+    for (int i : rg.particles) r_all = std::max(r_all, particle_max<D, ND>(g, s.radius, i, i + 1, true));
+    if (r_all / fs <= prm.handoff) return RegionEnd::kBalanced;
+    if (r_mobile / fs <= prm.handoff) return RegionEnd::kGrow;
+    if (P > 0.0) {
+      if (++m.npos > prm.n_delay) {
+        m.dt = std::min(1.1 * m.dt, prm.dt_max);
+        m.alpha *= 0.99;
+      }
+    } else {
+      if (prm.cycle_resets > 0 && m.resets >= prm.cycle_resets) return RegionEnd::kStopped;
+      ++m.resets;
+      m.npos = 0;
+      m.dt *= 0.5;
+      m.alpha = prm.alpha_start;
+      for (int i : rg.mobile) seg(v, i).setZero();
+    }
+    double v2 = 0.0, f2 = 0.0;
+    for (int i : rg.mobile) {
+      auto vi = seg(v, i);
+      const auto gi = seg(g, i);
+      vi += m.dt * gi.cwiseQuotient(mass_of(i));
+      v2 += vi.cwiseProduct(vi).dot(mass_of(i));
+      f2 += gi.cwiseProduct(gi).cwiseQuotient(mass_of(i)).sum();
+    }
+    const double vn = std::sqrt(v2), fn = std::sqrt(f2);
+    const double keep = 1.0 - m.alpha, mix = fn > 0.0 ? m.alpha * vn / fn : 0.0;
+    double umax = 0.0;
+    for (int i : rg.mobile) {
+      auto vi = seg(v, i);
+      if (fn > 0.0) vi = keep * vi + mix * seg(g, i).cwiseQuotient(mass_of(i));
+      umax = std::max(umax, (m.dt * vi).template head<D>().norm());  // the moves the cap bounds
+    }
+    const double scale = umax > cap ? cap / umax : 1.0;
+    for (int i : rg.mobile) {
+      auto vi = seg(v, i);
+      if (scale < 1.0) vi *= scale;
+      s.position[i] += m.dt * vi.template head<D>();
+      if constexpr (ND > D) s.rotation[i] += m.dt * vi.template tail<ND - D>();
+    }
+    moved = (moved + umax * scale) * (1.0 + 1e-12) + 1e-12 * extent;
+    const long generation = w.net.generation();
+    w.net.ensure_list(s, &moved);
+    if (w.net.generation() != generation) {
+      ++steps;
+      return RegionEnd::kStopped;  // the region's pair indices are gone with the old list
+    }
+    w.loop.keep_history = ctx.o.history == TangentialHistory::kPerIncrement;
+    w.loop.template evaluate_region<ND>(s, w.net, rg, mode);
+    bool finite = true;
+    for (int i : rg.particles) finite = finite && seg(g, i).allFinite();
+    if (!finite) {
+      ++steps;
+      return RegionEnd::kStopped;
+    }
+  }
+  return RegionEnd::kStopped;
+}
+
 }  // namespace
 
 FireParams FireParams::relaxation_first(const MechanicsOptions& o, long long steps) {
@@ -111,6 +213,7 @@ FireParams FireParams::relaxation_first(const MechanicsOptions& o, long long ste
   p.dt_start = o.relaxation_first_dt_start;
   p.alpha_start = o.relaxation_first_alpha_start;
   p.n_delay = o.relaxation_first_delay;
+  p.region_share = o.relaxation_region_share;
   return p;
 }
 
@@ -168,6 +271,8 @@ FireOutcome fire_relax(Context<D>& ctx, const FireParams& prm) {
   auto lo_of = [&](long b) { return first_of(b) * ND; };                         // and its dofs
   auto len_of = [&](long b) { return end_of(b) * ND - lo_of(b); };
   Eigen::VectorXd& g = w.loop.g;
+  Region region;
+  long long next_region = 0;  // the first step a region may be tried at
   for (; step < prm.max_steps; ++step) {
     if ((step & 63) == 0) heartbeat();
     const Eigen::VectorXd ge = ctx.stress_residual();
@@ -193,6 +298,36 @@ FireOutcome fire_relax(Context<D>& ctx, const FireParams& prm) {
     if (prm.unloaded_below > 0.0 && ctx.pressure() < prm.unloaded_below) {
       out.unloaded = true;
       break;
+    }
+    if (prm.region_share > 0.0 && step >= next_region && ctx.stress_error(ge) <= stress_handoff) {
+      next_region = step + kRegionPause;
+      const double threshold = prm.handoff * fs;
+      if (count_above<D, ND>(g, s.radius, threshold) * kRegionSeedRoom <= n &&
+          build_region<D, ND>(w.net, g, s.radius, threshold, kRegionHops, prm.region_share, region)) {
+        // The region moves alone: everything else, and the cell, at rest where it is. A region
+        // whose mobile particles balance but not all their neighbours is followed by one around
+        // those (every force is exact throughout: nothing outside a region moves).
+        ve.setZero();
+        FireMotion m{dt, alpha, npos, resets};
+        const long long before = step;
+        RegionEnd end = RegionEnd::kGrow;
+        for (bool fresh = true; end == RegionEnd::kGrow; fresh = false) {
+          if (!fresh && !build_region<D, ND>(w.net, g, s.radius, threshold, kRegionHops, prm.region_share, region))
+            break;
+          for (int i = 0; i < n; ++i)
+            if (!region.member[i] || !std::binary_search(region.mobile.begin(), region.mobile.end(), i))
+              v.template segment<ND>(static_cast<long>(i) * ND).setZero();
+          end = relax_region<D, ND>(ctx, prm, region, mass, fs, step_mode, v, m, moved, step, prm.max_steps);
+          ++out.regions;
+        }
+        out.region_steps += step - before;
+        dt = m.dt, alpha = m.alpha, npos = m.npos, resets = m.resets;
+        ctx.template evaluate<ND>(step_mode);  // the whole network again: every sum, every particle
+        w.region_steps += step - before;
+        bare_records = step_mode == Evaluation::kBare;
+        next_region = step + kRegionPause;
+        continue;
+      }
     }
     P += ge.dot(ve);
     if (P > 0.0) {
@@ -270,9 +405,11 @@ FireOutcome fire_relax(Context<D>& ctx, const FireParams& prm) {
   if (bare_records) ctx.template evaluate<ND>(Evaluation::kLean);
   if (trace) {
     char line[200];
-    std::snprintf(line, sizeof line,
-                  "fire: %lld steps, %lld resets, %lld capped, dt %.3g, residual %.3e, %ld made heavier", step, resets,
-                  capped, dt, ctx.template residual_norm<ND>(ctx.force_scale()), heavier);
+    std::snprintf(
+        line, sizeof line,
+        "fire: %lld steps (%lld in %lld regions), %lld resets, %lld capped, dt %.3g, residual %.3e, %ld made heavier",
+        step, out.region_steps, out.regions, resets, capped, dt, ctx.template residual_norm<ND>(ctx.force_scale()),
+        heavier);
     debug_line(line);
   }
   out.steps = step;

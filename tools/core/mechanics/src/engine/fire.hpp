@@ -25,6 +25,9 @@ struct FireParams {
   double mass_floor = 1e-2;
   long long cycle_resets = 0;  // stop (to start again from rest) after this many resets (0: never)
   double heavy_share = 0.0;    // make heavier the particles carrying this share of a reset's negative power (0: off)
+  // > 0: once few particles are out of balance, relax their region alone while its pairs are at
+  // most this share of all (fire_region.hpp; MechanicsOptions::relaxation_region_share).
+  double region_share = 0.0;
   double dt_max = 0.5;
   double dt_start = 0.1;
   double alpha_start = 0.1;
@@ -38,8 +41,10 @@ struct FireParams {
 
 struct FireOutcome {
   long long steps = 0;
-  bool unloaded = false;  // stopped because p fell below unloaded_below
-  bool cycled = false;    // stopped after cycle_resets restarts (a cycle: start again from rest)
+  bool unloaded = false;       // stopped because p fell below unloaded_below
+  bool cycled = false;         // stopped after cycle_resets restarts (a cycle: start again from rest)
+  long long region_steps = 0;  // of `steps`, those that moved a region alone
+  long long regions = 0;
 };
 
 /// Relax ctx.s by FIRE. Leaves every pair's record as a lean evaluation at the final positions

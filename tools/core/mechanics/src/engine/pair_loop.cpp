@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include <omp.h>
 
@@ -78,12 +79,27 @@ void PairLoop<D>::rebalance_slices(int nt) {
   timed_evaluations_ = 0;
 }
 
-// One function, though long: with the per-pair work in a function of its own (always inlined) and
-// the gather in another, a frictional compaction of 300 spheres took 2.5 % more instructions
-// (callgrind: 6.08e9 against 5.93e9), the pair loop being most of every FIRE step.
 template <int D>
 template <int ND>
 void PairLoop<D>::evaluate(const State<D>& s, ContactNetwork<D>& net, Evaluation mode) {
+  run<ND, false>(s, net, mode, nullptr);
+}
+
+template <int D>
+template <int ND>
+void PairLoop<D>::evaluate_region(const State<D>& s, ContactNetwork<D>& net, const Region& region, Evaluation mode) {
+  if (mode == Evaluation::kFull) throw std::logic_error("engine: a region's evaluation settles (FIRE's steps)");
+  run<ND, true>(s, net, mode, &region);
+}
+
+// One function, though long: with the per-pair work in a function of its own (always inlined) and
+// the gather in another, a frictional compaction of 300 spheres took 2.5 % more instructions
+// (callgrind: 6.08e9 against 5.93e9), the pair loop being most of every FIRE step; as a lambda
+// shared with the region's loop, 10^4 frictional spheres took 4.4 % more (cachegrind). A region's
+// evaluation (kRegion) is the same loop over the region's list of pairs, serial.
+template <int D>
+template <int ND, bool kRegion>
+void PairLoop<D>::run(const State<D>& s, ContactNetwork<D>& net, Evaluation mode, const Region* region) {
   const int n = s.size();
   auto& pairs = net.pairs;
   auto& ev = net.ev;
@@ -95,39 +111,53 @@ void PairLoop<D>::evaluate(const State<D>& s, ContactNetwork<D>& net, Evaluation
     net.build_incidence(n);
     sliced_for_ = 0;
   }
-  const int nt = parallel(np) ? scene_.threads : 1;
-  if (sliced_for_ != nt || sliced_generation_ != net.generation()) cut_slices(net, n, nt);
+  const int nt = !kRegion && parallel(np) ? scene_.threads : 1;
+  if (!kRegion && (sliced_for_ != nt || sliced_generation_ != net.generation())) cut_slices(net, n, nt);
   const bool settle = mode != Evaluation::kFull;
   const bool need_stiffness = mode == Evaluation::kFull || mode == Evaluation::kSettle;
   const bool lean = settle && !need_stiffness;
   net.stale = lean;
   const bool bare = mode == Evaluation::kBare && !frictional;
+  if constexpr (kRegion) {
+    if (g.size() != static_cast<long>(n) * ND || pair_active_.size() != np)
+      throw std::logic_error("engine: a region evaluated before the whole network");
+  }
   g.resize(static_cast<long>(n) * ND);
   connected.resize(n);
   if (nt > 1) pair_g_.resize(np * 2 * ND);
   pair_active_.resize(np);
   const std::size_t nblocks = (np + kReduceBlock - 1) / kReduceBlock;
-  partials_.assign(nblocks, Partial{});
+  if constexpr (!kRegion) partials_.assign(nblocks, Partial{});
   // FIRE's steps time their slices (the same evaluation thousands of times); the others do not.
   const bool timed = nt > 1 && lean;
 #pragma omp parallel num_threads(nt) if (nt > 1)
   {
     const int t = omp_get_thread_num();
-    for (int i = static_cast<int>(static_cast<long>(n) * t / nt);
-         i < static_cast<int>(static_cast<long>(n) * (t + 1) / nt); ++i) {
-      g.template segment<ND>(static_cast<long>(i) * ND).setZero();
-      connected[i] = 0;
+    if constexpr (kRegion) {  // the members' forces are summed afresh, the others' kept
+      for (int i : region->particles) {
+        g.template segment<ND>(static_cast<long>(i) * ND).setZero();
+        connected[i] = 0;
+      }
+    } else {
+      for (int i = static_cast<int>(static_cast<long>(n) * t / nt);
+           i < static_cast<int>(static_cast<long>(n) * (t + 1) / nt); ++i) {
+        g.template segment<ND>(static_cast<long>(i) * ND).setZero();
+        connected[i] = 0;
+      }
     }
 #pragma omp barrier
     const double started = timed ? omp_get_wtime() : 0.0;
-    Slice& sl = slices_[t];
-    sl.tail.clear();
-    for (std::size_t p = sl.lo; p < sl.hi;) {
-      const std::size_t b = p / kReduceBlock;
-      const std::size_t end = std::min(sl.hi, (b + 1) * kReduceBlock);
-      const bool begun = p == b * kReduceBlock;  // this thread sums block b (else: its tail)
+    Slice& sl = slices_[kRegion ? 0 : t];
+    if constexpr (!kRegion) sl.tail.clear();
+    // Positions k in the list of pairs: the network's own (k = p), or the region's.
+    const std::size_t lo = kRegion ? 0 : sl.lo, hi = kRegion ? region->pairs.size() : sl.hi;
+    for (std::size_t k = lo; k < hi;) {
+      const std::size_t b = k / kReduceBlock;
+      const std::size_t end = std::min(hi, (b + 1) * kReduceBlock);
+      const bool begun = k == b * kReduceBlock;  // this thread sums block b (else: its tail)
       Partial acc;
-      for (; p < end; ++p) {
+      for (; k < end; ++k) {
+        const std::size_t p = kRegion ? region->pairs[k] : k;
         const Pair<D>& pr = pairs[p];
         auto& e = ev[p];
         const Vec<D> l = net.branch(s, pr);
@@ -151,8 +181,8 @@ void PairLoop<D>::evaluate(const State<D>& s, ContactNetwork<D>& net, Evaluation
           // on that load for about a tenth of this loop's time.
           if (frictional) {
             auto& rf = ref[p];
-            if (!rf.has) {  // a contact born in this increment: its reference is where it was found
-              rf.has = true;
+            if (!e.has_ref) {  // a contact born in this increment: its reference is where it was found
+              e.has_ref = true;
               rf.ft.setZero();
               rf.l = l;
               rf.rho = rho;
@@ -189,22 +219,28 @@ void PairLoop<D>::evaluate(const State<D>& s, ContactNetwork<D>& net, Evaluation
           if (frictional && !keep_history) {
             auto& rf = ref[p];
             if (active) {
-              rf.has = true;
+              e.has_ref = true;
               rf.ft = c.ft;
               rf.l = l;
               rf.rho = rho;
-            } else if (rf.has) {  // (a Ref without history is all zeros already)
+            } else if (e.has_ref) {  // (a Ref without history is all zeros already)
+              e.has_ref = false;
               rf = typename ContactNetwork<D>::Ref{};
             }
           }
         }
         if (!active) continue;  // the gather skips it (pair_active), as the direct sums do
         const Vec<D> f = c.force();
-        const PairTerms terms{
-            c.fn, c.overlap, frictional ? 0.0 : law.energy(c.overlap), frictional ? 0.0 : c.fn * c.fn * l.squaredNorm(),
-            f,    l};
-        if (begun) acc.add(terms, frictional);
-        else sl.tail.push_back(terms);
+        if constexpr (!kRegion) {  // (a region's evaluation leaves the scalar sums stale)
+          const PairTerms terms{c.fn,
+                                c.overlap,
+                                frictional ? 0.0 : law.energy(c.overlap),
+                                frictional ? 0.0 : c.fn * c.fn * l.squaredNorm(),
+                                f,
+                                l};
+          if (begun) acc.add(terms, frictional);
+          else sl.tail.push_back(terms);
+        }
         // B_i^T f and B_j^T f written out: (-f, R_i t) and (f, R_j t) with t = (n x)^T f = f x n,
         // the contact's moment arm per unit radius (the dense D x ND products were a fifth of a
         // FIRE step, most of it multiplications by the zeros of B). Each goes into g in its force
@@ -214,28 +250,29 @@ void PairLoop<D>::evaluate(const State<D>& s, ContactNetwork<D>& net, Evaluation
         Rot<D> tq;  // (set and read only with rotations)
         if constexpr (ND > D) tq = cross_rot<D>(f, c.n);
         double* gp = nt > 1 ? pair_g_.data() + p * 2 * ND : nullptr;
-        if (owned_[pr.i]) {
+        // Added here: a region's members (serial), else the particles this thread owns.
+        if (kRegion ? region->member[pr.i] != 0 : owned_[pr.i] != 0) {
           auto gs = g.template segment<ND>(static_cast<long>(pr.i) * ND);
           gs.template head<D>() -= f;
           if constexpr (ND > D) gs.template tail<R>() += Ri * tq;
           connected[pr.i] = 1;
-        } else {
+        } else if (!kRegion) {
           Eigen::Map<Eigen::Matrix<double, ND, 1>> mi(gp);
           mi.template head<D>() = -f;
           if constexpr (ND > D) mi.template tail<R>() = Ri * tq;
         }
-        if (owned_[pr.j]) {
+        if (kRegion ? region->member[pr.j] != 0 : owned_[pr.j] != 0) {
           auto gs = g.template segment<ND>(static_cast<long>(pr.j) * ND);
           gs.template head<D>() += f;
           if constexpr (ND > D) gs.template tail<R>() += Rj * tq;
           connected[pr.j] = 1;
-        } else {
+        } else if (!kRegion) {
           Eigen::Map<Eigen::Matrix<double, ND, 1>> mj(gp + ND);
           mj.template head<D>() = f;
           if constexpr (ND > D) mj.template tail<R>() = Rj * tq;
         }
       }
-      if (begun) partials_[b] = acc;
+      if (!kRegion && begun) partials_[b] = acc;
     }
     if (timed) slice_seconds_[t] += omp_get_wtime() - started;
     if (nt > 1) {
@@ -257,6 +294,7 @@ void PairLoop<D>::evaluate(const State<D>& s, ContactNetwork<D>& net, Evaluation
       }
     }
   }
+  if constexpr (kRegion) return;  // the scalar sums stay those of the last whole evaluation
   if (timed && ++timed_evaluations_ >= kBalanceEvery) rebalance_slices(nt);
   // The blocks begun by an earlier thread, finished in pair order.
   for (int t = 1; t < nt; ++t) {
@@ -288,5 +326,9 @@ template void PairLoop<2>::evaluate<2>(const State<2>&, ContactNetwork<2>&, Eval
 template void PairLoop<2>::evaluate<3>(const State<2>&, ContactNetwork<2>&, Evaluation);
 template void PairLoop<3>::evaluate<3>(const State<3>&, ContactNetwork<3>&, Evaluation);
 template void PairLoop<3>::evaluate<6>(const State<3>&, ContactNetwork<3>&, Evaluation);
+template void PairLoop<2>::evaluate_region<2>(const State<2>&, ContactNetwork<2>&, const Region&, Evaluation);
+template void PairLoop<2>::evaluate_region<3>(const State<2>&, ContactNetwork<2>&, const Region&, Evaluation);
+template void PairLoop<3>::evaluate_region<3>(const State<3>&, ContactNetwork<3>&, const Region&, Evaluation);
+template void PairLoop<3>::evaluate_region<6>(const State<3>&, ContactNetwork<3>&, const Region&, Evaluation);
 
 }  // namespace granular::mechanics::engine

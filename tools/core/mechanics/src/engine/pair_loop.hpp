@@ -46,6 +46,17 @@ enum class Evaluation {
             // records from its final positions with one kLean evaluation.
 };
 
+/// A part of the packing a FIRE relaxation moves alone (engine/fire_region.hpp): the particles it
+/// moves (`mobile`), the particles whose forces it evaluates (`particles`, flagged in `member`:
+/// the mobile ones and all their neighbours), and every pair with one of those at an end, in pair
+/// order.
+struct Region {
+  std::vector<int> mobile;
+  std::vector<int> particles;
+  std::vector<std::uint8_t> member;  // per particle of the state
+  std::vector<std::size_t> pairs;
+};
+
 template <int D>
 class PairLoop {
  public:
@@ -59,6 +70,13 @@ class PairLoop {
   /// Evaluate every pair of `net` at `s`; ND = D (frictionless) or D + R.
   template <int ND>
   void evaluate(const State<D>& s, ContactNetwork<D>& net, Evaluation mode = Evaluation::kFull);
+  /// Evaluate only the region's pairs (a settling mode: FIRE's steps), after an evaluation of the
+  /// whole network at which every particle outside the region was where it still is: the members'
+  /// forces in g are then exactly those a whole evaluation would give, the others' are left as
+  /// they were (as are their pairs' records), and the scalar sums (sigmaV, mean_fn, ...) are stale
+  /// until the next whole evaluation.
+  template <int ND>
+  void evaluate_region(const State<D>& s, ContactNetwork<D>& net, const Region& region, Evaluation mode);
 
   /// Pin the cut of 2 threads at this fraction of the pairs (MechanicsOptions::pair_slice_cut).
   void set_pinned_cut(std::optional<double> at) {
@@ -109,6 +127,8 @@ class PairLoop {
     std::vector<PairTerms> tail;  // active pairs of the block begun before lo, in pair order
   };
 
+  template <int ND, bool kRegion>
+  void run(const State<D>& s, ContactNetwork<D>& net, Evaluation mode, const Region* region);
   bool parallel(std::size_t work) const { return scene_.threads > 1 && work >= 2 * kReduceBlock; }
   void cut_slices(const ContactNetwork<D>& net, int n, int nt);
   void rebalance_slices(int nt);

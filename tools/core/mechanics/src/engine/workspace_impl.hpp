@@ -44,6 +44,7 @@ struct WorkspaceState {
   // Statistics of the current advance() call.
   long long solver_iterations = 0;
   double solver_seconds = 0.0;
+  long long region_steps = 0;  // FIRE steps that moved a region alone (engine/fire_region.hpp)
 
   void configure(const State<D>& s, const MechanicsOptions& o) {
     scene.configure(s, o);

@@ -193,6 +193,12 @@ struct MechanicsOptions {
   // (engine/pair_loop.hpp, Evaluation::kLean). false: every FIRE step is a full evaluation (forces and
   // stiffness), the same bits, slower; tests compare the two.
   bool lean_fire_steps = true;
+  // Once at most one particle in 256 is above the tolerance, the relaxation-first FIRE moves those
+  // particles and their neighbours (one candidate pair deep) alone, the cell and the rest of the
+  // packing held, as long as the pairs it evaluates are at most this share of all; then the whole
+  // network is evaluated again and the test is the usual one (engine/fire_region.hpp). 0: never.
+  // deform sets 0.25 (docs/engine.md, "FIRE").
+  double relaxation_region_share = 0.0;
   int relaxation_first_rounds = 8;
   // Beyond relaxation_first_rounds, rounds go on (up to this many) while each still cuts the
   // residual by a third: a steadily converging soft mode is not a cycle. After two cuts of a
@@ -281,6 +287,7 @@ struct IncrementResult {
   int substeps = 0;                 // sub-steps the increment was done in
   int cuts = 0;                     // times a failing sub-step was halved
   long long relaxation_steps = 0;   // FIRE steps of the relaxation fallback (0: Newton alone)
+  long long region_steps = 0;       // of those, the steps that moved a region alone (relaxation_region_share)
   int contacts = 0;                 // contacts at the end
   int contacts_made = 0;            // contacts that exist at the end but not at the start
   int contacts_broken = 0;          // contacts that existed at the start but not at the end
