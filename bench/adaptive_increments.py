@@ -250,7 +250,7 @@ def plot(rows, examples, local, path):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bin", default=str(HERE.parent / "build" / "bin"))
-    ap.add_argument("--quick", action="store_true", help="48 spheres, 3 packings, to 3 %")
+    ap.add_argument("--quick", action="store_true", help="48 spheres, 3 packings, to 3 %%")
     ap.add_argument("--yade", action="store_true", help="YADE at I = 3e-4 on the 1000-sphere packings")
     ap.add_argument("--local", action="store_true", help="the local error study (bench_increment_error)")
     ap.add_argument("--sizes", help="comma-separated sizes (default: all of the grid)")

@@ -217,7 +217,7 @@ def plot(rows, path):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bin", default=str(ROOT / "build" / "bin"))
-    ap.add_argument("--quick", action="store_true", help="48 spheres, 3 packings, to 3 % (a few minutes)")
+    ap.add_argument("--quick", action="store_true", help="48 spheres, 3 packings, to 3 %% (a few minutes)")
     ap.add_argument("--sizes", help="comma-separated sizes (default: all)")
     ap.add_argument("--work", default="/tmp/granular_deform_presets")
     a = ap.parse_args()
