@@ -1,4 +1,5 @@
-"""The C++ benchmark programs behind `make bench` run to a clean exit on small inputs.
+"""The C++ benchmark programs behind `make bench` run to a clean exit on small inputs, and every
+bench script's --help prints.
 
 `make bench` itself is not part of `make test`; this only checks the programs end as they should.
 Both once fell off the end of `int run()`, which GCC at -O3 compiled into a second destruction of
@@ -7,6 +8,9 @@ benchmark script under `set -e` stopped after its first table. The build now ref
 (-Werror=return-type); these tests keep the programs' own exits honest."""
 import csv
 import io
+import pathlib
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -73,3 +77,15 @@ def test_bench_increment_error_compares_one_increment_with_a_fine_path_and_exits
         for k in ("err_ratio", "turnover", "nonaffine_overlap", "dstress"):
             assert float(x[k]) >= 0 and np.isfinite(float(x[k])), k
     assert run("bench_increment_error", jammed, "--bogus", check=False).returncode == 2
+
+
+BENCH_SCRIPTS = sorted(p for p in (pathlib.Path(__file__).resolve().parents[2] / "bench").glob("*.py")
+                       if "argparse" in p.read_text())
+
+
+@pytest.mark.parametrize("script", BENCH_SCRIPTS, ids=lambda p: p.name)
+def test_bench_script_help_prints_and_exits_0(script):
+    # argparse formats help strings with %: a bare "3 %" made --help raise instead of print.
+    out = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-500:]
+    assert "usage" in out.stdout.lower()
