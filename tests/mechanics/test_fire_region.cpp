@@ -49,7 +49,7 @@ void expect_region_gives_the_whole_evaluation(double mu) {
   std::sort(sorted.begin(), sorted.end());
   const double threshold = sorted[sorted.size() - 20];
   Region rg;
-  ASSERT_TRUE((build_region<3, ND>(a.net, a.loop.g, s.radius, threshold, 1, 0.5, rg)));
+  ASSERT_TRUE((build_region<3, ND>(a.net, a.loop.g, s.radius, threshold, 100, 1, 0.5, rg)));
   ASSERT_GT(rg.particles.size(), rg.mobile.size());
   ASSERT_LT(rg.pairs.size(), a.net.pairs.size() / 2);
   std::mt19937_64 rng(3);
@@ -95,7 +95,7 @@ TEST(FireRegion, RegionIsTheSeedsTheirNeighboursAndEveryPairOfThem) {
   Eigen::VectorXd g = Eigen::VectorXd::Zero(static_cast<long>(s.size()) * 3);
   g[7 * 3] = 1.0;
   Region rg;
-  ASSERT_TRUE((build_region<3, 3>(a.net, g, s.radius, 0.5, 1, 1.0, rg)));
+  ASSERT_TRUE((build_region<3, 3>(a.net, g, s.radius, 0.5, 1, 1, 1.0, rg)));
   std::vector<int> neighbours{7};
   for (int q = a.net.inc_off[7]; q < a.net.inc_off[8]; ++q) {
     const auto& pr = a.net.pairs[static_cast<std::size_t>(a.net.inc[q] >> 1)];
@@ -120,7 +120,14 @@ TEST(FireRegion, RegionIsTheSeedsTheirNeighboursAndEveryPairOfThem) {
     }
     EXPECT_TRUE(near_mobile) << i;
   }
-  // Not worth it when its pairs exceed the share: empty.
-  EXPECT_FALSE((build_region<3, 3>(a.net, g, s.radius, 0.5, 1, 1e-6, rg)));
+  // The seed and its neighbours are flagged mobile, the ring beyond them members only.
+  for (int i = 0; i < s.size(); ++i)
+    EXPECT_EQ(rg.member[i] == Region::kMobile, std::binary_search(rg.mobile.begin(), rg.mobile.end(), i)) << i;
+  // Not worth it when its pairs exceed the share, or with more seeds than allowed: empty.
+  EXPECT_FALSE((build_region<3, 3>(a.net, g, s.radius, 0.5, 1, 1, 1e-6, rg)));
   EXPECT_TRUE(rg.mobile.empty() && rg.pairs.empty());
+  g[8 * 3] = 1.0;
+  EXPECT_FALSE((build_region<3, 3>(a.net, g, s.radius, 0.5, 1, 1, 1.0, rg)));
+  EXPECT_TRUE(rg.mobile.empty() && rg.particles.empty() && rg.pairs.empty());
+  EXPECT_TRUE((build_region<3, 3>(a.net, g, s.radius, 0.5, 2, 1, 1.0, rg)));
 }

@@ -34,6 +34,11 @@ struct Context {
     w.loop.keep_history = o.history == TangentialHistory::kPerIncrement;
     w.loop.template evaluate<ND>(s, w.net, mode);
   }
+  template <int ND>
+  void evaluate_region(const Region& region, Evaluation mode) {
+    w.loop.keep_history = o.history == TangentialHistory::kPerIncrement;
+    w.loop.template evaluate_region<ND>(s, w.net, region, mode);
+  }
 };
 
 }  // namespace granular::mechanics::engine

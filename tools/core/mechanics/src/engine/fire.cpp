@@ -137,11 +137,12 @@ RegionEnd relax_region(Context<D>& ctx, const FireParams& prm, const Region& rg,
   for (; steps < max_steps; ++steps) {
     if ((steps & 63) == 0) heartbeat();
     double P = 0.0, r_mobile = 0.0, r_all = 0.0;
-    for (int i : rg.mobile) {
-      P += seg(g, i).dot(seg(v, i));
-      r_mobile = std::max(r_mobile, particle_max<D, ND>(g, s.radius, i, i + 1, true));
+    for (int i : rg.mobile) P += seg(g, i).dot(seg(v, i));
+    for (int i : rg.particles) {
+      const double r = particle_max<D, ND>(g, s.radius, i, i + 1, true);
+      r_all = std::max(r_all, r);
+      if (rg.member[i] == Region::kMobile) r_mobile = std::max(r_mobile, r);
     }
-    for (int i : rg.particles) r_all = std::max(r_all, particle_max<D, ND>(g, s.radius, i, i + 1, true));
     if (r_all / fs <= prm.handoff) return RegionEnd::kBalanced;
     if (r_mobile / fs <= prm.handoff) return RegionEnd::kGrow;
     if (P > 0.0) {
@@ -187,8 +188,7 @@ RegionEnd relax_region(Context<D>& ctx, const FireParams& prm, const Region& rg,
       ++steps;
       return RegionEnd::kStopped;  // the region's pair indices are gone with the old list
     }
-    w.loop.keep_history = ctx.o.history == TangentialHistory::kPerIncrement;
-    w.loop.template evaluate_region<ND>(s, w.net, rg, mode);
+    ctx.template evaluate_region<ND>(rg, mode);
     bool finite = true;
     for (int i : rg.particles) finite = finite && seg(g, i).allFinite();
     if (!finite) {
@@ -302,28 +302,27 @@ FireOutcome fire_relax(Context<D>& ctx, const FireParams& prm) {
     if (prm.region_share > 0.0 && step >= next_region && ctx.stress_error(ge) <= stress_handoff) {
       next_region = step + kRegionPause;
       const double threshold = prm.handoff * fs;
-      if (count_above<D, ND>(g, s.radius, threshold) * kRegionSeedRoom <= n &&
-          build_region<D, ND>(w.net, g, s.radius, threshold, kRegionHops, prm.region_share, region)) {
+      auto build = [&](long max_seeds) {
+        return build_region<D, ND>(w.net, g, s.radius, threshold, max_seeds, kRegionHops, prm.region_share, region);
+      };
+      if (build(n / kRegionSeedRoom)) {
         // The region moves alone: everything else, and the cell, at rest where it is. A region
         // whose mobile particles balance but not all their neighbours is followed by one around
-        // those (every force is exact throughout: nothing outside a region moves).
+        // those, however many, while its pairs stay within the share (every force is exact
+        // throughout: nothing outside a region moves).
         ve.setZero();
         FireMotion m{dt, alpha, npos, resets};
         const long long before = step;
-        RegionEnd end = RegionEnd::kGrow;
-        for (bool fresh = true; end == RegionEnd::kGrow; fresh = false) {
-          if (!fresh && !build_region<D, ND>(w.net, g, s.radius, threshold, kRegionHops, prm.region_share, region))
-            break;
+        RegionEnd end;
+        do {
           for (int i = 0; i < n; ++i)
-            if (!region.member[i] || !std::binary_search(region.mobile.begin(), region.mobile.end(), i))
-              v.template segment<ND>(static_cast<long>(i) * ND).setZero();
+            if (region.member[i] != Region::kMobile) v.template segment<ND>(static_cast<long>(i) * ND).setZero();
           end = relax_region<D, ND>(ctx, prm, region, mass, fs, step_mode, v, m, moved, step, prm.max_steps);
           ++out.regions;
-        }
+        } while (end == RegionEnd::kGrow && build(n));
         out.region_steps += step - before;
         dt = m.dt, alpha = m.alpha, npos = m.npos, resets = m.resets;
         ctx.template evaluate<ND>(step_mode);  // the whole network again: every sum, every particle
-        w.region_steps += step - before;
         bare_records = step_mode == Evaluation::kBare;
         next_region = step + kRegionPause;
         continue;
@@ -426,6 +425,7 @@ long long relax_first_rounds(Context<D>& ctx, bool& relaxed) {
   for (int round = 0; !relaxed; ++round) {
     const FireOutcome f = fire_relax<D, ND>(ctx, FireParams::relaxation_first(o, o.relaxation_first_steps - in_round));
     steps += f.steps;
+    ctx.w.region_steps += f.region_steps;
     in_round += f.steps;
     const double miss = std::max(ctx.template residual_norm<ND>(ctx.force_scale()) / o.tolerance,
                                  ctx.stress_error(ctx.stress_residual()) / o.stress_tolerance);

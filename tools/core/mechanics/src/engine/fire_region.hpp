@@ -1,7 +1,7 @@
 #pragma once
 // The region of a FIRE relaxation's tail. Past its first steps a relaxation of 10^4 frictional
 // spheres often has a handful of particles out of balance (1 to 20 above the tolerance for a
-// fifth of its steps, one of them for 150 steps on end), while every FIRE step still evaluates
+// fifth of its steps, one of them for over 100 steps on end), while every FIRE step still evaluates
 // every pair. Those particles and their neighbourhood are then relaxed alone, the rest held
 // where it is (in balance), at a cost in proportion to the region (engine/fire.cpp).
 #include <vector>
@@ -14,17 +14,13 @@
 namespace granular::mechanics::engine {
 
 /// Mobile: the particles whose residual (balance.hpp's per-particle norm of g) exceeds
-/// `threshold` and those within `hops` candidate pairs of them; members: those and their
-/// neighbours (one candidate pair further), whose forces the mobile ones change; and every pair
-/// with a member at an end. False (and `region` empty) when no particle exceeds the threshold or
-/// the region's pairs would be more than `max_share` of the network's: relaxing it alone would
-/// then save little.
+/// `threshold` (the seeds) and those within `hops` candidate pairs of them; members: those and
+/// their neighbours (one candidate pair further), whose forces the mobile ones change; and every
+/// pair with a member at an end. False (and `region` empty) when there is no seed or more than
+/// `max_seeds`, or the region's pairs would be more than `max_share` of the network's: relaxing it
+/// alone would then save little.
 template <int D, int ND>
 bool build_region(const ContactNetwork<D>& net, const Eigen::VectorXd& g, const std::vector<double>& radius,
-                  double threshold, int hops, double max_share, Region& region);
-
-/// How many particles' residuals exceed `threshold` (the test for trying build_region).
-template <int D, int ND>
-long count_above(const Eigen::VectorXd& g, const std::vector<double>& radius, double threshold);
+                  double threshold, long max_seeds, int hops, double max_share, Region& region);
 
 }  // namespace granular::mechanics::engine

@@ -51,9 +51,10 @@ enum class Evaluation {
 /// the mobile ones and all their neighbours), and every pair with one of those at an end, in pair
 /// order.
 struct Region {
+  static constexpr std::uint8_t kMember = 1, kMobile = 2;  // `member`'s values (0: outside)
   std::vector<int> mobile;
   std::vector<int> particles;
-  std::vector<std::uint8_t> member;  // per particle of the state
+  std::vector<std::uint8_t> member;  // per particle of the state: 0, kMember or kMobile
   std::vector<std::size_t> pairs;
 };
 
