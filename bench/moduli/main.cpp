@@ -4,9 +4,11 @@
 // CSV on stdout, one row (bench_moduli --header prints the header alone):
 //   n,tile,mu,particles_used,rattlers,unknowns,contacts,solver,assembly_s,factor_solve_s,moduli_s,
 //   rss_before_mib,peak_rss_mib,B,G,B_affine,G_affine,p,solve_residual,force_residual,excluded_force
-// Usage: bench_moduli STATE.h5 [--tile M] [--mu MU] [--solver cholmod|ldlt|cg]
+// Usage: bench_moduli STATE.h5 [--tile M] [--mu MU] [--solver cholmod|ldlt|cg] [--pressure P]
 // --mu inf: every contact sticking (rotations, 6 unknowns per sphere); 0 (default): frictionless.
 // --solver cg: elastic_moduli's CG option (options.solver) instead of the factorisation.
+// --pressure: the pressure the packing was compacted at (default 4e-5), the force scale of
+// force_residual.
 #include <cstdio>
 #include <fstream>
 #include <limits>
@@ -42,16 +44,19 @@ static int run(int argc, char** argv) {
     return 0;
   }
   if (argc < 2) {
-    std::fprintf(stderr, "usage: bench_moduli STATE.h5 [--tile M] [--mu MU] [--solver S] | bench_moduli --header\n");
+    std::fprintf(stderr,
+                 "usage: bench_moduli STATE.h5 [--tile M] [--mu MU] [--solver S] [--pressure P] | bench_moduli "
+                 "--header\n");
     return 2;
   }
   int tile = 1;
-  double mu = 0.0;
+  double mu = 0.0, pressure = 4e-5;
   SolverKind solver = SolverKind::kCholmod;
   for (int a = 2; a < argc; ++a) {
     const std::string k = argv[a];
     if (k == "--tile" && a + 1 < argc) tile = std::stoi(argv[++a]);
     else if (k == "--mu" && a + 1 < argc) mu = std::stod(argv[++a]);
+    else if (k == "--pressure" && a + 1 < argc) pressure = std::stod(argv[++a]);
     else if (k == "--solver" && a + 1 < argc) {
       const auto kind = solver_from_string(argv[++a]);
       if (!kind) throw std::invalid_argument(std::string("unknown solver ") + argv[a]);
@@ -68,7 +73,7 @@ static int run(int argc, char** argv) {
   }
   State<3> s = bench::tiled(std::get<State<3>>(any), tile);
   MechanicsOptions o;
-  o.reference_pressure = 4e-5;  // the compaction's P (bench/common/setup.sh)
+  o.reference_pressure = pressure;  // the compaction's P
   o.mu = mu;
   o.solver = solver;
   o.threads = 1;

@@ -161,6 +161,12 @@ TEST(ModuliLattice, SimpleCubic) {
   for (double kappa : {0.0, 0.5}) {
     const auto want = cubic<3>(1.0 / a - p, 0.0, kappa / (2.0 * a) - p);
     expect_lattice<3>(simple_cubic(3, a), kappa, want, "SC kappa " + std::to_string(kappa));
+    // Without tangential springs the pre-stress makes K indefinite (transverse lattice waves of
+    // negative stiffness): on a crystal large enough for CHOLMOD's supernodal LL^T, that fails and
+    // its simplicial LDL^T takes K, which the solver's name says; the moduli are the same.
+    const Moduli<3> big = moduli_of(simple_cubic(8, a), lattice_options(kappa));
+    EXPECT_EQ(big.solver, kappa == 0.0 ? "cholmod-ldlt" : "cholmod");
+    expect_voigt<3>(big.relaxed_voigt, want, 1e-9 * want.cwiseAbs().maxCoeff(), "SC 8^3 relaxed");
   }
 }
 

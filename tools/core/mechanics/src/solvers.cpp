@@ -99,7 +99,9 @@ class CholmodSolver final : public LinearSolver {
     s.residual = rel_residual(*K_, b, x);
     return s;
   }
-  std::string name() const override { return "cholmod"; }
+  // "cholmod-ldlt" once the matrix proved indefinite: CHOLMOD's LDL^T is simplicial (no BLAS),
+  // far slower than the supernodal LL^T on large matrices (docs/moduli.md, "Cost").
+  std::string name() const override { return ldlt_mode_ ? "cholmod-ldlt" : "cholmod"; }
 
  private:
   Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower> llt_;
