@@ -27,14 +27,15 @@ struct Network {
 };
 
 // Frictional (ND = 6) and frictionless (ND = 3): a lean or bare FIRE step's evaluation, then the
-// mobile particles of a region around the worst-balanced moved and turned at random.
+// mobile particles of a region around the `seeds` worst-balanced moved and turned at random. On
+// threads, a region large enough to be evaluated on them.
 template <int ND>
-void expect_region_gives_the_whole_evaluation(double mu) {
+void expect_region_gives_the_whole_evaluation(double mu, int threads = 1, int seeds = 20) {
   State<3> s = squeezed_packing(3000, 11);
   MechanicsOptions o;
   o.mu = mu;
   o.reference_pressure = 4e-5;
-  o.threads = 1;
+  o.threads = threads;
   Network a;
   a.scene.configure(s, o);
   a.net.ensure_list(s);
@@ -47,11 +48,12 @@ void expect_region_gives_the_whole_evaluation(double mu) {
   for (int i = 0; i < s.size(); ++i) r[i] = particle_max<3, ND>(a.loop.g, s.radius, i, i + 1, true);
   std::vector<double> sorted(r.data(), r.data() + r.size());
   std::sort(sorted.begin(), sorted.end());
-  const double threshold = sorted[sorted.size() - 20];
+  const double threshold = sorted[sorted.size() - static_cast<std::size_t>(seeds)];
   Region rg;
-  ASSERT_TRUE((build_region<3, ND>(a.net, a.loop.g, s.radius, threshold, 100, 1, 0.5, rg)));
+  ASSERT_TRUE((build_region<3, ND>(a.net, a.loop.g, s.radius, threshold, 5 * seeds, 1, 0.5, rg)));
   ASSERT_GT(rg.particles.size(), rg.mobile.size());
   ASSERT_LT(rg.pairs.size(), a.net.pairs.size() / 2);
+  if (threads > 1) ASSERT_GE(rg.pairs.size(), PairLoop<3>::kRegionParallelPairs);
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int i : rg.mobile) {
@@ -81,6 +83,13 @@ TEST(FireRegion, FrictionalRegionGivesTheBitsOfTheWholeEvaluation) { expect_regi
 
 TEST(FireRegion, FrictionlessRegionGivesTheBitsOfTheWholeEvaluation) {
   expect_region_gives_the_whole_evaluation<3>(0.0);
+}
+
+// On two threads each evaluates part of the region's pairs and the members' forces are gathered:
+// the same bits as the whole evaluation (itself the same on any thread count, test_threads).
+TEST(FireRegion, RegionOnTwoThreadsGivesTheBitsOfTheWholeEvaluation) {
+  expect_region_gives_the_whole_evaluation<6>(0.5, 2, 40);
+  expect_region_gives_the_whole_evaluation<3>(0.0, 2, 40);
 }
 
 TEST(FireRegion, RegionIsTheSeedsTheirNeighboursAndEveryPairOfThem) {

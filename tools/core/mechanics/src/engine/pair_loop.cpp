@@ -96,7 +96,9 @@ void PairLoop<D>::evaluate_region(const State<D>& s, ContactNetwork<D>& net, con
 // the gather in another, a frictional compaction of 300 spheres took 2.5 % more instructions
 // (callgrind: 6.08e9 against 5.93e9), the pair loop being most of every FIRE step; as a lambda
 // shared with the region's loop, 10^4 frictional spheres took 4.4 % more (cachegrind). A region's
-// evaluation (kRegion) is the same loop over the region's list of pairs, serial.
+// evaluation (kRegion) is the same loop over the region's list of pairs; on threads each takes a
+// contiguous part of that list and every contribution goes through pair_g_, gathered per member in
+// pair order: the serial sums' order, so the same bits on any thread count.
 template <int D>
 template <int ND, bool kRegion>
 void PairLoop<D>::run(const State<D>& s, ContactNetwork<D>& net, Evaluation mode, const Region* region) {
@@ -111,7 +113,7 @@ void PairLoop<D>::run(const State<D>& s, ContactNetwork<D>& net, Evaluation mode
     net.build_incidence(n);
     sliced_for_ = 0;
   }
-  const int nt = !kRegion && parallel(np) ? scene_.threads : 1;
+  const int nt = (kRegion ? parallel_region(region->pairs.size()) : parallel(np)) ? scene_.threads : 1;
   if (!kRegion && (sliced_for_ != nt || sliced_generation_ != net.generation())) cut_slices(net, n, nt);
   const bool settle = mode != Evaluation::kFull;
   const bool need_stiffness = mode == Evaluation::kFull || mode == Evaluation::kSettle;
@@ -129,15 +131,16 @@ void PairLoop<D>::run(const State<D>& s, ContactNetwork<D>& net, Evaluation mode
   const std::size_t nblocks = (np + kReduceBlock - 1) / kReduceBlock;
   if constexpr (!kRegion) partials_.assign(nblocks, Partial{});
   // FIRE's steps time their slices (the same evaluation thousands of times); the others do not.
-  const bool timed = nt > 1 && lean;
+  const bool timed = !kRegion && nt > 1 && lean;
 #pragma omp parallel num_threads(nt) if (nt > 1)
   {
     const int t = omp_get_thread_num();
-    if constexpr (kRegion) {  // the members' forces are summed afresh, the others' kept
-      for (int i : region->particles) {
-        g.template segment<ND>(static_cast<long>(i) * ND).setZero();
-        connected[i] = 0;
-      }
+    if constexpr (kRegion) {  // the members' forces are summed afresh (gathered on threads), the others' kept
+      if (nt == 1)
+        for (int i : region->particles) {
+          g.template segment<ND>(static_cast<long>(i) * ND).setZero();
+          connected[i] = 0;
+        }
     } else {
       for (int i = static_cast<int>(static_cast<long>(n) * t / nt);
            i < static_cast<int>(static_cast<long>(n) * (t + 1) / nt); ++i) {
@@ -150,7 +153,8 @@ void PairLoop<D>::run(const State<D>& s, ContactNetwork<D>& net, Evaluation mode
     Slice& sl = slices_[kRegion ? 0 : t];
     if constexpr (!kRegion) sl.tail.clear();
     // Positions k in the list of pairs: the network's own (k = p), or the region's.
-    const std::size_t lo = kRegion ? 0 : sl.lo, hi = kRegion ? region->pairs.size() : sl.hi;
+    const std::size_t nr = kRegion ? region->pairs.size() : 0;
+    const std::size_t lo = kRegion ? nr * t / nt : sl.lo, hi = kRegion ? nr * (t + 1) / nt : sl.hi;
     for (std::size_t k = lo; k < hi;) {
       const std::size_t b = k / kReduceBlock;
       const std::size_t end = std::min(hi, (b + 1) * kReduceBlock);
@@ -251,22 +255,22 @@ void PairLoop<D>::run(const State<D>& s, ContactNetwork<D>& net, Evaluation mode
         if constexpr (ND > D) tq = cross_rot<D>(f, c.n);
         double* gp = nt > 1 ? pair_g_.data() + p * 2 * ND : nullptr;
         // Added here: a region's members (serial), else the particles this thread owns.
-        if (kRegion ? region->member[pr.i] != 0 : owned_[pr.i] != 0) {
+        if (kRegion ? nt == 1 && region->member[pr.i] != 0 : owned_[pr.i] != 0) {
           auto gs = g.template segment<ND>(static_cast<long>(pr.i) * ND);
           gs.template head<D>() -= f;
           if constexpr (ND > D) gs.template tail<R>() += Ri * tq;
           connected[pr.i] = 1;
-        } else if (!kRegion) {
+        } else if (nt > 1) {
           Eigen::Map<Eigen::Matrix<double, ND, 1>> mi(gp);
           mi.template head<D>() = -f;
           if constexpr (ND > D) mi.template tail<R>() = Ri * tq;
         }
-        if (kRegion ? region->member[pr.j] != 0 : owned_[pr.j] != 0) {
+        if (kRegion ? nt == 1 && region->member[pr.j] != 0 : owned_[pr.j] != 0) {
           auto gs = g.template segment<ND>(static_cast<long>(pr.j) * ND);
           gs.template head<D>() += f;
           if constexpr (ND > D) gs.template tail<R>() += Rj * tq;
           connected[pr.j] = 1;
-        } else if (!kRegion) {
+        } else if (nt > 1) {
           Eigen::Map<Eigen::Matrix<double, ND, 1>> mj(gp + ND);
           mj.template head<D>() = f;
           if constexpr (ND > D) mj.template tail<R>() = Rj * tq;
@@ -276,10 +280,12 @@ void PairLoop<D>::run(const State<D>& s, ContactNetwork<D>& net, Evaluation mode
     }
     if (timed) slice_seconds_[t] += omp_get_wtime() - started;
     if (nt > 1) {
+      // The particles whose pairs more than one thread evaluated: the shared ones, or every member.
+      const std::vector<int>& gathered = kRegion ? region->particles : shared_;
 #pragma omp barrier
 #pragma omp for schedule(static)
-      for (std::size_t k = 0; k < shared_.size(); ++k) {
-        const int i = shared_[k];
+      for (std::size_t k = 0; k < gathered.size(); ++k) {
+        const int i = gathered[k];
         Eigen::Matrix<double, ND, 1> gi = Eigen::Matrix<double, ND, 1>::Zero();
         std::uint8_t any = 0;
         for (int q = net.inc_off[i]; q < net.inc_off[i + 1]; ++q) {

@@ -63,8 +63,9 @@ class PairLoop {
  public:
   static constexpr int R = kRotDofs<D>;
   static constexpr std::size_t kReduceBlock = 8192;
-  static constexpr int kBalanceEvery = 32;       // lean evaluations between two rebalances
-  static constexpr double kBalanceSlack = 0.03;  // the slowest thread's excess over the mean it tolerates
+  static constexpr int kBalanceEvery = 32;                   // lean evaluations between two rebalances
+  static constexpr double kBalanceSlack = 0.03;              // the slowest thread's excess over the mean it tolerates
+  static constexpr std::size_t kRegionParallelPairs = 2048;  // a region's evaluation on threads from this size
 
   explicit PairLoop(const Scene<D>& scene) : scene_(scene) {}
 
@@ -131,6 +132,8 @@ class PairLoop {
   template <int ND, bool kRegion>
   void run(const State<D>& s, ContactNetwork<D>& net, Evaluation mode, const Region* region);
   bool parallel(std::size_t work) const { return scene_.threads > 1 && work >= 2 * kReduceBlock; }
+  // A region's evaluation is worth the threads' fork and join from fewer pairs: FIRE waits on it.
+  bool parallel_region(std::size_t pairs) const { return scene_.threads > 1 && pairs >= kRegionParallelPairs; }
   void cut_slices(const ContactNetwork<D>& net, int n, int nt);
   void rebalance_slices(int nt);
 
