@@ -20,7 +20,7 @@ declare -A compact_cols
 compacted() {  # N P: pack and compact N spheres at P into $tmp/cN_P.h5, once; sets compact_cols[N_P]
   local key="$1_$2"
   [ -n "${compact_cols[$key]:-}" ] && return
-  "$bin/pack" --dim 3 --n "$1" --phi 0.30 --seed 1 --out "$tmp/loose_$1.h5" --log-level warn --force
+  [ -f "$tmp/loose_$1.h5" ] || "$bin/pack" --dim 3 --n "$1" --phi 0.30 --seed 1 --out "$tmp/loose_$1.h5" --log-level warn
   /usr/bin/time -f "%e %M" -o "$tmp/time_$key" "$bin/compact" "$tmp/loose_$1.h5" --phi 0.70 --stop-at-jamming \
     --pressure "$2" --threads 1 --out "$tmp/c$key.h5" --log-level warn
   read -r wall kib <"$tmp/time_$key"

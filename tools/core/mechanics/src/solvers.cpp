@@ -99,8 +99,10 @@ class CholmodSolver final : public LinearSolver {
     s.residual = rel_residual(*K_, b, x);
     return s;
   }
-  // "cholmod-ldlt" once the matrix proved indefinite: CHOLMOD's LDL^T is simplicial (no BLAS),
-  // far slower than the supernodal LL^T on large matrices (docs/moduli.md, "Cost").
+  // "cholmod-ldlt" once a supernodal LL^T failed (an indefinite matrix) and the LDL^T fallback took
+  // over: it is simplicial (no BLAS), far slower on large matrices (docs/moduli.md, "Cost"). On
+  // matrices small enough for CHOLMOD's simplicial path the factorisation is LDL^T already and
+  // takes an indefinite matrix without failing, so the name stays "cholmod".
   std::string name() const override { return ldlt_mode_ ? "cholmod-ldlt" : "cholmod"; }
 
  private:

@@ -260,7 +260,7 @@ void PairLoop<D>::run(const State<D>& s, ContactNetwork<D>& net, Evaluation mode
           gs.template head<D>() -= f;
           if constexpr (ND > D) gs.template tail<R>() += Ri * tq;
           connected[pr.i] = 1;
-        } else if (nt > 1) {
+        } else if (nt > 1 && (!kRegion || region->member[pr.i] != 0)) {  // (only members are gathered)
           Eigen::Map<Eigen::Matrix<double, ND, 1>> mi(gp);
           mi.template head<D>() = -f;
           if constexpr (ND > D) mi.template tail<R>() = Ri * tq;
@@ -270,7 +270,7 @@ void PairLoop<D>::run(const State<D>& s, ContactNetwork<D>& net, Evaluation mode
           gs.template head<D>() += f;
           if constexpr (ND > D) gs.template tail<R>() += Rj * tq;
           connected[pr.j] = 1;
-        } else if (nt > 1) {
+        } else if (nt > 1 && (!kRegion || region->member[pr.j] != 0)) {
           Eigen::Map<Eigen::Matrix<double, ND, 1>> mj(gp + ND);
           mj.template head<D>() = f;
           if constexpr (ND > D) mj.template tail<R>() = Rj * tq;
