@@ -25,6 +25,7 @@ import resource
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import h5py
@@ -112,24 +113,32 @@ ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
 
 def sh(cmd, log=None, cpu_cap=None):
     """Run cmd; returns (process, wall seconds, CPU seconds = user + sys of the child). cpu_cap: CPU
-    seconds after which the child gets SIGXCPU (RLIMIT_CPU; SIGKILL 30 s later)."""
+    seconds after which the child gets SIGXCPU (RLIMIT_CPU; SIGKILL 30 s later).
+
+    The CPU time is the child's own (os.wait4 on its pid), so runs may go on beside each other: the
+    difference of RUSAGE_CHILDREN before and after would also count every other child that ended
+    meanwhile."""
     def limit():
         if cpu_cap:
             resource.setrlimit(resource.RLIMIT_CPU, (int(cpu_cap), int(cpu_cap) + 30))
 
-    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.monotonic()
-    p = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, env=ENV, preexec_fn=limit)
-    dt = time.monotonic() - t0
-    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        p = subprocess.Popen([str(c) for c in cmd], stdout=out, stderr=err, text=True, env=ENV, preexec_fn=limit)
+        _, status, usage = os.wait4(p.pid, 0)
+        p.returncode = os.waitstatus_to_exitcode(status)
+        dt = time.monotonic() - t0
+        out.seek(0)
+        err.seek(0)
+        p.stdout, p.stderr = out.read(), err.read()
+    cpu = usage.ru_utime + usage.ru_stime
     if log is not None:
         log.write(" ".join(map(str, cmd)) + f"\n  -> {p.returncode} in {dt:.2f}s wall, {cpu:.2f}s CPU\n{p.stderr}\n")
         log.flush()
     return p, dt, cpu
 
 
-def make_input(bin_dir, work, n, seed, mu_prep, log):
+def make_input(bin_dir, work, n, seed, mu_prep, log, phi=PHI_DENSE):
     loose = work / f"loose_{n}_{seed}.h5"
     dense = work / (f"dense_{n}_{seed}.h5" if mu_prep == 0 else f"dense_{n}_{seed}_mp{mu_prep:g}.h5")
     if dense.exists():
@@ -139,7 +148,7 @@ def make_input(bin_dir, work, n, seed, mu_prep, log):
     # before, now makes compact exit 1 ("target phi not reached") and write nothing. The FIRE approach
     # can reach the cap unjammed (48 spheres, seed 2: phi 0.66 with p = 2.8e-12, exit 0, "NOT
     # JAMMED"); the paper's Newton approach then jams it (phi 0.6125).
-    cmd = [bin_dir / "compact", loose, "--phi", PHI_DENSE, "--stop-at-jamming", "--pressure", PRESSURE,
+    cmd = [bin_dir / "compact", loose, "--phi", phi, "--stop-at-jamming", "--pressure", PRESSURE,
            "--mu", mu_prep, "--threads", 1, "--out", dense, "--force"]
     p, _, _ = sh(cmd, log)
     if p.returncode == 0 and "NOT JAMMED" in p.stderr and mu_prep == 0:
