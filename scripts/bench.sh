@@ -32,6 +32,7 @@ rm -rf "$tmp"
 #   bench/yade_compare.sh      compaction against YADE, speed ratio (installs yade if missing)
 #   bench/yade_triaxial.sh     the triaxial test against YADE on one packing
 #   bench/yade_triaxial_ensemble.sh  the triaxial test against YADE over an ensemble of packings
+#   bench/large_triaxial.sh    the standard preset at 10^4 spheres: 20 % on two threads, against the scatter and the reference
 #   bench/moduli.sh            elastic moduli's cost, CHOLMOD and CG, 10^3, 10^4 and 125 000 spheres
 #   bench/solvers.sh           relaxation / CG / LDLT / CHOLMOD on compacted packings, N = 100 ... 27 000
 #   bench/threads.sh           2-thread speed-up of FIRE steps and K assembly

@@ -189,14 +189,15 @@ int main(int argc, char** argv) {
     app.add_option("--lambda", lambda, "power-law contact k_n = C f_n^lambda (0 = linear, 1/3 Hertz-like)");
     std::string accuracy(deform::to_string(deform::Accuracy::kStandard));
     const std::string accuracies = joined_names(deform::kAccuracyNames);
-    app.add_option("--accuracy", accuracy,
-                   accuracies +
-                       ": the increment and tolerance of a measured point of the speed/accuracy front. "
-                       "draft (1e-3, 1e-1): a first look, peak q/p biased low; standard (adaptive increments at "
-                       "a contact turnover of 0.06, tolerance 2e-2): "
-                       "ensemble curves within the scatter between packings of the reference; reference "
-                       "(1e-4, 1e-2): the yardstick, ~3.5x standard's CPU (docs/deform.md, \"Accuracy "
-                       "presets\")")
+    app.add_option(
+           "--accuracy", accuracy,
+           accuracies +
+               ": the increment and tolerance of a measured point of the speed/accuracy front. "
+               "draft (1e-3, 1e-1): a first look, peak q/p biased low; standard (adaptive increments at "
+               "a contact turnover of 0.06, tolerance 2e-2): "
+               "ensemble curves within the scatter between packings of the reference at 1000 spheres; reference "
+               "(1e-4, 1e-2): the yardstick, ~2.5x standard's CPU at 1000 spheres (docs/deform.md, \"Accuracy "
+               "presets\")")
         ->capture_default_str();
     std::optional<double> increment, tolerance;
     app.add_option("--increment", increment, "control strain per increment (overrides --accuracy's)");
