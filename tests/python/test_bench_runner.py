@@ -43,7 +43,8 @@ def test_exit_code_and_output_of_the_child():
 
 
 def test_cpu_cap_stops_a_runaway_child():
-    spin = [sys.executable, "-c", "while True: pass"]
+    # (No core file from its SIGXCPU in the working directory.)
+    spin = [sys.executable, "-c", "import resource\nresource.setrlimit(resource.RLIMIT_CORE, (0, 0))\nwhile True: pass"]
     p, _, cpu = sh(spin, cpu_cap=1)
     assert p.returncode != 0
     assert cpu == pytest.approx(1.0, abs=0.5)
