@@ -30,7 +30,7 @@ import numpy as np
 
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from deform_tradeoff import PRESSURE, make_input, sh  # noqa: E402  (the same packings and runner)
+from deform_tradeoff import PRESSURE, cached_run, make_input, sh  # noqa: E402  (the same packings and runner)
 import yade_triaxial_compare as ytc  # noqa: E402  (YADE's triaxial job)
 from deform_presets import write  # noqa: E402  (the same CSV layout)
 
@@ -68,17 +68,10 @@ def curves(path):
 def run_ours(bin_dir, work, dense, n, seed, mode, strain, setting, log):
     """One deform run, cached in work (with its CPU time) while the binary is unchanged."""
     out = work / f"{mode}_{n}_{seed}_{setting.replace(':', '_')}.h5"
-    side = out.with_suffix(".cpu")
-    key = f"{(bin_dir / 'deform').stat().st_mtime_ns} {strain}"
-    if out.exists() and side.exists() and side.read_text().split("\n")[1:2] == [key]:
-        return float(side.read_text().split("\n")[0]), curves(out)
     cmd = [bin_dir / "deform", dense, "--mode", mode, "--strain", strain, "--mu", 0.5, "--pressure", PRESSURE,
            "--threads", 1, "--snapshot-strain", strain, "--log-level", "warn", "--out", out, "--force",
            *setting_args(setting)]
-    p, _, cpu = sh(cmd, log)
-    if p.returncode != 0:
-        sys.exit(f"deform failed: {' '.join(map(str, cmd))}\n{p.stderr}")
-    side.write_text(f"{cpu}\n{key}")
+    cpu, _ = cached_run(cmd, out, f"{(bin_dir / 'deform').stat().st_mtime_ns} {strain}", log)
     return cpu, curves(out)
 
 

@@ -138,6 +138,22 @@ def sh(cmd, log=None, cpu_cap=None):
     return p, dt, cpu
 
 
+def cached_run(cmd, out, key, log):
+    """Run cmd, which writes `out`, unless `out` and its record out.times (CPU s, wall s, key) are
+    there with the same key (what the run depends on: the binary's mtime, the settings); exits when
+    the run fails. Returns (CPU, wall) seconds."""
+    record = out.with_suffix(".times")
+    if out.exists() and record.exists():
+        lines = record.read_text().split("\n")
+        if lines[2:3] == [key]:
+            return float(lines[0]), float(lines[1])
+    p, wall, cpu = sh(cmd, log)
+    if p.returncode != 0:
+        sys.exit(f"{pathlib.Path(str(cmd[0])).name} failed: {' '.join(map(str, cmd))}\n{p.stderr}")
+    record.write_text(f"{cpu}\n{wall}\n{key}")
+    return cpu, wall
+
+
 def make_input(bin_dir, work, n, seed, mu_prep, log, phi=PHI_DENSE):
     loose = work / f"loose_{n}_{seed}.h5"
     dense = work / (f"dense_{n}_{seed}.h5" if mu_prep == 0 else f"dense_{n}_{seed}_mp{mu_prep:g}.h5")

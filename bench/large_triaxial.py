@@ -30,7 +30,7 @@ import numpy as np
 
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from deform_tradeoff import make_input, sh  # noqa: E402  (the packings and the runner)
+from deform_tradeoff import cached_run, make_input  # noqa: E402  (the packings and the runner)
 from adaptive_increments import curves  # noqa: E402  (a run's curves and increments)
 from deform_presets import write  # noqa: E402  (the CSV layout)
 
@@ -40,23 +40,16 @@ PHI_CAP = 0.70
 LONG, SHORT = 0.20, 0.05  # the timed run's strain; the ensemble's and the references'
 REFERENCE = ["--increment", 1e-4, "--tolerance", 1e-2]
 KEYS = (("ratio", "stress_ratio"), ("ev", "volumetric_strain"), ("z", "coordination"))
-EARLY = 0.005  # the signed mean difference over the first 0.5 %, where the bias is made
+EARLY = 0.01  # the bias also over the first 1 %, where the deviator builds up
 
 
 def run(bin_dir, work, dense, name, args, strain, threads, log):
     """One deform run, cached in work (with its CPU and wall time) while the binary is unchanged."""
     out = work / f"{name}.h5"
-    side = out.with_suffix(".times")
-    key = f"{(bin_dir / 'deform').stat().st_mtime_ns} {strain} {threads} {' '.join(map(str, args))}"
-    if out.exists() and side.exists() and side.read_text().split("\n")[2:3] == [key]:
-        cpu, wall = map(float, side.read_text().split("\n")[:2])
-        return dict(name=name, cpu_s=cpu, wall_s=wall, threads=threads, **curves(out))
     cmd = [bin_dir / "deform", dense, "--mode", "triaxial", "--mu", 0.5, "--strain", strain, "--snapshot-strain",
            0.01, "--threads", threads, *args, "--log-level", "warn", "--out", out, "--force"]
-    p, wall, cpu = sh(cmd, log)
-    if p.returncode != 0:
-        sys.exit(f"deform failed: {' '.join(map(str, cmd))}\n{p.stderr}")
-    side.write_text(f"{cpu}\n{wall}\n{key}")
+    key = f"{(bin_dir / 'deform').stat().st_mtime_ns} {strain} {threads} {' '.join(map(str, args))}"
+    cpu, wall = cached_run(cmd, out, key, log)
     return dict(name=name, cpu_s=cpu, wall_s=wall, threads=threads, **curves(out))
 
 
@@ -65,11 +58,19 @@ def on(c, x, name):
 
 
 def differences(a, b, x):
-    """RMS over x of a - b for each curve, and the signed mean of q/p's over the first EARLY."""
-    d = {f"rms_{k}": float(np.sqrt(np.mean((on(a, x, n) - on(b, x, n)) ** 2))) for k, n in KEYS}
-    early = x <= EARLY
-    d["early_ratio"] = float(np.mean(on(a, x[early], "stress_ratio") - on(b, x[early], "stress_ratio")))
-    return d
+    """RMS over x of a - b for each curve."""
+    return {f"rms_{k}": float(np.sqrt(np.mean((on(a, x, n) - on(b, x, n)) ** 2))) for k, n in KEYS}
+
+
+def biases(a, refs, x):
+    """The signed mean over x, and over its first EARLY, of a minus the mean of the reference paths:
+    the part of a's difference that the paths' drift does not average out."""
+    out = {}
+    for k, n in KEYS:
+        d = on(a, x, n) - np.mean([on(r, x, n) for r in refs], axis=0)
+        out[f"bias_{k}"] = float(np.mean(d))
+        out[f"bias_{k}_early"] = float(np.mean(d[x <= EARLY]))
+    return out
 
 
 def timing(c):
@@ -99,7 +100,7 @@ def plot(long_run, others, ref, ref2, rows, path):
         a.set_xlim(0, SHORT)
         # The flow, not the first 0.5 % (the rise of q/p, the drop of Z from the packing's): there
         # the curves' differences are what the table measures.
-        flow = np.concatenate([c[name][c["strain"] > EARLY] for c in (long_run, ref, ref2, *others)])
+        flow = np.concatenate([c[name][c["strain"] > 0.005] for c in (long_run, ref, ref2, *others)])
         lo, hi = flow.min(), flow.max()
         a.set_ylim(lo - 0.3 * (hi - lo), hi + 0.3 * (hi - lo))
         a.grid(True, alpha=0.3)
@@ -160,8 +161,9 @@ def main():
         done = list(ex.map(lambda j: run(bin_dir, work, j[0], j[1], j[2], SHORT, j[3], log), jobs))
     others, (ref, ref2) = done[:-2], done[-2:]
     x = np.linspace(SHORT / 200, SHORT, 200)
-    rows = [dict(run="standard, packing 1", **timing(long_run), **differences(long_run, ref, x))]
-    rows += [dict(run=f"{c['name']}", **timing(c)) for c in (ref, ref2, *others)]
+    rows = [dict(run="standard, packing 1", **timing(long_run), **differences(long_run, ref, x),
+                 **biases(long_run, (ref, ref2), x))]
+    rows += [dict(run=c["name"], **timing(c)) for c in (ref, ref2, *others)]
     ens = [long_run] + others
     scatter = {f"rms_{k}": float(np.sqrt(np.mean(np.array([on(c, x, n) for c in ens]).std(axis=0, ddof=1) ** 2)))
                for k, n in KEYS}
@@ -173,7 +175,9 @@ def main():
     print(f"{N} spheres to {LONG:g} on 2 threads: {s['wall_s']:.1f} s wall ({s['wall_s'] / 60:.1f} min), "
           f"{s['increments']} increments; to {SHORT:g} against the reference: q/p {s['rms_ratio']:.3f}, "
           f"Z {s['rms_z']:.3f} (scatter between {len(ens)} packings {scatter['rms_ratio']:.3f}, "
-          f"{scatter['rms_z']:.3f}; path floor {rows[-1]['rms_ratio']:.3f}, {rows[-1]['rms_z']:.3f})")
+          f"{scatter['rms_z']:.3f}; path floor {rows[-1]['rms_ratio']:.3f}, {rows[-1]['rms_z']:.3f}); bias from "
+          f"the references' mean q/p {s['bias_ratio']:+.3f}, Z {s['bias_z']:+.3f} (to {EARLY:g}: "
+          f"{s['bias_ratio_early']:+.3f}, {s['bias_z_early']:+.3f})")
     print(f"wrote {RESULTS / (stem + '.csv')} and {RESULTS / (stem + '.png')}")
 
 

@@ -50,8 +50,8 @@ def test_cpu_cap_stops_a_runaway_child():
     assert cpu == pytest.approx(1.0, abs=0.5)
 
 
-def curve(q, z, ev=0.0):
-    s = np.linspace(0.0, 0.05, 101)
+def curve(q, z, ev=0.0, samples=101):
+    s = np.linspace(0.0, 0.05, samples)
     return dict(strain=s, stress_ratio=q(s), coordination=z(s), volumetric_strain=np.full_like(s, ev))
 
 
@@ -63,5 +63,23 @@ def test_differences_of_a_curve_shifted_by_a_constant():
     assert d["rms_ratio"] == pytest.approx(0.03)
     assert d["rms_z"] == pytest.approx(0.1)
     assert d["rms_ev"] == pytest.approx(1e-3)
-    assert d["early_ratio"] == pytest.approx(0.03)  # a above b: the sign is kept
-    assert lt.differences(a, a, x) == {"rms_ratio": 0.0, "rms_ev": 0.0, "rms_z": 0.0, "early_ratio": 0.0}
+    assert lt.differences(a, a, x) == {"rms_ratio": 0.0, "rms_ev": 0.0, "rms_z": 0.0}
+
+
+def test_bias_is_against_the_mean_of_the_reference_paths_and_keeps_its_sign():
+    x = np.linspace(0.05 / 200, 0.05, 200)
+    a = curve(lambda s: 1.0 + 0 * s, lambda s: 4.0 + 0 * s)
+    # Two reference paths that drift apart as +-0.02 sin: their mean is 0.99 and 4.05 throughout.
+    r1 = curve(lambda s: 0.99 + 0.02 * np.sin(400 * s), lambda s: 4.05 - 0.02 * np.sin(400 * s))
+    r2 = curve(lambda s: 0.99 - 0.02 * np.sin(400 * s), lambda s: 4.05 + 0.02 * np.sin(400 * s))
+    b = lt.biases(a, (r1, r2), x)
+    assert b["bias_ratio"] == pytest.approx(0.01)  # a above the references: positive
+    assert b["bias_z"] == pytest.approx(-0.05)
+    assert b["bias_ratio_early"] == pytest.approx(0.01)
+    assert b["bias_ev"] == pytest.approx(0.0)
+    # Over the first 1 % alone: a curve off only there has its whole bias in the early figure
+    # (sampled finely enough that no point of x falls on the interpolated step).
+    c = curve(lambda s: 0.99 + 0.1 * (s <= lt.EARLY), lambda s: 4.05 + 0 * s, samples=10001)
+    e = lt.biases(c, (r1, r2), x)
+    assert e["bias_ratio_early"] == pytest.approx(0.1)
+    assert e["bias_ratio"] == pytest.approx(0.1 * np.mean(x <= lt.EARLY))
