@@ -225,7 +225,7 @@ inline Rot<D> cross_rot(const Vec<D>& n, const Vec<D>& f) {
 /// For a caller that has r and n already: the engine's frictional pairs need n for Delta, and
 /// computing it once saves a square root and three divisions per contact.
 template <int D>
-inline ContactResponse<D> evaluate_contact_along(const NormalLaw& law, double mu, double kt_ratio, double r,
+[[gnu::always_inline]] inline ContactResponse<D> evaluate_contact_along(const NormalLaw& law, double mu, double kt_ratio, double r,
                                                  const Vec<D>& n, double Ri, double Rj, const Vec<D>& ft_ref,
                                                  const Vec<D>& Delta, bool with_stiffness = true) {
   ContactResponse<D> c;
@@ -247,12 +247,22 @@ inline ContactResponse<D> evaluate_contact_along(const NormalLaw& law, double mu
   c.kt = kt_ratio * c.kn;
   // Reference force rotated into the current tangent plane, keeping its length.
   Vec<D> f0 = ft_ref - ft_ref.dot(c.n) * c.n;
-  const double len0 = ft_ref.norm(), len1 = f0.norm();
-  if (len1 > 0.0) f0 *= len0 / len1;
+  // (The test on the square: nothing waits for the root to branch; the same bits as f0.norm() > 0.)
+  const double len1_sq = f0.squaredNorm();
+  if (len1_sq > 0.0) f0 *= ft_ref.norm() / std::sqrt(len1_sq);
   const Vec<D> dt = Delta - Delta.dot(c.n) * c.n;
   const Vec<D> trial = f0 - c.kt * dt;
-  const double tn = trial.norm();
   const double limit = mu * c.fn;
+  // Most contacts stick, and their test on the square needs no square root, whose latency the
+  // branch on it waited for (a fifth of a frictional FIRE step's pair loop at 1000 spheres). The
+  // margin leaves every contact near the cone to the exact test below: the same decisions, bits.
+  const double tn2 = trial.squaredNorm();
+  if (!(tn2 > (1.0 - 1e-9) * (limit * limit))) {
+    c.ft = trial;
+    if (with_stiffness) c.k += c.kt * (Mat<D>::Identity() - nn);
+    return c;
+  }
+  const double tn = std::sqrt(tn2);  // trial.norm(), the same bits
   if (std::isfinite(mu) && tn > limit) {
     const Vec<D> t = trial / tn;
     c.ft = limit * t;
