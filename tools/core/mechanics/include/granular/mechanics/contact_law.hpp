@@ -223,11 +223,14 @@ inline Rot<D> cross_rot(const Vec<D>& n, const Vec<D>& f) {
 /// tangential force (force on j at the reference) and the relative contact-point displacement Delta
 /// since the reference. `with_stiffness` false leaves the tangent k at zero (force-only callers: FIRE).
 /// For a caller that has r and n already: the engine's frictional pairs need n for Delta, and
-/// computing it once saves a square root and three divisions per contact.
+/// computing it once saves a square root and three divisions per contact. Always inlined: the pair
+/// loop calls it per contact per FIRE step, and GCC left it a call.
 template <int D>
-[[gnu::always_inline]] inline ContactResponse<D> evaluate_contact_along(const NormalLaw& law, double mu, double kt_ratio, double r,
-                                                 const Vec<D>& n, double Ri, double Rj, const Vec<D>& ft_ref,
-                                                 const Vec<D>& Delta, bool with_stiffness = true) {
+[[gnu::always_inline]] inline ContactResponse<D> evaluate_contact_along(const NormalLaw& law, double mu,
+                                                                        double kt_ratio, double r, const Vec<D>& n,
+                                                                        double Ri, double Rj, const Vec<D>& ft_ref,
+                                                                        const Vec<D>& Delta,
+                                                                        bool with_stiffness = true) {
   ContactResponse<D> c;
   c.n = n;
   c.overlap = Ri + Rj - r;
