@@ -148,6 +148,39 @@ TEST(Contact, CoulombConeNeverExceeded) {
     }
 }
 
+// The kernel decides sticking on |f_trial|^2 with a margin and takes the exact test |f_trial| >
+// mu f_n only near the cone: within a few ulps of the cone, on both sides, the decision and the
+// force are those of the exact test written out here.
+TEST(Contact, SlidingDecisionNearTheConeIsTheExactTest) {
+  const NormalLaw L = NormalLaw::linear(1.0);
+  const double mu = 0.5, kt_ratio = 0.8, ov = 1e-4;
+  const Vec<3> n = Vec<3>::UnitZ(), l = (2.0 - ov) * n;
+  const auto c0 = evaluate_contact<3>(L, mu, kt_ratio, l, 1.0, 1.0, Vec<3>::Zero(), Vec<3>::Zero());
+  const double kt = c0.kt, limit = mu * c0.fn;  // the kernel's own overlap and law
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int sliding = 0, sticking = 0;
+  for (int t = 0; t < 4000; ++t) {
+    const Vec<3> dir = Vec<3>(u(rng), u(rng), 0.0).normalized();
+    // |kt Delta| = limit (1 + k eps), k from -2000 to 2000 ulps of 1.
+    const double k = std::ldexp(static_cast<double>(t - 2000), -52);
+    const Vec<3> Delta = -(limit * (1.0 + k) / kt) * dir;
+    const auto c = evaluate_contact<3>(L, mu, kt_ratio, l, 1.0, 1.0, Vec<3>::Zero(), Delta);
+    const Vec<3> trial = -kt * (Delta - Delta.dot(n) * n);
+    const bool exact = trial.norm() > limit;
+    ASSERT_EQ(c.sliding, exact) << "t = " << t;
+    if (exact) {
+      ++sliding;
+      ASSERT_EQ(c.ft, (limit * (trial / trial.norm())).eval());
+    } else {
+      ++sticking;
+      ASSERT_EQ(c.ft, trial);
+    }
+  }
+  EXPECT_GT(sliding, 1000);  // both sides of the cone were sampled
+  EXPECT_GT(sticking, 1000);
+}
+
 // The contact stiffness k is the derivative of the force on j w.r.t. Delta (sticking: exact;
 // sliding: the symmetric part of the consistent tangent, exact in the directions normal to t).
 TEST(Contact, TangentStiffnessIsFiniteDifference) {
