@@ -257,16 +257,13 @@ template <int D>
   const Vec<D> trial = f0 - c.kt * dt;
   const double limit = mu * c.fn;
   // Most contacts stick, and their test on the square needs no square root, whose latency the
-  // branch on it waited for (a fifth of a frictional FIRE step's pair loop at 1000 spheres). The
-  // margin leaves every contact near the cone to the exact test below: the same decisions, bits.
+  // branch on it waited for (12 % of a frictional FIRE step's pair loop at 1000 spheres). Only a
+  // contact within the margin of the cone or beyond takes the exact test |trial| > limit: the same
+  // decisions and bits.
   const double tn2 = trial.squaredNorm();
-  if (!(tn2 > (1.0 - 1e-9) * (limit * limit))) {
-    c.ft = trial;
-    if (with_stiffness) c.k += c.kt * (Mat<D>::Identity() - nn);
-    return c;
-  }
-  const double tn = std::sqrt(tn2);  // trial.norm(), the same bits
-  if (std::isfinite(mu) && tn > limit) {
+  const bool near_cone = std::isfinite(mu) && tn2 > (1.0 - 1e-9) * (limit * limit);
+  const double tn = near_cone ? std::sqrt(tn2) : 0.0;  // trial.norm()'s bits where it is read
+  if (near_cone && tn > limit) {
     const Vec<D> t = trial / tn;
     c.ft = limit * t;
     c.sliding = true;
