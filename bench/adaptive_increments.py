@@ -65,6 +65,11 @@ def curves(path):
     return c
 
 
+def running_median(h, half=15):
+    """The median of h over a window of 2 half + 1 around each point (shorter at the ends)."""
+    return np.array([np.median(h[max(0, i - half):i + half + 1]) for i in range(len(h))])
+
+
 def run_ours(bin_dir, work, dense, n, seed, mode, strain, setting, log):
     """One deform run, cached in work (with its CPU time) while the binary is unchanged."""
     out = work / f"{mode}_{n}_{seed}_{setting.replace(':', '_')}.h5"
@@ -206,9 +211,7 @@ def plot(rows, examples, local, path):
             continue
         t, h = ex[st]["strain"][1:], ex[st]["increment"][1:]
         a.scatter(t, h, s=3, color=c, alpha=0.5)
-        k = 15
-        med = np.array([np.median(h[max(0, i - k):i + k + 1]) for i in range(len(h))])
-        a.plot(t, med, color=c, lw=1.5, label=f"{st} (running median of 31)")
+        a.plot(t, running_median(h), color=c, lw=1.5, label=f"{st} (running median of 31)")
     a.axhline(4e-4, color="0.5", ls="--", lw=1, label="standard preset's fixed 4e-4")
     a.set_yscale("log")
     a.set_xlabel("axial strain")

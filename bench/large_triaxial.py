@@ -31,7 +31,7 @@ import numpy as np
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from deform_tradeoff import cached_run, make_input  # noqa: E402  (the packings and the runner)
-from adaptive_increments import curves  # noqa: E402  (a run's curves and increments)
+from adaptive_increments import curves, running_median  # noqa: E402  (a run's curves and increments)
 from deform_presets import write  # noqa: E402  (the CSV layout)
 
 RESULTS = HERE / "results"
@@ -121,9 +121,7 @@ def plot(long_run, others, ref, ref2, rows, path):
     b = a.twinx()
     t, h = long_run["strain"][1:], long_run["increment"][1:]
     b.scatter(t, h, s=2, color="tab:orange", alpha=0.5)
-    k = 15
-    b.plot(t, [np.median(h[max(0, i - k):i + k + 1]) for i in range(len(h))], color="tab:orange", lw=1.4,
-           label="increment taken (running median of 31)")
+    b.plot(t, running_median(h), color="tab:orange", lw=1.4, label="increment taken (running median of 31)")
     b.set_yscale("log")
     b.set_ylabel("increment taken", color="tab:orange")
     b.legend(fontsize=7, loc="lower right")
